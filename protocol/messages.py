@@ -1,0 +1,444 @@
+"""Typed messages and their payload codec, shared by the serial and CAN transports.
+
+Every payload is at most 8 bytes, little-endian, and identical on both transports: a serial
+frame wraps it with a version byte, the message id and a CRC (:mod:`protocol.framing`); a CAN
+frame puts the message id in its arbitration id (:mod:`protocol.can`). Commands and the
+replies tied to them start with a ``seq`` byte; broadcasts (status, telemetry, fault events)
+do not.
+
+Each message is a frozen dataclass whose class attributes ``ID`` and ``FIELDS`` describe the
+wire layout; :mod:`protocol.dbc` renders the same table as ``kirispoon.dbc``.
+"""
+from __future__ import annotations
+
+import enum
+import math
+import struct
+from dataclasses import dataclass, fields as dc_fields
+from typing import ClassVar, Type
+
+from .enums import ActiveLimit, Fault, NackReason, State, StatusFlag
+from .errors import FieldError, LengthError, UnknownMessageError
+
+MAX_PAYLOAD = 8
+
+_KINDS = {  # struct code, raw min, raw max
+    "u8": ("B", 0, 0xFF),
+    "u16": ("H", 0, 0xFFFF),
+    "i16": ("h", -0x8000, 0x7FFF),
+    "u32": ("I", 0, 0xFFFFFFFF),
+    "f32": ("f", -3.4e38, 3.4e38),
+}
+
+
+@dataclass(frozen=True)
+class Field:
+    """One signal: wire ``kind``, physical = raw * ``scale`` + ``offset``, in ``unit``.
+
+    ``minimum``/``maximum`` bound the physical value; ``enum`` names the raw values of an enum
+    or flag field.
+    """
+
+    name: str
+    kind: str
+    unit: str = ""
+    scale: float = 1.0
+    offset: float = 0.0
+    minimum: float | None = None
+    maximum: float | None = None
+    enum: Type[enum.IntEnum] | Type[enum.IntFlag] | None = None
+    doc: str = ""
+
+    @property
+    def struct_code(self) -> str:
+        return _KINDS[self.kind][0]
+
+    @property
+    def bits(self) -> int:
+        return struct.calcsize(self.struct_code) * 8
+
+    @property
+    def is_float(self) -> bool:
+        return self.kind == "f32"
+
+    @property
+    def is_integer_valued(self) -> bool:
+        return not self.is_float and self.scale == 1.0 and self.offset == 0.0
+
+    def physical_range(self) -> tuple[float, float]:
+        """``(min, max)`` of the physical value: the declared bounds, else the raw range."""
+        _, lo, hi = _KINDS[self.kind]
+        lo_p = self.minimum if self.minimum is not None else lo * self.scale + self.offset
+        hi_p = self.maximum if self.maximum is not None else hi * self.scale + self.offset
+        if self.is_float:  # the bounds as float32 holds them, so a decoded bound is in range
+            lo_p, hi_p = (struct.unpack("<f", struct.pack("<f", v))[0] for v in (lo_p, hi_p))
+        return lo_p, hi_p
+
+    def to_raw(self, value: object, msg: str) -> int | float:
+        """Validate a physical value and return the raw wire value."""
+        if self.enum is not None:
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise FieldError(f"{msg}.{self.name} must be a {self.enum.__name__}, got "
+                                 f"{type(value).__name__}", field=self.name)
+            raw = int(value)
+            if issubclass(self.enum, enum.IntFlag):
+                allowed = sum(int(m) for m in self.enum)
+                if raw & ~allowed or raw < 0:
+                    raise FieldError(f"{msg}.{self.name} has unknown bits {raw:#x}",
+                                     field=self.name)
+            elif raw not in {int(m) for m in self.enum}:
+                raise FieldError(f"{msg}.{self.name} = {raw} is not a {self.enum.__name__}",
+                                 field=self.name)
+            return raw
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise FieldError(f"{msg}.{self.name} must be a number, got {type(value).__name__}",
+                             field=self.name)
+        if isinstance(value, float) and not math.isfinite(value):
+            raise FieldError(f"{msg}.{self.name} must be finite, got {value!r}", field=self.name)
+        lo, hi = self.physical_range()
+        if not lo <= value <= hi:
+            raise FieldError(f"{msg}.{self.name} = {value!r} {self.unit} is outside "
+                             f"[{lo!r}, {hi!r}]", field=self.name)
+        if self.is_float:
+            return float(value)
+        raw = round((value - self.offset) / self.scale)
+        _, rlo, rhi = _KINDS[self.kind]
+        return min(max(raw, rlo), rhi)
+
+    def from_raw(self, raw: int | float, msg: str, msg_id: int, seq: int | None):
+        """Physical value (or enum member) from a raw wire value; checks range and enum."""
+        if self.enum is not None:
+            try:
+                return self.enum(raw)
+            except ValueError:
+                raise FieldError(f"{msg}.{self.name} = {raw} is not a {self.enum.__name__}",
+                                 field=self.name, msg_id=msg_id, seq=seq) from None
+        if self.is_float:
+            value = float(raw)
+            if not math.isfinite(value):
+                raise FieldError(f"{msg}.{self.name} is not finite", field=self.name,
+                                 msg_id=msg_id, seq=seq)
+        else:
+            value = raw if self.is_integer_valued else raw * self.scale + self.offset
+        lo, hi = self.physical_range()
+        if not lo <= value <= hi:
+            raise FieldError(f"{msg}.{self.name} = {value!r} {self.unit} is outside "
+                             f"[{lo!r}, {hi!r}]", field=self.name, msg_id=msg_id, seq=seq)
+        return value
+
+
+SEQ = Field("seq", "u8", doc="ties a reply to its command; chosen by the host")
+
+
+class Message:
+    """Base of all messages. Subclasses are frozen dataclasses with ``ID`` and ``FIELDS``."""
+
+    ID: ClassVar[int]
+    FIELDS: ClassVar[tuple[Field, ...]]
+    IS_COMMAND: ClassVar[bool] = False
+    _STRUCT: ClassVar[struct.Struct]
+
+    @property
+    def name(self) -> str:
+        return type(self).__name__
+
+
+_REGISTRY: dict[int, Type[Message]] = {}
+
+
+def message(msg_id: int, *fields: Field, command: bool = False):
+    """Class decorator: register a frozen dataclass as message ``msg_id`` with ``fields``."""
+
+    def wrap(cls):
+        cls = dataclass(frozen=True)(cls)
+        names = tuple(f.name for f in dc_fields(cls))
+        if names != tuple(f.name for f in fields):
+            raise TypeError(f"{cls.__name__}: dataclass fields {names} != wire fields")
+        cls.ID, cls.FIELDS, cls.IS_COMMAND = msg_id, tuple(fields), command
+        cls._STRUCT = struct.Struct("<" + "".join(f.struct_code for f in fields))
+        if cls._STRUCT.size > MAX_PAYLOAD or msg_id in _REGISTRY or not 0 < msg_id < 64:
+            raise TypeError(f"{cls.__name__}: bad id {msg_id:#x} or payload > {MAX_PAYLOAD}")
+        _REGISTRY[msg_id] = cls
+        return cls
+
+    return wrap
+
+
+def _speed() -> Field:
+    return Field("speed_limit", "u16", "m/s", scale=1e-5, minimum=0.0,
+                 doc="trajectory speed cap; 0 = the speed_limit parameter")
+
+
+# ---- commands (host -> board) ----------------------------------------------------------
+@message(0x01, SEQ, Field("protocol_version", "u8", doc="the host's protocol version"),
+         command=True)
+class Identify(Message):
+    """Ask who the board is; the board nacks BAD_VERSION if it does not speak the version."""
+
+    seq: int
+    protocol_version: int
+
+
+@message(0x02, SEQ, command=True)
+class Heartbeat(Message):
+    """Feed the watchdog. Not acknowledged."""
+
+    seq: int
+
+
+@message(0x03, SEQ, command=True)
+class Home(Message):
+    """Re-run homing: reel in at low current until the string takes up tension; dx = 0 there."""
+
+    seq: int
+
+
+@message(0x04, SEQ, command=True)
+class Open(Message):
+    """Go to the spoon shape (the ``open_depth`` preset)."""
+
+    seq: int
+
+
+@message(0x05, SEQ, command=True)
+class Close(Message):
+    """Close toward ``close_depth``; on food contact, hold at the grip-force limit."""
+
+    seq: int
+
+
+@message(0x06, SEQ, Field("depth", "f32", "m", minimum=0.0, maximum=0.1,
+                          doc="central ribbon depth"), _speed(), command=True)
+class SetDepth(Message):
+    """Move to a depth (m); the firmware turns it into a pull with the sheet model."""
+
+    seq: int
+    depth: float
+    speed_limit: float
+
+
+@message(0x07, SEQ, Field("dx", "f32", "m", minimum=0.0, maximum=0.1, doc="string pull"),
+         _speed(), command=True)
+class SetDisplacement(Message):
+    """Move to a raw pull ``dx`` (m)."""
+
+    seq: int
+    dx: float
+    speed_limit: float
+
+
+@message(0x08, SEQ, command=True)
+class Stop(Message):
+    """Stop where it is and hold."""
+
+    seq: int
+
+
+@message(0x09, SEQ, command=True)
+class Disable(Message):
+    """Motor off (coast). The sheet relaxes toward flat."""
+
+    seq: int
+
+
+@message(0x0A, SEQ, command=True)
+class ClearFaults(Message):
+    """Clear latched faults whose causes are gone (nack CAUSE_PRESENT otherwise)."""
+
+    seq: int
+
+
+@message(0x0B, SEQ, Field("param", "u16", doc="parameter id"), command=True)
+class GetParam(Message):
+    """Read one parameter; the reply is :class:`ParamValue`."""
+
+    seq: int
+    param: int
+
+
+@message(0x0C, SEQ, Field("param", "u16"), Field("value", "f32", doc="SI units"),
+         command=True)
+class SetParam(Message):
+    """Write one parameter (validated against the register map; hard limits never)."""
+
+    seq: int
+    param: int
+    value: float
+
+
+@message(0x0D, SEQ, command=True)
+class SaveParams(Message):
+    """Write the parameters to the persistent image."""
+
+    seq: int
+
+
+@message(0x0E, SEQ, command=True)
+class LoadDefaults(Message):
+    """Reset every writable parameter to its default (not saved until save_params)."""
+
+    seq: int
+
+
+@message(0x0F, SEQ, command=True)
+class Reboot(Message):
+    """Acknowledge, then restart: BOOT, load the saved image, home."""
+
+    seq: int
+
+
+@message(0x10, SEQ, command=True)
+class RequestStatus(Message):
+    """Ask for the status group; the four status messages come before the ack."""
+
+    seq: int
+
+
+@message(0x11, SEQ, Field("rate", "u16", "Hz", minimum=0, maximum=1000, doc="0 = off"),
+         command=True)
+class SetTelemetry(Message):
+    """Set the telemetry rate (Hz, 0..1000, 0 = off)."""
+
+    seq: int
+    rate: int
+
+
+# ---- replies tied to a command ---------------------------------------------------------
+@message(0x20, SEQ, Field("command", "u8", doc="id of the acknowledged command"))
+class Ack(Message):
+    """The command was accepted (executed, or started for motion)."""
+
+    seq: int
+    command: int
+
+
+@message(0x21, SEQ, Field("command", "u8"), Field("reason", "u8", enum=NackReason))
+class Nack(Message):
+    """The command was refused for ``reason`` and changed nothing."""
+
+    seq: int
+    command: int
+    reason: NackReason
+
+
+@message(0x22, SEQ, Field("protocol_version", "u8"), Field("fw_major", "u8"),
+         Field("fw_minor", "u8"), Field("fw_patch", "u8"),
+         Field("sheet", "u8", doc="ASCII letter of the configured sheet"),
+         Field("node_id", "u8", minimum=0, maximum=31))
+class IdentifyReply(Message):
+    """Who the board is."""
+
+    seq: int
+    protocol_version: int
+    fw_major: int
+    fw_minor: int
+    fw_patch: int
+    sheet: int
+    node_id: int
+
+
+@message(0x23, SEQ, Field("param", "u16"), Field("value", "f32"))
+class ParamValue(Message):
+    """A parameter's value (reply to get_param and set_param)."""
+
+    seq: int
+    param: int
+    value: float
+
+
+# ---- broadcasts --------------------------------------------------------------------
+@message(0x24, Field("state", "u8", enum=State), Field("faults", "u16", enum=Fault),
+         Field("active_limit", "u8", enum=ActiveLimit), Field("flags", "u8", enum=StatusFlag),
+         Field("grip_force", "u16", "N", scale=1e-4, minimum=0.0,
+               doc="squeeze on food: measured tension minus the sheet model"),
+         Field("temperature_rise", "u8", "K", scale=1.0, doc="I2t estimate of winding heating"))
+class StatusState(Message):
+    """State, faults, which limit is active, flags, grip force."""
+
+    state: State
+    faults: Fault
+    active_limit: ActiveLimit
+    flags: StatusFlag
+    grip_force: float
+    temperature_rise: float
+
+
+@message(0x25, Field("depth", "f32", "m"), Field("dx", "f32", "m"))
+class StatusMotion(Message):
+    """Depth estimate (m) and pull (m), from the encoder with stretch compensation."""
+
+    depth: float
+    dx: float
+
+
+@message(0x26, Field("tension", "f32", "N"), Field("current", "f32", "A"))
+class StatusEffort(Message):
+    """String tension estimate (N) and measured motor current (A)."""
+
+    tension: float
+    current: float
+
+
+@message(0x27, Field("encoder", "u16", doc="raw 16-bit quadrature counter"),
+         Field("cycle", "u32", doc="board cycle counter (low 32 bits)"),
+         Field("target_depth", "u16", "m", scale=1e-6, minimum=0.0, doc="active target"))
+class StatusCounts(Message):
+    """Raw encoder counter, board cycle counter, and the active target depth."""
+
+    encoder: int
+    cycle: int
+    target_depth: float
+
+
+@message(0x28, Field("counter", "u16", doc="+1 per telemetry frame; a jump is a gap"),
+         Field("depth", "u16", "m", scale=5e-7, minimum=0.0),
+         Field("tension", "u16", "N", scale=2e-4, minimum=0.0),
+         Field("current", "i16", "A", scale=1e-4))
+class Telemetry(Message):
+    """Fast stream at the telemetry rate: counter, depth, tension, current."""
+
+    counter: int
+    depth: float
+    tension: float
+    current: float
+
+
+@message(0x29, Field("fault", "u16", enum=Fault, doc="the fault just raised"),
+         Field("faults", "u16", enum=Fault, doc="all latched faults"),
+         Field("cycle", "u32", doc="board cycle counter at the fault"))
+class FaultEvent(Message):
+    """Sent once when a fault latches."""
+
+    fault: Fault
+    faults: Fault
+    cycle: int
+
+
+STATUS_GROUP: tuple[Type[Message], ...] = (StatusState, StatusMotion, StatusEffort, StatusCounts)
+
+
+def message_types() -> dict[int, Type[Message]]:
+    """All messages by id."""
+    return dict(_REGISTRY)
+
+
+def encode_payload(msg: Message) -> bytes:
+    """Payload bytes of ``msg``; raises :class:`FieldError` naming a bad field."""
+    cls = type(msg)
+    raws = [f.to_raw(getattr(msg, f.name), cls.__name__) for f in cls.FIELDS]
+    return cls._STRUCT.pack(*raws)
+
+
+def decode_payload(msg_id: int, data: bytes) -> Message:
+    """Typed message from its id and payload; raises a :class:`ProtocolError` subclass."""
+    cls = _REGISTRY.get(msg_id)
+    if cls is None:
+        raise UnknownMessageError(f"unknown message id {msg_id:#04x}", msg_id=msg_id,
+                                  seq=data[0] if data else None)
+    seq = data[0] if data and cls.FIELDS and cls.FIELDS[0] is SEQ else None
+    if len(data) != cls._STRUCT.size:
+        raise LengthError(f"{cls.__name__} needs {cls._STRUCT.size} payload bytes, got "
+                          f"{len(data)}", msg_id=msg_id, seq=seq)
+    raws = cls._STRUCT.unpack(data)
+    values = [f.from_raw(r, cls.__name__, msg_id, seq) for f, r in zip(cls.FIELDS, raws)]
+    return cls(*values)

@@ -1,0 +1,129 @@
+"""The parameter register map: id, name, type, unit, range, default and access.
+
+Values travel as float32 in SI units. ``Access.HARD`` parameters are the firmware's hard
+limits: readable, never writable from the host (nack HARD_LIMIT), whatever else is written.
+Writable limits are bounded above by their hard limit, so no write can raise a hard limit.
+"""
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+from .errors import FieldError
+
+
+class Access(enum.Enum):
+    RW = "rw"      #: read and write
+    RO = "ro"      #: read only (measured or derived)
+    HARD = "hard"  #: a hard limit: read only, and it bounds the matching writable limit
+
+
+class Kind(enum.Enum):
+    FLOAT = "float"
+    INT = "int"
+    BOOL = "bool"
+
+
+@dataclass(frozen=True)
+class Param:
+    """One register. ``minimum``/``maximum`` bound writes; ``default`` is the factory value."""
+
+    id: int
+    name: str
+    kind: Kind
+    unit: str
+    minimum: float
+    maximum: float
+    default: float
+    access: Access
+    doc: str
+
+    def check(self, value: float) -> float:
+        """Validate a value for this parameter; return it as stored (ints made exact)."""
+        if isinstance(value, bool):
+            value = float(value)
+        if not isinstance(value, (int, float)):
+            raise FieldError(f"{self.name} needs a number, got {type(value).__name__}",
+                             field=self.name)
+        v = float(value)
+        if not math.isfinite(v):
+            raise FieldError(f"{self.name} must be finite, got {v!r}", field=self.name)
+        if self.kind is not Kind.FLOAT and v != int(v):
+            raise FieldError(f"{self.name} must be an integer, got {v!r}", field=self.name)
+        if not self.minimum <= v <= self.maximum:
+            raise FieldError(f"{self.name} = {v!r} {self.unit} is outside "
+                             f"[{self.minimum!r}, {self.maximum!r}]", field=self.name)
+        return v
+
+
+def _p(pid, name, kind, unit, lo, hi, default, access, doc):
+    return Param(pid, name, Kind(kind), unit, lo, hi, default, Access(access), doc)
+
+
+#: Hard limits. Tension 5 N (issue #5); current 1.2 A, below the N20's 1.5 A stall current
+#: at 6 V / 4 ohm so the driver stage and winding are never asked for stall; stroke as a
+#: fraction of the sheet's collapse pull, so that ``ly`` never drops below ~30 % of ``ly0``.
+HARD_LIMITS = (
+    _p(0x01, "tension_hard_limit", "float", "N", 5.0, 5.0, 5.0, "hard",
+       "string tension never commanded above this"),
+    _p(0x02, "current_hard_limit", "float", "A", 1.2, 1.2, 1.2, "hard",
+       "motor current command never above this"),
+    _p(0x03, "stroke_hard_fraction", "float", "1", 0.95, 0.95, 0.95, "hard",
+       "pull never commanded beyond this fraction of the sheet's dx_max"),
+)
+
+PARAMS: tuple[Param, ...] = HARD_LIMITS + (
+    _p(0x10, "current_limit", "float", "A", 0.0, 1.2, 1.0, "rw", "current command clamp"),
+    _p(0x11, "tension_limit", "float", "N", 0.0, 5.0, 4.0, "rw", "tension cap while moving"),
+    _p(0x12, "hold_tension_limit", "float", "N", 0.0, 5.0, 1.5, "rw",
+       "tension cap of the watchdog safe hold"),
+    _p(0x13, "grip_force", "float", "N", 0.0, 3.0, 0.6, "rw",
+       "squeeze on food above the sheet's own force while holding"),
+    _p(0x14, "open_depth", "float", "m", 0.0, 0.05, 3.0e-3, "rw", "spoon-shape preset depth"),
+    _p(0x15, "close_depth", "float", "m", 0.0, 0.05, 11.0e-3, "rw", "wrap preset depth"),
+    _p(0x16, "speed_limit", "float", "m/s", 1e-4, 0.25, 0.12, "rw", "pull speed limit"),
+    _p(0x17, "accel_limit", "float", "m/s^2", 1e-3, 50.0, 8.0, "rw", "pull acceleration limit"),
+    _p(0x18, "close_speed", "float", "m/s", 1e-4, 0.25, 0.04, "rw",
+       "pull speed while closing (gentle near food)"),
+    _p(0x19, "contact_threshold", "float", "N", 0.02, 2.0, 0.12, "rw",
+       "tension residual over the sheet model that means food contact"),
+    _p(0x20, "depth_kp", "float", "A/m", 0.0, 1e4, 600.0, "rw", "pull loop proportional gain"),
+    _p(0x21, "depth_ki", "float", "A/(m*s)", 0.0, 1e6, 6000.0, "rw", "pull loop integral gain"),
+    _p(0x22, "depth_kd", "float", "A*s/m", 0.0, 1e3, 8.0, "rw", "pull loop derivative gain"),
+    _p(0x23, "current_kp", "float", "V/A", 0.0, 100.0, 6.0, "rw", "current loop P gain"),
+    _p(0x24, "current_ki", "float", "V/(A*s)", 0.0, 1e6, 2.0e4, "rw", "current loop I gain"),
+    _p(0x25, "feedforward", "bool", "1", 0, 1, 1, "rw", "sheet-model feedforward on/off"),
+    _p(0x30, "watchdog_timeout", "float", "s", 0.02, 10.0, 0.5, "rw",
+       "no valid frame for this long latches WATCHDOG"),
+    _p(0x31, "telemetry_rate", "int", "Hz", 0, 1000, 0, "rw", "telemetry rate, 0 = off"),
+    _p(0x32, "status_rate", "int", "Hz", 0, 100, 10, "rw", "periodic status broadcast rate"),
+    _p(0x33, "node_id", "int", "1", 0, 31, 1, "rw", "CAN node id (after reboot)"),
+    _p(0x40, "sheet_lx0", "float", "m", 5e-3, 0.1, 17.8e-3, "rw", "sheet length along pull"),
+    _p(0x41, "sheet_ly0", "float", "m", 5e-3, 0.1, 26.7e-3, "rw", "sheet width along ribbons"),
+    _p(0x42, "sheet_kx", "float", "N/m", 0.0, 2000.0, 171.78, "rw", "boundary stiffness"),
+    _p(0x43, "sheet_ky", "float", "N/m", 0.0, 2000.0, 9.25, "rw", "ribbon stiffness"),
+    _p(0x50, "uptime", "float", "s", 0.0, 3.4e38, 0.0, "ro", "time since boot"),
+    _p(0x51, "rx_frames", "int", "1", 0, 2 ** 32, 0, "ro", "valid frames received"),
+    _p(0x52, "rx_errors", "int", "1", 0, 2 ** 32, 0, "ro", "invalid frames dropped"),
+    _p(0x53, "fault_history", "int", "1", 0, 0xFFFF, 0, "ro", "every fault bit seen since boot"),
+    _p(0x54, "stroke_limit", "float", "m", 0.0, 0.1, 0.0, "ro",
+       "pull limit in force: stroke_hard_fraction * dx_max of the sheet"),
+)
+
+BY_ID: dict[int, Param] = {p.id: p for p in PARAMS}
+BY_NAME: dict[str, Param] = {p.name: p for p in PARAMS}
+
+
+def lookup(key: int | str) -> Param:
+    """A parameter by id or name; raises :class:`KeyError` naming the key."""
+    table = BY_NAME if isinstance(key, str) else BY_ID
+    try:
+        return table[key]
+    except KeyError:
+        raise KeyError(f"no parameter {key!r}") from None
+
+
+def defaults() -> dict[int, float]:
+    """Factory values of every parameter, by id."""
+    return {p.id: float(p.default) for p in PARAMS}

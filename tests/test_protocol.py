@@ -1,0 +1,219 @@
+"""Protocol: codec round trips, framing, error detection, fuzz, DBC parity with cantools."""
+from __future__ import annotations
+
+import itertools
+import math
+import random
+
+import cantools
+import pytest
+from hypothesis import given, settings, strategies as st
+
+import protocol as p
+from protocol import framing, params
+from protocol.dbc import render_dbc
+from strategies import any_message, messages_of
+
+
+def test_crc_is_ccitt_false_with_its_check_value():
+    assert p.crc16(b"123456789") == p.CRC_CHECK == 0x29B1
+
+
+@settings(max_examples=500, deadline=None)
+@given(any_message)
+def test_serial_round_trip(msg):
+    frame = p.encode(msg)
+    assert frame.endswith(b"\x00") and b"\x00" not in frame[:-1]
+    assert len(frame) - 1 <= p.MAX_ENCODED
+    back = p.decode_body(frame[:-1])
+    assert type(back) is type(msg)
+    for f in msg.FIELDS:
+        a, b = getattr(back, f.name), getattr(msg, f.name)
+        if f.enum or f.is_float:
+            assert a == b, f.name
+        else:
+            assert a == pytest.approx(b, abs=f.scale / 2), f.name
+
+
+@settings(max_examples=300, deadline=None)
+@given(any_message, st.integers(0, 31))
+def test_can_round_trip(msg, node):
+    can_id, data = p.encode_can(msg, node)
+    assert can_id < 0x800 and len(data) <= 8
+    got_node, back = p.decode_can(can_id, data)
+    assert got_node == node and type(back) is type(msg)
+
+
+def test_default_node_ids_follow_the_documented_layout():
+    assert p.arbitration_id(1, p.SetDepth.ID) == 0x046
+    assert p.split_id(0x046) == (1, 0x06)
+
+
+@settings(max_examples=2000, deadline=None)
+@given(st.binary(max_size=40))
+def test_decoding_arbitrary_bytes_returns_message_or_protocol_error(data):
+    try:
+        out = p.decode_body(data)
+    except p.ProtocolError:
+        return
+    assert isinstance(out, p.Message)
+
+
+@settings(max_examples=500, deadline=None)
+@given(st.integers(0, 255), st.binary(max_size=12))
+def test_decoding_arbitrary_payloads(msg_id, data):
+    try:
+        out = p.decode_payload(msg_id, data)
+    except p.ProtocolError:
+        return
+    assert isinstance(out, p.Message)
+
+
+def _frames():
+    return [p.encode(m) for m in (
+        p.SetDepth(7, 0.008, 0.05), p.Home(1), p.SetParam(200, 0x10, 0.75),
+        p.Telemetry(65535, 0.0125, 4.5, -0.3), p.StatusMotion(0.0, 0.0),
+        p.FaultEvent(p.Fault.WATCHDOG, p.Fault.WATCHDOG | p.Fault.JAM, 123456))]
+
+
+@pytest.mark.parametrize("frame", _frames(), ids=lambda f: f.hex())
+def test_every_one_and_two_bit_error_is_detected(frame):
+    nbits = 8 * (len(frame) - 1)  # the delimiter is the line's, not the frame's
+    flips = [(i,) for i in range(nbits)] + list(itertools.combinations(range(nbits), 2))
+    for bits in flips:
+        bad = bytearray(frame)
+        for b in bits:
+            bad[b // 8] ^= 1 << (b % 8)
+        d = p.Deframer()
+        out = list(d.feed(bytes(bad)))
+        assert out and all(isinstance(o, p.ProtocolError) for o in out), bits
+
+
+def test_deframer_resynchronises_after_garbage_and_counts():
+    good = p.encode(p.Home(5))
+    d = p.Deframer()
+    stream = b"\x13\x37garbage" + b"\x00" + good + b"\xff" * 100 + b"\x00" + good
+    out = list(d.feed(stream))
+    msgs = [o for o in out if isinstance(o, p.Message)]
+    assert msgs == [p.Home(5), p.Home(5)]
+    assert d.stats.length_errors == 1 and d.stats.errors == 2 and d.stats.frames == 2
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(any_message, min_size=1, max_size=8), st.binary(max_size=60), st.data())
+def test_deframer_any_chunking_never_holds_more_than_one_frame(msgs, junk, data):
+    stream = junk + b"\x00" + b"".join(p.encode(m) for m in msgs)
+    cuts = sorted(data.draw(st.lists(st.integers(0, len(stream)), max_size=10)))
+    d = p.Deframer()
+    got = []
+    for a, b in zip([0] + cuts, cuts + [len(stream)]):
+        got += [o for o in d.feed(stream[a:b]) if isinstance(o, p.Message)]
+        assert d.buffered <= p.MAX_ENCODED
+    assert got[-len(msgs):] == [p.decode_body(p.encode(m)[:-1]) for m in msgs]
+
+
+def test_truncated_frames_are_errors():
+    frame = p.encode(p.SetDepth(1, 0.004, 0.0))
+    for n in range(1, len(frame) - 1):
+        out = list(p.Deframer().feed(frame[:n] + b"\x00"))
+        assert len(out) == 1 and isinstance(out[0], p.ProtocolError), n
+
+
+def test_unknown_id_and_version_mismatch_are_named():
+    with pytest.raises(p.UnknownMessageError, match="0x3f"):
+        p.decode_body(p.encode_raw(0x3F, b"\x01")[:-1])
+    with pytest.raises(p.VersionError) as exc:
+        p.decode_body(p.encode(p.Home(9), version=2)[:-1])
+    assert exc.value.version == 2 and exc.value.seq == 9 and exc.value.msg_id == p.Home.ID
+
+
+@pytest.mark.parametrize("msg, field", [
+    (p.SetDepth(1, math.nan, 0.0), "depth"),
+    (p.SetDepth(1, -0.001, 0.0), "depth"),
+    (p.SetDepth(1, 0.001, 10.0), "speed_limit"),
+    (p.SetDepth(256, 0.001, 0.0), "seq"),
+    (p.SetDepth(1, "0.001", 0.0), "depth"),
+    (p.SetTelemetry(1, 5000), "rate"),
+    (p.Nack(1, 2, 99), "reason"),
+])
+def test_encoding_validates_and_names_the_field(msg, field):
+    with pytest.raises(p.FieldError, match=field) as exc:
+        p.encode(msg)
+    assert exc.value.field == field
+
+
+def test_fuzz_1e5_random_and_mutated_frames():
+    rng = random.Random(1234)
+    seeds = _frames()
+    d = p.Deframer()
+    valid = 0
+    for i in range(100_000):
+        if i % 2:
+            f = bytearray(rng.choice(seeds)[:-1])
+            for _ in range(rng.randint(1, 4)):
+                op = rng.randrange(3)
+                pos = rng.randrange(len(f) + 1)
+                if op == 0 and f:
+                    f[pos % len(f)] ^= 1 << rng.randrange(8)
+                elif op == 1:
+                    f.insert(pos, rng.randrange(256))
+                elif f:
+                    del f[pos % len(f)]
+            data = bytes(f) + b"\x00"
+        else:
+            data = rng.randbytes(rng.randint(0, 20)) + b"\x00"
+        for out in d.feed(data):
+            assert isinstance(out, (p.Message, p.ProtocolError))
+            valid += isinstance(out, p.Message)
+    assert d.stats.errors > 90_000 and d.buffered <= p.MAX_ENCODED
+
+
+def test_committed_dbc_is_the_rendered_table():
+    assert p.DBC_PATH.read_text() == render_dbc()
+
+
+DB = cantools.database.load_file(str(p.DBC_PATH))
+
+
+@pytest.mark.parametrize("msg_id, cls", sorted(p.message_types().items()),
+                         ids=lambda x: getattr(x, "__name__", hex(x) if isinstance(x, int) else x))
+def test_cantools_encoding_equals_our_codec(msg_id, cls):
+    frame = DB.get_message_by_frame_id(p.arbitration_id(p.DEFAULT_NODE_ID, msg_id))
+    assert frame.name == cls.__name__ and frame.length == cls._STRUCT.size
+
+    @settings(max_examples=60, deadline=None)
+    @given(messages_of(cls))
+    def check(msg):
+        signals = {f.name: (int(getattr(msg, f.name)) if f.enum else getattr(msg, f.name))
+                   for f in cls.FIELDS}
+        ours = p.encode_payload(msg)
+        theirs = DB.encode_message(frame.frame_id, signals, scaling=True, strict=True)
+        assert ours == bytes(theirs)
+        decoded = DB.decode_message(frame.frame_id, ours, decode_choices=False)
+        for f in cls.FIELDS:
+            assert decoded[f.name] == pytest.approx(int(getattr(msg, f.name)) if f.enum else
+                                                    getattr(msg, f.name), rel=1e-6,
+                                                    abs=f.scale / 2)
+
+    check()
+
+
+def test_register_map_is_consistent():
+    ids = [q.id for q in params.PARAMS]
+    assert len(ids) == len(set(ids))
+    for q in params.PARAMS:
+        assert q.minimum <= q.default <= q.maximum, q.name
+    hard = {q.name: q for q in params.HARD_LIMITS}
+    assert params.lookup("current_limit").maximum <= hard["current_hard_limit"].default
+    assert params.lookup("tension_limit").maximum <= hard["tension_hard_limit"].default
+    assert params.lookup("hold_tension_limit").maximum <= hard["tension_hard_limit"].default
+    with pytest.raises(p.FieldError, match="watchdog_timeout"):
+        params.lookup("watchdog_timeout").check(math.inf)
+    with pytest.raises(p.FieldError, match="integer"):
+        params.lookup("node_id").check(1.5)
+
+
+def test_names_print_as_words():
+    assert str(p.Fault.WATCHDOG | p.Fault.STRING_BREAK) == "STRING_BREAK|WATCHDOG"
+    assert str(p.Fault(0)) == "NONE"
+    assert str(p.State.HOLDING) == "HOLDING" and str(p.NackReason.NOT_HOMED) == "NOT_HOMED"
