@@ -1,0 +1,510 @@
+"""The axis: state machine, homing, grasp, fault detection, and the two control rates.
+
+``Firmware.tick`` is the timer interrupt: every cycle (PWM rate) it runs the encoder PLL and
+the current loop; every ``pwm_rate/depth_rate`` cycles it also runs the depth-loop task
+(messages, state machine, trajectory, PID, detectors, telemetry).
+
+States (``protocol.enums.State``) and the only transitions taken (``LEGAL_TRANSITIONS``):
+
+* BOOT -> HOMING at power-up, after the parameter image is loaded;
+* HOMING -> READY when the string takes up tension (``dx`` is set there);
+* READY/HOLDING -> MOVING on open, close, set_depth, set_displacement;
+* MOVING -> HOLDING at the target, on food contact, or on stop;
+* READY/MOVING/HOLDING -> HOMING on home; MOVING/HOLDING -> READY on disable;
+* any but BOOT -> FAULT when a blocking fault latches; FAULT -> READY (or HOLDING, after a
+  watchdog hold) on clear_faults; any -> BOOT on reboot or power loss.
+"""
+from __future__ import annotations
+
+import enum
+import math
+
+import numpy as np
+from dataclasses import dataclass, field
+
+from protocol import params as regmap
+from protocol.enums import ActiveLimit, Fault, State, StatusFlag
+
+from ..kirigami import DEFAULT_SHEET, Sheet
+from .config import BoardConfig
+from .current_loop import CurrentLoop
+from .depth_loop import DepthLoop, Feedforward
+from .encoder_decoder import EncoderDecoder
+from .faults import UNHOMING, Action, FaultManager
+from .param_store import ParamStore
+from .tension_observer import MomentumObserver, TensionObserver
+from .watchdog import Watchdog
+
+LEGAL_TRANSITIONS: frozenset[tuple[State, State]] = frozenset({
+    (State.BOOT, State.HOMING), (State.BOOT, State.FAULT),
+    (State.HOMING, State.READY), (State.HOMING, State.FAULT),
+    (State.READY, State.MOVING), (State.READY, State.HOMING), (State.READY, State.FAULT),
+    (State.READY, State.HOLDING),
+    (State.MOVING, State.HOLDING), (State.MOVING, State.READY), (State.MOVING, State.FAULT),
+    (State.MOVING, State.HOMING),
+    (State.HOLDING, State.MOVING), (State.HOLDING, State.READY), (State.HOLDING, State.FAULT),
+    (State.HOLDING, State.HOMING),
+    (State.FAULT, State.READY), (State.FAULT, State.HOLDING), (State.FAULT, State.HOMING),
+} | {(s, State.BOOT) for s in State})
+
+
+class Mode(enum.Enum):
+    """What the depth task is doing inside a state."""
+
+    OFF = "motor off (bridge open)"
+    BRAKE = "bridge shorting the motor"
+    HOMING = "reeling in until taut"
+    POSITION = "tracking a pull reference"
+    CLOSING = "closing toward close_depth, watching for contact"
+    GRIP = "holding food at the grip force"
+
+
+@dataclass
+class Firmware:
+    """The flashed image: one object per part, each with its own config and error enum."""
+
+    config: BoardConfig = field(default_factory=BoardConfig)
+    store: ParamStore = field(default_factory=ParamStore)
+    sheet: Sheet = DEFAULT_SHEET
+
+    def __post_init__(self) -> None:
+        c = self.config
+        self.encoder = EncoderDecoder(c)
+        self.current_loop = CurrentLoop(c)
+        self.observer = TensionObserver(c)
+        self.momentum = MomentumObserver(c)
+        self._model_tension = 0.0
+        self.feedforward = Feedforward(c, self.sheet)
+        self.depth_loop = DepthLoop(c, self.feedforward)
+        self.faults = FaultManager()
+        self.watchdog = Watchdog()
+        self.state = State.BOOT
+        self.transitions: list[tuple[State, State]] = []
+        self.mode = Mode.OFF
+        self.homed = False
+        self.cycle = 0
+        self.i_ref = 0.0
+        self.i_meas = 0.0
+        self.supply = 0.0
+        self.tension_est = 0.0
+        self.dx_meas = 0.0
+        self.active_limit = ActiveLimit.NONE
+        self.contact = False
+        self.contact_dx = 0.0
+        self._persist = 0  # consecutive depth ticks a detector condition has held
+        self._grip_tension = 0.0
+        self._quiet = 0
+        self._home_samples: list[tuple[float, float]] = []
+        self._slack_persist = 0
+        self._uv_persist = 0
+        self._home_start = 0.0
+        self._new_faults = Fault.NONE
+        self._decim = c.pwm_rate // c.depth_rate
+        self._duty = 0.0
+        self.boot()
+
+    # --- parameters -----------------------------------------------------------------
+    def p(self, name: str) -> float:
+        return self.store.values[regmap.BY_NAME[name].id]
+
+    def apply_params(self) -> None:
+        """Push parameter values into the parts (after boot, set_param, load_defaults)."""
+        self.current_loop.kp = self.p("current_kp")
+        self.current_loop.ki = self.p("current_ki")
+        dl = self.depth_loop
+        dl.kp, dl.ki, dl.kd = self.p("depth_kp"), self.p("depth_ki"), self.p("depth_kd")
+        self.feedforward.enabled = bool(self.p("feedforward"))
+        self.watchdog.timeout = self.p("watchdog_timeout")
+        dl.trajectory.a_max = self.p("accel_limit")
+        sheet = Sheet(self.sheet.name, self.sheet.material, self.sheet.thickness,
+                      self.sheet.ribbon_width, self.p("sheet_lx0"), self.p("sheet_ly0"),
+                      self.p("sheet_kx"), self.p("sheet_ky"))
+        if sheet != self.sheet:
+            self.sheet = self.feedforward.sheet = sheet
+        self.store.values[regmap.BY_NAME["stroke_limit"].id] = self.stroke_limit
+
+    @property
+    def stroke_limit(self) -> float:
+        """Largest pull (m) any command may reach: the hard fraction of ``dx_max``."""
+        return self.p("stroke_hard_fraction") * self.sheet.dx_max
+
+    @property
+    def depth_limit(self) -> float:
+        """Largest depth (m) any command may reach: the depth at :attr:`stroke_limit`."""
+        return self.sheet.depth(self.stroke_limit)
+
+    def current_limit(self) -> float:
+        """The current clamp in force (A): never above the hard limit."""
+        return min(self.p("current_limit"), self.p("current_hard_limit"))
+
+    def tension_limit(self) -> float:
+        """The tension cap in force (N): never above the hard limit."""
+        cap = self.p("tension_limit")
+        if self.faults.action is Action.HOLD_CAPPED:
+            cap = min(cap, self.p("hold_tension_limit"))
+        return min(cap, self.p("tension_hard_limit"))
+
+    # --- lifecycle ------------------------------------------------------------------
+    def reboot(self) -> None:
+        """Restart as after a reset: fresh RAM (every part rebuilt), the flash kept."""
+        self.__post_init__()
+
+    def boot(self) -> None:
+        """Power-up or reboot: load the image, then home."""
+        self.faults = FaultManager()
+        self._set_state(State.BOOT)
+        ok = self.store.boot()
+        self.apply_params()
+        if not ok:
+            self._raise(Fault.PARAMS_CORRUPT)
+        self.watchdog = Watchdog(timeout=self.p("watchdog_timeout"))
+        self._adc_samples: list[int] = []  # BOOT calibrates the current sense's zero first
+
+    def _set_state(self, new: State) -> None:
+        if new is not self.state or not self.transitions:
+            if self.transitions or new is not State.BOOT:
+                self.transitions.append((self.state, new))
+            self.state = new
+
+    def _raise(self, fault: Fault) -> None:
+        new = self.faults.raise_(fault)
+        if not new:
+            return
+        self._new_faults |= new
+        if self.faults.action in (Action.COAST, Action.BRAKE):
+            self.mode = Mode.OFF if self.faults.action is Action.COAST else Mode.BRAKE
+            self.current_loop.reset()
+        elif self.faults.action is Action.HOLD_CAPPED and self.mode is not Mode.OFF:
+            self.mode = Mode.POSITION
+            self.depth_loop.trajectory.target = self.depth_loop.trajectory.x
+        if self.faults.blocking:
+            self._set_state(State.FAULT)
+
+    def take_new_faults(self) -> Fault:
+        """Faults latched since the last call (the endpoint turns them into fault events)."""
+        new, self._new_faults = self._new_faults, Fault.NONE
+        return new
+
+    # --- commands (called by the endpoint after validation) ------------------------------
+    def start_homing(self) -> None:
+        self.homed = False
+        self.contact = False
+        self._set_state(State.HOMING)
+        self.mode = Mode.HOMING
+        self.depth_loop.reset(self.encoder.pull(0.0))
+        self._home_start = self.encoder.pulley_position
+        self._home_samples = []
+        self._quiet = 0
+        self._persist = 0
+
+    def move_to(self, dx: float, speed: float, closing: bool = False) -> None:
+        """Start a move to pull ``dx`` (m) at up to ``speed`` (m/s); validated by the caller."""
+        tr = self.depth_loop.trajectory
+        if self.mode not in (Mode.POSITION, Mode.CLOSING, Mode.GRIP):
+            self.depth_loop.reset(self.dx_meas)
+        tr.target = dx
+        tr.v_max = speed
+        self.contact = False
+        self.mode = Mode.CLOSING if closing else Mode.POSITION
+        self._persist = 0
+        self._set_state(State.MOVING)
+
+    def stop(self) -> None:
+        tr = self.depth_loop.trajectory
+        if self.mode is Mode.OFF:
+            self.depth_loop.reset(self.dx_meas)
+        else:  # brake along the limiter: the stopping point at full deceleration
+            tr.target = tr.x + math.copysign(tr.v * tr.v / (2.0 * tr.a_max), tr.v)
+        self.mode = Mode.POSITION
+        self._set_state(State.HOLDING)
+
+    def disable(self) -> None:
+        self.mode = Mode.OFF
+        self.current_loop.reset()
+        if self.state is State.HOMING:
+            self.homed = False
+        if self.state in (State.MOVING, State.HOLDING, State.HOMING):
+            self._set_state(State.READY)
+
+    def causes_present(self) -> Fault:
+        """Latched faults whose cause is still there (clear_faults refuses while any is)."""
+        present = Fault.NONE
+        latched = self.faults.latched
+        if Fault.OVERCURRENT in latched and abs(self.i_meas) > self.config.overcurrent_trip:
+            present |= Fault.OVERCURRENT
+        if Fault.OVERTEMP in latched and \
+                self.current_loop.thermal.rise > self.current_loop.thermal.foldback_start:
+            present |= Fault.OVERTEMP
+        if Fault.UNDERVOLTAGE in latched and self.supply < self.config.undervoltage + 0.2:
+            present |= Fault.UNDERVOLTAGE
+        if Fault.STROKE_LIMIT in latched and self.dx_meas > self.stroke_limit:
+            present |= Fault.STROKE_LIMIT
+        if Fault.PARAMS_CORRUPT in latched and self.store.active_slot is None:
+            present |= Fault.PARAMS_CORRUPT
+        return present
+
+    def clear_faults(self) -> None:
+        """Clear every latched fault (the caller checked :meth:`causes_present`)."""
+        latched = self.faults.latched
+        was_holding = self.faults.action is Action.HOLD_CAPPED and self.mode is not Mode.OFF
+        self.faults.latched = Fault.NONE
+        if latched & UNHOMING:
+            self.homed = False
+        self.current_loop.errors = type(self.current_loop.errors).NONE
+        self.encoder.errors = type(self.encoder.errors).NONE
+        if self.state is State.FAULT:
+            self._set_state(State.HOLDING if was_holding else State.READY)
+
+    # --- the timer interrupt --------------------------------------------------------
+    def tick(self, encoder_raw: int, current_adc: int, supply: float) -> tuple[float, bool]:
+        """One PWM cycle. Returns ``(duty, bridge_enabled)``."""
+        c = self.config
+        self.cycle += 1
+        self.supply = supply
+        if self.state is State.BOOT:
+            self._calibrate_adc(current_adc)
+            return 0.0, False
+        self.i_meas = self.current_loop.adc_to_amps(current_adc)
+        emf_speed = (self._duty * supply - c.resistance * self.i_meas) / c.ke
+        tr = self.depth_loop.trajectory
+        active = self.mode not in (Mode.OFF, Mode.BRAKE)
+        self.encoder.update(encoder_raw, emf_speed if active else 0.0, tr.a if active else 0.0)
+        speed = self.encoder.pulley_speed
+        self.observer.update(self.i_meas, speed, tr.v, tr.a)
+        if self.homed and self.mode in (Mode.POSITION, Mode.CLOSING):
+            self.momentum.update(self.i_meas, speed, self._model_tension)
+        else:
+            self.momentum.reset(speed)
+        if self.cycle % self._decim == 0:
+            self.depth_task()
+        self._collect_part_errors()
+        if self.mode is Mode.OFF or self.mode is Mode.BRAKE:
+            self._duty = 0.0
+            return 0.0, self.mode is Mode.BRAKE
+        cl = self.current_loop
+        cl.limit = self.current_limit()
+        duty = cl.update(self.i_ref, self.i_meas, self.encoder.motor_speed, supply)
+        self._collect_part_errors()
+        if self.mode is Mode.OFF or self.mode is Mode.BRAKE:
+            duty = 0.0
+        self._duty = duty
+        return duty, self.mode is not Mode.OFF
+
+    def _calibrate_adc(self, code: int) -> None:
+        """BOOT: average the current ADC for 20 ms with the bridge open (zero current), as
+        motor drives do at power-up; the mean is the amplifier's offset. Then home."""
+        self._adc_samples.append(code)
+        if len(self._adc_samples) >= self.config.pwm_rate // 50:
+            self.current_loop.zero_code = sum(self._adc_samples) / len(self._adc_samples)
+            self.start_homing()
+
+    def _collect_part_errors(self) -> None:
+        errs = Fault(int(self.current_loop.errors) | int(self.encoder.errors))
+        if errs & ~self.faults.latched:
+            self._raise(errs)
+
+    # --- the depth-loop task ----------------------------------------------------------
+    def depth_task(self) -> None:
+        c = self.config
+        dt = 1.0 / c.depth_rate
+        self.tension_est = self.observer.tension if self.mode not in (Mode.OFF, Mode.BRAKE) \
+            else 0.0
+        self.dx_meas = self.encoder.pull(self._stretch_tension())
+        self._model_tension = self.feedforward.sheet_force(self.dx_meas) + \
+            c.sheet_viscosity * self.encoder.pulley_speed
+        self._check_supply()
+        if self.watchdog.expired(self.now) and Fault.WATCHDOG not in self.faults.latched:
+            self._raise(Fault.WATCHDOG)
+        self.active_limit = ActiveLimit.HOLD_CAP if \
+            self.faults.action is Action.HOLD_CAPPED else ActiveLimit.NONE
+        if self.mode is Mode.OFF or self.mode is Mode.BRAKE:
+            self.i_ref = 0.0
+            return
+        v_meas = self.encoder.pulley_speed
+        if self.mode is Mode.HOMING:
+            self._homing_step(dt, v_meas)
+            return
+        if self.mode is Mode.GRIP:
+            self._grip_step(v_meas)
+            return
+        self._position_step(v_meas)
+
+    def _stretch_tension(self) -> float:
+        """The tension (N) used to take the string's stretch out of the pull.
+
+        The sheet model's force at the wound length, not the current-based estimate: static
+        friction makes the latter wander by +-0.6 N while holding, which through the stretch
+        would move ``dx`` by 25 um and make the loop hunt. While gripping food the commanded
+        tension is used instead (the food adds to what the model knows)."""
+        if self.mode is Mode.GRIP:
+            return self._grip_tension
+        wound = self.encoder.pull(0.0)
+        return self.feedforward.sheet_force(wound) if self.homed else 0.0
+
+    def _tension_current_cap(self) -> float:
+        """Current (A) at which the static string tension reaches the tension limit."""
+        c = self.config
+        tr = self.depth_loop.trajectory
+        return (self.tension_limit() + c.friction_force
+                + c.reflected_mass * max(tr.a, 0.0)) / c.force_per_amp
+
+    def _position_step(self, v_meas: float) -> None:
+        c = self.config
+        dl = self.depth_loop
+        i_cap = min(self.current_limit(), self._tension_current_cap())
+        self.i_ref = dl.update(self.dx_meas, v_meas, i_cap, -self.current_limit())
+        if self.i_ref >= i_cap:
+            self.active_limit = ActiveLimit.TENSION if i_cap < self.current_limit() \
+                else ActiveLimit.CURRENT
+        elif abs(dl.trajectory.v) >= dl.trajectory.v_max > 0:
+            self.active_limit = ActiveLimit.SPEED
+        model = self.feedforward.sheet_force(self.dx_meas) + c.sheet_viscosity * v_meas
+        residual = self.tension_est - model
+        moving = self.state is State.MOVING
+        tr = dl.trajectory
+        self._quiet = self._quiet + 1 if tr.a == 0.0 else 0  # ms since the last planned accel
+        settled = self._quiet >= 15  # 3 filter time constants: the estimate is clean again
+        if self.mode is Mode.CLOSING and settled and residual > self.p("contact_threshold"):
+            self._persist += 1
+            if self._persist >= 2:
+                self.contact = True
+                self.contact_dx = self.dx_meas
+                self.mode = Mode.GRIP
+                self._set_state(State.HOLDING)
+                return
+        elif self.mode is Mode.POSITION and moving and self.momentum.residual < -1.0 and \
+                self.encoder.frozen_time == 0.0:  # something pulls back 1 N beyond the sheet
+            self._persist += 1
+            if self._persist >= 2:
+                self._raise(Fault.JAM)
+                return
+        else:
+            self._persist = 0
+        # string gone: the momentum observer finds the sheet's model force missing. While
+        # still, static friction (+-0.6 N) hides in the residual, so a hold must clear it.
+        r = self.momentum.residual
+        still = tr.v == 0.0
+        if model > (1.0 if still else 0.3) and r > max(0.7 * model, 0.8 if still else 0.0):
+            self._slack_persist += 1
+            if self._slack_persist >= 5:
+                self._raise(Fault.STRING_BREAK)
+                return
+        else:
+            self._slack_persist = 0
+        if self.dx_meas > self.stroke_limit + 0.5e-3:
+            self._raise(Fault.STROKE_LIMIT)
+            return
+        if moving and dl.trajectory.done and abs(self.dx_meas - dl.trajectory.x) < 50e-6:
+            self._set_state(State.HOLDING)
+
+    def _grip_step(self, v_meas: float) -> None:
+        """Force control: tension = sheet force + grip force through the linkage, damped."""
+        c = self.config
+        dx = min(max(self.dx_meas, 0.0), self.sheet.dx_max * 0.999)
+        ly = self.sheet.width(dx)
+        lever = (self.sheet.lx0 + dx) / ly  # pull per unit of squeeze (virtual work)
+        want = min(self.feedforward.sheet_force(dx) + self.p("grip_force") * lever,
+                   self.tension_limit())
+        self._grip_tension = want
+        i = (want + c.friction_force) / c.force_per_amp - 25.0 * v_meas
+        self.i_ref = max(-self.current_limit(), min(i, self.current_limit()))
+        self.active_limit = ActiveLimit.GRIP
+        self.depth_loop.trajectory.reset(self.dx_meas)
+        if self.dx_meas > self.stroke_limit:
+            self._raise(Fault.STROKE_LIMIT)
+
+    def _homing_step(self, dt: float, v_meas: float) -> None:
+        """Reel in at constant speed; once the string pulls, calibrate, then return to 0.
+
+        The first threshold crossing is not trusted alone (the string taking up its slack
+        jolts the estimate). Past it the reel-in goes on at the same speed until the estimate
+        reaches 4x the threshold, and every sample on the way gives one estimate of the home
+        offset, ``dx_for_force(T) + v tau - wound``; their median is the home. Then the axis
+        moves back to ``dx = 0`` and stops.
+        """
+        c = self.config
+        dl = self.depth_loop
+        tr = dl.trajectory
+        if self.homed:  # returning to dx = 0 after calibration
+            self._position_step(v_meas)
+            still = abs(v_meas) < 1e-3
+            if tr.done and still and (abs(self.dx_meas) < 50e-6 or self._quiet > 200):
+                self.mode = Mode.OFF
+                self.i_ref = 0.0
+                self._set_state(State.READY)
+            return
+        tr.v_max = c.homing_speed
+        tr.target = tr.x + c.homing_speed * dt * 2.0
+        saved = self.feedforward.enabled
+        self.feedforward.enabled = False
+        i_cap = (c.homing_tension * 6.0 + c.friction_force) / c.force_per_amp
+        self.i_ref = dl.update(self.encoder.pull(0.0), v_meas, i_cap, -i_cap)
+        self.feedforward.enabled = saved
+        self._quiet = self._quiet + 1 if tr.a == 0.0 else 0
+        if self.tension_est >= c.homing_tension and self._quiet > 20:
+            wound = self.encoder.pull(0.0)
+            self._home_samples.append((self.tension_est, wound))
+            if self.tension_est >= 4.0 * c.homing_tension and len(self._home_samples) >= 10:
+                self._finish_homing()
+                return
+        if self.encoder.pulley_position - self._home_start > c.homing_max_travel:
+            self._raise(Fault.STRING_SLACK)
+
+    def _finish_homing(self) -> None:
+        c = self.config
+        t = np.array([s[0] for s in self._home_samples])
+        wound = np.array([s[1] for s in self._home_samples])
+        lag = c.homing_speed * self.observer.tau
+        dx_true = self.sheet.dx_for_force(t) + lag  # vectorised: one call for all samples
+        offset = float(np.median(dx_true + self.sheet.force(dx_true) / c.string_stiffness
+                                 - wound))
+        self.encoder.home_offset = offset
+        self._home_samples.clear()
+        self.homed = True
+        self.dx_meas = self.encoder.pull(self._stretch_tension())
+        self.depth_loop.reset(self.dx_meas)
+        self.depth_loop.trajectory.target = 0.0
+        self.depth_loop.trajectory.v_max = 2.0 * c.homing_speed
+
+    def _check_supply(self) -> None:
+        if self.supply < self.config.undervoltage:
+            self._uv_persist += 1
+            if self._uv_persist >= 5:
+                self._raise(Fault.UNDERVOLTAGE)
+        else:
+            self._uv_persist = 0
+
+    # --- what the status messages report -----------------------------------------------
+    @property
+    def now(self) -> float:
+        """Board time (s) from its cycle counter."""
+        return self.cycle / self.config.pwm_rate
+
+    @property
+    def depth_est(self) -> float:
+        dx = min(max(self.dx_meas, 0.0), math.nextafter(self.sheet.dx_max, 0.0))
+        return self.sheet.depth(dx)
+
+    @property
+    def grip_force_est(self) -> float:
+        """Squeeze on food (N): tension residual over the model, through the linkage."""
+        if not self.contact:
+            return 0.0
+        dx = min(max(self.dx_meas, 0.0), self.sheet.dx_max * 0.999)
+        residual = self.tension_est - self.feedforward.sheet_force(dx)
+        return max(0.0, residual * self.sheet.width(dx) / (self.sheet.lx0 + dx))
+
+    @property
+    def flags(self) -> StatusFlag:
+        f = StatusFlag.NONE
+        if self.homed:
+            f |= StatusFlag.HOMED
+        if self.contact:
+            f |= StatusFlag.CONTACT
+        if self.mode is not Mode.OFF:
+            f |= StatusFlag.MOTOR_ENABLED
+        if self.feedforward.enabled:
+            f |= StatusFlag.FEEDFORWARD
+        if self.store.dirty:
+            f |= StatusFlag.PARAMS_DIRTY
+        return f

@@ -1,0 +1,74 @@
+"""Depth loop: target depth -> target pull -> trajectory -> PID + feedforward -> current."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from ..kirigami import Sheet
+from .config import BoardConfig
+from .trajectory import Trajectory
+
+
+@dataclass
+class Feedforward:
+    """The current the motion needs by the model, from :mod:`firmware_model.kirigami`.
+
+    ``i_ff = [Ft(x_ref) + c v_ref + m a_ref + F_fric sign(v_ref)] / (force per amp)``: the
+    sheet's force at the reference pull (the paper's model in the loop), the sheet's viscous
+    term, the reflected rotor inertia and the gear friction. ``enabled`` False drops it, so
+    the benefit can be measured (``kirispoon report speed``, feedforward row).
+    """
+
+    config: BoardConfig
+    sheet: Sheet
+    enabled: bool = True
+
+    def sheet_force(self, dx: float) -> float:
+        """The sheet's own force (N) at pull ``dx``, clamped into the model's domain."""
+        top = self.sheet.dx_max * 0.999
+        return self.sheet.force(0.0 if dx < 0.0 else (top if dx > top else dx))
+
+    def current(self, x: float, v: float, a: float) -> float:
+        if not self.enabled:
+            return 0.0
+        c = self.config
+        fric = math.copysign(c.friction_force, v) + c.viscous_force_per_speed * v \
+            if v != 0.0 else 0.0
+        force = self.sheet_force(x) + c.sheet_viscosity * v + c.reflected_mass * a + fric
+        return force / c.force_per_amp
+
+
+@dataclass
+class DepthLoop:
+    """PID on the pull with anti-windup; the output is a current command (A).
+
+    ``kp`` (A/m), ``ki`` (A/(m s)), ``kd`` (A s/m). With 18 N/A at the string and 3.2 kg
+    reflected, kp = 2000 A/m and kd = 30 A s/m give ~17 Hz and damping ~0.8.
+    """
+
+    config: BoardConfig
+    feedforward: Feedforward
+    kp: float = 2000.0
+    ki: float = 2.0e4
+    kd: float = 30.0
+    trajectory: Trajectory = field(default_factory=Trajectory)
+    integrator: float = 0.0
+    integrator_limit: float = 0.5  #: A
+
+    def reset(self, x: float) -> None:
+        self.trajectory.reset(x)
+        self.integrator = 0.0
+
+    def update(self, dx_meas: float, v_meas: float, i_max: float, i_min: float) -> float:
+        """One depth-loop period: advance the trajectory, return the current command (A)."""
+        dt = 1.0 / self.config.depth_rate
+        tr = self.trajectory
+        tr.step(dt)
+        e = tr.x - dx_meas
+        ff = self.feedforward.current(tr.x, tr.v, tr.a)
+        out = ff + self.kp * e + self.integrator + self.kd * (tr.v - v_meas)
+        if i_min < out < i_max or (out >= i_max) != (e > 0.0):
+            self.integrator += self.ki * dt * e
+            lim = self.integrator_limit
+            self.integrator = lim if self.integrator > lim else max(-lim, self.integrator)
+        return i_max if out > i_max else (i_min if out < i_min else out)

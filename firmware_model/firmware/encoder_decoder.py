@@ -1,0 +1,85 @@
+"""Encoder decoding: 16-bit counter -> extended count -> pulley -> string -> pull ``dx``."""
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+from protocol.enums import Fault
+
+from .config import BoardConfig
+
+
+class EncoderError(enum.IntFlag):
+    NONE = 0
+    FROZEN = int(Fault.ENCODER)  #: counts frozen while the back-EMF says the shaft turns
+
+
+@dataclass
+class EncoderDecoder:
+    """Unwraps the hardware counter and tracks position and speed with a PLL (as ODrive does).
+
+    ``pll_bandwidth`` (rad/s) 800: the speed estimate's bandwidth at 10 kHz; it smooths the
+    6.5 um count steps that a plain difference turns into 65 mm/s of noise per count per ms.
+    ``home_offset`` (m) is set by homing: ``dx = string wound - stretch + home_offset``.
+    """
+
+    config: BoardConfig
+    pll_bandwidth: float = 800.0
+    count: int = 0               #: extended (unwrapped) count
+    _last_raw: int | None = None
+    pos_est: float = 0.0         #: counts, PLL estimate
+    vel_est: float = 0.0         #: counts/s, PLL estimate
+    home_offset: float = 0.0
+    frozen_time: float = 0.0
+    errors: EncoderError = EncoderError.NONE
+
+    def update(self, raw: int, emf_speed: float, accel_ref: float = 0.0) -> None:
+        """Take one counter read (0..65535), the back-EMF speed estimate (rad/s) and the
+        planned pulley acceleration (m/s^2), fed forward so the PLL does not lag a planned
+        speed change (a plain type-2 PLL trails a 4 m/s^2 ramp by ~6 mm/s)."""
+        c = self.config
+        dt = 1.0 / c.pwm_rate
+        if self._last_raw is None:
+            self._last_raw = raw
+            self.pos_est = float(self.count)
+        delta = (raw - self._last_raw + 0x8000) % 0x10000 - 0x8000
+        self._last_raw = raw
+        self.count += delta
+        self.pos_est += dt * self.vel_est
+        self.vel_est += dt * accel_ref / c.counts_to_pulley
+        err = self.count - self.pos_est
+        self.pos_est += 2.0 * self.pll_bandwidth * dt * err
+        self.vel_est += self.pll_bandwidth ** 2 * dt * err
+        # frozen counts for 5 ms while the motor's EMF implies more than 500 counts/s
+        emf_counts = abs(emf_speed) * c.counts_per_motor_rev / (2.0 * math.pi)
+        if delta == 0 and emf_counts > 500.0:
+            self.frozen_time += dt
+            if self.frozen_time > 0.005:
+                self.errors |= EncoderError.FROZEN
+        else:
+            self.frozen_time = 0.0
+
+    @property
+    def pulley_position(self) -> float:
+        """String wound (m) since boot, PLL-smoothed."""
+        return self.pos_est * self.config.counts_to_pulley
+
+    @property
+    def pulley_speed(self) -> float:
+        """String winding speed (m/s)."""
+        return self.vel_est * self.config.counts_to_pulley
+
+    @property
+    def motor_speed(self) -> float:
+        """Motor shaft speed (rad/s)."""
+        return self.vel_est * 2.0 * math.pi / self.config.counts_per_motor_rev
+
+    def pull(self, tension: float) -> float:
+        """Sheet pull ``dx`` (m): wound string minus its stretch at ``tension`` (N)."""
+        return self.pulley_position - tension / self.config.string_stiffness + self.home_offset
+
+    def set_home(self, dx_here: float, tension: float) -> None:
+        """Declare that the sheet is at pull ``dx_here`` now, at ``tension``."""
+        self.home_offset = dx_here - (self.pulley_position
+                                      - tension / self.config.string_stiffness)

@@ -1,0 +1,239 @@
+"""The protocol endpoint: every command of ``protocol/``, at the message rate.
+
+Valid commands get an ack, a typed reply, or a named nack, and a nack changes nothing.
+Invalid frames are dropped and counted. A command whose ``seq`` and bytes repeat the previous
+command's (the host retrying after a lost reply) is answered again from the cache and not
+executed twice.
+"""
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass, field
+
+import protocol as p
+from protocol import params as regmap
+from protocol.enums import Fault, NackReason, State
+
+from .axis import Firmware, Mode
+from .param_store import ParamWriteRefused
+
+FIRMWARE_VERSION = (0, 1, 0)
+_MOTION = (p.Open, p.Close, p.SetDepth, p.SetDisplacement, p.Stop)
+
+
+@dataclass
+class Endpoint:
+    """Turns received messages into firmware calls and queues replies in :attr:`outbox`."""
+
+    fw: Firmware
+    node_id: int = 1
+    outbox: list[p.Message] = field(default_factory=list)
+    rx_frames: int = 0
+    rx_errors: int = 0
+    _replies: "OrderedDict[int, tuple[p.Message, list[p.Message]]]" = field(
+        default_factory=OrderedDict)
+    _telemetry_acc: float = 0.0
+    _status_acc: float = 0.0
+    _telemetry_counter: int = 0
+    reboot_pending: bool = False
+
+    # --- receive ------------------------------------------------------------------------
+    def receive_error(self, err: p.ProtocolError) -> None:
+        """An invalid frame: count it; nack only what passed the CRC and names a ``seq``."""
+        self.rx_errors += 1
+        self._count_params()
+        if err.seq is None or err.msg_id is None or isinstance(err, p.FrameError):
+            return
+        if isinstance(err, p.VersionError):
+            reason = NackReason.BAD_VERSION
+        elif isinstance(err, p.UnknownMessageError):
+            reason = NackReason.UNKNOWN_COMMAND
+        elif isinstance(err, p.LengthError):
+            reason = NackReason.BAD_LENGTH
+        elif isinstance(err, p.FieldError):
+            reason = NackReason.INVALID_VALUE if "finite" in str(err) else NackReason.OUT_OF_RANGE
+        else:
+            return
+        if err.msg_id in p.message_types() and not p.message_types()[err.msg_id].IS_COMMAND:
+            return  # a broadcast we do not take: ignore, never answer
+        self.outbox.append(p.Nack(err.seq, err.msg_id & 0xFF, reason))
+
+    def receive(self, msg: p.Message) -> None:
+        """A valid message: feed the watchdog, then execute (or replay) it."""
+        self.rx_frames += 1
+        self.fw.watchdog.feed(self.fw.now)
+        self._count_params()
+        if not msg.IS_COMMAND:
+            return  # a reply or broadcast sent to the board: nothing to do
+        if isinstance(msg, p.Heartbeat):
+            return
+        cached = self._replies.get(msg.seq)
+        if cached is not None and cached[0] == msg:
+            self.outbox.extend(cached[1])
+            return
+        start = len(self.outbox)
+        self._execute(msg)
+        self._replies[msg.seq] = (msg, self.outbox[start:])
+        self._replies.move_to_end(msg.seq)
+        while len(self._replies) > 16:
+            self._replies.popitem(last=False)
+
+    def _count_params(self) -> None:
+        v = self.fw.store.values
+        v[regmap.BY_NAME["rx_frames"].id] = float(self.rx_frames)
+        v[regmap.BY_NAME["rx_errors"].id] = float(self.rx_errors)
+
+    # --- execute ------------------------------------------------------------------------
+    def _ack(self, msg: p.Message) -> None:
+        self.outbox.append(p.Ack(msg.seq, msg.ID))
+
+    def _nack(self, msg: p.Message, reason: NackReason) -> None:
+        self.outbox.append(p.Nack(msg.seq, msg.ID, reason))
+
+    def _motion_refusal(self) -> NackReason | None:
+        fw = self.fw
+        if fw.faults.blocking:
+            return NackReason.FAULTED
+        if not fw.homed:
+            return NackReason.NOT_HOMED
+        return None
+
+    def _speed(self, requested: float) -> float:
+        limit = self.fw.p("speed_limit")
+        return limit if requested == 0.0 else min(requested, regmap.BY_NAME["speed_limit"].maximum)
+
+    def _execute(self, msg: p.Message) -> None:
+        fw = self.fw
+        if isinstance(msg, p.Identify):
+            if msg.protocol_version != p.PROTOCOL_VERSION:
+                return self._nack(msg, NackReason.BAD_VERSION)
+            maj, mnr, pat = FIRMWARE_VERSION
+            self.outbox.append(p.IdentifyReply(msg.seq, p.PROTOCOL_VERSION, maj, mnr, pat,
+                                               ord(fw.sheet.name[0]), self.node_id))
+        elif isinstance(msg, _MOTION):
+            refusal = self._motion_refusal()
+            if refusal is not None:
+                return self._nack(msg, refusal)
+            if isinstance(msg, p.Stop):
+                fw.stop()
+                return self._ack(msg)
+            if isinstance(msg, p.Open):
+                dx, speed, closing = fw.sheet.dx_for_depth(fw.p("open_depth")), \
+                    fw.p("speed_limit"), False
+            elif isinstance(msg, p.Close):
+                dx, speed, closing = fw.sheet.dx_for_depth(min(
+                    fw.p("close_depth"), fw.depth_limit)), fw.p("close_speed"), True
+            elif isinstance(msg, p.SetDepth):
+                if not 0.0 <= msg.depth <= fw.depth_limit:
+                    return self._nack(msg, NackReason.OUT_OF_RANGE)
+                dx, speed, closing = fw.sheet.dx_for_depth(msg.depth), \
+                    self._speed(msg.speed_limit), False
+            else:
+                if not 0.0 <= msg.dx <= fw.stroke_limit:
+                    return self._nack(msg, NackReason.OUT_OF_RANGE)
+                dx, speed, closing = msg.dx, self._speed(msg.speed_limit), False
+            fw.move_to(min(dx, fw.stroke_limit), speed, closing)
+            self._ack(msg)
+        elif isinstance(msg, p.Home):
+            if fw.faults.blocking:
+                return self._nack(msg, NackReason.FAULTED)
+            fw.start_homing()
+            self._ack(msg)
+        elif isinstance(msg, p.Disable):
+            fw.disable()
+            self._ack(msg)
+        elif isinstance(msg, p.ClearFaults):
+            if fw.causes_present():
+                return self._nack(msg, NackReason.CAUSE_PRESENT)
+            fw.clear_faults()
+            self._ack(msg)
+        elif isinstance(msg, p.GetParam):
+            if msg.param not in regmap.BY_ID:
+                return self._nack(msg, NackReason.UNKNOWN_PARAM)
+            self.outbox.append(p.ParamValue(msg.seq, msg.param, fw.store.values[msg.param]))
+        elif isinstance(msg, p.SetParam):
+            self._set_param(msg)
+        elif isinstance(msg, p.SaveParams):
+            if fw.state is State.MOVING:
+                return self._nack(msg, NackReason.BUSY)
+            fw.store.save()
+            self._ack(msg)
+        elif isinstance(msg, p.LoadDefaults):
+            if fw.state is State.MOVING:
+                return self._nack(msg, NackReason.BUSY)
+            fw.store.load_defaults()
+            fw.apply_params()
+            self._ack(msg)
+        elif isinstance(msg, p.Reboot):
+            self._ack(msg)
+            self.reboot_pending = True
+        elif isinstance(msg, p.RequestStatus):
+            self.outbox.extend(self.status_group())
+            self._ack(msg)
+        elif isinstance(msg, p.SetTelemetry):
+            fw.store.values[regmap.BY_NAME["telemetry_rate"].id] = float(msg.rate)
+            self._ack(msg)
+        else:  # a command id this firmware does not implement
+            self._nack(msg, NackReason.UNKNOWN_COMMAND)
+
+    _SHEET_PARAMS = frozenset(regmap.BY_NAME[n].id for n in
+                              ("sheet_lx0", "sheet_ly0", "sheet_kx", "sheet_ky"))
+
+    def _set_param(self, msg: p.SetParam) -> None:
+        fw = self.fw
+        if msg.param in self._SHEET_PARAMS and fw.state is State.MOVING:
+            return self._nack(msg, NackReason.BUSY)
+        old = dict(fw.store.values)
+        try:
+            value = fw.store.set_from_host(msg.param, msg.value)
+            fw.apply_params()
+        except ParamWriteRefused as exc:
+            return self._nack(msg, exc.reason)
+        except ValueError:  # e.g. sheet axes that make no sheet: undo, nothing half-applied
+            fw.store.values = old
+            fw.apply_params()
+            return self._nack(msg, NackReason.OUT_OF_RANGE)
+        self.outbox.append(p.ParamValue(msg.seq, msg.param, value))
+
+    # --- transmit -----------------------------------------------------------------------
+    def status_group(self) -> list[p.Message]:
+        fw = self.fw
+        cycle = fw.cycle & 0xFFFFFFFF
+        target = fw.sheet.depth(min(max(fw.depth_loop.trajectory.target, 0.0),
+                                    fw.stroke_limit))
+        return [
+            p.StatusState(fw.state, fw.faults.latched, fw.active_limit, fw.flags,
+                          min(fw.grip_force_est, 6.5), min(round(fw.current_loop.thermal.rise),
+                                                           255)),
+            p.StatusMotion(fw.depth_est, fw.dx_meas),
+            p.StatusEffort(fw.tension_est, fw.i_meas),
+            p.StatusCounts(fw.encoder._last_raw or 0, cycle, min(target, 0.065)),
+        ]
+
+    def periodic(self) -> None:
+        """Called once per depth-loop tick: fault events, telemetry and status broadcasts."""
+        fw = self.fw
+        new = fw.take_new_faults()
+        for bit in Fault:
+            if bit and bit in new:
+                self.outbox.append(p.FaultEvent(bit, fw.faults.latched, fw.cycle & 0xFFFFFFFF))
+        dt = 1.0 / fw.config.depth_rate
+        rate = fw.p("telemetry_rate")
+        if rate > 0:
+            self._telemetry_acc += rate * dt
+            if self._telemetry_acc >= 1.0 - 1e-9:
+                self._telemetry_acc -= 1.0
+                self.outbox.append(self.telemetry())
+        status_rate = fw.p("status_rate")
+        if status_rate > 0:
+            self._status_acc += status_rate * dt
+            if self._status_acc >= 1.0 - 1e-9:
+                self._status_acc -= 1.0
+                self.outbox.extend(self.status_group())
+
+    def telemetry(self) -> p.Telemetry:
+        fw = self.fw
+        self._telemetry_counter = (self._telemetry_counter + 1) & 0xFFFF
+        return p.Telemetry(self._telemetry_counter, min(max(fw.depth_est, 0.0), 0.0327),
+                           min(fw.tension_est, 13.1), max(-3.27, min(fw.i_meas, 3.27)))

@@ -1,0 +1,65 @@
+"""Latched faults, what the board does on each, and when each may be cleared."""
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+from protocol.enums import Fault
+
+
+class Action(enum.Enum):
+    """What the motor does while a fault is latched."""
+
+    COAST = "bridge off at once; the sheet relaxes as far as gear friction lets it"
+    BRAKE = ("bridge shorts the motor (dynamic braking): the rotor's 3 kg of reflected "
+             "inertia stops within ~25 ms, and the sheet then relaxes against the brake")
+    HOLD_CAPPED = "hold the shape with tension capped at hold_tension_limit"
+    NONE = "run on; the fault is a warning that motion is allowed through"
+
+
+#: The documented action of every fault (protocol/SPEC.md repeats this table).
+ACTIONS: dict[Fault, Action] = {
+    Fault.OVERCURRENT: Action.COAST,
+    Fault.OVERTEMP: Action.BRAKE,
+    Fault.STRING_BREAK: Action.BRAKE,
+    Fault.STRING_SLACK: Action.BRAKE,
+    Fault.ENCODER: Action.BRAKE,
+    Fault.JAM: Action.BRAKE,
+    Fault.STROKE_LIMIT: Action.BRAKE,
+    Fault.WATCHDOG: Action.HOLD_CAPPED,
+    Fault.UNDERVOLTAGE: Action.BRAKE,
+    Fault.PARAMS_CORRUPT: Action.NONE,
+}
+
+#: Faults after which the pull reference can no longer be trusted: clearing them unhomes.
+UNHOMING = Fault.STRING_BREAK | Fault.STRING_SLACK | Fault.ENCODER | Fault.JAM
+
+
+@dataclass
+class FaultManager:
+    """The latched set, the history since boot, and the resulting motor action."""
+
+    latched: Fault = Fault.NONE
+    history: Fault = Fault.NONE
+
+    def raise_(self, fault: Fault) -> Fault:
+        """Latch ``fault``; return the bits that are new (for a fault event)."""
+        new = Fault(fault & ~self.latched)
+        self.latched |= fault
+        self.history |= fault
+        return new
+
+    @property
+    def blocking(self) -> Fault:
+        """Latched faults that stop motion (all but warnings)."""
+        return Fault(sum(int(f) for f in Fault if f and f in self.latched
+                         and ACTIONS[f] is not Action.NONE))
+
+    @property
+    def action(self) -> Action:
+        """The most conservative action of the latched faults: COAST, BRAKE, HOLD_CAPPED, NONE."""
+        actions = {ACTIONS[f] for f in Fault if f and f in self.latched}
+        for a in (Action.COAST, Action.BRAKE, Action.HOLD_CAPPED):
+            if a in actions:
+                return a
+        return Action.NONE

@@ -1,0 +1,75 @@
+"""String tension estimate from the motor current, less friction and planned acceleration."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .config import BoardConfig
+
+
+@dataclass
+class TensionObserver:
+    """``T = LPF_tau[F_motor - F_friction - m a_ref]``.
+
+    ``F_motor`` is the measured current times the force per amp (18 N/A); ``m`` the reflected
+    rotor inertia (3.2 kg); ``a_ref`` the trajectory's planned acceleration. The planned, not
+    the measured, acceleration: differentiating 6.5 um encoder steps at 4 mm/s puts ~1 mm/s of
+    speed noise into ``m s v``, i.e. >1 N of tension noise even at tau = 10 ms, while ``a_ref``
+    is exact and the PID's corrections are small at the slow speeds where contact and homing
+    are detected. In an impact (jam, food) the rotor's unplanned deceleration makes this an
+    underestimate, which the jam detector's margin allows for.
+    Friction is kinetic (Coulomb plus viscous) and opposes the reference speed (or the measured one if the reference
+    is still); within 1 mm/s of standstill it is taken as 0, where static friction makes the
+    estimate uncertain by +-0.6 N. ``tau`` 5 ms.
+    """
+
+    config: BoardConfig
+    tau: float = 5e-3
+    tension: float = 0.0
+    _lp: float = 0.0
+
+    def reset(self) -> None:
+        self._lp = self.tension = 0.0
+
+    def update(self, current: float, speed: float, speed_ref: float, accel_ref: float) -> float:
+        """One PWM period: measured ``current`` (A), pulley ``speed`` and ``speed_ref`` (m/s),
+        ``accel_ref`` (m/s^2). Returns the estimate (N, never negative)."""
+        c = self.config
+        v = speed_ref if abs(speed_ref) > 1e-4 else speed
+        fric = math.copysign(c.friction_force, v) + c.viscous_force_per_speed * v \
+            if abs(v) > 1e-3 else 0.0
+        raw = c.force_per_amp * current - fric - c.reflected_mass * accel_ref
+        self._lp += ((1.0 / c.pwm_rate) / self.tau) * (raw - self._lp)
+        self.tension = self._lp if self._lp > 0.0 else 0.0
+        return self.tension
+
+
+@dataclass
+class MomentumObserver:
+    """Unmodelled force on the pull, ``r``: a generalised-momentum observer (De Luca).
+
+    ``r = K (m v - p)``, ``p' = F_motor - F_friction - T_model + r``: ``r`` follows, with time
+    constant ``1/K``, the force the model does not explain, without differentiating the
+    encoder. With the string intact ``r ~ 0`` (within static friction while still); a broken
+    string makes ``r -> +T_model`` (the sheet no longer pulls back); a jam or food makes ``r``
+    negative (something pulls back harder than the sheet). ``gain`` K 100 1/s (10 ms).
+    """
+
+    config: BoardConfig
+    gain: float = 100.0
+    momentum: float = 0.0
+    residual: float = 0.0
+
+    def reset(self, speed: float) -> None:
+        self.momentum = self.config.reflected_mass * speed
+        self.residual = 0.0
+
+    def update(self, current: float, speed: float, model_tension: float) -> float:
+        """One PWM period; returns ``r`` (N): model tension minus actual, roughly."""
+        c = self.config
+        fric = math.copysign(c.friction_force, speed) + c.viscous_force_per_speed * speed \
+            if abs(speed) > 1e-3 else 0.0
+        self.momentum += (c.force_per_amp * current - fric - model_tension
+                          + self.residual) / c.pwm_rate
+        self.residual = self.gain * (c.reflected_mass * speed - self.momentum)
+        return self.residual

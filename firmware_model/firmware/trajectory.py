@@ -1,0 +1,48 @@
+"""Trajectory limiter: a pull reference that respects speed and acceleration limits."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass
+class Trajectory:
+    """Second-order limiter at the depth-loop rate.
+
+    Each step the reference speed heads for ``sign(e) * min(v_max, sqrt(2 a |e|))`` (the
+    fastest speed that can still brake in time) changing by at most ``a dt``; ``x``, ``v``,
+    ``a`` are the reference pull (m), speed (m/s) and acceleration (m/s^2) handed to the PID
+    and the feedforward.
+    """
+
+    x: float = 0.0
+    v: float = 0.0
+    a: float = 0.0
+    target: float = 0.0
+    v_max: float = 0.1
+    a_max: float = 4.0
+
+    def reset(self, x: float) -> None:
+        self.x = self.target = x
+        self.v = self.a = 0.0
+
+    @property
+    def done(self) -> bool:
+        return self.x == self.target and self.v == 0.0
+
+    def step(self, dt: float) -> None:
+        e = self.target - self.x
+        if e == 0.0 and self.v == 0.0:
+            self.a = 0.0
+            return
+        v_brake = math.sqrt(2.0 * self.a_max * abs(e) * 0.98)
+        v_des = math.copysign(min(self.v_max, v_brake, abs(e) / dt), e)
+        dv = v_des - self.v
+        lim = self.a_max * dt
+        dv = lim if dv > lim else (-lim if dv < -lim else dv)
+        v_new = self.v + dv
+        x_new = self.x + 0.5 * (self.v + v_new) * dt
+        if (self.target - x_new) * e <= 0.0 or (abs(e) < 1e-7 and abs(v_new) < 1e-4):
+            x_new, v_new = self.target, 0.0  # arrived (or would pass): snap
+        self.a = (v_new - self.v) / dt
+        self.x, self.v = x_new, v_new

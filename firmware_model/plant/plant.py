@@ -1,0 +1,233 @@
+"""The plant, stepped once per cycle: bridge, motor, gearbox, pulley, string, sheet, food.
+
+Integrators, chosen per part (the hard cases are in ``tests/test_plant.py``):
+
+* **Electrical** (R-L with back-EMF): the exact zero-order-hold solution over the step, with
+  the speed held. Stable for any step, exact for constant speed. ``quasi_static`` drops ``L``
+  (``i = (v - ke w)/R``): 2.5x cheaper, errs by the L/R lag (0.125 ms).
+* **Motor shaft**: semi-implicit (symplectic) Euler with stick-slip Coulomb friction: the
+  speed is set to 0 where friction would reverse it. Stable while ``w_n dt < 2``; the stiffest
+  case, a 1e6 N/m string on the reflected inertia, has ``w_n dt = 0.06``.
+* **String and sheet**: the sheet is massless, so its pull ``dx`` follows from the force
+  balance ``T(p - dx) = Ft(dx) + c dx' + food(dx)``. It is solved implicitly (one linearised
+  backward-Euler step of ``dx``, which is exact for the string's linear spring and damper);
+  the sheet's ~20 us relaxation against the string would need substeps explicitly. The
+  unilateral string is handled by solving the taut case and falling back to slack (T = 0)
+  when the taut solution would pull with negative tension.
+* ``rigid`` string: ``dx = p`` whenever taut (no string states); right for slow scenes,
+  wrong for impacts, where the string's stretch sets the peak tension.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from .current_sense import CurrentSense
+from .encoder import Encoder
+from .food import FoodItem
+from .gearbox import Gearbox
+from .hbridge import HBridge
+from .motor import DCMotor
+from .pulley import Pulley
+from .sheet_load import SheetLoad
+from .string import String
+
+
+@dataclass(frozen=True)
+class Fidelity:
+    """What a scene computes. Each choice's cost and error are in ``kirispoon report speed``.
+
+    ``electrical``: ``"dynamic"`` (exact R-L step) or ``"quasi_static"`` (no inductance).
+    ``string``: ``"elastic"`` or ``"rigid"``. ``friction``: Coulomb and viscous on or off.
+    ``sensor_noise``: ADC noise and offset, and encoder jitter, on or off. ``substeps``: plant steps per
+    firmware cycle (the reference runs use 10).
+    """
+
+    electrical: str = "dynamic"
+    string: str = "elastic"
+    friction: bool = True
+    sensor_noise: bool = False
+    substeps: int = 1
+
+    def __post_init__(self) -> None:
+        if self.electrical not in ("dynamic", "quasi_static"):
+            raise ValueError(f"electrical must be 'dynamic' or 'quasi_static', got "
+                             f"{self.electrical!r}")
+        if self.string not in ("elastic", "rigid"):
+            raise ValueError(f"string must be 'elastic' or 'rigid', got {self.string!r}")
+        if not (isinstance(self.substeps, int) and self.substeps >= 1):
+            raise ValueError(f"substeps must be an integer >= 1, got {self.substeps!r}")
+
+
+@dataclass
+class PlantState:
+    """The physical state, SI: ``current`` A, ``speed`` rad/s and ``angle`` rad at the motor
+    shaft, ``output_angle`` rad at the pulley, ``dx`` m sheet pull, ``tension`` N,
+    ``squeeze`` N on the food."""
+
+    current: float = 0.0
+    speed: float = 0.0
+    angle: float = 0.0
+    output_angle: float = 0.0
+    dx: float = 0.0
+    tension: float = 0.0
+    squeeze: float = 0.0
+
+
+@dataclass
+class SensorReadings:
+    """What a microcontroller sees: the raw encoder counter, the current ADC code, and the
+    supply voltage (V) from its divider."""
+
+    encoder: int
+    current_adc: int
+    supply_voltage: float
+
+
+@dataclass
+class Plant:
+    """All parts, and one :meth:`step` per cycle of ``dt`` seconds.
+
+    ``string_offset`` (m) is the string's stretch with pulley and sheet both at 0: 0 is just
+    taut, negative is slack (the boot-slack scene), positive a preload.
+    """
+
+    dt: float = 1e-4
+    hbridge: HBridge = field(default_factory=HBridge)
+    motor: DCMotor = field(default_factory=DCMotor)
+    gearbox: Gearbox = field(default_factory=Gearbox)
+    pulley: Pulley = field(default_factory=Pulley)
+    string: String = field(default_factory=String)
+    load: SheetLoad = field(default_factory=SheetLoad)
+    encoder: Encoder = field(default_factory=Encoder)
+    current_sense: CurrentSense = field(default_factory=CurrentSense)
+    food: FoodItem | None = None
+    fidelity: Fidelity = field(default_factory=Fidelity)
+    string_offset: float = 0.0
+    state: PlantState = field(default_factory=PlantState)
+
+    def __post_init__(self) -> None:
+        if not self.fidelity.sensor_noise:  # an ideal sensor set: no jitter, noise or offset
+            self.encoder.noise_counts = 0.0
+            self.current_sense.noise = 0.0
+            self.current_sense.offset = 0.0
+        if not self.fidelity.friction:
+            self.motor.coulomb = 0.0
+            self.motor.viscous = 0.0
+        self._h = self.dt / self.fidelity.substeps
+        self._decay = self.motor.current_decay(self._h)
+        self._to_motor = self.pulley.radius / (self.gearbox.ratio * self.gearbox.efficiency)
+        self._p = self.pulley_position
+
+    # --- the load seen through the string -----------------------------------------------
+    def _load_force(self, dx: float) -> tuple[float, float, float]:
+        """``(force, slope, squeeze)``: sheet (with stops) plus food, at pull ``dx``."""
+        f, k = self.load.static_force(dx)
+        food = self.food
+        if food is None:
+            return f, k, 0.0
+        sheet = self.load.sheet
+        ly = sheet.width(min(dx, self.load.stop))
+        squeeze = food.squeeze(ly)
+        if squeeze == 0.0:
+            return f, k, 0.0
+        lx = sheet.lx0 + dx
+        r = lx / ly
+        gap = food.width - ly
+        return (f + squeeze * r,
+                k + food.stiffness * (r * r + gap * (1.0 / ly + r * r / ly)), squeeze)
+
+    def _string_step(self, s: PlantState, p_old: float, p: float, h: float) -> None:
+        """Advance ``dx``, ``tension`` and ``squeeze`` implicitly to pulley position ``p``."""
+        g, gk, _ = self._load_force(s.dx)
+        c = self.load.viscosity
+        string = self.string
+        off = self.string_offset
+        if self.fidelity.string == "rigid" and not string.broken:
+            target = p + off
+            relax = -g / (gk + c / h)
+            if target >= s.dx + relax and target >= 0.0:
+                new = target
+                g2, _, squeeze = self._load_force(new)
+                s.tension = max(0.0, g2 + c * (new - s.dx) / h)
+                s.dx, s.squeeze = new, squeeze
+                return
+        elif not string.broken:
+            ks, cs = string.stiffness, string.damping
+            s_pred = p - s.dx + off
+            delta = (ks * s_pred + cs * (p - p_old) / h - g) / (gk + (c + cs) / h + ks)
+            stretch = s_pred - delta
+            tension = ks * stretch + cs * ((p - p_old) - delta) / h
+            if stretch > 0.0 and tension > 0.0 and s.dx + delta >= 0.0:
+                s.dx += delta
+                s.tension = tension
+                s.squeeze = self._load_force(s.dx)[2]
+                return
+        # slack (or broken): the sheet relaxes on its own, against its viscosity
+        new = s.dx - g / (gk + c / h)
+        s.dx = new if new > 0.0 else 0.0
+        s.tension = 0.0
+        s.squeeze = self._load_force(s.dx)[2]
+
+    # --- one cycle --------------------------------------------------------------------
+    def step(self, duty: float, enabled: bool = True) -> None:
+        """Advance one cycle with PWM ``duty`` in [-1, 1]; ``enabled=False`` coasts (open
+        bridge: no current)."""
+        s = self.state
+        m = self.motor
+        h = self._h
+        ratio, radius = self.gearbox.ratio, self.pulley.radius
+        backlash = self.gearbox.backlash
+        for _ in range(self.fidelity.substeps):
+            if enabled:
+                v = self.hbridge.terminal_voltage(duty, s.current)
+                i_inf = (v - m.ke * s.speed) / m.resistance
+                s.current = i_inf if self.fidelity.electrical == "quasi_static" else \
+                    i_inf + (s.current - i_inf) * self._decay
+            else:
+                s.current = 0.0
+            torque = m.kt * s.current - s.tension * self._to_motor
+            w = s.speed
+            if w == 0.0 and abs(torque) <= m.coulomb:
+                w_new = 0.0  # stuck: static friction holds
+            else:
+                fric = m.friction_torque(w if w != 0.0 else torque)
+                w_new = w + h * (torque - fric) / m.inertia
+                if w != 0.0 and (w_new > 0.0) != (w > 0.0) and abs(torque) <= m.coulomb:
+                    w_new = 0.0  # friction stops it within the step: stick, don't reverse
+            s.speed = w_new
+            s.angle += h * w_new
+            shaft_out = s.angle / ratio
+            if backlash:
+                half = backlash / 2.0
+                if shaft_out - s.output_angle > half:
+                    s.output_angle = shaft_out - half
+                elif s.output_angle - shaft_out > half:
+                    s.output_angle = shaft_out + half
+                out = s.output_angle
+            else:
+                out = s.output_angle = shaft_out
+            p_old = self._p
+            p = radius * out
+            self._p = p
+            self._string_step(s, p_old, p, h)
+
+    def sense(self) -> SensorReadings:
+        """The sensor readings the firmware gets this cycle."""
+        s = self.state
+        return SensorReadings(self.encoder.counts(s.angle), self.current_sense.read(s.current),
+                              self.hbridge.supply(s.current))
+
+    @property
+    def pulley_position(self) -> float:
+        """String wound onto the pulley since power-up (m)."""
+        return self.pulley.radius * self.state.output_angle
+
+    def energy(self) -> float:
+        """Stored mechanical + magnetic energy (J): rotor, inductor, string spring."""
+        s = self.state
+        stretch = self.pulley_position - s.dx + self.string_offset
+        spring = 0.5 * self.string.stiffness * stretch * stretch if stretch > 0 and \
+            not self.string.broken and self.fidelity.string == "elastic" else 0.0
+        return (0.5 * self.motor.inertia * s.speed ** 2
+                + 0.5 * self.motor.inductance * s.current ** 2 + spring)

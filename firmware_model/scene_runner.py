@@ -1,0 +1,218 @@
+"""Run a scene: build only the parts it names, step it, record a trace, compute metrics."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+import protocol as p
+
+from .kirigami import DEFAULT_SHEET, Sheet
+from .plant import FOODS, Fidelity, Plant, SheetLoad
+from .plant.current_sense import CurrentSense
+from .plant.encoder import Encoder
+from .scenes import SCENES, Scene
+from .simulator import Simulator
+
+RECORD_EVERY = 10  #: cycles between trace samples (1 kHz at the default 10 kHz)
+HEARTBEAT_PERIOD = 0.1  #: s, what the host driver sends
+
+
+@dataclass
+class Trace:
+    """Samples at 1 kHz: time (s), true depth/pull (m), tension (N), current (A), squeeze (N),
+    the firmware's state, its depth estimate (m) and its pull reference (m)."""
+
+    t: list = field(default_factory=list)
+    depth: list = field(default_factory=list)
+    dx: list = field(default_factory=list)
+    tension: list = field(default_factory=list)
+    current: list = field(default_factory=list)
+    squeeze: list = field(default_factory=list)
+    state: list = field(default_factory=list)
+    contact: list = field(default_factory=list)
+    faults: list = field(default_factory=list)
+    dx_ref: list = field(default_factory=list)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.asarray(v) for k, v in self.__dict__.items()}
+
+
+@dataclass
+class SceneResult:
+    scene: str
+    metrics: dict
+    trace: Trace
+    cycles: int
+    event_times: dict
+
+
+def build_plant(scene: Scene, sheet: Sheet, fidelity: Fidelity, seed: int) -> Plant:
+    """The plant with only what ``scene`` needs: food if it names one, noise if asked."""
+    return Plant(load=SheetLoad(sheet), food=FOODS[scene.food] if scene.food else None,
+                 fidelity=fidelity, string_offset=scene.string_offset,
+                 encoder=Encoder(noise_counts=0.05, seed=seed),
+                 current_sense=CurrentSense(noise=3e-3, offset=2e-3, seed=seed + 1))
+
+
+class _Host:
+    """The scene's host: sends commands and heartbeats as real serial frames."""
+
+    def __init__(self, sim: Simulator):
+        self.sim = sim
+        self.seq = 0
+        self.silent = False
+        self.next_heartbeat = 0.0
+        self.last_sent = 0.0
+
+    def send(self, msg_type, *args) -> None:
+        if self.silent:
+            return
+        self.seq = (self.seq + 1) & 0xFF
+        self.sim.host_send(p.encode(msg_type(self.seq, *args)))
+        self.last_sent = self.sim.time
+
+    def tick(self) -> None:
+        if self.sim.time >= self.next_heartbeat:
+            self.next_heartbeat += HEARTBEAT_PERIOD
+            self.send(p.Heartbeat)
+        self.sim.host_receive()
+
+
+def run_scene(name_or_scene: str | Scene, *, sheet: Sheet = DEFAULT_SHEET,
+              fidelity: Fidelity | None = None, seed: int = 0, feedforward: bool = True,
+              duration: float | None = None) -> SceneResult:
+    """Run a scene on simulated time; ``fidelity`` overrides the scene's choice."""
+    scene = SCENES[name_or_scene] if isinstance(name_or_scene, str) else name_or_scene
+    fid = fidelity or scene.fidelity
+    sim = Simulator(plant=build_plant(scene, sheet, fid, seed), sheet=sheet)
+    if not feedforward:
+        sim.firmware.store.values[p.params.BY_NAME["feedforward"].id] = 0.0
+        sim.firmware.apply_params()
+    host = _Host(sim)
+    # scene time 0 is the moment homing ends (READY), as a host would wait for it
+    homed = sim.run_until(lambda s: s.firmware.state is not p.State.HOMING and
+                          s.firmware.state is not p.State.BOOT, 5.0)
+    t0 = sim.time
+    events = sorted(scene.events, key=lambda e: e.at)
+    trace = Trace()
+    event_times: dict[str, float] = {}
+    end = duration if duration is not None else scene.duration
+    pending = list(events)
+    jam_at = None
+    while sim.time - t0 < end - 1e-12:
+        now = sim.time - t0
+        while pending and pending[0].at <= now + 1e-12:
+            ev = pending.pop(0)
+            event_times.setdefault(ev.kind, now)
+            _apply(ev, sim, host)
+            if ev.kind == "link_drop":  # the watchdog counts from the last frame sent
+                event_times["link_drop"] = host.last_sent - t0
+            if ev.kind == "jam":
+                jam_at = ev.value
+        host.tick()
+        sim.step(RECORD_EVERY)
+        _record(sim, trace, t0)
+        if jam_at is not None and "jam_contact" not in event_times and \
+                sim.plant.state.dx >= jam_at - 1e-6:
+            event_times["jam_contact"] = sim.time - t0
+    metrics = compute_metrics(scene, trace, event_times, sheet)
+    metrics["homing_time_s"] = t0 if homed else None
+    return SceneResult(scene.name, metrics, trace, sim.cycle, event_times)
+
+
+def _apply(ev, sim: Simulator, host: _Host) -> None:
+    plant = sim.plant
+    kind = ev.kind
+    if kind == "depth":
+        host.send(p.SetDepth, ev.value, 0.0)
+    elif kind == "displacement":
+        host.send(p.SetDisplacement, ev.value, 0.0)
+    elif kind == "open":
+        host.send(p.Open)
+    elif kind == "close":
+        host.send(p.Close)
+    elif kind == "stop":
+        host.send(p.Stop)
+    elif kind == "clear":
+        host.send(p.ClearFaults)
+    elif kind == "link_drop":
+        host.silent = True
+    elif kind == "string_break":
+        plant.string.broken = True
+    elif kind == "encoder_lost":
+        plant.encoder.lost = True
+    elif kind == "jam":
+        plant.load.jam_at = ev.value
+    elif kind == "supply_sag":
+        plant.hbridge.sag = ev.value
+    elif kind == "power_cycle":
+        sim.power_off()
+        sim.power_on()
+    else:
+        raise ValueError(f"unknown scene event {kind!r}")
+
+
+def _record(sim: Simulator, tr: Trace, t0: float) -> None:
+    s = sim.plant.state
+    fw = sim.firmware
+    sheet = sim.plant.load.sheet
+    dx = min(max(s.dx, 0.0), math.nextafter(sheet.dx_max, 0.0))
+    tr.t.append(sim.time - t0)
+    tr.depth.append(sheet.depth(dx))
+    tr.dx.append(s.dx)
+    tr.tension.append(s.tension)
+    tr.current.append(s.current)
+    tr.squeeze.append(s.squeeze)
+    tr.state.append(int(fw.state))
+    tr.contact.append(fw.contact)
+    tr.faults.append(int(fw.faults.latched))
+    tr.dx_ref.append(fw.depth_loop.trajectory.x)
+
+
+def compute_metrics(scene: Scene, trace: Trace, event_times: dict, sheet: Sheet) -> dict:
+    """The scene's metrics (names in ``scene.metrics``), in SI units."""
+    a = trace.arrays()
+    t = a["t"]
+    out: dict = {}
+    if "peak_tension_N" in scene.metrics:
+        out["peak_tension_N"] = float(a["tension"].max())
+    if scene.target_depth is not None and "settle_time_s" in scene.metrics:
+        after = t >= scene.step_at
+        z, tt = a["depth"][after], t[after]
+        target = scene.target_depth
+        band = 0.02 * target
+        outside = np.flatnonzero(np.abs(z - target) > band)
+        out["settle_time_s"] = float(tt[outside[-1] + 1] - scene.step_at) \
+            if outside.size and outside[-1] + 1 < tt.size else (0.0 if not outside.size
+                                                                 else math.inf)
+        out["overshoot_m"] = float(max(0.0, z.max() - target))
+        tail = tt >= tt[-1] - 0.05
+        out["steady_error_m"] = float(abs(z[tail].mean() - target))
+    if "squeeze_N" in scene.metrics:
+        out["squeeze_N"] = float(a["squeeze"].max())
+        touching = np.flatnonzero(a["squeeze"] > 0)
+        detected = np.flatnonzero(a["contact"])
+        out["contact_latency_s"] = float(t[detected[0]] - t[touching[0]]) \
+            if touching.size and detected.size else None
+    if "fault" in scene.metrics:
+        faulted = np.flatnonzero(a["faults"] & ~int(p.Fault.PARAMS_CORRUPT))
+        if faulted.size:
+            first = int(a["faults"][faulted[0]])
+            out["fault"] = str(p.Fault(first))
+            start = event_times.get(scene.fault_event)
+            out["fault_latency_s"] = float(t[faulted[0]] - start) if start is not None \
+                else None
+        else:
+            out["fault"], out["fault_latency_s"] = None, None
+    return out
+
+
+def scene_names() -> list[str]:
+    return list(SCENES)
+
+
+def with_fidelity(scene: Scene, **changes) -> Scene:
+    """A copy of ``scene`` with some fidelity fields changed."""
+    return replace(scene, fidelity=replace(scene.fidelity, **changes))

@@ -1,0 +1,84 @@
+"""Scenes: declarative data saying which parts, which fidelity, which events, which metrics.
+
+A scene runs the project's firmware against the plant, with the scene's runner acting as the
+host on the serial link (real frames through the real codec). Times are simulated seconds
+from the end of homing (the firmware homes itself at power-up; a host waits for READY).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from .plant import FOODS, Fidelity
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something that happens at ``at`` seconds.
+
+    ``kind`` is one of: ``"depth"`` (host set_depth, ``value`` m), ``"displacement"`` (host
+    set_displacement, m), ``"open"``, ``"close"``, ``"stop"``, ``"clear"`` (host commands);
+    ``"link_drop"`` (the host falls silent), ``"string_break"``, ``"encoder_lost"``,
+    ``"jam"`` (``value``: pull in m where the sheet jams), ``"supply_sag"`` (``value`` V),
+    ``"power_cycle"``.
+    """
+
+    at: float
+    kind: str
+    value: float | None = None
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A named scene. ``metrics`` lists the metric names that apply to it."""
+
+    name: str
+    description: str
+    duration: float
+    events: tuple[Event, ...]
+    metrics: tuple[str, ...]
+    fidelity: Fidelity = field(default_factory=Fidelity)
+    food: str | None = None
+    string_offset: float = 0.0
+    target_depth: float | None = None   #: depth of the step, for the step metrics (m)
+    step_at: float | None = None        #: time of the step command (s)
+    fault_event: str | None = None      #: event kind whose time starts the fault latency
+
+
+_STEP_METRICS = ("settle_time_s", "overshoot_m", "steady_error_m", "peak_tension_N")
+_GRASP_METRICS = ("squeeze_N", "contact_latency_s", "peak_tension_N")
+_FAULT_METRICS = ("fault", "fault_latency_s", "peak_tension_N")
+
+
+def _grasp(food: str) -> Scene:
+    return Scene(
+        f"grasp-{food}", f"open, then close on a {food} ({FOODS[food].source})", 1.6,
+        (Event(0.2, "open"), Event(0.5, "close")), _GRASP_METRICS, food=food)
+
+
+SCENES: dict[str, Scene] = {s.name: s for s in (
+    Scene("bench-pull", "pull in 2.5 mm steps through the stroke, as the paper's bench does",
+          1.6, tuple(Event(0.2 + 0.25 * k, "displacement", 2.5e-3 * (k + 1))
+                     for k in range(5)), ("peak_tension_N",),
+          fidelity=Fidelity(electrical="quasi_static")),
+    Scene("step-depth", "set_depth 0 -> 8 mm and hold", 0.6, (Event(0.2, "depth", 8e-3),),
+          _STEP_METRICS, target_depth=8e-3, step_at=0.2),
+    Scene("open-close", "open, close (no food), open", 1.6,
+          (Event(0.2, "open"), Event(0.5, "close"), Event(1.1, "open")),
+          ("peak_tension_N",)),
+    _grasp("grape"), _grasp("cheese"), _grasp("sausage"), _grasp("almond"),
+    Scene("link-loss", "hold at 5 mm, then the host goes silent", 1.5,
+          (Event(0.2, "depth", 5e-3), Event(0.6, "link_drop")), _FAULT_METRICS,
+          fault_event="link_drop"),
+    Scene("string-break", "hold at 8 mm, then the string snaps", 1.0,
+          (Event(0.2, "depth", 8e-3), Event(0.6, "string_break")), _FAULT_METRICS,
+          fault_event="string_break"),
+    Scene("jam", "move toward 10 mm; the sheet jams at 4 mm on the way", 0.8,
+          (Event(0.1, "jam", 4e-3), Event(0.2, "depth", 10e-3)), _FAULT_METRICS,
+          fault_event="jam_contact"),
+    Scene("encoder-loss", "move toward 10 mm; the encoder cable drops mid-move", 0.8,
+          (Event(0.2, "depth", 10e-3), Event(0.25, "encoder_lost")), _FAULT_METRICS,
+          fault_event="encoder_lost"),
+    Scene("boot-slack", "power on with 3 mm of slack string, home, then step to 6 mm", 0.6,
+          (Event(0.2, "depth", 6e-3),), _STEP_METRICS + ("homing_time_s",),
+          string_offset=-3e-3, target_depth=6e-3, step_at=0.2),
+)}

@@ -1,0 +1,193 @@
+"""The runner: one integer cycle counter drives the plant, the firmware and the link.
+
+Simulated time is ``cycle / pwm_rate``, never an accumulated float. Three ways to run:
+
+* :meth:`Simulator.step` / :meth:`Simulator.run_until`: as fast as possible on simulated
+  time, from Python (tests, scenes, reports);
+* :meth:`Simulator.run_paced`: tied to the wall clock, for standing in for a board behind a
+  real port (``kirispoon sim``).
+
+The link is a pair of queues of wire units: byte chunks for serial (COBS frames) or
+``(arbitration_id, data)`` pairs for CAN. The board side parses them at the depth-loop rate,
+as the board's main loop would; the host side is whatever writes and reads those queues.
+"""
+from __future__ import annotations
+
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Callable, Deque, Iterable
+
+import protocol as p
+
+from .firmware.axis import Firmware
+from .firmware.config import BoardConfig
+from .firmware.endpoint import Endpoint
+from .firmware.param_store import Flash, ParamStore
+from .kirigami import DEFAULT_SHEET, Sheet
+from .plant import Plant
+
+
+class SerialBoardPort:
+    """The board's UART: a streaming deframer in, COBS frames out."""
+
+    kind = "serial"
+
+    def __init__(self) -> None:
+        self.deframer = p.Deframer()
+
+    def parse(self, chunk: bytes) -> Iterable[p.Message | p.ProtocolError]:
+        return self.deframer.feed(chunk)
+
+    def encode(self, msg: p.Message) -> bytes:
+        return p.encode(msg)
+
+
+class CanBoardPort:
+    """The board's CAN controller: frames for its node id in, frames out."""
+
+    kind = "can"
+
+    def __init__(self, node_id: int) -> None:
+        self.node_id = node_id
+
+    def parse(self, frame: tuple[int, bytes]) -> Iterable[p.Message | p.ProtocolError]:
+        can_id, data = frame
+        try:
+            node, msg = p.decode_can(can_id, data)
+        except p.ProtocolError as exc:
+            if (can_id >> p.can.MSG_BITS) == self.node_id:
+                yield exc
+            return
+        if node == self.node_id:
+            yield msg
+
+    def encode(self, msg: p.Message) -> tuple[int, bytes]:
+        return p.encode_can(msg, self.node_id)
+
+
+@dataclass
+class Simulator:
+    """Plant + firmware + link, stepped together.
+
+    ``plant`` is built by the caller (a scene chooses its parts and fidelity); ``flash`` is the
+    firmware's parameter flash (a file keeps it across simulator restarts).
+    """
+
+    plant: Plant = field(default_factory=Plant)
+    sheet: Sheet = DEFAULT_SHEET
+    link: str = "serial"
+    node_id: int = 1
+    flash: Flash = field(default_factory=Flash)
+    config: BoardConfig = field(default_factory=BoardConfig)
+    powered: bool = True
+
+    def __post_init__(self) -> None:
+        self.cycle = 0
+        self.to_board: Deque = deque()
+        self.from_board: Deque = deque()
+        self._power_on()
+        self.observers: list[Callable[["Simulator"], None]] = []
+
+    def _power_on(self) -> None:
+        self.firmware = Firmware(self.config, ParamStore(self.flash), self.sheet)
+        node = int(self.firmware.p("node_id"))
+        self.node_id = node if self.link == "can" else self.node_id
+        self.endpoint = Endpoint(self.firmware, self.node_id)
+        self.port = SerialBoardPort() if self.link == "serial" else CanBoardPort(self.node_id)
+
+    @property
+    def time(self) -> float:
+        """Simulated seconds since the simulator started."""
+        return self.cycle / self.config.pwm_rate
+
+    # --- power --------------------------------------------------------------------------
+    def power_off(self) -> None:
+        """Cut the board's supply: it stops answering; the plant coasts."""
+        self.powered = False
+        self.to_board.clear()
+
+    def power_on(self) -> None:
+        """Restore the supply: the firmware boots from its flash (BOOT, then HOMING)."""
+        self.powered = True
+        self._power_on()
+
+    # --- stepping -----------------------------------------------------------------------
+    def step(self, cycles: int = 1) -> None:
+        """Advance ``cycles`` cycles on simulated time."""
+        plant, fw = self.plant, self.firmware
+        decim = fw._decim
+        for _ in range(cycles):
+            self.cycle += 1
+            if not self.powered:
+                plant.step(0.0, False)
+                continue
+            s = plant.sense()
+            if self.cycle % decim == 0:
+                self._service_link()
+                fw = self.firmware
+            duty, enabled = fw.tick(s.encoder, s.current_adc, s.supply_voltage)
+            plant.step(duty, enabled)
+            for obs in self.observers:
+                obs(self)
+
+    def _service_link(self) -> None:
+        ep = self.endpoint
+        while self.to_board:
+            for item in self.port.parse(self.to_board.popleft()):
+                if isinstance(item, p.ProtocolError):
+                    ep.receive_error(item)
+                else:
+                    ep.receive(item)
+        ep.periodic()
+        for msg in ep.outbox:
+            self.from_board.append(self.port.encode(msg))
+        ep.outbox.clear()
+        if ep.reboot_pending:
+            self.firmware.reboot()
+            self.endpoint = Endpoint(self.firmware, self.node_id)
+            self.port = SerialBoardPort() if self.link == "serial" else \
+                CanBoardPort(self.node_id)
+
+    def run_for(self, seconds: float) -> None:
+        self.step(round(seconds * self.config.pwm_rate))
+
+    def run_until(self, condition: Callable[["Simulator"], bool], timeout: float,
+                  check_every: int = 10) -> bool:
+        """Step until ``condition(self)`` holds (checked every ``check_every`` cycles) or
+        ``timeout`` simulated seconds pass. Returns whether it held."""
+        end = self.cycle + round(timeout * self.config.pwm_rate)
+        while self.cycle < end:
+            if condition(self):
+                return True
+            self.step(min(check_every, end - self.cycle))
+        return condition(self)
+
+    def run_paced(self, stop: Callable[[], bool], on_tick: Callable[[], None] | None = None,
+                  chunk: int = 10, speed: float = 1.0) -> None:
+        """Step in real time (``speed`` x) until ``stop()``: ``chunk`` cycles at a time,
+        sleeping off what is left of each chunk's wall-time budget; ``on_tick`` does the I/O."""
+        rate = self.config.pwm_rate * speed
+        t0 = time.perf_counter()
+        c0 = self.cycle
+        while not stop():
+            if on_tick is not None:
+                on_tick()
+            self.step(chunk)
+            ahead = (self.cycle - c0) / rate - (time.perf_counter() - t0)
+            if ahead > 0:
+                time.sleep(ahead)
+            elif ahead < -0.25:  # fell behind by more than a quarter second: re-anchor
+                t0, c0 = time.perf_counter(), self.cycle
+
+    # --- host side of the link ----------------------------------------------------------
+    def host_send(self, item) -> None:
+        """Queue bytes (serial) or a ``(can_id, data)`` frame (CAN) toward the board."""
+        if self.powered:
+            self.to_board.append(item)
+
+    def host_receive(self) -> list:
+        """Everything the board sent since the last call."""
+        out = list(self.from_board)
+        self.from_board.clear()
+        return out
