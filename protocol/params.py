@@ -110,6 +110,8 @@ PARAMS: tuple[Param, ...] = HARD_LIMITS + (
     _p(0x53, "fault_history", "int", "1", 0, 0xFFFF, 0, "ro", "every fault bit seen since boot"),
     _p(0x54, "stroke_limit", "float", "m", 0.0, 0.1, 0.0, "ro",
        "pull limit in force: stroke_hard_fraction * dx_max of the sheet"),
+    _p(0x55, "depth_limit", "float", "m", 0.0, 0.1, 0.0, "ro",
+       "deepest depth any command may ask for: the depth at stroke_limit"),
 )
 
 BY_ID: dict[int, Param] = {p.id: p for p in PARAMS}

@@ -122,6 +122,7 @@ class Firmware:
         if sheet != self.sheet:
             self.sheet = self.feedforward.sheet = sheet
         self.store.values[regmap.BY_NAME["stroke_limit"].id] = self.stroke_limit
+        self.store.values[regmap.BY_NAME["depth_limit"].id] = self.depth_limit
 
     @property
     def stroke_limit(self) -> float:
@@ -359,12 +360,13 @@ class Firmware:
         elif abs(dl.trajectory.v) >= dl.trajectory.v_max > 0:
             self.active_limit = ActiveLimit.SPEED
         model = self.feedforward.sheet_force(self.dx_meas) + c.sheet_viscosity * v_meas
-        residual = self.tension_est - model
         moving = self.state is State.MOVING
         tr = dl.trajectory
         self._quiet = self._quiet + 1 if tr.a == 0.0 else 0  # ms since the last planned accel
         settled = self._quiet >= 15  # 3 filter time constants: the estimate is clean again
-        if self.mode is Mode.CLOSING and settled and residual > self.p("contact_threshold"):
+        # food pulls back beyond the sheet: the momentum observer's residual goes negative
+        if self.mode is Mode.CLOSING and settled and \
+                -self.momentum.residual > self.p("contact_threshold"):
             self._persist += 1
             if self._persist >= 2:
                 self.contact = True
@@ -394,7 +396,8 @@ class Firmware:
         if self.dx_meas > self.stroke_limit + 0.5e-3:
             self._raise(Fault.STROKE_LIMIT)
             return
-        if moving and dl.trajectory.done and abs(self.dx_meas - dl.trajectory.x) < 50e-6:
+        if moving and dl.trajectory.done and abs(self.dx_meas - dl.trajectory.x) < 50e-6 \
+                and abs(v_meas) < 2e-3:  # arrived and at rest: holding
             self._set_state(State.HOLDING)
 
     def _grip_step(self, v_meas: float) -> None:
@@ -481,6 +484,16 @@ class Firmware:
         return self.cycle / self.config.pwm_rate
 
     @property
+    def reported_tension(self) -> float:
+        """Tension for the status (N): the current-based estimate while moving; while still,
+        the model's (or the grip command's), since static friction then hides the truth."""
+        if self.mode in (Mode.OFF, Mode.BRAKE):
+            return self._stretch_tension() if self.homed else 0.0
+        if abs(self.encoder.pulley_speed) < 1e-3:
+            return self._stretch_tension()
+        return self.tension_est
+
+    @property
     def depth_est(self) -> float:
         dx = min(max(self.dx_meas, 0.0), math.nextafter(self.sheet.dx_max, 0.0))
         return self.sheet.depth(dx)
@@ -491,7 +504,7 @@ class Firmware:
         if not self.contact:
             return 0.0
         dx = min(max(self.dx_meas, 0.0), self.sheet.dx_max * 0.999)
-        residual = self.tension_est - self.feedforward.sheet_force(dx)
+        residual = self.reported_tension - self.feedforward.sheet_force(dx)
         return max(0.0, residual * self.sheet.width(dx) / (self.sheet.lx0 + dx))
 
     @property

@@ -7,7 +7,6 @@ executed twice.
 """
 from __future__ import annotations
 
-import math
 from collections import OrderedDict
 from dataclasses import dataclass, field
 
@@ -15,7 +14,7 @@ import protocol as p
 from protocol import params as regmap
 from protocol.enums import Fault, NackReason, State
 
-from .axis import Firmware, Mode
+from .axis import Firmware
 from .param_store import ParamWriteRefused
 
 FIRMWARE_VERSION = (0, 1, 0)
@@ -207,7 +206,7 @@ class Endpoint:
                           min(fw.grip_force_est, 6.5), min(round(fw.current_loop.thermal.rise),
                                                            255)),
             p.StatusMotion(fw.depth_est, fw.dx_meas),
-            p.StatusEffort(fw.tension_est, fw.i_meas),
+            p.StatusEffort(fw.reported_tension, fw.i_meas),
             p.StatusCounts(fw.encoder._last_raw or 0, cycle, min(target, 0.065)),
         ]
 
@@ -236,4 +235,4 @@ class Endpoint:
         fw = self.fw
         self._telemetry_counter = (self._telemetry_counter + 1) & 0xFFFF
         return p.Telemetry(self._telemetry_counter, min(max(fw.depth_est, 0.0), 0.0327),
-                           min(fw.tension_est, 13.1), max(-3.27, min(fw.i_meas, 3.27)))
+                           min(fw.reported_tension, 13.1), max(-3.27, min(fw.i_meas, 3.27)))

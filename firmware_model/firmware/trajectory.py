@@ -9,8 +9,10 @@ from dataclasses import dataclass
 class Trajectory:
     """Second-order limiter at the depth-loop rate.
 
-    Each step the reference speed heads for ``sign(e) * min(v_max, sqrt(2 a |e|))`` (the
-    fastest speed that can still brake in time) changing by at most ``a dt``; ``x``, ``v``,
+    Each step the reference speed heads for ``sign(e) * min(v_max, v_brake(|e|))`` changing
+    by at most ``a dt``, where ``v_brake = a dt (sqrt(1/4 + 2|e|/(a dt^2)) - 1/2)`` is the
+    fastest speed that still stops in whole steps of ``a dt`` deceleration (the continuous
+    ``sqrt(2 a e)`` arrives with speed left over and would end in a braking spike); ``x``, ``v``,
     ``a`` are the reference pull (m), speed (m/s) and acceleration (m/s^2) handed to the PID
     and the feedforward.
     """
@@ -35,7 +37,8 @@ class Trajectory:
         if e == 0.0 and self.v == 0.0:
             self.a = 0.0
             return
-        v_brake = math.sqrt(2.0 * self.a_max * abs(e) * 0.98)
+        step_dv = self.a_max * dt
+        v_brake = step_dv * (math.sqrt(0.25 + 2.0 * abs(e) / (step_dv * dt)) - 0.5)
         v_des = math.copysign(min(self.v_max, v_brake, abs(e) / dt), e)
         dv = v_des - self.v
         lim = self.a_max * dt
@@ -44,5 +47,6 @@ class Trajectory:
         x_new = self.x + 0.5 * (self.v + v_new) * dt
         if (self.target - x_new) * e <= 0.0 or (abs(e) < 1e-7 and abs(v_new) < 1e-4):
             x_new, v_new = self.target, 0.0  # arrived (or would pass): snap
-        self.a = (v_new - self.v) / dt
+        a = (v_new - self.v) / dt
+        self.a = max(-self.a_max, min(self.a_max, a))  # the feedforward never sees a spike
         self.x, self.v = x_new, v_new

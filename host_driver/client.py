@@ -1,0 +1,453 @@
+"""The KiriSpoon API that robot code calls. SI units throughout (metres, newtons, amperes).
+
+* Every call has a finite timeout. A request whose reply is lost is re-sent with the *same*
+  sequence number; the board answers a repeat from its reply cache without executing it
+  again, so a retried command runs once.
+* While connected the driver sends a heartbeat every ``heartbeat_period`` (0.1 s), which
+  feeds the board's watchdog (0.5 s by default). Only a real loss of the link trips it; then
+  the board latches WATCHDOG and holds the shape with tension capped at
+  ``hold_tension_limit``. Leaving the ``with`` block stops the heartbeat, so the board shows
+  WATCHDOG some 0.5 s later: ``clear_faults()`` after the next ``connect()``.
+* Thread-safe: requests are serialised by one lock; one I/O thread per link receives.
+"""
+from __future__ import annotations
+
+import math
+import numbers
+import queue
+import threading
+from dataclasses import dataclass
+from typing import Callable, Iterator
+
+import protocol as p
+from protocol import params as regmap
+from protocol.enums import ActiveLimit, Fault, NackReason, State, StatusFlag
+
+from .errors import (CommandRejected, DeviceFault, InvalidArgument, KiriSpoonError, LinkLost,
+                     LinkTimeout, NoDevice, NotConnected, ProtocolMismatch)
+from .transports.base import Link
+
+_REPLIES = (p.Ack, p.Nack, p.ParamValue, p.IdentifyReply)
+
+
+@dataclass(frozen=True)
+class DeviceInfo:
+    protocol_version: int
+    firmware_version: tuple[int, int, int]
+    sheet: str
+    node_id: int
+
+
+@dataclass(frozen=True)
+class Status:
+    """One status snapshot. SI units; ``state``, ``faults`` and ``active_limit`` print as
+    words."""
+
+    state: State
+    faults: Fault
+    active_limit: ActiveLimit
+    flags: StatusFlag
+    depth: float
+    dx: float
+    tension: float
+    current: float
+    grip_force: float
+    encoder: int
+    cycle: int
+    target_depth: float
+    temperature_rise: float
+
+    @property
+    def homed(self) -> bool:
+        return StatusFlag.HOMED in self.flags
+
+    @property
+    def contact(self) -> bool:
+        return StatusFlag.CONTACT in self.flags
+
+    def __str__(self) -> str:
+        return (f"{self.state} faults={self.faults} limit={self.active_limit} "
+                f"depth={self.depth * 1e3:.3f} mm dx={self.dx * 1e3:.3f} mm "
+                f"tension={self.tension:.3f} N current={self.current:.3f} A "
+                f"grip={self.grip_force:.3f} N")
+
+
+@dataclass(frozen=True)
+class TelemetrySample:
+    """One telemetry frame; ``gap`` counts frames lost just before it."""
+
+    counter: int
+    depth: float
+    tension: float
+    current: float
+    time: float
+    gap: int
+
+
+def _real(value, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise InvalidArgument(f"{name} must be a real number in metres, got "
+                              f"{type(value).__name__}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise InvalidArgument(f"{name} must be finite, got {v!r}")
+    return v
+
+
+class KiriSpoon:
+    """A connected Kiri-Spoon. Make one with :func:`host_driver.connect`; use it as a context
+    manager. The spoon's ``open``/``close`` are shapes, not the link."""
+
+    def __init__(self, link: Link, *, reconnect: Callable[[], Link] | None = None,
+                 reply_timeout: float = 0.1, retries: int = 3, heartbeat_period: float = 0.1):
+        self._link = link
+        self._reopen = reconnect
+        self.reply_timeout = reply_timeout
+        self.retries = retries
+        self.heartbeat_period = heartbeat_period
+        self._lock = threading.RLock()
+        self._seq = 0
+        self._replies: dict[int, p.Message] = {}
+        self._status: dict[type, p.Message] = {}
+        self._lost: KiriSpoonError | None = None
+        self._telemetry: "queue.Queue[TelemetrySample]" = queue.Queue(maxsize=100_000)
+        self._telemetry_callbacks: list[Callable[[TelemetrySample], None]] = []
+        self._last_counter: int | None = None
+        self.telemetry_gaps = 0
+        self.fault_events: list[p.FaultEvent] = []
+        self.info: DeviceInfo | None = None
+        self.depth_limit = 0.05
+        self._hb_stop = threading.Event()
+        self._hb_thread: threading.Thread | None = None
+        self._next_hb = 0.0
+        self._attach(link)
+
+    # --- link plumbing ----------------------------------------------------------------
+    def _attach(self, link: Link) -> None:
+        self._link = link
+        self._lost = None
+        self._replies.clear()
+        link.start(self._on_message)
+        if link.virtual_time:
+            link.tick_hook = self._virtual_heartbeat
+        else:
+            self._hb_stop.clear()
+            self._hb_thread = threading.Thread(target=self._heartbeat_loop,
+                                               name="kirispoon-heartbeat", daemon=True)
+            self._hb_thread.start()
+
+    def _on_message(self, item) -> None:
+        if isinstance(item, Exception):
+            self._lost = item if isinstance(item, KiriSpoonError) else LinkLost(str(item))
+            return
+        if isinstance(item, _REPLIES):
+            self._replies[item.seq] = item
+        elif isinstance(item, p.STATUS_GROUP):
+            self._status[type(item)] = item
+        elif isinstance(item, p.Telemetry):
+            self._on_telemetry(item)
+        elif isinstance(item, p.FaultEvent):
+            self.fault_events.append(item)
+            del self.fault_events[:-100]
+
+    def _on_telemetry(self, t: p.Telemetry) -> None:
+        gap = 0
+        if self._last_counter is not None:
+            gap = (t.counter - self._last_counter - 1) & 0xFFFF
+            self.telemetry_gaps += gap
+        self._last_counter = t.counter
+        sample = TelemetrySample(t.counter, t.depth, t.tension, t.current, self._link.now(), gap)
+        for cb in list(self._telemetry_callbacks):
+            cb(sample)
+        try:
+            self._telemetry.put_nowait(sample)
+        except queue.Full:
+            self._telemetry.get_nowait()
+            self._telemetry.put_nowait(sample)
+
+    def _heartbeat_loop(self) -> None:
+        while not self._hb_stop.wait(self.heartbeat_period):
+            try:
+                self._link.send(p.Heartbeat(0))
+            except KiriSpoonError as exc:
+                self._lost = exc
+                return
+
+    def _virtual_heartbeat(self) -> None:
+        now = self._link.now()
+        if now >= self._next_hb:
+            self._next_hb = now + self.heartbeat_period
+            self._link.send(p.Heartbeat(0))
+
+    def _check_link(self) -> None:
+        if self._lost is not None:
+            raise self._lost
+        if self._link.closed:
+            raise NotConnected("the link is closed; call reconnect()")
+
+    # --- requests ---------------------------------------------------------------------
+    def _request(self, make: Callable[[int], p.Message], what: str) -> p.Message:
+        with self._lock:
+            self._check_link()
+            self._seq = self._seq % 255 + 1
+            seq = self._seq
+            msg = make(seq)
+            self._replies.pop(seq, None)
+            for _ in range(self.retries):
+                self._link.send(msg)
+                if self._link.wait(lambda: seq in self._replies or self._lost is not None,
+                                   self.reply_timeout):
+                    self._check_link()
+                    reply = self._replies.pop(seq)
+                    break
+            else:
+                self._check_link()
+                raise LinkTimeout(f"{what}: no reply in {self.retries} x "
+                                  f"{self.reply_timeout} s")
+        if isinstance(reply, p.Nack):
+            if reply.reason is NackReason.BAD_VERSION:
+                raise ProtocolMismatch(f"{what}: the board does not speak protocol version "
+                                       f"{p.PROTOCOL_VERSION}")
+            raise CommandRejected(what, reply.reason)
+        return reply
+
+    def _command(self, cls, what: str, *args) -> None:
+        reply = self._request(lambda s: cls(s, *args), what)
+        if not isinstance(reply, p.Ack):
+            raise LinkTimeout(f"{what}: unexpected reply {reply.name}")
+
+    # --- identity -----------------------------------------------------------------------
+    def identify(self) -> DeviceInfo:
+        """Ask the board who it is; checks the protocol version."""
+        reply = self._request(lambda s: p.Identify(s, p.PROTOCOL_VERSION), "identify")
+        if not isinstance(reply, p.IdentifyReply):
+            raise ProtocolMismatch(f"identify answered with {reply.name}")
+        if reply.protocol_version != p.PROTOCOL_VERSION:
+            raise ProtocolMismatch(f"board speaks protocol {reply.protocol_version}, "
+                                   f"driver {p.PROTOCOL_VERSION}", reply.protocol_version)
+        self.info = DeviceInfo(reply.protocol_version,
+                               (reply.fw_major, reply.fw_minor, reply.fw_patch),
+                               chr(reply.sheet), reply.node_id)
+        self.depth_limit = self.get_param("depth_limit")
+        return self.info
+
+    def _handshake(self) -> None:
+        try:
+            self.identify()
+        except LinkTimeout:
+            self._shutdown_link()
+            raise NoDevice(f"nothing answered at {getattr(self._link, 'url', '?')}") from None
+
+    # --- status -------------------------------------------------------------------------
+    def status(self) -> Status:
+        """A fresh snapshot (the board sends the status group, then acks)."""
+        self._command(p.RequestStatus, "status")
+        s = self._status
+        try:
+            st, mo, ef, co = (s[p.StatusState], s[p.StatusMotion], s[p.StatusEffort],
+                              s[p.StatusCounts])
+        except KeyError:
+            raise LinkTimeout("status: the status group did not arrive with its ack") from None
+        return Status(st.state, st.faults, st.active_limit, st.flags, mo.depth, mo.dx,
+                      ef.tension, ef.current, st.grip_force, co.encoder, co.cycle,
+                      co.target_depth, st.temperature_rise)
+
+    def wait_ready(self, timeout: float = 5.0) -> Status:
+        """Wait until homing has finished (READY or HOLDING); raise on a fault."""
+        return self._wait_state((State.READY, State.HOLDING), timeout, "wait_ready")
+
+    def _wait_state(self, states, timeout: float, what: str) -> Status:
+        end = self._link.now() + timeout
+        while True:
+            st = self.status()
+            if st.state is State.FAULT:
+                raise DeviceFault(st.faults, what)
+            if st.state in states:
+                return st
+            if self._link.now() >= end:
+                raise LinkTimeout(f"{what}: still {st.state} after {timeout} s")
+            self._link.wait(lambda: False, 0.01)
+
+    # --- motion -------------------------------------------------------------------------
+    def _motion_timeout(self, timeout: float | None) -> float:
+        if timeout is None:
+            return 3.0
+        t = _real(timeout, "timeout")
+        if t <= 0:
+            raise InvalidArgument(f"timeout must be > 0 s, got {t!r}")
+        return t
+
+    def set_depth(self, depth: float, wait: bool = True, timeout: float | None = None,
+                  speed: float | None = None) -> Status | None:
+        """Move to a bowl depth (m), ``0 <= depth <= depth_limit`` (the board's, read at
+        connect). ``speed`` (m/s) caps the pull speed. With ``wait`` it returns the status
+        once the spoon holds the depth, raising :class:`DeviceFault` on a fault."""
+        z = _real(depth, "depth")
+        if not 0.0 <= z <= self.depth_limit:
+            raise InvalidArgument(f"depth = {z!r} m is outside [0, {self.depth_limit:.6g}] m")
+        v = self._speed(speed)
+        t = self._motion_timeout(timeout)
+        self._command(p.SetDepth, "set_depth", z, v)
+        return self._wait_state((State.HOLDING,), t, "set_depth") if wait else None
+
+    def set_displacement(self, dx: float, wait: bool = True, timeout: float | None = None,
+                         speed: float | None = None) -> Status | None:
+        """Move to a raw pull ``dx`` (m), ``0 <= dx <= stroke_limit``."""
+        x = _real(dx, "dx")
+        if not 0.0 <= x <= 0.1:
+            raise InvalidArgument(f"dx = {x!r} m is outside [0, 0.1] m")
+        v = self._speed(speed)
+        t = self._motion_timeout(timeout)
+        self._command(p.SetDisplacement, "set_displacement", x, v)
+        return self._wait_state((State.HOLDING,), t, "set_displacement") if wait else None
+
+    @staticmethod
+    def _speed(speed) -> float:
+        if speed is None:
+            return 0.0
+        v = _real(speed, "speed")
+        if not 0.0 < v <= 0.25:
+            raise InvalidArgument(f"speed = {v!r} m/s is outside (0, 0.25] m/s")
+        return v
+
+    def open(self, wait: bool = True, timeout: float | None = None) -> Status | None:
+        """Go to the spoon shape (``open_depth``)."""
+        t = self._motion_timeout(timeout)
+        self._command(p.Open, "open")
+        return self._wait_state((State.HOLDING,), t, "open") if wait else None
+
+    def close(self, wait: bool = True, timeout: float | None = None) -> Status | None:
+        """Close toward ``close_depth``; on food contact hold at the grip force."""
+        t = self._motion_timeout(timeout)
+        self._command(p.Close, "close")
+        return self._wait_state((State.HOLDING,), t, "close") if wait else None
+
+    def home(self, wait: bool = True, timeout: float = 5.0) -> Status | None:
+        """Re-run homing (also done by the board at power-up)."""
+        self._command(p.Home, "home")
+        return self.wait_ready(timeout) if wait else None
+
+    def stop(self) -> None:
+        """Stop and hold where it is."""
+        self._command(p.Stop, "stop")
+
+    def disable(self) -> None:
+        """Motor off (coast): the sheet relaxes."""
+        self._command(p.Disable, "disable")
+
+    def clear_faults(self) -> None:
+        """Clear latched faults; :class:`CommandRejected` CAUSE_PRESENT if a cause remains."""
+        self._command(p.ClearFaults, "clear_faults")
+
+    # --- parameters -------------------------------------------------------------------
+    def get_param(self, name: str | int) -> float:
+        """A parameter's value (SI), by name or id."""
+        par = self._param(name)
+        reply = self._request(lambda s: p.GetParam(s, par.id), f"get_param {par.name}")
+        return float(reply.value)
+
+    def set_param(self, name: str | int, value: float) -> float:
+        """Write a parameter; validated here against the register map, and by the board.
+        Returns the value the board applied."""
+        par = self._param(name)
+        if par.access is not regmap.Access.RW:
+            raise InvalidArgument(f"{par.name} is {par.access.name.lower()}: not writable")
+        try:
+            v = par.check(value)
+        except p.FieldError as exc:
+            raise InvalidArgument(str(exc)) from None
+        reply = self._request(lambda s: p.SetParam(s, par.id, v), f"set_param {par.name}")
+        if par.name in ("depth_limit",):
+            self.depth_limit = float(reply.value)
+        return float(reply.value)
+
+    @staticmethod
+    def _param(name: str | int) -> regmap.Param:
+        if isinstance(name, bool) or not isinstance(name, (str, int)):
+            raise InvalidArgument(f"parameter must be a name or id, got {type(name).__name__}")
+        try:
+            return regmap.lookup(name)
+        except KeyError:
+            raise InvalidArgument(f"no parameter {name!r}; known: "
+                                  f"{', '.join(regmap.BY_NAME)}") from None
+
+    def save_params(self) -> None:
+        """Write the parameters to the board's flash (survives power cycles)."""
+        self._command(p.SaveParams, "save_params")
+
+    def load_defaults(self) -> None:
+        """Factory values for every writable parameter (not saved until save_params)."""
+        self._command(p.LoadDefaults, "load_defaults")
+
+    def reboot(self, timeout: float = 3.0) -> DeviceInfo:
+        """Restart the board and wait until it answers again."""
+        self._command(p.Reboot, "reboot")
+        end = self._link.now() + timeout
+        while True:
+            try:
+                return self.identify()
+            except LinkTimeout:
+                if self._link.now() >= end:
+                    raise
+
+    # --- telemetry ----------------------------------------------------------------------
+    def set_telemetry_rate(self, rate: int) -> None:
+        """Telemetry rate (Hz, 0..1000; 0 = off)."""
+        if isinstance(rate, bool) or not isinstance(rate, numbers.Integral) or \
+                not 0 <= rate <= 1000:
+            raise InvalidArgument(f"rate must be an integer in [0, 1000] Hz, got {rate!r}")
+        self._command(p.SetTelemetry, "set_telemetry", int(rate))
+        self._last_counter = None
+
+    def on_telemetry(self, callback: Callable[[TelemetrySample], None]) -> Callable[[], None]:
+        """Call ``callback(sample)`` for every telemetry frame (from the I/O thread).
+        Returns a function that unregisters it."""
+        self._telemetry_callbacks.append(callback)
+        return lambda: self._telemetry_callbacks.remove(callback)
+
+    def telemetry(self, rate: int | None = None, timeout: float = 1.0) -> Iterator[TelemetrySample]:
+        """Iterate telemetry samples (setting the rate first if given); stops after
+        ``timeout`` seconds without a sample."""
+        if rate is not None:
+            self.set_telemetry_rate(rate)
+        while True:
+            if self._telemetry.empty() and not self._link.wait(
+                    lambda: not self._telemetry.empty() or self._lost is not None, timeout):
+                return
+            self._check_link()
+            try:
+                yield self._telemetry.get_nowait()
+            except queue.Empty:
+                continue
+
+    # --- lifecycle ----------------------------------------------------------------------
+    @property
+    def link(self) -> Link:
+        return self._link
+
+    def _shutdown_link(self) -> None:
+        self._hb_stop.set()
+        self._link.close()
+
+    def disconnect(self) -> None:
+        """Close the link (the spoon keeps its shape; the watchdog trips after its timeout)."""
+        self._shutdown_link()
+
+    def reconnect(self) -> DeviceInfo:
+        """Re-open the same target (after an unplug or a simulator restart) and identify."""
+        if self._reopen is None:
+            raise NotConnected("this KiriSpoon was not made by connect(); cannot reconnect")
+        self._shutdown_link()
+        try:
+            link = self._reopen()
+        except KiriSpoonError:
+            raise
+        self._attach(link)
+        self._handshake()
+        return self.info
+
+    def __enter__(self) -> "KiriSpoon":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.disconnect()

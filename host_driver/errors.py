@@ -1,0 +1,55 @@
+"""Every error the driver raises derives from :class:`KiriSpoonError`."""
+from __future__ import annotations
+
+from protocol.enums import Fault, NackReason
+
+
+class KiriSpoonError(Exception):
+    """Root of all host-driver errors."""
+
+
+class NoDevice(KiriSpoonError):
+    """Nothing answered at the target (no port, or no reply to identify)."""
+
+
+class LinkTimeout(KiriSpoonError):
+    """A request got no reply within its timeout, after its retries."""
+
+
+class LinkLost(KiriSpoonError):
+    """The port vanished (cable pulled, simulator stopped); ``reconnect()`` may restore it."""
+
+
+class NotConnected(KiriSpoonError):
+    """The link is closed: call ``reconnect()`` or ``connect()`` again."""
+
+
+class ProtocolMismatch(KiriSpoonError):
+    """The board speaks another protocol version (``board_version``)."""
+
+    def __init__(self, message: str, board_version: int | None = None):
+        super().__init__(message)
+        self.board_version = board_version
+
+
+class CommandRejected(KiriSpoonError):
+    """The board refused a command; ``reason`` is the nack reason, printed as a word."""
+
+    def __init__(self, command: str, reason: NackReason):
+        super().__init__(f"{command} rejected: {reason.name}")
+        self.command = command
+        self.reason = reason
+
+
+class DeviceFault(KiriSpoonError):
+    """The board latched faults (``faults``, printed as names) while the call waited."""
+
+    def __init__(self, faults: Fault, context: str = ""):
+        names = str(Fault(faults))
+        super().__init__(f"device fault: {names}" + (f" ({context})" if context else ""))
+        self.faults = Fault(faults)
+        self.names = Fault(faults).names
+
+
+class InvalidArgument(KiriSpoonError, ValueError):
+    """A bad argument at the API (wrong type, NaN, out of range); nothing was sent."""

@@ -1,0 +1,89 @@
+"""What every transport gives the client: send messages, deliver received ones, wait."""
+from __future__ import annotations
+
+import threading
+import time
+from abc import ABC, abstractmethod
+from typing import Callable
+
+import protocol as p
+
+from ..errors import LinkLost
+
+
+class Link(ABC):
+    """A connection to one board. Subclasses move bytes or frames; the client owns meaning.
+
+    ``start(deliver)`` begins delivering every decoded message (and link errors, as
+    exceptions) to ``deliver``, from an I/O thread or, for a virtual-time link, from
+    :meth:`wait`. :meth:`wait` blocks until ``ready()`` or ``timeout`` seconds, on the link's
+    own clock (the wall clock, or simulated time for the embedded simulator).
+    """
+
+    kind = "link"
+    virtual_time = False
+
+    def __init__(self) -> None:
+        self._deliver: Callable[[p.Message | Exception], None] | None = None
+        self._cond = threading.Condition()
+        self.rx_errors = 0
+        self.closed = False
+
+    def start(self, deliver: Callable[[p.Message | Exception], None]) -> None:
+        self._deliver = deliver
+
+    @abstractmethod
+    def send(self, msg: p.Message) -> None:
+        """Encode and transmit ``msg``; raises :class:`LinkLost` if the port is gone."""
+
+    def close(self) -> None:
+        self.closed = True
+        self.notify()
+
+    def now(self) -> float:
+        """The link's clock (s)."""
+        return time.monotonic()
+
+    def notify(self) -> None:
+        with self._cond:
+            self._cond.notify_all()
+
+    def wait(self, ready: Callable[[], bool], timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        with self._cond:
+            while not ready():
+                left = end - time.monotonic()
+                if left <= 0 or self.closed:
+                    return ready()
+                self._cond.wait(min(left, 0.05))
+        return True
+
+    def _emit(self, item: p.Message | Exception) -> None:
+        if self._deliver is not None:
+            self._deliver(item)
+        self.notify()
+
+
+class ThreadedLink(Link):
+    """A link whose receive side runs in one daemon I/O thread calling :meth:`_read_once`."""
+
+    def start(self, deliver) -> None:
+        super().start(deliver)
+        self._thread = threading.Thread(target=self._run, name=f"kirispoon-{self.kind}-rx",
+                                        daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self.closed:
+            try:
+                for item in self._read_once():
+                    self._emit(item)
+            except LinkLost as exc:
+                if not self.closed:
+                    self._emit(exc)
+                self.closed = True
+                return
+
+    @abstractmethod
+    def _read_once(self):
+        """Block briefly (<= 50 ms) and return the messages/errors that arrived."""

@@ -1,0 +1,60 @@
+"""CAN transport through python-can: any interface and channel (``virtual``, ``slcan``, ...)."""
+from __future__ import annotations
+
+import can
+
+import protocol as p
+
+from ..errors import LinkLost, NoDevice
+from .base import ThreadedLink
+
+
+class CanLink(ThreadedLink):
+    """Frames to and from one node id on a python-can bus."""
+
+    kind = "can"
+
+    def __init__(self, interface: str, channel: str, node_id: int = p.DEFAULT_NODE_ID,
+                 bitrate: int = 500_000, **bus_options):
+        super().__init__()
+        self.node_id = node_id
+        self.url = f"can:{interface}:{channel}"
+        options = dict(bus_options)
+        if interface != "virtual":
+            options.setdefault("bitrate", bitrate)
+        try:
+            self.bus = can.Bus(interface=interface, channel=channel, **options)
+        except (can.CanError, OSError, ValueError, ImportError) as exc:
+            raise NoDevice(f"cannot open CAN {interface}:{channel}: {exc}") from None
+
+    def send(self, msg: p.Message) -> None:
+        if self.closed:
+            raise LinkLost(f"{self.url} is closed")
+        can_id, data = p.encode_can(msg, self.node_id)
+        try:
+            self.bus.send(can.Message(arbitration_id=can_id, data=data, is_extended_id=False))
+        except (can.CanError, OSError, ValueError) as exc:
+            raise LinkLost(f"{self.url}: {exc}") from None
+
+    def _read_once(self):
+        try:
+            frame = self.bus.recv(0.02)
+        except (can.CanError, OSError, ValueError, TypeError, AttributeError) as exc:
+            raise LinkLost(f"{self.url}: {exc}") from None
+        if frame is None or frame.is_extended_id or frame.is_remote_frame:
+            return ()
+        try:
+            node, msg = p.decode_can(frame.arbitration_id, bytes(frame.data))
+        except p.ProtocolError:
+            self.rx_errors += 1
+            return ()
+        if node != self.node_id or msg.IS_COMMAND:
+            return ()  # another node's traffic, or our own commands echoed back
+        return (msg,)
+
+    def close(self) -> None:
+        super().close()
+        try:
+            self.bus.shutdown()
+        except (can.CanError, OSError):
+            pass

@@ -1,0 +1,73 @@
+"""The embedded simulator as a link, on simulated time.
+
+The simulator is found through the ``kirispoon.embedded`` entry point (``firmware_model``
+registers one), so the driver never imports the firmware model. Bytes still pass through
+the real serial framing. Waiting steps the simulator instead of sleeping: a call that waits
+0.3 s of board time returns as soon as the CPU has simulated it, and every timeout is on
+simulated time. While it steps, the link calls ``tick_hook`` each millisecond (the client's
+heartbeat), so the board's watchdog is fed exactly as over a real port.
+"""
+from __future__ import annotations
+
+from importlib.metadata import entry_points
+from typing import Callable
+
+import protocol as p
+
+from ..errors import LinkLost, NoDevice
+from .base import Link
+
+
+def load_embedded_factory() -> Callable:
+    """The registered ``kirispoon.embedded`` factory (``firmware_model.embedded:open_board``)."""
+    found = entry_points(group="kirispoon.embedded")
+    for ep in found:
+        return ep.load()
+    raise NoDevice("no embedded simulator is installed (entry point kirispoon.embedded)")
+
+
+class EmbeddedLink(Link):
+    """A virtual-time link to an in-process board; ``board`` exposes the simulator."""
+
+    kind = "embedded"
+    virtual_time = True
+
+    def __init__(self, board=None, **options):
+        super().__init__()
+        self.board = board if board is not None else load_embedded_factory()(**options)
+        self.url = "sim:"
+        self.deframer = p.Deframer()
+        self.tick_hook: Callable[[], None] | None = None
+
+    def send(self, msg: p.Message) -> None:
+        if self.closed:
+            raise LinkLost("the embedded simulator link is closed")
+        self.board.write(p.encode(msg))
+
+    def now(self) -> float:
+        return self.board.time
+
+    def step(self, seconds: float) -> None:
+        """Advance the board by ``seconds`` (1 ms at a time), delivering what it sends."""
+        end = self.board.time + seconds
+        while self.board.time < end - 1e-12:
+            self._step_ms()
+
+    def _step_ms(self) -> None:
+        self.board.step(1e-3)
+        for chunk in self.board.read():
+            for item in self.deframer.feed(chunk):
+                if isinstance(item, p.ProtocolError):
+                    self.rx_errors += 1
+                elif self._deliver is not None:
+                    self._deliver(item)
+        if self.tick_hook is not None:
+            self.tick_hook()
+
+    def wait(self, ready: Callable[[], bool], timeout: float) -> bool:
+        end = self.board.time + timeout
+        while not ready():
+            if self.closed or self.board.time >= end - 1e-12:
+                return ready()
+            self._step_ms()
+        return True

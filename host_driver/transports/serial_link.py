@@ -1,0 +1,56 @@
+"""Serial transport through pyserial: any device path or URL (``socket://``, ``loop://``)."""
+from __future__ import annotations
+
+import serial
+
+import protocol as p
+
+from ..errors import LinkLost, NoDevice
+from .base import ThreadedLink
+
+
+class SerialLink(ThreadedLink):
+    """COBS/CRC frames over a pyserial port. ``baudrate`` matters only on real UARTs."""
+
+    kind = "serial"
+
+    def __init__(self, url: str, baudrate: int = 1_000_000):
+        super().__init__()
+        self.url = url
+        try:
+            self.port = serial.serial_for_url(url, baudrate=baudrate, timeout=0.02,
+                                              write_timeout=0.5)
+        except (serial.SerialException, OSError, ValueError) as exc:
+            raise NoDevice(f"cannot open {url}: {exc}") from None
+        self.port.reset_input_buffer()
+        self.deframer = p.Deframer()
+
+    def send(self, msg: p.Message) -> None:
+        if self.closed:
+            raise LinkLost(f"{self.url} is closed")
+        try:
+            self.port.write(p.encode(msg))
+        except (serial.SerialException, OSError) as exc:
+            raise LinkLost(f"{self.url}: {exc}") from None
+
+    def _read_once(self):
+        try:
+            data = self.port.read(max(1, self.port.in_waiting))
+        except (serial.SerialException, OSError, TypeError, AttributeError) as exc:
+            raise LinkLost(f"{self.url}: {exc}") from None
+        if not data:
+            return ()
+        out = []
+        for item in self.deframer.feed(data):
+            if isinstance(item, p.ProtocolError):
+                self.rx_errors += 1
+            else:
+                out.append(item)
+        return out
+
+    def close(self) -> None:
+        super().close()
+        try:
+            self.port.close()
+        except (serial.SerialException, OSError):
+            pass
