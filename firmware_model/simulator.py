@@ -77,7 +77,7 @@ class Simulator:
     plant: Plant = field(default_factory=Plant)
     sheet: Sheet = DEFAULT_SHEET
     link: str = "serial"
-    node_id: int = 1
+    node_id: int | None = None  #: CAN node id; None takes the ``node_id`` parameter
     flash: Flash = field(default_factory=Flash)
     config: BoardConfig = field(default_factory=BoardConfig)
     powered: bool = True
@@ -91,10 +91,14 @@ class Simulator:
 
     def _power_on(self) -> None:
         self.firmware = Firmware(self.config, ParamStore(self.flash), self.sheet)
-        node = int(self.firmware.p("node_id"))
-        self.node_id = node if self.link == "can" else self.node_id
-        self.endpoint = Endpoint(self.firmware, self.node_id)
-        self.port = SerialBoardPort() if self.link == "serial" else CanBoardPort(self.node_id)
+        self.active_node = self.node_id if self.node_id is not None else \
+            int(self.firmware.p("node_id"))
+        self._new_endpoint()
+
+    def _new_endpoint(self) -> None:
+        self.endpoint = Endpoint(self.firmware, self.active_node)
+        self.port = SerialBoardPort() if self.link == "serial" else \
+            CanBoardPort(self.active_node)
 
     @property
     def time(self) -> float:
@@ -145,9 +149,7 @@ class Simulator:
         ep.outbox.clear()
         if ep.reboot_pending:
             self.firmware.reboot()
-            self.endpoint = Endpoint(self.firmware, self.node_id)
-            self.port = SerialBoardPort() if self.link == "serial" else \
-                CanBoardPort(self.node_id)
+            self._new_endpoint()
 
     def run_for(self, seconds: float) -> None:
         self.step(round(seconds * self.config.pwm_rate))

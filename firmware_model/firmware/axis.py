@@ -94,6 +94,7 @@ class Firmware:
         self._persist = 0  # consecutive depth ticks a detector condition has held
         self._grip_tension = 0.0
         self._quiet = 0
+        self._jam_persist = 0
         self._home_samples: list[tuple[float, float]] = []
         self._slack_persist = 0
         self._uv_persist = 0
@@ -364,31 +365,34 @@ class Firmware:
         tr = dl.trajectory
         self._quiet = self._quiet + 1 if tr.a == 0.0 else 0  # ms since the last planned accel
         settled = self._quiet >= 15  # 3 filter time constants: the estimate is clean again
-        # food pulls back beyond the sheet: the momentum observer's residual goes negative
-        if self.mode is Mode.CLOSING and settled and \
-                -self.momentum.residual > self.p("contact_threshold"):
+        # Something pulls back beyond the sheet while pulling in: the momentum observer's
+        # residual goes negative. That is contact (food, or anything in the way): hold it
+        # at the grip force. If what was met is rigid, the grip step sees the tension pass
+        # the limit and latches JAM. Set_depth into food therefore grips too, like close.
+        pull_back = -self.momentum.residual
+        if self.mode in (Mode.CLOSING, Mode.POSITION) and moving and tr.v > 0.0 and \
+                pull_back > self.p("contact_threshold") and self.encoder.frozen_time == 0.0 \
+                and (settled or pull_back > 1.0):
             self._persist += 1
             if self._persist >= 2:
                 self.contact = True
                 self.contact_dx = self.dx_meas
                 self.mode = Mode.GRIP
+                self._jam_persist = 0
                 self._set_state(State.HOLDING)
-                return
-        elif self.mode is Mode.POSITION and moving and self.momentum.residual < -1.0 and \
-                self.encoder.frozen_time == 0.0:  # something pulls back 1 N beyond the sheet
-            self._persist += 1
-            if self._persist >= 2:
-                self._raise(Fault.JAM)
                 return
         else:
             self._persist = 0
         # string gone: the momentum observer finds the sheet's model force missing. While
         # still, static friction (+-0.6 N) hides in the residual, so a hold must clear it.
+        # Accelerations stir the residual by a few tenths of a newton, so in motion the check
+        # waits for a settled cruise and a model force of 0.5 N.
         r = self.momentum.residual
         still = tr.v == 0.0
-        if model > (1.0 if still else 0.3) and r > max(0.7 * model, 0.8 if still else 0.0):
+        if (still or settled) and model > (1.0 if still else 0.5) and \
+                r > max(0.7 * model, 0.8 if still else 0.4):
             self._slack_persist += 1
-            if self._slack_persist >= 5:
+            if self._slack_persist >= 3:
                 self._raise(Fault.STRING_BREAK)
                 return
         else:
@@ -399,6 +403,11 @@ class Firmware:
         if moving and dl.trajectory.done and abs(self.dx_meas - dl.trajectory.x) < 50e-6 \
                 and abs(v_meas) < 2e-3:  # arrived and at rest: holding
             self._set_state(State.HOLDING)
+
+    def _lever(self, dx: float) -> float:
+        """Pull per unit of squeeze, ``lx/ly`` (virtual work through the linkage)."""
+        dx = min(max(dx, 0.0), self.sheet.dx_max * 0.999)
+        return (self.sheet.lx0 + dx) / self.sheet.width(dx)
 
     def _grip_step(self, v_meas: float) -> None:
         """Force control: tension = sheet force + grip force through the linkage, damped."""
@@ -415,6 +424,11 @@ class Firmware:
         self.depth_loop.trajectory.reset(self.dx_meas)
         if self.dx_meas > self.stroke_limit:
             self._raise(Fault.STROKE_LIMIT)
+        # a rigid obstruction: the impact drives the tension past the limit
+        self._jam_persist = self._jam_persist + 1 \
+            if self.tension_est > self.tension_limit() else 0
+        if self._jam_persist >= 3:
+            self._raise(Fault.JAM)
 
     def _homing_step(self, dt: float, v_meas: float) -> None:
         """Reel in at constant speed; once the string pulls, calibrate, then return to 0.

@@ -52,11 +52,11 @@ class MomentumObserver:
     constant ``1/K``, the force the model does not explain, without differentiating the
     encoder. With the string intact ``r ~ 0`` (within static friction while still); a broken
     string makes ``r -> +T_model`` (the sheet no longer pulls back); a jam or food makes ``r``
-    negative (something pulls back harder than the sheet). ``gain`` K 100 1/s (10 ms).
+    negative (something pulls back harder than the sheet). ``gain`` K 200 1/s (5 ms).
     """
 
     config: BoardConfig
-    gain: float = 100.0
+    gain: float = 200.0
     momentum: float = 0.0
     residual: float = 0.0
 

@@ -1,0 +1,96 @@
+"""The board side's ``kirispoon`` sub-commands: ``sim``, ``scene``, ``sheet-plot``.
+
+Registered through the ``kirispoon.commands`` entry point, so ``host_driver.cli`` finds them
+without importing the firmware model. Millimetres appear only in flags named ``_mm``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def add_sim_command(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("sim", help="run the simulated board behind a real port (real time)",
+                       description="Print the target on the first line, then serve.")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--serial", action="store_true", help="a raw pty (default)")
+    where.add_argument("--tcp", metavar="HOST:PORT", help="socket:// endpoint (port 0: any)")
+    where.add_argument("--slcan", action="store_true", help="an emulated SLCAN adapter on a pty")
+    p.add_argument("--sheet", default="E", help="sheet A..E (default E, the Kiri-Spoon sheet)")
+    p.add_argument("--scene", help="take food, faults and string slack from a scene")
+    p.add_argument("--food", help="food in the spoon: grape, cheese, sausage, almond")
+    p.add_argument("--node-id", type=int, default=None, help="CAN node id (default: param)")
+    p.add_argument("--params", type=Path, help="parameter flash file, kept across restarts")
+    p.add_argument("--speed", type=float, default=1.0, help="simulated s per wall s")
+    p.add_argument("--duration", type=float, help="stop after this many wall seconds")
+    p.set_defaults(func=_run_sim)
+
+
+def _run_sim(args) -> int:
+    from .serve import ServerOptions, serve_forever
+    port, host, tcp_port = "serial", "127.0.0.1", 0
+    if args.tcp:
+        port = "tcp"
+        host, _, tcp_port = args.tcp.rpartition(":")
+        host = host or "127.0.0.1"
+        tcp_port = int(tcp_port)
+    elif args.slcan:
+        port = "slcan"
+    serve_forever(ServerOptions(port=port, tcp_host=host, tcp_port=tcp_port, sheet=args.sheet,
+                                scene=args.scene, food=args.food, node_id=args.node_id,
+                                params=args.params, speed=args.speed, duration=args.duration))
+    return 0
+
+
+def add_scene_command(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("scene", help="run a scene with the project's firmware (simulated time)")
+    p.add_argument("name", nargs="?", help="scene name (see --list)")
+    p.add_argument("--list", action="store_true", help="list the scenes")
+    p.add_argument("--json", action="store_true", help="print {scene, metrics} as JSON")
+    p.add_argument("--plot", type=Path, help="write depth, tension, current against time")
+    p.add_argument("--sheet", default="E")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--no-feedforward", action="store_true", help="switch the feedforward off")
+    p.set_defaults(func=_run_scene)
+
+
+def _run_scene(args) -> int:
+    from .kirigami import SHEETS
+    from .scene_runner import run_scene
+    from .scenes import SCENES
+    if args.list or not args.name:
+        for s in SCENES.values():
+            print(f"{s.name:14s} {s.description}")
+        return 0
+    if args.name not in SCENES:
+        print(f"unknown scene {args.name!r}; see kirispoon scene --list", file=sys.stderr)
+        return 2
+    result = run_scene(args.name, sheet=SHEETS[args.sheet.upper()], seed=args.seed,
+                       feedforward=not args.no_feedforward)
+    if args.plot:
+        from .plots import plot_trace
+        plot_trace(result.trace.arrays(), args.plot, title=f"scene {args.name}")
+    if args.json:
+        print(json.dumps({"scene": result.scene, "metrics": result.metrics}))
+    else:
+        print(f"scene {result.scene}")
+        for k, v in result.metrics.items():
+            print(f"  {k:18s} {v}")
+    return 0
+
+
+def add_sheet_plot_command(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("sheet-plot", help="width, depth and force against pull (paper Fig. 4a-c)")
+    p.add_argument("--sheet", default="E")
+    p.add_argument("--out", type=Path, default=Path("sheet.png"))
+    p.set_defaults(func=_run_sheet_plot)
+
+
+def _run_sheet_plot(args) -> int:
+    from .kirigami import SHEETS
+    from .plots import plot_sheet
+    plot_sheet(SHEETS[args.sheet.upper()], args.out)
+    print(f"wrote {args.out}")
+    return 0

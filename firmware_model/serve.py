@@ -1,0 +1,162 @@
+"""``kirispoon sim``: the simulator standing in for a board behind a real port, in real time.
+
+The loop keeps simulated time on the wall clock (``speed`` x) and waits on the port between
+1 ms chunks. A frame that arrives mid-chunk makes it step at once to the next depth-loop tick
+(at most 1 ms of simulated time ahead of the wall clock), where the firmware parses it and
+the reply goes straight out: the round trip costs the link plus < 1 ms of board time.
+
+Signals act as bench instruments: SIGUSR1 power-cycles the board (flash kept), SIGUSR2 snaps
+the string; SIGINT/SIGTERM stop the server.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from .board_ports import PtyPort, SlcanPort, TcpPort, wait_readable
+from .firmware.param_store import Flash
+from .kirigami import SHEETS
+from .plant import FOODS, Plant, SheetLoad
+from .scenes import SCENES
+from .simulator import Simulator
+
+_PLANT_EVENTS = ("string_break", "encoder_lost", "jam", "supply_sag")
+
+
+@dataclass
+class ServerOptions:
+    port: str = "serial"             #: "serial", "tcp" or "slcan"
+    tcp_host: str = "127.0.0.1"
+    tcp_port: int = 0
+    sheet: str = "E"
+    scene: str | None = None
+    food: str | None = None
+    node_id: int = 1
+    params: Path | None = None       #: parameter flash file (kept across restarts)
+    speed: float = 1.0               #: simulated seconds per wall second
+    duration: float | None = None    #: stop after this many wall seconds
+
+
+def build_simulator(opts: ServerOptions) -> Simulator:
+    sheet = SHEETS[opts.sheet.upper()]
+    scene = SCENES[opts.scene] if opts.scene else None
+    food = opts.food or (scene.food if scene else None)
+    plant = Plant(load=SheetLoad(sheet), food=FOODS[food] if food else None,
+                  string_offset=scene.string_offset if scene else 0.0)
+    link = "can" if opts.port == "slcan" else "serial"
+    return Simulator(plant=plant, sheet=sheet, link=link, node_id=opts.node_id,
+                     flash=Flash(opts.params))
+
+
+class Server:
+    """Owns the port and the simulator; :meth:`run` serves until stopped."""
+
+    def __init__(self, opts: ServerOptions):
+        self.opts = opts
+        self.sim = build_simulator(opts)
+        if opts.port == "tcp":
+            self.port = TcpPort(opts.tcp_host, opts.tcp_port)
+        elif opts.port == "slcan":
+            self.port = SlcanPort()
+        else:
+            self.port = PtyPort()
+        self.stopping = False
+        self._pending_power_cycle = False
+        self._scene_events = [e for e in (SCENES[opts.scene].events if opts.scene else ())
+                              if e.kind in _PLANT_EVENTS]
+        self._ready_at: float | None = None
+
+    @property
+    def target(self) -> str:
+        """The string ``connect()`` takes for this server."""
+        if self.opts.port == "slcan":
+            return f"can:slcan:{self.port.name}?node={self.sim.active_node}"
+        return self.port.name
+
+    def install_signals(self) -> None:
+        signal.signal(signal.SIGINT, lambda *_: self.stop())
+        signal.signal(signal.SIGTERM, lambda *_: self.stop())
+        signal.signal(signal.SIGUSR1, lambda *_: setattr(self, "_pending_power_cycle", True))
+        signal.signal(signal.SIGUSR2, lambda *_: setattr(self.sim.plant.string, "broken", True))
+
+    def stop(self) -> None:
+        self.stopping = True
+
+    def _pump(self) -> bool:
+        """Move whatever the host sent into the board; True if anything came."""
+        got = False
+        for unit in self.port.read():
+            self.sim.host_send(unit)
+            got = True
+        return got
+
+    def _flush(self) -> None:
+        for unit in self.sim.host_receive():
+            self.port.write(unit)
+
+    def _scene_tick(self) -> None:
+        if not self._scene_events:
+            return
+        if self._ready_at is None:
+            if self.sim.firmware.homed:
+                self._ready_at = self.sim.time
+            return
+        while self._scene_events and self.sim.time - self._ready_at >= self._scene_events[0].at:
+            ev = self._scene_events.pop(0)
+            plant = self.sim.plant
+            if ev.kind == "string_break":
+                plant.string.broken = True
+            elif ev.kind == "encoder_lost":
+                plant.encoder.lost = True
+            elif ev.kind == "jam":
+                plant.load.jam_at = ev.value
+            else:
+                plant.hbridge.sag = ev.value
+
+    def run(self) -> None:
+        sim = self.sim
+        rate = sim.config.pwm_rate * self.opts.speed
+        decim = sim.firmware._decim
+        t0, c0 = time.perf_counter(), sim.cycle
+        end = None if self.opts.duration is None else t0 + self.opts.duration
+        while not self.stopping:
+            now = time.perf_counter()
+            if end is not None and now >= end:
+                break
+            if self._pending_power_cycle:
+                self._pending_power_cycle = False
+                sim.power_off()
+                sim.step(500)   # 50 ms without power
+                sim.power_on()
+            target = c0 + int((now - t0) * rate)
+            behind = target - sim.cycle
+            if behind > rate / 4:  # fell a quarter second behind: re-anchor, don't race
+                t0, c0 = now, sim.cycle
+                behind = 0
+            if behind > 0:
+                sim.step(min(behind, decim * 5))
+                self._scene_tick()
+                self._flush()
+                continue
+            next_tick = (sim.cycle // decim + 1) * decim
+            wait = (next_tick - c0) / rate - (now - t0)
+            if wait_readable(self.port, wait) and self._pump():
+                sim.step(next_tick - sim.cycle)  # reach the parse tick now
+                self._flush()
+
+    def close(self) -> None:
+        self.port.close()
+
+
+def serve_forever(opts: ServerOptions, out=sys.stdout) -> None:
+    """Print the target as the first line, then serve until a signal or ``duration``."""
+    server = Server(opts)
+    server.install_signals()
+    print(server.target, file=out, flush=True)
+    try:
+        server.run()
+    finally:
+        server.close()

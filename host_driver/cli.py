@@ -1,0 +1,42 @@
+"""The ``kirispoon`` command. ``console`` and ``demo`` live here; ``sim``, ``scene``,
+``bench``, ``report`` and the rest are contributed by the other packages through the
+``kirispoon.commands`` entry point (so this package imports none of them)."""
+from __future__ import annotations
+
+import argparse
+import sys
+from importlib.metadata import entry_points
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="kirispoon", description="Kiri-Spoon tools")
+    sub = parser.add_subparsers(dest="command", required=True)
+    c = sub.add_parser("console", help="interactive console (reads a script from a pipe)")
+    c.add_argument("target", help="as printed by `kirispoon sim`, e.g. /dev/pts/3")
+    c.set_defaults(func=_console)
+    d = sub.add_parser("demo", help="the main job: simulator behind a pty, home, open, grasp")
+    d.add_argument("--plot", default="kirispoon-demo.png", help="PNG to write")
+    d.add_argument("--food", default="grape")
+    d.set_defaults(func=_demo)
+    for ep in sorted(entry_points(group="kirispoon.commands"), key=lambda e: e.name):
+        ep.load()(sub)
+    return parser
+
+
+def _console(args) -> int:
+    from .console import run_console
+    return run_console(args.target)
+
+
+def _demo(args) -> int:
+    from .demo import run_demo
+    return run_demo(args.plot, args.food)
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
