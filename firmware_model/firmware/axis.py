@@ -270,7 +270,13 @@ class Firmware:
         emf_speed = (self._duty * supply - c.resistance * self.i_meas) / c.ke
         tr = self.depth_loop.trajectory
         active = self.mode not in (Mode.OFF, Mode.BRAKE)
-        self.encoder.update(encoder_raw, emf_speed if active else 0.0, tr.a if active else 0.0)
+        speed = self.encoder.pulley_speed
+        # the PLL predicts the acceleration the measured current should give against the
+        # model's load, so its speed estimate does not lag a speed change
+        accel = (c.force_per_amp * self.i_meas - self._model_tension - (
+            math.copysign(c.friction_force, speed) + c.viscous_force_per_speed * speed
+            if abs(speed) > 1e-3 else 0.0)) / c.reflected_mass if active and self.homed else 0.0
+        self.encoder.update(encoder_raw, emf_speed if active else 0.0, accel)
         speed = self.encoder.pulley_speed
         self.observer.update(self.i_meas, speed, tr.v, tr.a)
         if self.homed and self.mode in (Mode.POSITION, Mode.CLOSING):
@@ -366,7 +372,7 @@ class Firmware:
         self._quiet = self._quiet + 1 if tr.a == 0.0 else 0  # ms since the last planned accel
         settled = self._quiet >= 15  # 3 filter time constants: the estimate is clean again
         # Something pulls back beyond the sheet while pulling in: the momentum observer's
-        # residual goes negative. That is contact (food, or anything in the way): hold it
+        # residual goes negative (2 ms of it). That is contact (food, anything in the way): hold it
         # at the grip force. If what was met is rigid, the grip step sees the tension pass
         # the limit and latches JAM. Set_depth into food therefore grips too, like close.
         pull_back = -self.momentum.residual
@@ -383,14 +389,17 @@ class Firmware:
                 return
         else:
             self._persist = 0
-        # string gone: the momentum observer finds the sheet's model force missing. While
-        # still, static friction (+-0.6 N) hides in the residual, so a hold must clear it.
-        # Accelerations stir the residual by a few tenths of a newton, so in motion the check
-        # waits for a settled cruise and a model force of 0.5 N.
+        # String gone. In a settled cruise the momentum observer finds the sheet's model
+        # force missing. Holding still, the observer is blind (static friction), but the
+        # current tells: an intact string needs the model force within the +-0.6 N friction
+        # band, a broken one at most the band, so a hold of more than 1 N shows it.
         r = self.momentum.residual
-        still = tr.v == 0.0
-        if (still or settled) and model > (1.0 if still else 0.5) and \
-                r > max(0.7 * model, 0.8 if still else 0.4):
+        if tr.v == 0.0:  # 25 ms still: the 5 ms filter has forgotten the braking current
+            broken = self._quiet >= 25 and model > 1.0 and \
+                self.tension_est < model - self.config.friction_force - 0.2
+        else:
+            broken = settled and model > 0.5 and r > max(0.7 * model, 0.4)
+        if broken:
             self._slack_persist += 1
             if self._slack_persist >= 3:
                 self._raise(Fault.STRING_BREAK)
@@ -500,10 +509,11 @@ class Firmware:
     @property
     def reported_tension(self) -> float:
         """Tension for the status (N): the current-based estimate while moving; while still,
-        the model's (or the grip command's), since static friction then hides the truth."""
+        the model's, since static friction then hides the truth; while gripping, the grip
+        controller's tension command."""
         if self.mode in (Mode.OFF, Mode.BRAKE):
             return self._stretch_tension() if self.homed else 0.0
-        if abs(self.encoder.pulley_speed) < 1e-3:
+        if self.mode is Mode.GRIP or abs(self.encoder.pulley_speed) < 1e-3:
             return self._stretch_tension()
         return self.tension_est
 

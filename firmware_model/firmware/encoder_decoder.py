@@ -36,8 +36,9 @@ class EncoderDecoder:
 
     def update(self, raw: int, emf_speed: float, accel_ref: float = 0.0) -> None:
         """Take one counter read (0..65535), the back-EMF speed estimate (rad/s) and the
-        planned pulley acceleration (m/s^2), fed forward so the PLL does not lag a planned
-        speed change (a plain type-2 PLL trails a 4 m/s^2 ramp by ~6 mm/s)."""
+        predicted pulley acceleration (m/s^2, from the current and the load model), fed
+        forward so the PLL does not lag a speed change (a plain type-2 PLL trails a
+        4 m/s^2 ramp by ~6 mm/s)."""
         c = self.config
         dt = 1.0 / c.pwm_rate
         if self._last_raw is None:

@@ -52,7 +52,10 @@ class MomentumObserver:
     constant ``1/K``, the force the model does not explain, without differentiating the
     encoder. With the string intact ``r ~ 0`` (within static friction while still); a broken
     string makes ``r -> +T_model`` (the sheet no longer pulls back); a jam or food makes ``r``
-    negative (something pulls back harder than the sheet). ``gain`` K 200 1/s (5 ms).
+    negative. Within 1 mm/s of standstill static friction can take any force, so there the
+    observer restarts (``r = 0``) instead of mistaking stiction for a load: something pulling
+    back harder than the sheet shows as soon as the pull moves. ``gain`` K 200 1/s (5 ms):
+    while tracking with the feedforward its noise stays under the 0.12 N contact threshold.
     """
 
     config: BoardConfig
@@ -67,8 +70,10 @@ class MomentumObserver:
     def update(self, current: float, speed: float, model_tension: float) -> float:
         """One PWM period; returns ``r`` (N): model tension minus actual, roughly."""
         c = self.config
-        fric = math.copysign(c.friction_force, speed) + c.viscous_force_per_speed * speed \
-            if abs(speed) > 1e-3 else 0.0
+        if abs(speed) <= 1e-3:  # stuck: static friction takes any force, nothing to learn
+            self.reset(speed)
+            return self.residual
+        fric = math.copysign(c.friction_force, speed) + c.viscous_force_per_speed * speed
         self.momentum += (c.force_per_amp * current - fric - model_tension
                           + self.residual) / c.pwm_rate
         self.residual = self.gain * (c.reflected_mass * speed - self.momentum)
