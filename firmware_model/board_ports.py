@@ -191,8 +191,51 @@ class SlcanPort:
         self.pty.close()
 
 
+class CanBusPort:
+    """Any python-can bus as the board's CAN port (``virtual`` in-process, ``socketcan``...).
+
+    python-can buses have no portable descriptor to wait on, so this port waits with
+    ``bus.recv(timeout)`` and keeps the frame it got for the next :meth:`read`.
+    """
+
+    def __init__(self, bus) -> None:
+        self.bus = bus
+        self.name = f"can:{bus.__class__.__name__}:{getattr(bus, 'channel_info', '')}"
+        self._held: list[tuple[int, bytes]] = []
+
+    def wait(self, timeout: float) -> bool:
+        if self._held:
+            return True
+        frame = self.bus.recv(max(timeout, 0.0))
+        if frame is not None and not frame.is_extended_id and not frame.is_remote_frame:
+            self._held.append((frame.arbitration_id, bytes(frame.data)))
+        return bool(self._held)
+
+    def read(self) -> list[tuple[int, bytes]]:
+        out, self._held = self._held, []
+        while True:
+            frame = self.bus.recv(0.0)
+            if frame is None:
+                return out
+            if not frame.is_extended_id and not frame.is_remote_frame:
+                out.append((frame.arbitration_id, bytes(frame.data)))
+
+    def write(self, frame: tuple[int, bytes]) -> None:
+        import can
+        can_id, data = frame
+        try:
+            self.bus.send(can.Message(arbitration_id=can_id, data=data, is_extended_id=False))
+        except can.CanError:
+            pass  # bus off or full: the frame is lost, as on a real bus
+
+    def close(self) -> None:
+        self.bus.shutdown()
+
+
 def wait_readable(port, timeout: float) -> bool:
     """Block until ``port`` has input or ``timeout`` s pass."""
+    if hasattr(port, "wait"):
+        return port.wait(timeout)
     if timeout <= 0:
         return False
     try:

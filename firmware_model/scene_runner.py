@@ -82,14 +82,17 @@ class _Host:
 
 def run_scene(name_or_scene: str | Scene, *, sheet: Sheet = DEFAULT_SHEET,
               fidelity: Fidelity | None = None, seed: int = 0, feedforward: bool = True,
-              duration: float | None = None) -> SceneResult:
-    """Run a scene on simulated time; ``fidelity`` overrides the scene's choice."""
+              duration: float | None = None, **params: float) -> SceneResult:
+    """Run a scene on simulated time; ``fidelity`` overrides the scene's choice, and
+    ``params`` set firmware parameters by name before the scene starts."""
     scene = SCENES[name_or_scene] if isinstance(name_or_scene, str) else name_or_scene
     fid = fidelity or scene.fidelity
     sim = Simulator(plant=build_plant(scene, sheet, fid, seed), sheet=sheet)
     if not feedforward:
-        sim.firmware.store.values[p.params.BY_NAME["feedforward"].id] = 0.0
-        sim.firmware.apply_params()
+        params["feedforward"] = 0.0
+    for name, value in params.items():
+        sim.firmware.store.values[p.params.BY_NAME[name].id] = float(value)
+    sim.firmware.apply_params()
     host = _Host(sim)
     # scene time 0 is the moment homing ends (READY), as a host would wait for it
     homed = sim.run_until(lambda s: s.firmware.state is not p.State.HOMING and

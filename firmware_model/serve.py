@@ -46,7 +46,7 @@ def build_simulator(opts: ServerOptions) -> Simulator:
     food = opts.food or (scene.food if scene else None)
     plant = Plant(load=SheetLoad(sheet), food=FOODS[food] if food else None,
                   string_offset=scene.string_offset if scene else 0.0)
-    link = "can" if opts.port == "slcan" else "serial"
+    link = "can" if opts.port in ("slcan", "can") else "serial"
     return Simulator(plant=plant, sheet=sheet, link=link, node_id=opts.node_id,
                      flash=Flash(opts.params))
 
@@ -54,10 +54,14 @@ def build_simulator(opts: ServerOptions) -> Simulator:
 class Server:
     """Owns the port and the simulator; :meth:`run` serves until stopped."""
 
-    def __init__(self, opts: ServerOptions):
+    def __init__(self, opts: ServerOptions, port=None):
+        """``port`` overrides ``opts.port`` with a ready port object (e.g. a
+        :class:`~.board_ports.CanBusPort` on an in-process virtual bus)."""
         self.opts = opts
         self.sim = build_simulator(opts)
-        if opts.port == "tcp":
+        if port is not None:
+            self.port = port
+        elif opts.port == "tcp":
             self.port = TcpPort(opts.tcp_host, opts.tcp_port)
         elif opts.port == "slcan":
             self.port = SlcanPort()

@@ -34,6 +34,9 @@ def simulator_process(*args: str) -> Iterator[str]:
             proc.wait(timeout=5)
         except subprocess.TimeoutExpired:
             proc.kill()
+            proc.wait()
+        proc.stdout.close()
+        proc.stderr.close()
 
 
 def _row(step: str, st: Status, t0: float) -> str:

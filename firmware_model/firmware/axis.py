@@ -386,6 +386,7 @@ class Firmware:
                 self.mode = Mode.GRIP
                 self._jam_persist = 0
                 self._set_state(State.HOLDING)
+                self._grip_step(v_meas)  # the grip takes over in this very tick
                 return
         else:
             self._persist = 0

@@ -1,0 +1,109 @@
+"""The KiriSpoon API on the embedded simulator (virtual time): calls, errors, telemetry."""
+from __future__ import annotations
+
+import math
+
+import pytest
+
+import host_driver as hd
+from protocol import params as regmap
+
+
+@pytest.fixture
+def spoon():
+    with hd.connect("sim:") as s:
+        s.wait_ready()
+        yield s
+
+
+def test_connect_identifies_and_reads_the_depth_limit(spoon):
+    assert spoon.info.protocol_version == 1 and spoon.info.sheet == "E"
+    assert 0.01 < spoon.depth_limit < 0.0134
+
+
+def test_set_depth_reaches_the_target(spoon):
+    st = spoon.set_depth(6e-3)
+    assert st.state is hd.State.HOLDING
+    assert st.depth == pytest.approx(6e-3, abs=30e-6)
+    assert str(st).startswith("HOLDING faults=NONE")
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -1e-3, 0.02, "5", None, True])
+def test_bad_depth_is_a_named_error_and_sends_nothing(spoon, bad):
+    sent = []
+    original = spoon.link.send
+    spoon.link.send = lambda m: (sent.append(m), original(m))
+    with pytest.raises(hd.InvalidArgument) as exc:
+        spoon.set_depth(bad)
+    assert isinstance(exc.value, hd.KiriSpoonError) and isinstance(exc.value, ValueError)
+    assert not [m for m in sent if not isinstance(m, hd.connect.__globals__["KiriSpoon"]
+                                                  .__init__.__globals__["p"].Heartbeat)]
+
+
+def test_open_close_and_grasp_on_a_grape():
+    with hd.connect("sim:?food=grape") as s:
+        s.wait_ready()
+        assert s.open().depth == pytest.approx(regmap.lookup("open_depth").default, abs=0.1e-3)
+        st = s.close()
+        assert st.contact and st.active_limit is hd.ActiveLimit.GRIP
+        squeeze = s.link.board.simulator.plant.state.squeeze
+        assert 0 < squeeze <= 1.1 * regmap.lookup("grip_force").default
+
+
+def test_parameters_round_trip_and_validate(spoon):
+    assert spoon.set_param("grip_force", 0.4) == pytest.approx(0.4)
+    assert spoon.get_param("grip_force") == pytest.approx(0.4)
+    with pytest.raises(hd.InvalidArgument, match="hard"):
+        spoon.set_param("tension_hard_limit", 10.0)
+    with pytest.raises(hd.InvalidArgument, match="outside"):
+        spoon.set_param("current_limit", 3.0)
+    with pytest.raises(hd.InvalidArgument, match="no parameter"):
+        spoon.get_param("warp_drive")
+
+
+def test_faults_surface_as_named_device_faults(spoon):
+    spoon.set_depth(8e-3)
+    spoon.link.board.simulator.plant.string.broken = True
+    spoon.link.step(0.1)
+    st = spoon.status()
+    assert st.state is hd.State.FAULT and "STRING_BREAK" in str(st.faults)
+    with pytest.raises(hd.CommandRejected) as exc:
+        spoon.set_depth(4e-3)
+    assert exc.value.reason is hd.NackReason.FAULTED and "FAULTED" in str(exc.value)
+
+
+def test_watchdog_is_fed_while_connected(spoon):
+    spoon.link.step(3.0)  # three seconds of board time with only the driver's heartbeats
+    assert "WATCHDOG" not in str(spoon.status().faults)
+
+
+def test_telemetry_iterator_has_no_gaps(spoon):
+    samples = []
+    for sample in spoon.telemetry(rate=1000):
+        samples.append(sample)
+        if len(samples) == 500:
+            break
+    spoon.set_telemetry_rate(0)
+    assert [s.gap for s in samples] == [0] * 500
+    assert samples[-1].time - samples[0].time == pytest.approx(0.499, abs=2e-3)
+
+
+def test_telemetry_rate_is_validated(spoon):
+    for bad in (-1, 1001, 2.5, "10"):
+        with pytest.raises(hd.InvalidArgument):
+            spoon.set_telemetry_rate(bad)
+
+
+def test_reboot_and_reconnect_keep_working(spoon):
+    info = spoon.reboot()
+    assert info.node_id == 1
+    spoon.wait_ready()
+    assert spoon.reconnect().protocol_version == 1
+    assert spoon.status().homed
+
+
+def test_disconnected_calls_raise_not_connected():
+    s = hd.connect("sim:")
+    s.disconnect()
+    with pytest.raises(hd.NotConnected):
+        s.status()

@@ -1,0 +1,129 @@
+"""Plant: parts, unilateral string, sensors, and stability on the hard cases."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from firmware_model.plant import (FOODS, CurrentSense, DCMotor, Encoder, Fidelity, Plant,
+                                  SheetLoad, String)
+
+
+def _drive(plant: Plant, duty_fn, cycles: int) -> list[float]:
+    energies = []
+    for k in range(cycles):
+        d, on = duty_fn(k)
+        plant.step(d, on)
+        s = plant.state
+        for v in (s.current, s.speed, s.angle, s.dx, s.tension):
+            assert math.isfinite(v)
+        assert s.tension >= 0.0 and s.dx >= 0.0
+        energies.append(plant.energy())
+    return energies
+
+
+def test_string_goes_exactly_slack_when_paying_out_fast():
+    plant = Plant()
+    _drive(plant, lambda k: (0.4, True), 400)     # pull in
+    assert plant.state.tension > 0
+    slack = []
+    for _ in range(400):                           # pay out at full reverse
+        plant.step(-1.0, True)
+        slack.append(plant.state.tension)
+        assert plant.state.tension >= 0.0
+    assert slack[-1] == 0.0 and plant.state.speed < 0  # slack: exactly zero, not negative
+    assert plant.pulley_position - plant.state.dx + plant.string_offset < 0
+
+
+def test_broken_string_relaxes_the_sheet():
+    plant = Plant()
+    _drive(plant, lambda k: (0.4, True), 400)
+    plant.string.broken = True
+    _drive(plant, lambda k: (0.4, True), 200)
+    assert plant.state.tension == 0.0 and plant.state.dx < 1e-6
+
+
+def test_encoder_wraps_at_16_bits_and_freezes_when_lost():
+    enc = Encoder()
+    per_count = 2 * math.pi / enc.counts_per_rev
+    assert enc.counts(65535.5 * per_count) == 65535
+    assert enc.counts(65536.5 * per_count) == 0
+    assert enc.counts(-0.5 * per_count) == 65535
+    enc.lost = True
+    assert enc.counts(100.5 * per_count) == 65535
+
+
+def test_current_sense_quantises_and_saturates():
+    cs = CurrentSense()
+    assert cs.read(0.0) == 2048
+    assert cs.read(cs.lsb) == 2049
+    assert cs.read(100.0) == 4095 and cs.read(-100.0) == 0
+
+
+def test_food_squeezes_only_below_its_width():
+    grape = FOODS["grape"]
+    assert grape.squeeze(grape.width + 1e-3) == 0.0
+    assert grape.squeeze(grape.width - 1e-3) == pytest.approx(grape.stiffness * 1e-3, rel=1e-12)
+
+
+def test_electrical_step_is_exact_for_constant_speed():
+    m = DCMotor()
+    dt = 1e-4
+    i0, v = 0.0, 3.0
+    i_inf = v / m.resistance
+    i1 = i_inf + (i0 - i_inf) * m.current_decay(dt)
+    assert i1 == i_inf * (1 - math.exp(-dt * m.resistance / m.inductance))
+
+
+@settings(max_examples=25, deadline=None)
+@given(k=st.floats(1e4, 1e6), inductance=st.floats(1e-6, 1e-3),
+       offset=st.floats(-3e-3, 0.0), duty=st.floats(-1.0, 1.0))
+def test_stable_on_stiff_strings_small_inductance_and_slack_impacts(k, inductance, offset, duty):
+    plant = Plant(string=String(stiffness=k), motor=DCMotor(inductance=inductance),
+                  string_offset=offset)
+    # reel in hard through the slack (an impact when it goes taut), then reverse, then coast
+    e = _drive(plant, lambda c: (abs(duty) if c < 1500 else -abs(duty), c < 2500), 3000)
+    assert max(e) < 1.0  # joules: bounded, no blow-up
+    assert plant.state.tension < 200.0
+
+
+@settings(max_examples=10, deadline=None)
+@given(jam=st.floats(1e-3, 10e-3))
+def test_jammed_sheet_at_full_duty_is_stable(jam):
+    plant = Plant(load=SheetLoad(jam_at=jam))
+    e = _drive(plant, lambda c: (1.0, True), 3000)
+    assert plant.state.dx < jam + 1e-3
+    assert max(e) < 1.0
+
+
+def test_an_hour_of_simulated_time_stays_bounded():
+    # a coarse 10 ms step: every integrator here is stable for it (exact electrical step,
+    # implicit string, w_n*dt = 0.9 on the shaft), and one hour is then 360 000 steps
+    plant = Plant(dt=1e-2)
+    rng = np.random.default_rng(0)
+    duties = rng.uniform(-0.3, 0.5, 3600)
+    e = _drive(plant, lambda c: (float(duties[c // 100]), True), 360_000)
+    assert max(e) < 1.0 and plant.state.dx < plant.load.stop + 1e-3
+
+
+def test_fidelity_choices_are_validated():
+    for bad in ({"electrical": "spice"}, {"string": "rope"}, {"substeps": 0}):
+        try:
+            Fidelity(**bad)
+        except ValueError as exc:
+            assert list(bad)[0] in str(exc)
+        else:
+            raise AssertionError(bad)
+
+
+def test_quasi_static_and_rigid_fidelity_track_the_full_model():
+    def run(fid):
+        plant = Plant(fidelity=fid)
+        _drive(plant, lambda c: (0.25, True), 1500)
+        return plant.state
+    full = run(Fidelity())
+    for fid in (Fidelity(electrical="quasi_static"), Fidelity(string="rigid")):
+        s = run(fid)
+        assert abs(s.dx - full.dx) < 0.3e-3, fid
