@@ -30,13 +30,13 @@ class SerialLink(ThreadedLink):
             raise LinkLost(f"{self.url} is closed")
         try:
             self.port.write(p.encode(msg))
-        except (serial.SerialException, OSError) as exc:
+        except (serial.SerialException, OSError, ValueError) as exc:
             raise LinkLost(f"{self.url}: {exc}") from None
 
     def _read_once(self):
         try:
             data = self.port.read(max(1, self.port.in_waiting))
-        except (serial.SerialException, OSError, TypeError, AttributeError) as exc:
+        except (serial.SerialException, OSError, ValueError, TypeError, AttributeError) as exc:
             raise LinkLost(f"{self.url}: {exc}") from None
         if not data:
             return ()

@@ -1,0 +1,1 @@
+"""Speed-against-error measurements; ``kirispoon report`` assembles them."""
