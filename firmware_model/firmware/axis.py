@@ -307,6 +307,8 @@ class Firmware:
             self.start_homing()
 
     def _collect_part_errors(self) -> None:
+        if not (self.current_loop.errors or self.encoder.errors):
+            return  # the common case, kept cheap: no enum arithmetic every cycle
         errs = Fault(int(self.current_loop.errors) | int(self.encoder.errors))
         if errs & ~self.faults.latched:
             self._raise(errs)

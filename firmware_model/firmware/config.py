@@ -6,7 +6,7 @@ what the ADC offset, friction and string-stiffness scenes exercise).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 
 @dataclass(frozen=True)
@@ -36,28 +36,21 @@ class BoardConfig:
     homing_tension: float = 0.08     #: N, tension that marks the string taut
     homing_max_travel: float = 30e-3  #: m of string reeled without tension -> STRING_SLACK
 
-    @property
-    def counts_to_pulley(self) -> float:
-        """Metres of string per encoder count (~6.5 um)."""
-        return 2.0 * math.pi * self.pulley_radius / (self.counts_per_motor_rev * self.gear_ratio)
+    # derived constants, computed once (the control loops read them every cycle)
+    counts_to_pulley: float = field(init=False)        #: m of string per count (~6.5 um)
+    force_per_amp: float = field(init=False)           #: N of tension per A: kt N eta / r
+    reflected_mass: float = field(init=False)          #: kg at the string: J N^2 eta / r^2
+    viscous_force_per_speed: float = field(init=False)  #: N per m/s of viscous friction
+    friction_force: float = field(init=False)          #: N of Coulomb friction at the string
 
-    @property
-    def force_per_amp(self) -> float:
-        """Static string tension (N) per ampere of motor current: ``kt N eta / r``."""
-        return self.kt * self.gear_ratio * self.gear_efficiency / self.pulley_radius
-
-    @property
-    def reflected_mass(self) -> float:
-        """Rotor inertia seen at the string (kg): ``J N^2 eta / r^2`` in current terms."""
-        return self.rotor_inertia * self.gear_ratio ** 2 * self.gear_efficiency / \
-            self.pulley_radius ** 2
-
-    @property
-    def viscous_force_per_speed(self) -> float:
-        """Viscous motor friction seen at the string (N per m/s of pull speed)."""
-        return self.viscous * (self.gear_ratio / self.pulley_radius) ** 2 * self.gear_efficiency
-
-    @property
-    def friction_force(self) -> float:
-        """Coulomb friction seen at the string (N)."""
-        return self.coulomb * self.gear_ratio * self.gear_efficiency / self.pulley_radius
+    def __post_init__(self) -> None:
+        n, r, eta = self.gear_ratio, self.pulley_radius, self.gear_efficiency
+        derived = {
+            "counts_to_pulley": 2.0 * math.pi * r / (self.counts_per_motor_rev * n),
+            "force_per_amp": self.kt * n * eta / r,
+            "reflected_mass": self.rotor_inertia * n * n * eta / (r * r),
+            "viscous_force_per_speed": self.viscous * (n / r) ** 2 * eta,
+            "friction_force": self.coulomb * n * eta / r,
+        }
+        for name, value in derived.items():
+            object.__setattr__(self, name, value)

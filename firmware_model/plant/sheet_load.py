@@ -36,6 +36,6 @@ class SheetLoad:
         """``(force, dforce/ddx)`` of the sheet at ``dx`` >= 0 (N, N/m), stops included."""
         lim = self.limit()
         if dx <= lim:
-            return self.sheet.force(dx), self.sheet.force_slope(dx)
-        f, k = self.sheet.force(lim), self.sheet.force_slope(lim)
+            return self.sheet.force_and_slope(dx if dx > 0.0 else 0.0)
+        f, k = self.sheet.force_and_slope(lim)
         return f + (k + self.stop_stiffness) * (dx - lim), k + self.stop_stiffness
