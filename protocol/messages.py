@@ -12,6 +12,7 @@ wire layout; :mod:`protocol.dbc` renders the same table as ``kirispoon.dbc``.
 from __future__ import annotations
 
 import enum
+import functools
 import math
 import struct
 from dataclasses import dataclass, fields as dc_fields
@@ -49,6 +50,12 @@ class Field:
     enum: Type[enum.IntEnum] | Type[enum.IntFlag] | None = None
     doc: str = ""
 
+    @functools.cached_property
+    def _enum_check(self) -> tuple[bool, int, frozenset]:
+        """``(is_flag, flag_mask, values)`` of the enum, computed once."""
+        is_flag = issubclass(self.enum, enum.IntFlag)
+        return is_flag, sum(int(m) for m in self.enum), frozenset(int(m) for m in self.enum)
+
     @property
     def struct_code(self) -> str:
         return _KINDS[self.kind][0]
@@ -81,12 +88,12 @@ class Field:
                 raise FieldError(f"{msg}.{self.name} must be a {self.enum.__name__}, got "
                                  f"{type(value).__name__}", field=self.name)
             raw = int(value)
-            if issubclass(self.enum, enum.IntFlag):
-                allowed = sum(int(m) for m in self.enum)
-                if raw & ~allowed or raw < 0:
+            is_flag, mask, values = self._enum_check
+            if is_flag:
+                if raw & ~mask or raw < 0:
                     raise FieldError(f"{msg}.{self.name} has unknown bits {raw:#x}",
                                      field=self.name)
-            elif raw not in {int(m) for m in self.enum}:
+            elif raw not in values:
                 raise FieldError(f"{msg}.{self.name} = {raw} is not a {self.enum.__name__}",
                                  field=self.name)
             return raw
@@ -108,6 +115,9 @@ class Field:
     def from_raw(self, raw: int | float, msg: str, msg_id: int, seq: int | None):
         """Physical value (or enum member) from a raw wire value; checks range and enum."""
         if self.enum is not None:
+            member = self.enum._value2member_map_.get(raw)  # fast path: seen before
+            if member is not None:
+                return member
             try:
                 return self.enum(raw)
             except ValueError:

@@ -1,0 +1,93 @@
+"""Link speed: status round trip to the paced simulator over a pty and over SLCAN, and
+1 kHz telemetry for a while with the gap count.
+
+``python -m benchmarks.bench_link [--requests N] [--telemetry-s S]``. Targets (issue: host
+driver): pty median <= 0.5 ms and p99 <= 2 ms; SLCAN median <= 1 ms; 60 s of 1 kHz
+telemetry with no sequence gap.
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import time
+
+import host_driver as hd
+from hil_stubs.progress import Progress
+
+
+def _sim(*args: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "firmware_model", "sim", *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+
+
+def round_trips(target: str, n: int) -> list[float]:
+    """Seconds per ``status()`` (request, four status frames, ack)."""
+    with hd.connect(target, reply_timeout=0.2) as spoon:
+        spoon.wait_ready()
+        out = []
+        for _ in range(n):
+            t0 = time.perf_counter()
+            spoon.status()
+            out.append(time.perf_counter() - t0)
+        return out
+
+
+def telemetry_gaps(target: str, seconds: float) -> dict:
+    with hd.connect(target, reply_timeout=0.2) as spoon:
+        spoon.wait_ready()
+        got = []
+        spoon.on_telemetry(got.append)
+        spoon.set_telemetry_rate(1000)
+        with Progress("telemetry", int(seconds)) as prog:
+            for _ in range(int(seconds)):
+                time.sleep(1.0)  # wall-clock run of a real-time link, not a model wait
+                prog.step(f"{len(got)} frames")
+        spoon.set_telemetry_rate(0)
+        return {"seconds": seconds, "frames": len(got), "gaps": spoon.telemetry_gaps,
+                "rate_hz": len(got) / seconds}
+
+
+def _pct(xs: list[float], q: float) -> float:
+    s = sorted(xs)
+    return s[min(len(s) - 1, int(q * len(s)))]
+
+
+def measure(requests: int = 500, telemetry_s: float = 60.0) -> dict:
+    out = {}
+    for kind, args in (("pty", ("--serial",)), ("slcan", ("--slcan",))):
+        proc = _sim(*args)
+        try:
+            target = proc.stdout.readline().strip()
+            rt = round_trips(target, requests)
+            out[kind] = {"median_ms": statistics.median(rt) * 1e3,
+                         "p99_ms": _pct(rt, 0.99) * 1e3, "requests": requests}
+            if kind == "pty" and telemetry_s > 0:
+                out["telemetry"] = telemetry_gaps(target, telemetry_s)
+        finally:
+            proc.terminate()
+            proc.wait(5)
+            proc.stdout.close()
+    return out
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--requests", type=int, default=500)
+    ap.add_argument("--telemetry-s", type=float, default=60.0)
+    args = ap.parse_args(argv)
+    r = measure(args.requests, args.telemetry_s)
+    print(f"{'link':6s} {'median ms':>10s} {'p99 ms':>8s}  target")
+    print(f"{'pty':6s} {r['pty']['median_ms']:10.3f} {r['pty']['p99_ms']:8.3f}  median <= 0.5, "
+          f"p99 <= 2")
+    print(f"{'slcan':6s} {r['slcan']['median_ms']:10.3f} {r['slcan']['p99_ms']:8.3f}  "
+          f"median <= 1")
+    if "telemetry" in r:
+        t = r["telemetry"]
+        print(f"telemetry: {t['frames']} frames in {t['seconds']:.0f} s "
+              f"({t['rate_hz']:.0f} Hz), {t['gaps']} lost")
+
+
+if __name__ == "__main__":
+    main()
