@@ -58,8 +58,7 @@ def _grasp(food: str) -> Scene:
 SCENES: dict[str, Scene] = {s.name: s for s in (
     Scene("bench-pull", "pull in 2.5 mm steps through the stroke, as the paper's bench does",
           1.6, tuple(Event(0.2 + 0.25 * k, "displacement", 2.5e-3 * (k + 1))
-                     for k in range(5)), ("peak_tension_N",),
-          fidelity=Fidelity(electrical="quasi_static")),
+                     for k in range(5)), ("peak_tension_N",)),
     Scene("step-depth", "set_depth 0 -> 8 mm and hold", 0.6, (Event(0.2, "depth", 8e-3),),
           _STEP_METRICS, target_depth=8e-3, step_at=0.2),
     Scene("open-close", "open, close (no food), open", 1.6,

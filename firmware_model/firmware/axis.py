@@ -398,8 +398,9 @@ class Firmware:
         # band, a broken one at most the band, so a hold of more than 1 N shows it.
         r = self.momentum.residual
         if tr.v == 0.0:  # 25 ms still: the 5 ms filter has forgotten the braking current
-            broken = self._quiet >= 25 and model > 1.0 and \
+            broken = self._quiet >= 25 and model > 1.0 and (
                 self.tension_est < model - self.config.friction_force - 0.2
+                or r > max(0.7 * model, 0.8))  # the unloaded rotor lurches: the observer wakes
         else:
             broken = settled and model > 0.5 and r > max(0.7 * model, 0.4)
         if broken:
