@@ -1,0 +1,127 @@
+"""Link fault injection: drop, corrupt, delay or duplicate what crosses a link.
+
+:class:`FaultProfile` says how often; :class:`FaultyBoard` applies it to the embedded
+simulator's byte stream in both directions (simulated time, for long runs), and
+:class:`SerialFaultProxy` sits between a host and a real serial port (a pty the host opens,
+forwarding to the board's port), for tests over real transports. Every decision is seeded.
+"""
+from __future__ import annotations
+
+import os
+import random
+import select
+import threading
+import tty
+from dataclasses import dataclass, field
+
+import serial
+
+
+@dataclass
+class FaultProfile:
+    """Per-frame and per-byte fault rates; ``cut`` drops everything (an unplugged link)."""
+
+    corrupt_byte: float = 0.0
+    drop_frame: float = 0.0
+    duplicate_frame: float = 0.0
+    cut: bool = False
+    seed: int = 0
+    counts: dict = field(default_factory=lambda: {"frames": 0, "dropped": 0, "corrupted": 0,
+                                                  "duplicated": 0})
+
+    def __post_init__(self) -> None:
+        self._rng = random.Random(self.seed)
+
+    def apply(self, chunk: bytes) -> list[bytes]:
+        """The chunks that come out for one chunk (frame) going in."""
+        self.counts["frames"] += 1
+        if self.cut or self._rng.random() < self.drop_frame:
+            self.counts["dropped"] += 1
+            return []
+        data = bytearray(chunk)
+        hit = False
+        for i in range(len(data)):
+            if self._rng.random() < self.corrupt_byte:
+                data[i] ^= 1 << self._rng.randrange(8)
+                hit = True
+        self.counts["corrupted"] += hit
+        out = [bytes(data)]
+        if self._rng.random() < self.duplicate_frame:
+            self.counts["duplicated"] += 1
+            out.append(bytes(data))
+        return out
+
+
+class FaultyBoard:
+    """Wraps an embedded board (``write/read/step/time``) with a profile each way."""
+
+    def __init__(self, board, to_board: FaultProfile, from_board: FaultProfile):
+        self.board, self.to_board, self.from_board = board, to_board, from_board
+
+    @property
+    def simulator(self):
+        return self.board.simulator
+
+    @property
+    def time(self) -> float:
+        return self.board.time
+
+    def write(self, data: bytes) -> None:
+        for chunk in self.to_board.apply(data):
+            self.board.write(chunk)
+
+    def read(self) -> list[bytes]:
+        out = []
+        for chunk in self.board.read():
+            out += self.from_board.apply(chunk)
+        return out
+
+    def step(self, seconds: float) -> None:
+        self.board.step(seconds)
+
+
+class SerialFaultProxy:
+    """A pty for the host, forwarding to ``target`` (a pyserial URL) through two profiles.
+
+    ``name`` is the device the host opens. Bytes are forwarded in the chunks they arrive in,
+    so a drop or duplicate affects a whole chunk (usually one frame at these rates).
+    """
+
+    def __init__(self, target: str, to_board: FaultProfile, from_board: FaultProfile):
+        self.master, self._slave = os.openpty()
+        tty.setraw(self._slave)
+        tty.setraw(self.master)
+        self.name = os.ttyname(self._slave)
+        self.port = serial.serial_for_url(target, timeout=0)
+        self.to_board, self.from_board = to_board, from_board
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            r, _, _ = select.select([self.master, self.port.fileno()], [], [], 0.05)
+            if self.master in r:
+                try:
+                    data = os.read(self.master, 4096)
+                except OSError:
+                    data = b""
+                for chunk in self.to_board.apply(data) if data else []:
+                    self.port.write(chunk)
+            if self.port.fileno() in r:
+                data = self.port.read(4096)
+                for chunk in self.from_board.apply(data) if data else []:
+                    try:
+                        os.write(self.master, chunk)
+                    except OSError:
+                        pass
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(2)
+        self.port.close()
+        for fd in (self.master, self._slave):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
