@@ -32,21 +32,27 @@ def test_lossy_link_every_command_once_or_an_error():
     ep = board.simulator.endpoint
     original = ep._execute
     ep._execute = lambda m: (endpoint_calls.append(m), original(m))
-    sent, failed = [], 0
+    outcomes, failed = [], 0  # (value, acked) in the order the host sent them
     grip = regmap.lookup("grip_force").id
     for k in range(2000):
-        value = 0.1 + (k % 200) * 0.01
+        value = round(0.1 + (k % 200) * 0.01, 6)
         try:
             spoon.set_param("grip_force", value)
-            sent.append(value)
+            outcomes.append((value, True))
         except hd.LinkTimeout:
+            outcomes.append((value, False))
             failed += 1
-    executed = [m.value for m in endpoint_calls if isinstance(m, p.SetParam) and m.param == grip]
-    # every acknowledged command ran exactly once, in order; nothing ran that was not sent
-    assert [round(v, 5) for v in executed][:len(sent)] != [] and len(executed) >= len(sent)
-    assert len(executed) - len(sent) <= failed  # a timed-out command may have run once
-    assert all(any(abs(v - s) < 1e-6 for s in (0.1 + i * 0.01 for i in range(200)))
-               for v in executed)
+    executed = [round(m.value, 6) for m in endpoint_calls
+                if isinstance(m, p.SetParam) and m.param == grip]
+    # walk both in order: an acked command ran exactly once; a failed one at most once;
+    # nothing ran that the host did not send (neighbouring values differ, so this is exact)
+    i = 0
+    for value, acked in outcomes:
+        if i < len(executed) and abs(executed[i] - value) < 1e-6:
+            i += 1
+        else:
+            assert not acked, f"acknowledged {value} never ran"
+    assert i == len(executed), "a command ran twice, or ran without being sent"
     counts = board.to_board.counts
     assert counts["corrupted"] > 100 and counts["dropped"] > 10 and counts["duplicated"] > 5
     assert failed < 20

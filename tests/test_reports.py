@@ -1,0 +1,37 @@
+"""``kirispoon report`` produces the documented JSON (quick runs)."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+
+def _report(which: str) -> dict:
+    out = subprocess.run([sys.executable, "-m", "host_driver.cli", "report", which, "--quick",
+                          "--json"], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout)
+
+
+def test_speed_report_rows_and_headline():
+    r = _report("speed")
+    assert set(r["headline"]) == {"realtime_factor", "depth_error_m", "vs_solve_ivp"}
+    keys = {"component", "variant", "speed", "speed_unit", "error", "error_unit", "reference"}
+    assert r["rows"] and all(keys <= set(row) for row in r["rows"])
+    comps = {row["component"] for row in r["rows"]}
+    assert {"sheet model", "simulation step-depth", "feedforward", "link codec",
+            "link round trip"} <= comps
+    ff = {row["variant"]: row["error"] for row in r["rows"] if row["component"] == "feedforward"}
+    assert ff["on"] * 3 <= ff["off"]
+
+
+def test_reliability_report_counts():
+    r = _report("reliability")
+    lossy = r["lossy_link"]
+    assert lossy["acked"] + lossy["timed_out"] == lossy["commands"]
+    assert lossy["duplicate_executions"] == 0
+    assert lossy["longest_call_s"] <= lossy["call_timeout_s"] + 0.05
+    fuzz = r["wire_fuzz_pty"]
+    assert fuzz["board_alive"] and fuzz["state_unchanged"] and fuzz["tension_hard_limit_N"] == 5.0
+    per = r["persistence"]
+    assert per["bootable_after_cut"] == per["cut_points"]
