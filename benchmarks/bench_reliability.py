@@ -83,10 +83,11 @@ def wire_fuzz(n: int = 100_000, seed: int = 3) -> dict:
             after = spoon.status()
             alive = spoon.identify().protocol_version == p.PROTOCOL_VERSION
             hard = spoon.get_param("tension_hard_limit")
+            rx_errors = spoon.get_param("rx_errors")
         return {"frames": n, "board_alive": alive and proc.poll() is None,
                 "state_unchanged": after.state is before.state and
                 abs(after.dx - before.dx) < 1e-5,
-                "tension_hard_limit_N": hard, "rx_errors": spoon.get_param("rx_errors")}
+                "tension_hard_limit_N": hard, "rx_errors": rx_errors}
     finally:
         proc.terminate()
         proc.wait(5)
