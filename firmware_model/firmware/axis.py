@@ -437,9 +437,10 @@ class Firmware:
         self.depth_loop.trajectory.reset(self.dx_meas)
         if self.dx_meas > self.stroke_limit:
             self._raise(Fault.STROKE_LIMIT)
-        # a rigid obstruction: the impact drives the tension past the limit
+        # a rigid obstruction: the impact drives the tension far past the limit (a stiff
+        # food such as an almond hit at close_speed peaks near it; a jam at speed, 4x over)
         self._jam_persist = self._jam_persist + 1 \
-            if self.tension_est > self.tension_limit() else 0
+            if self.tension_est > 1.5 * self.tension_limit() else 0
         if self._jam_persist >= 3:
             self._raise(Fault.JAM)
 
