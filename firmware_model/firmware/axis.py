@@ -441,7 +441,7 @@ class Firmware:
         # food such as an almond hit at close_speed peaks near it; a jam at speed, 4x over)
         self._jam_persist = self._jam_persist + 1 \
             if self.tension_est > 1.5 * self.tension_limit() else 0
-        if self._jam_persist >= 3:
+        if self._jam_persist >= 2:
             self._raise(Fault.JAM)
 
     def _homing_step(self, dt: float, v_meas: float) -> None:
