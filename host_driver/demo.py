@@ -19,15 +19,16 @@ from .errors import KiriSpoonError, NoDevice
 
 
 @contextmanager
-def simulator_process(*args: str) -> Iterator[str]:
-    """Run ``kirispoon sim`` (as ``python -m firmware_model sim``); yield its target."""
+def simulator_process(*args: str) -> Iterator[tuple[str, subprocess.Popen]]:
+    """Run ``kirispoon sim`` (as ``python -m firmware_model sim``) in its own process; yield
+    ``(target, process)``. The process is stopped on exit."""
     proc = subprocess.Popen([sys.executable, "-m", "firmware_model", "sim", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         target = proc.stdout.readline().strip()
         if not target:
             raise NoDevice(f"the simulator did not start: {proc.stderr.read()[:2000]}")
-        yield target
+        yield target, proc
     finally:
         proc.terminate()
         try:
@@ -48,7 +49,7 @@ def run_demo(plot_path: str = "kirispoon-demo.png", food: str = "grape") -> int:
     samples: list = []
     print(f"starting the simulated board (food: {food}) behind a pty ...")
     try:
-        with simulator_process("--serial", "--food", food) as target:
+        with simulator_process("--serial", "--food", food) as (target, _):
             print(f"board at {target}")
             with connect(target, reply_timeout=0.2) as spoon:
                 rows = _script(spoon, samples)

@@ -179,6 +179,13 @@ def _speed() -> Field:
                  doc="trajectory speed cap; 0 = the speed_limit parameter")
 
 
+def _seq_command(msg_id: int, name: str, doc: str) -> Type[Message]:
+    """A command whose payload is only its ``seq`` (most of them)."""
+    cls = type(name, (Message,), {"__doc__": doc, "__annotations__": {"seq": int},
+                                  "__module__": __name__})
+    return message(msg_id, SEQ, command=True)(cls)
+
+
 # ---- commands (host -> board) ----------------------------------------------------------
 @message(0x01, SEQ, Field("protocol_version", "u8", doc="the host's protocol version"),
          command=True)
@@ -189,32 +196,20 @@ class Identify(Message):
     protocol_version: int
 
 
-@message(0x02, SEQ, command=True)
-class Heartbeat(Message):
-    """Feed the watchdog. Not acknowledged."""
-
-    seq: int
+Heartbeat = _seq_command(0x02, "Heartbeat", "Feed the watchdog. Not acknowledged.")
 
 
-@message(0x03, SEQ, command=True)
-class Home(Message):
-    """Re-run homing: reel in at low current until the string takes up tension; dx = 0 there."""
-
-    seq: int
+Home = _seq_command(
+    0x03, "Home",
+    "Re-run homing: reel in at low current until the string takes up tension; dx = 0 there.")
 
 
-@message(0x04, SEQ, command=True)
-class Open(Message):
-    """Go to the spoon shape (the ``open_depth`` preset)."""
-
-    seq: int
+Open = _seq_command(0x04, "Open", "Go to the spoon shape (the ``open_depth`` preset).")
 
 
-@message(0x05, SEQ, command=True)
-class Close(Message):
-    """Close toward ``close_depth``; on food contact, hold at the grip-force limit."""
-
-    seq: int
+Close = _seq_command(
+    0x05, "Close",
+    "Close toward ``close_depth``; on food contact, hold at the grip-force limit.")
 
 
 @message(0x06, SEQ, Field("depth", "f32", "m", minimum=0.0, maximum=0.1,
@@ -237,25 +232,15 @@ class SetDisplacement(Message):
     speed_limit: float
 
 
-@message(0x08, SEQ, command=True)
-class Stop(Message):
-    """Stop where it is and hold."""
-
-    seq: int
+Stop = _seq_command(0x08, "Stop", "Stop where it is and hold.")
 
 
-@message(0x09, SEQ, command=True)
-class Disable(Message):
-    """Motor off (coast). The sheet relaxes toward flat."""
-
-    seq: int
+Disable = _seq_command(0x09, "Disable", "Motor off (coast). The sheet relaxes toward flat.")
 
 
-@message(0x0A, SEQ, command=True)
-class ClearFaults(Message):
-    """Clear latched faults whose causes are gone (nack CAUSE_PRESENT otherwise)."""
-
-    seq: int
+ClearFaults = _seq_command(
+    0x0A, "ClearFaults",
+    "Clear latched faults whose causes are gone (nack CAUSE_PRESENT otherwise).")
 
 
 @message(0x0B, SEQ, Field("param", "u16", doc="parameter id"), command=True)
@@ -276,32 +261,22 @@ class SetParam(Message):
     value: float
 
 
-@message(0x0D, SEQ, command=True)
-class SaveParams(Message):
-    """Write the parameters to the persistent image."""
-
-    seq: int
+SaveParams = _seq_command(0x0D, "SaveParams", "Write the parameters to the persistent image.")
 
 
-@message(0x0E, SEQ, command=True)
-class LoadDefaults(Message):
-    """Reset every writable parameter to its default (not saved until save_params)."""
-
-    seq: int
+LoadDefaults = _seq_command(
+    0x0E, "LoadDefaults",
+    "Reset every writable parameter to its default (not saved until save_params).")
 
 
-@message(0x0F, SEQ, command=True)
-class Reboot(Message):
-    """Acknowledge, then restart: BOOT, load the saved image, home."""
-
-    seq: int
+Reboot = _seq_command(
+    0x0F, "Reboot",
+    "Acknowledge, then restart: BOOT, load the saved image, home.")
 
 
-@message(0x10, SEQ, command=True)
-class RequestStatus(Message):
-    """Ask for the status group; the four status messages come before the ack."""
-
-    seq: int
+RequestStatus = _seq_command(
+    0x10, "RequestStatus",
+    "Ask for the status group; the four status messages come before the ack.")
 
 
 @message(0x11, SEQ, Field("rate", "u16", "Hz", minimum=0, maximum=1000, doc="0 = off"),

@@ -11,10 +11,11 @@ from firmware_model.scenes import SCENES, Event, Scene
 
 GRIP = p.params.lookup("grip_force").default
 HARD_TENSION = p.params.lookup("tension_hard_limit").default
-#: Scenes where the default actuator's physics rules the 5.25 N peak out (measured figures and
-#: the reason are in the issue notes): a rigid jam at 0.12 m/s puts the 3.2 kg reflected rotor
-#: inertia into a 2.6e4 N/m string, and stiff foods (cheese, almond) at the 20 mm/s close.
-PEAK_EXEMPT = {"jam", "grasp-cheese", "grasp-almond"}
+#: The scene where the default actuator's physics rules the 5.25 N peak out (measured figure
+#: and reason in the issue note): a rigid jam met at 0.12 m/s puts the 3.2 kg reflected rotor
+#: inertia into a 2.6e4 N/m string; no braking can stop it within the 0.2 mm of stretch that
+#: 5 N allows. Stopping from 0.12 m/s needs ~1 mm at the full 1.2 A.
+PEAK_EXEMPT = {"jam"}
 
 
 def test_step_depth_meets_settle_overshoot_and_steady_error(scene_results):
@@ -24,7 +25,7 @@ def test_step_depth_meets_settle_overshoot_and_steady_error(scene_results):
     assert m["steady_error_m"] <= 20e-6
 
 
-@pytest.mark.parametrize("food", ["grape", "sausage"])
+@pytest.mark.parametrize("food", ["grape", "cheese", "sausage"])
 def test_grasp_detects_contact_and_bounds_the_squeeze(scene_results, food):
     m = scene_results[f"grasp-{food}"].metrics
     assert m["contact_latency_s"] is not None and m["contact_latency_s"] <= 0.020
@@ -53,13 +54,13 @@ def test_watchdog_holds_shape_with_capped_tension(scene_results):
     assert np.all(np.abs(np.diff(tr["dx"][after])) < 1e-5)  # still holding, not relaxing
 
 
-_LATE = "measured 21-22 ms against the 20 ms target; see the firmware issue's note"
+_LATE = "measured 22 ms against the 20 ms target; see the firmware issue's note"
 
 
 @pytest.mark.parametrize("name, fault", [
     pytest.param("string-break", "STRING_BREAK", marks=pytest.mark.xfail(strict=True,
                                                                           reason=_LATE)),
-    pytest.param("jam", "JAM", marks=pytest.mark.xfail(strict=True, reason=_LATE)),
+    ("jam", "JAM"),
     ("encoder-loss", "ENCODER"),
 ])
 def test_faults_latch_within_20_ms(scene_results, name, fault):

@@ -379,8 +379,8 @@ class Firmware:
         # the limit and latches JAM. Set_depth into food therefore grips too, like close.
         pull_back = -self.momentum.residual
         if self.mode in (Mode.CLOSING, Mode.POSITION) and moving and tr.v > 0.0 and \
-                pull_back > self.p("contact_threshold") and self.encoder.frozen_time == 0.0 \
-                and (settled or pull_back > 1.0):
+                pull_back > self.p("contact_threshold") and self.encoder.frozen_time < 2e-3 \
+                and (settled or pull_back > 0.4):
             self._persist += 1
             if self._persist >= 2:
                 self.contact = True
@@ -431,7 +431,7 @@ class Firmware:
         want = min(self.feedforward.sheet_force(dx) + self.p("grip_force") * lever,
                    self.tension_limit())
         self._grip_tension = want
-        i = (want + c.friction_force) / c.force_per_amp - 25.0 * v_meas
+        i = (want + c.friction_force) / c.force_per_amp - 60.0 * v_meas  # brake the rotor
         self.i_ref = max(-self.current_limit(), min(i, self.current_limit()))
         self.active_limit = ActiveLimit.GRIP
         self.depth_loop.trajectory.reset(self.dx_meas)
