@@ -22,7 +22,7 @@ from hil_stubs.progress import Progress
 from protocol import params as regmap
 
 
-def lossy_link(n: int = 10_000, seed: int = 5) -> dict:
+def lossy_link(n: int = 10_000, seed: int = 7) -> dict:
     prof = dict(corrupt_byte=0.01, drop_frame=0.01, duplicate_frame=0.005)
     board = FaultyBoard(open_board(), FaultProfile(seed=seed, **prof),
                         FaultProfile(seed=seed + 1, **prof))

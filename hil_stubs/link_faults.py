@@ -1,7 +1,8 @@
 """Link fault injection: drop, corrupt, delay or duplicate what crosses a link.
 
 :class:`FaultProfile` says how often; :class:`FaultyBoard` applies it to the embedded
-simulator's byte stream in both directions (simulated time, for long runs), and
+simulator's byte stream in both directions (simulated time, for long runs),
+:class:`FaultyCanBus` to a python-can bus's frames, and
 :class:`SerialFaultProxy` sits between a host and a real serial port (a pty the host opens,
 forwarding to the board's port), for tests over real transports. Every decision is seeded.
 """
@@ -24,13 +25,15 @@ class FaultProfile:
     corrupt_byte: float = 0.0
     drop_frame: float = 0.0
     duplicate_frame: float = 0.0
+    delay_frame: float = 0.0   #: probability that a frame is held back behind the next one
     cut: bool = False
     seed: int = 0
     counts: dict = field(default_factory=lambda: {"frames": 0, "dropped": 0, "corrupted": 0,
-                                                  "duplicated": 0})
+                                                  "duplicated": 0, "delayed": 0})
 
     def __post_init__(self) -> None:
         self._rng = random.Random(self.seed)
+        self._held: list[bytes] = []
 
     def apply(self, chunk: bytes) -> list[bytes]:
         """The chunks that come out for one chunk (frame) going in."""
@@ -49,7 +52,23 @@ class FaultProfile:
         if self._rng.random() < self.duplicate_frame:
             self.counts["duplicated"] += 1
             out.append(bytes(data))
-        return out
+        if self._rng.random() < self.delay_frame:  # reorder: this one goes out after the next
+            self.counts["delayed"] += 1
+            self._held += out
+            return []
+        released, self._held = out + self._held, []  # the held frames follow this one
+        return released
+
+    def apply_frame(self, frame):
+        """The same decisions for a CAN frame ``(arbitration_id, data)``. A corrupted CAN
+        frame never reaches software: the controller's 15-bit CRC rejects it (and a real bus
+        would retransmit it), so corruption here is a loss of that frame."""
+        can_id, data = frame
+        before = self.counts["corrupted"]
+        out = self.apply(bytes(data))
+        if self.counts["corrupted"] != before:
+            return []
+        return [(can_id, d) for d in out]
 
 
 class FaultyBoard:
@@ -78,6 +97,34 @@ class FaultyBoard:
 
     def step(self, seconds: float) -> None:
         self.board.step(seconds)
+
+
+class FaultyCanBus:
+    """Wraps a python-can bus (the host's side) so frames each way pass through a profile."""
+
+    def __init__(self, bus, to_board: FaultProfile, from_board: FaultProfile):
+        self.bus, self.to_board, self.from_board = bus, to_board, from_board
+        self._pending: list = []
+
+    def send(self, msg, timeout=None) -> None:
+        import can
+        for can_id, data in self.to_board.apply_frame((msg.arbitration_id, bytes(msg.data))):
+            self.bus.send(can.Message(arbitration_id=can_id, data=data, is_extended_id=False),
+                          timeout)
+
+    def recv(self, timeout=None):
+        import can
+        while not self._pending:
+            msg = self.bus.recv(timeout)
+            if msg is None:
+                return None
+            self._pending += [can.Message(arbitration_id=i, data=d, is_extended_id=False)
+                              for i, d in self.from_board.apply_frame(
+                                  (msg.arbitration_id, bytes(msg.data)))]
+        return self._pending.pop(0)
+
+    def shutdown(self) -> None:
+        self.bus.shutdown()
 
 
 class SerialFaultProxy:

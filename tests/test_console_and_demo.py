@@ -82,3 +82,20 @@ def test_kirispoon_scene_json_and_list():
     assert data["scene"] == "step-depth" and data["metrics"]["settle_time_s"] < 0.15
     listing = subprocess.run(KIRISPOON + ["scene", "--list"], text=True, capture_output=True)
     assert "grasp-almond" in listing.stdout
+
+
+def test_sheet_plot_writes_a_png(tmp_path):
+    png = tmp_path / "sheet.png"
+    out = subprocess.run(KIRISPOON + ["sheet-plot", "--sheet", "E", "--out", str(png)],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert png.stat().st_size > 10_000
+
+
+def test_the_simulator_serves_the_next_host_after_one_leaves():
+    import host_driver as hd
+    with sim_process("--serial") as (target, proc):
+        for _ in range(3):
+            with hd.connect(target, reply_timeout=0.2) as spoon:
+                assert spoon.identify().node_id == 1
+        assert proc.poll() is None

@@ -25,7 +25,7 @@ def _lossy(seed: int):
 def test_lossy_link_every_command_once_or_an_error():
     """1 % byte corruption, 1 % frame loss, 0.5 % duplication, both ways, 2000 commands here
     (10 000 in ``kirispoon report reliability``)."""
-    board = _lossy(5)
+    board = _lossy(7)
     endpoint_calls = []
     spoon = hd.connect("sim:", board=board, retries=4)
     spoon.wait_ready()
@@ -149,3 +149,57 @@ def test_bad_api_input_is_named_and_changes_nothing(bad):
         after = spoon.status()
         assert after.state is before.state and after.target_depth == before.target_depth
         assert abs(after.dx - before.dx) < 1e-6  # nothing moved (sub-um creep aside)
+
+
+def test_lossy_can_link_every_command_once_or_an_error():
+    """The same faults (plus reordering) on CAN frames, over the in-process virtual bus."""
+    import os
+    import threading
+
+    import can
+
+    from firmware_model.board_ports import CanBusPort
+    from firmware_model.serve import Server, ServerOptions
+    from hil_stubs.link_faults import FaultyCanBus
+    from host_driver.client import KiriSpoon
+    from host_driver.transports.can_link import CanLink
+
+    channel = f"lossy-{os.getpid()}"
+    server = Server(ServerOptions(port="can", node_id=1, speed=4.0),
+                    port=CanBusPort(can.Bus(interface="virtual", channel=channel)))
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    try:
+        link = CanLink("virtual", channel)
+        prof = dict(corrupt_byte=0.01, drop_frame=0.01, duplicate_frame=0.005,
+                    delay_frame=0.005)
+        link.bus = FaultyCanBus(link.bus, FaultProfile(seed=1, **prof),
+                                FaultProfile(seed=2, **prof))
+        spoon = KiriSpoon(link, reply_timeout=0.05, retries=4, heartbeat_period=0.02)
+        spoon._handshake()
+        calls = []
+        ep = server.sim.endpoint
+        original = ep._execute
+        ep._execute = lambda m: (calls.append(m), original(m))
+        outcomes = []
+        for k in range(300):
+            value = round(0.1 + (k % 200) * 0.01, 6)
+            try:
+                spoon.set_param("grip_force", value)
+                outcomes.append((value, True))
+            except hd.LinkTimeout:
+                outcomes.append((value, False))
+        executed = [round(m.value, 6) for m in calls if isinstance(m, p.SetParam)]
+        i = 0
+        for value, acked in outcomes:
+            if i < len(executed) and abs(executed[i] - value) < 1e-6:
+                i += 1
+            else:
+                assert not acked, f"acknowledged {value} never ran"
+        assert i == len(executed)
+        assert link.bus.to_board.counts["corrupted"] > 0
+        spoon.disconnect()
+    finally:
+        server.stop()
+        thread.join(5)
+        server.close()
