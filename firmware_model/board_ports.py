@@ -51,6 +51,9 @@ class PtyPort:
         except (BlockingIOError, OSError):
             pass  # nobody reading and the buffer is full: drop, as a UART would
 
+    def write_all(self, chunks: list[bytes]) -> None:
+        self.write(b"".join(chunks))
+
     def close(self) -> None:
         for fd in (self.master, self._slave):
             try:
@@ -182,10 +185,18 @@ class SlcanPort:
             return None
         return can_id, data
 
+    @staticmethod
+    def _frame_line(frame: tuple[int, bytes]) -> bytes:
+        can_id, data = frame
+        return f"t{can_id:03X}{len(data)}{data.hex().upper()}\r".encode()
+
     def write(self, frame: tuple[int, bytes]) -> None:
         if self.is_open:
-            can_id, data = frame
-            self.pty.write(f"t{can_id:03X}{len(data)}{data.hex().upper()}\r".encode())
+            self.pty.write(self._frame_line(frame))
+
+    def write_all(self, frames: list[tuple[int, bytes]]) -> None:
+        if self.is_open:
+            self.pty.write(b"".join(self._frame_line(f) for f in frames))
 
     def close(self) -> None:
         self.pty.close()

@@ -98,8 +98,14 @@ class Server:
         return got
 
     def _flush(self) -> None:
-        for unit in self.sim.host_receive():
-            self.port.write(unit)
+        units = self.sim.host_receive()
+        if not units:
+            return
+        if hasattr(self.port, "write_all"):
+            self.port.write_all(units)  # one system call for the whole reply group
+        else:
+            for unit in units:
+                self.port.write(unit)
 
     def _scene_tick(self) -> None:
         if not self._scene_events:
