@@ -94,6 +94,135 @@ def wire_fuzz(n: int = 100_000, seed: int = 3) -> dict:
         proc.stdout.close()
 
 
+def slcan_fuzz(n: int = 100_000, seed: int = 4) -> dict:
+    """Random SLCAN lines, random frames on the board's ids and mutated valid frames, to an
+    emulated SLCAN adapter on a pty; then python-can must still talk to the board."""
+    proc = subprocess.Popen([sys.executable, "-m", "firmware_model", "sim", "--slcan"],
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        target = proc.stdout.readline().strip()
+        channel = target.removeprefix("can:slcan:").split("?")[0]
+        import serial
+        raw = serial.serial_for_url(channel, timeout=0)
+        raw.write(b"S6\rO\r")
+        rng = random.Random(seed)
+        valid = [p.encode_can(m) for m in (p.SetDepth(1, 0.004, 0.0), p.Home(2),
+                                            p.SetParam(3, 0x01, 9.0), p.Reboot(4))]
+        with Progress("slcan fuzz", 10) as prog:
+            for i in range(n):
+                kind = i % 3
+                if kind == 0:
+                    line = rng.randbytes(rng.randint(1, 30)).replace(b"\r", b"") + b"\r"
+                elif kind == 1:
+                    can_id = (1 << 6) | rng.randrange(64)
+                    data = rng.randbytes(rng.randint(0, 8))
+                    line = f"t{can_id:03X}{len(data)}{data.hex().upper()}\r".encode()
+                else:
+                    can_id, data = rng.choice(valid)
+                    d = bytearray(data)
+                    if d:
+                        d[rng.randrange(len(d))] ^= 1 << rng.randrange(8)
+                    line = f"t{can_id:03X}{len(d)}{bytes(d).hex().upper()}\r".encode()
+                raw.write(line)
+                if (i + 1) % (n // 10) == 0:
+                    prog.step()
+                    time.sleep(0.05)  # the real-time board drains its input
+            raw.write(b"C\r")
+        raw.close()
+        time.sleep(0.3)
+        with hd.connect(target, reply_timeout=0.3) as spoon:
+            st = spoon.status()
+            return {"lines": n, "board_alive": proc.poll() is None,
+                    "answers_after": spoon.identify().protocol_version == p.PROTOCOL_VERSION,
+                    "tension_hard_limit_N": spoon.get_param("tension_hard_limit"),
+                    "state_after": str(st.state), "faults_after": str(st.faults)}
+    finally:
+        proc.terminate()
+        proc.wait(5)
+        proc.stdout.close()
+
+
+def soak(sim_seconds: float = 600.0) -> dict:
+    """1 kHz telemetry and 100 Hz commands on the embedded board (simulated time): gaps,
+    memory growth (peak resident set, after a warm-up second), command latency percentiles
+    in board time."""
+    import resource
+    spoon = hd.connect("sim:")
+    spoon.wait_ready()
+    got = []
+    spoon.on_telemetry(lambda s: got.append(s.counter))
+    spoon.set_telemetry_rate(1000)
+    spoon.link.step(1.0)  # warm-up: the queues fill to their bounds
+    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    lat = []
+    depths = (2e-3, 4e-3, 6e-3, 8e-3)
+    steps = int(sim_seconds * 100)
+    with Progress("soak", 10) as prog:
+        for k in range(steps):
+            t0 = spoon.link.now()
+            spoon.set_depth(depths[(k // 50) % 4], wait=False)
+            lat.append(spoon.link.now() - t0)
+            spoon.link.step(max(0.0, 0.01 - (spoon.link.now() - t0)))
+            if k % 1000 == 0:
+                del got[:-10]  # the sink keeps only the tail; growth is the driver's own
+            if (k + 1) % (steps // 10) == 0:
+                prog.step()
+    grown = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - base
+    lat.sort()
+    gaps = spoon.telemetry_gaps
+    spoon.disconnect()
+    return {"sim_seconds": sim_seconds, "commands": steps, "telemetry_gaps": gaps,
+            "memory_growth_bytes": grown,
+            "latency_board_s": {"p50": lat[len(lat) // 2], "p99": lat[int(0.99 * len(lat))],
+                                "max": lat[-1]}}
+
+
+def bad_input_table() -> list[dict]:
+    """Each bad call, the error it raised, and whether anything changed on the board."""
+    cases = [("set_depth(nan)", "set_depth", (float("nan"),)),
+             ("set_depth(inf)", "set_depth", (float("inf"),)),
+             ("set_depth(-1 mm)", "set_depth", (-1e-3,)),
+             ("set_depth(20 mm, too deep)", "set_depth", (0.02,)),
+             ("set_depth('5')", "set_depth", ("5",)),
+             ("set_param(current_limit, 3 A)", "set_param", ("current_limit", 3.0)),
+             ("set_param(tension_hard_limit, 9 N)", "set_param", ("tension_hard_limit", 9.0)),
+             ("set_param(warp, 1)", "set_param", ("warp", 1.0)),
+             ("set_telemetry_rate(5000)", "set_telemetry_rate", (5000,))]
+    rows = []
+    with hd.connect("sim:") as spoon:
+        spoon.wait_ready()
+        for label, name, args in cases:
+            before = spoon.status()
+            try:
+                getattr(spoon, name)(*args)
+                err = "none"
+            except hd.KiriSpoonError as exc:
+                err = type(exc).__name__
+            after = spoon.status()
+            rows.append({"case": label, "error": err,
+                         "changed": after.state is not before.state or
+                         abs(after.dx - before.dx) > 1e-6})
+        sim = spoon.link.board.simulator
+        sim.plant.string.broken = True
+        spoon.set_depth(8e-3, wait=False)
+        spoon.link.step(0.2)
+        try:
+            spoon.set_depth(4e-3)
+            err = "none"
+        except hd.KiriSpoonError as exc:
+            err = f"{type(exc).__name__} {getattr(exc, 'reason', '')}"
+        rows.append({"case": "set_depth while faulted", "error": err, "changed": False})
+    s = hd.connect("sim:")
+    s.disconnect()
+    try:
+        s.status()
+        err = "none"
+    except hd.KiriSpoonError as exc:
+        err = type(exc).__name__
+    rows.append({"case": "status() after disconnect", "error": err, "changed": False})
+    return rows
+
+
 def persistence() -> dict:
     store = ParamStore(Flash())
     store.boot()
@@ -113,5 +242,8 @@ def persistence() -> dict:
 
 def run_all(quick: bool) -> dict:
     return {"lossy_link": lossy_link(1000 if quick else 10_000),
-            "wire_fuzz_pty": wire_fuzz(10_000 if quick else 100_000),
+            "wire_fuzz_pty": wire_fuzz(10_000 if quick else 1_000_000),
+            "wire_fuzz_slcan": slcan_fuzz(3_000 if quick else 100_000),
+            "soak": soak(10.0 if quick else 600.0),
+            "bad_input": bad_input_table(),
             "persistence": persistence()}

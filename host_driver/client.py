@@ -110,7 +110,8 @@ class KiriSpoon:
         self._replies: dict[int, p.Message] = {}
         self._status: dict[type, p.Message] = {}
         self._lost: KiriSpoonError | None = None
-        self._telemetry: "queue.Queue[TelemetrySample]" = queue.Queue(maxsize=100_000)
+        # the newest 5 s at 1 kHz; older samples are dropped when nobody iterates
+        self._telemetry: "queue.Queue[TelemetrySample]" = queue.Queue(maxsize=5_000)
         self._telemetry_callbacks: list[Callable[[TelemetrySample], None]] = []
         self._last_counter: int | None = None
         self.telemetry_gaps = 0

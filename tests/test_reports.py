@@ -35,3 +35,11 @@ def test_reliability_report_counts():
     assert fuzz["board_alive"] and fuzz["state_unchanged"] and fuzz["tension_hard_limit_N"] == 5.0
     per = r["persistence"]
     assert per["bootable_after_cut"] == per["cut_points"]
+    assert r["wire_fuzz_slcan"]["board_alive"] and r["wire_fuzz_slcan"]["answers_after"]
+    assert r["soak"]["telemetry_gaps"] == 0
+    table = {row["case"]: row for row in r["bad_input"]}
+    assert table["set_depth(nan)"]["error"] == "InvalidArgument"
+    assert table["set_param(tension_hard_limit, 9 N)"]["error"] == "InvalidArgument"
+    assert table["set_depth while faulted"]["error"].startswith("CommandRejected")
+    assert table["status() after disconnect"]["error"] == "NotConnected"
+    assert not any(row["changed"] for row in r["bad_input"])
