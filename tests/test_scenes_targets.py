@@ -54,12 +54,8 @@ def test_watchdog_holds_shape_with_capped_tension(scene_results):
     assert np.all(np.abs(np.diff(tr["dx"][after])) < 1e-5)  # still holding, not relaxing
 
 
-_LATE = "measured 22 ms against the 20 ms target; see the firmware issue's note"
-
-
 @pytest.mark.parametrize("name, fault", [
-    pytest.param("string-break", "STRING_BREAK", marks=pytest.mark.xfail(strict=True,
-                                                                          reason=_LATE)),
+    ("string-break", "STRING_BREAK"),
     ("jam", "JAM"),
     ("encoder-loss", "ENCODER"),
 ])
@@ -69,15 +65,9 @@ def test_faults_latch_within_20_ms(scene_results, name, fault):
     assert res.metrics["fault_latency_s"] <= 0.020
 
 
-@pytest.mark.parametrize("name, fault, limit", [
-    ("string-break", "STRING_BREAK", 0.025),
-    ("jam", "JAM", 0.025),
-    ("encoder-loss", "ENCODER", 0.020),
-])
-def test_faults_latch_and_make_the_motor_safe(scene_results, name, fault, limit):
+@pytest.mark.parametrize("name", ["string-break", "jam", "encoder-loss"])
+def test_faults_make_the_motor_safe(scene_results, name):
     res = scene_results[name]
-    assert res.metrics["fault"] == fault
-    assert res.metrics["fault_latency_s"] <= limit  # no regression past the measured figure
     tr = res.trace.arrays()
     t_fault = tr["t"][np.flatnonzero(tr["faults"])[0]]
     later = tr["t"] > t_fault + 0.05

@@ -273,9 +273,14 @@ class Firmware:
         speed = self.encoder.pulley_speed
         # the PLL predicts the acceleration the measured current should give against the
         # model's load, so its speed estimate does not lag a speed change
-        accel = (c.force_per_amp * self.i_meas - self._model_tension - (
-            math.copysign(c.friction_force, speed) + c.viscous_force_per_speed * speed
-            if abs(speed) > 1e-3 else 0.0)) / c.reflected_mass if active and self.homed else 0.0
+        net = c.force_per_amp * self.i_meas - self._model_tension
+        if abs(speed) > 1e-3:
+            net -= math.copysign(c.friction_force, speed) + c.viscous_force_per_speed * speed
+        elif abs(net) <= c.friction_force:
+            net = 0.0  # at rest and inside the stiction band: nothing accelerates
+        else:
+            net -= math.copysign(c.friction_force, net)
+        accel = net / c.reflected_mass if active and self.homed else 0.0
         self.encoder.update(encoder_raw, emf_speed if active else 0.0, accel)
         speed = self.encoder.pulley_speed
         self.observer.update(self.i_meas, speed, tr.v, tr.a)
@@ -405,7 +410,7 @@ class Firmware:
             broken = settled and model > 0.5 and r > max(0.7 * model, 0.4)
         if broken:
             self._slack_persist += 1
-            if self._slack_persist >= 3:
+            if self._slack_persist >= 2:
                 self._raise(Fault.STRING_BREAK)
                 return
         else:
