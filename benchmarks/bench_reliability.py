@@ -53,6 +53,103 @@ def lossy_link(n: int = 10_000, seed: int = 7) -> dict:
                                 "from_board": board.from_board.counts}}
 
 
+def lossy_can_link(n: int = 10_000, seed: int = 1) -> dict:
+    """The same fault rates (plus 0.5 % reordering) on CAN frames over an in-process virtual
+    bus, the board paced at 4x real time. A corrupted CAN frame is a lost one (the
+    controller's CRC), so corruption shows as loss here."""
+    import os
+    import threading
+
+    import can
+
+    from firmware_model.board_ports import CanBusPort
+    from firmware_model.serve import Server, ServerOptions
+    from hil_stubs.link_faults import FaultyCanBus
+    from host_driver.client import KiriSpoon
+    from host_driver.transports.can_link import CanLink
+    channel = f"lossy-report-{os.getpid()}"
+    server = Server(ServerOptions(port="can", node_id=1, speed=4.0),
+                    port=CanBusPort(can.Bus(interface="virtual", channel=channel)))
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    try:
+        link = CanLink("virtual", channel)
+        prof = dict(corrupt_byte=0.01, drop_frame=0.01, duplicate_frame=0.005,
+                    delay_frame=0.005)
+        link.bus = FaultyCanBus(link.bus, FaultProfile(seed=seed, **prof),
+                                FaultProfile(seed=seed + 1, **prof))
+        spoon = KiriSpoon(link, reply_timeout=0.05, retries=4, heartbeat_period=0.02)
+        spoon._handshake()
+        calls = []
+        ep = server.sim.endpoint
+        original = ep._execute
+        ep._execute = lambda m: (calls.append(m), original(m))
+        acked = timed_out = 0
+        with Progress("lossy CAN link", 10) as prog:
+            for k in range(n):
+                try:
+                    spoon.set_param("grip_force", round(0.1 + (k % 200) * 0.01, 6))
+                    acked += 1
+                except hd.LinkTimeout:
+                    timed_out += 1
+                if (k + 1) % (n // 10) == 0:
+                    prog.step()
+        executed = sum(1 for m in calls if isinstance(m, p.SetParam))
+        spoon.disconnect()
+        return {"commands": n, "acked": acked, "timed_out": timed_out, "executed": executed,
+                "duplicate_executions": max(0, executed - acked - timed_out),
+                "faults_injected": {"to_board": link.bus.to_board.counts,
+                                    "from_board": link.bus.from_board.counts}}
+    finally:
+        server.stop()
+        thread.join(5)
+        server.close()
+
+
+def pty_soak(seconds: float = 60.0) -> dict:
+    """1 kHz telemetry and 100 Hz commands over a real pty to the paced simulator, in wall
+    time: gaps, command latency percentiles, peak-RSS growth of this (host) process."""
+    import resource
+    proc = subprocess.Popen([sys.executable, "-m", "firmware_model", "sim", "--serial"],
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        target = proc.stdout.readline().strip()
+        with hd.connect(target, reply_timeout=0.2) as spoon:
+            spoon.wait_ready()
+            spoon.on_telemetry(lambda s: None)
+            spoon.set_telemetry_rate(1000)
+            time.sleep(1.0)  # warm-up (wall clock: this is a real-time link)
+            base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+            lat = []
+            depths = (2e-3, 4e-3, 6e-3, 8e-3)
+            end = time.monotonic() + seconds
+            k = 0
+            with Progress("pty soak", int(seconds)) as prog:
+                next_tick = time.monotonic()
+                mark = time.monotonic() + 1.0
+                while time.monotonic() < end:
+                    t0 = time.perf_counter()
+                    spoon.set_depth(depths[(k // 50) % 4], wait=False)
+                    lat.append(time.perf_counter() - t0)
+                    k += 1
+                    next_tick += 0.01
+                    time.sleep(max(0.0, next_tick - time.monotonic()))
+                    if time.monotonic() >= mark:
+                        mark += 1.0
+                        prog.step(f"{k} commands")
+            spoon.set_telemetry_rate(0)
+            grown = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - base
+            lat.sort()
+            return {"wall_seconds": seconds, "commands": k, "telemetry_gaps":
+                    spoon.telemetry_gaps, "memory_growth_bytes": grown,
+                    "latency_s": {"p50": lat[len(lat) // 2], "p99": lat[int(0.99 * len(lat))],
+                                  "max": lat[-1]}}
+    finally:
+        proc.terminate()
+        proc.wait(5)
+        proc.stdout.close()
+
+
 def wire_fuzz(n: int = 100_000, seed: int = 3) -> dict:
     proc = subprocess.Popen([sys.executable, "-m", "firmware_model", "sim", "--serial",
                              "--speed", "1"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
@@ -242,8 +339,10 @@ def persistence() -> dict:
 
 def run_all(quick: bool) -> dict:
     return {"lossy_link": lossy_link(1000 if quick else 10_000),
+            "lossy_can_link": lossy_can_link(300 if quick else 10_000),
             "wire_fuzz_pty": wire_fuzz(10_000 if quick else 1_000_000),
-            "wire_fuzz_slcan": slcan_fuzz(3_000 if quick else 100_000),
+            "wire_fuzz_slcan": slcan_fuzz(3_000 if quick else 1_000_000),
             "soak": soak(10.0 if quick else 600.0),
+            "soak_pty": pty_soak(3.0 if quick else 60.0),
             "bad_input": bad_input_table(),
             "persistence": persistence()}

@@ -37,6 +37,9 @@ def test_reliability_report_counts():
     assert per["bootable_after_cut"] == per["cut_points"]
     assert r["wire_fuzz_slcan"]["board_alive"] and r["wire_fuzz_slcan"]["answers_after"]
     assert r["soak"]["telemetry_gaps"] == 0
+    assert r["soak_pty"]["telemetry_gaps"] == 0 and r["soak_pty"]["latency_s"]["p99"] < 0.05
+    can_ = r["lossy_can_link"]
+    assert can_["duplicate_executions"] == 0 and can_["acked"] + can_["timed_out"] == 300
     table = {row["case"]: row for row in r["bad_input"]}
     assert table["set_depth(nan)"]["error"] == "InvalidArgument"
     assert table["set_param(tension_hard_limit, 9 N)"]["error"] == "InvalidArgument"

@@ -12,7 +12,7 @@ def test_1e5_random_and_mutated_frames_over_a_pty():
 
 
 def test_random_lines_and_frames_over_slcan():
-    r = slcan_fuzz(20_000)
+    r = slcan_fuzz(100_000)
     assert r["board_alive"] and r["answers_after"] and r["tension_hard_limit_N"] == 5.0
     assert r["faults_after"] == "NONE"
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import enum
 import math
+from collections import deque
 
 import numpy as np
 from dataclasses import dataclass, field
@@ -79,7 +80,8 @@ class Firmware:
         self.faults = FaultManager()
         self.watchdog = Watchdog()
         self.state = State.BOOT
-        self.transitions: list[tuple[State, State]] = []
+        #: the most recent state changes (bounded: a soak makes hundreds of thousands)
+        self.transitions: deque[tuple[State, State]] = deque(maxlen=256)
         self.mode = Mode.OFF
         self.homed = False
         self.cycle = 0
