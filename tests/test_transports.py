@@ -134,3 +134,19 @@ def test_third_party_python_can_and_cantools_only():
             pass  # cantools itself refuses out-of-range values: the DBC carries the ranges
         finally:
             bus.shutdown()
+
+
+def test_concurrent_calls_from_several_threads():
+    from concurrent.futures import ThreadPoolExecutor
+    with sim_process("--serial") as (target, _):
+        with hd.connect(target, reply_timeout=0.2) as spoon:
+            spoon.wait_ready()
+            names = ["grip_force", "watchdog_timeout", "open_depth", "close_depth"]
+            expected = {n: spoon.get_param(n) for n in names}
+
+            def worker(name):
+                return all(spoon.get_param(name) == expected[name] for _ in range(40))
+
+            with ThreadPoolExecutor(4) as pool:
+                assert all(pool.map(worker, names))
+            assert spoon.status().faults == hd.Fault.NONE
