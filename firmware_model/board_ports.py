@@ -36,7 +36,7 @@ class PtyPort:
 
     def read(self) -> list[bytes]:
         try:
-            data = os.read(self.master, 65536)
+            data = os.read(self.master, 4096)
         except BlockingIOError:
             return []
         except OSError as exc:
@@ -85,7 +85,7 @@ class TcpPort:
             self.client.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             return []
         try:
-            data = self.client.recv(65536)
+            data = self.client.recv(4096)
         except BlockingIOError:
             return []
         except OSError:

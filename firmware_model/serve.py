@@ -90,7 +90,13 @@ class Server:
         self.stopping = True
 
     def _pump(self) -> bool:
-        """Move whatever the host sent into the board; True if anything came."""
+        """Move what the host sent into the board; True if anything came.
+
+        At most a few reads are queued ahead of the board's parser: the rest waits in the
+        port (the OS buffer, then the writer blocks), as a UART FIFO would push back, so a
+        flood costs neither unbounded memory nor an unresponsive server."""
+        if len(self.sim.to_board) >= 4:
+            return False
         got = False
         for unit in self.port.read():
             self.sim.host_send(unit)
