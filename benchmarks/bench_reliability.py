@@ -9,11 +9,10 @@
 from __future__ import annotations
 
 import random
-import subprocess
-import sys
 import time
 
 import host_driver as hd
+from host_driver.demo import simulator_process
 import protocol as p
 from firmware_model.embedded import open_board
 from firmware_model.firmware.param_store import Flash, ParamStore, encode_image
@@ -110,94 +109,76 @@ def pty_soak(seconds: float = 60.0) -> dict:
     """1 kHz telemetry and 100 Hz commands over a real pty to the paced simulator, in wall
     time: gaps, command latency percentiles, peak-RSS growth of this (host) process."""
     import resource
-    proc = subprocess.Popen([sys.executable, "-m", "firmware_model", "sim", "--serial"],
-                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-    try:
-        target = proc.stdout.readline().strip()
-        with hd.connect(target, reply_timeout=0.2) as spoon:
-            spoon.wait_ready()
-            spoon.on_telemetry(lambda s: None)
-            spoon.set_telemetry_rate(1000)
-            time.sleep(1.0)  # warm-up (wall clock: this is a real-time link)
-            base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-            lat = []
-            depths = (2e-3, 4e-3, 6e-3, 8e-3)
-            end = time.monotonic() + seconds
-            k = 0
-            with Progress("pty soak", int(seconds)) as prog:
-                next_tick = time.monotonic()
-                mark = time.monotonic() + 1.0
-                while time.monotonic() < end:
-                    t0 = time.perf_counter()
-                    spoon.set_depth(depths[(k // 50) % 4], wait=False)
-                    lat.append(time.perf_counter() - t0)
-                    k += 1
-                    next_tick += 0.01
-                    time.sleep(max(0.0, next_tick - time.monotonic()))
-                    if time.monotonic() >= mark:
-                        mark += 1.0
-                        prog.step(f"{k} commands")
-            spoon.set_telemetry_rate(0)
-            grown = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - base
-            lat.sort()
-            return {"wall_seconds": seconds, "commands": k, "telemetry_gaps":
-                    spoon.telemetry_gaps, "memory_growth_bytes": grown,
-                    "latency_s": {"p50": lat[len(lat) // 2], "p99": lat[int(0.99 * len(lat))],
-                                  "max": lat[-1]}}
-    finally:
-        proc.terminate()
-        proc.wait(5)
-        proc.stdout.close()
+    with simulator_process("--serial") as (target, _), \
+            hd.connect(target, reply_timeout=0.2) as spoon:
+        spoon.wait_ready()
+        spoon.on_telemetry(lambda s: None)
+        spoon.set_telemetry_rate(1000)
+        time.sleep(1.0)  # warm-up (wall clock: this is a real-time link)
+        base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+        lat = []
+        depths = (2e-3, 4e-3, 6e-3, 8e-3)
+        end = time.monotonic() + seconds
+        k = 0
+        with Progress("pty soak", int(seconds)) as prog:
+            next_tick = time.monotonic()
+            mark = time.monotonic() + 1.0
+            while time.monotonic() < end:
+                t0 = time.perf_counter()
+                spoon.set_depth(depths[(k // 50) % 4], wait=False)
+                lat.append(time.perf_counter() - t0)
+                k += 1
+                next_tick += 0.01
+                time.sleep(max(0.0, next_tick - time.monotonic()))
+                if time.monotonic() >= mark:
+                    mark += 1.0
+                    prog.step(f"{k} commands")
+        spoon.set_telemetry_rate(0)
+        grown = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - base
+        lat.sort()
+        return {"wall_seconds": seconds, "commands": k, "telemetry_gaps":
+                spoon.telemetry_gaps, "memory_growth_bytes": grown,
+                "latency_s": {"p50": lat[len(lat) // 2], "p99": lat[int(0.99 * len(lat))],
+                              "max": lat[-1]}}
 
 
 def wire_fuzz(n: int = 100_000, seed: int = 3) -> dict:
-    proc = subprocess.Popen([sys.executable, "-m", "firmware_model", "sim", "--serial",
-                             "--speed", "1"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                            text=True)
-    try:
-        target = proc.stdout.readline().strip()
-        with hd.connect(target, reply_timeout=0.2) as spoon:
-            spoon.wait_ready()
-            before = spoon.status()
-            rng = random.Random(seed)
-            seeds = [p.encode(m)[:-1] for m in (p.SetDepth(1, 0.008, 0.0), p.Home(2),
-                                                p.SetParam(3, 0x01, 9.0), p.Reboot(4))]
-            import serial
-            raw = serial.serial_for_url(target, timeout=0)
-            with Progress("wire fuzz", 10) as prog:
-                for i in range(n):
-                    if i % 2:
-                        f = bytearray(rng.choice(seeds))
-                        f[rng.randrange(len(f))] ^= 1 << rng.randrange(8)
-                        raw.write(bytes(f) + b"\x00")
-                    else:
-                        raw.write(rng.randbytes(rng.randint(1, 20)) + b"\x00")
-                    if (i + 1) % (n // 10) == 0:
-                        prog.step()
-                        time.sleep(0.05)  # let the real-time board drain its input
-            raw.close()
-            time.sleep(0.5)
-            after = spoon.status()
-            alive = spoon.identify().protocol_version == p.PROTOCOL_VERSION
-            hard = spoon.get_param("tension_hard_limit")
-            rx_errors = spoon.get_param("rx_errors")
+    with simulator_process("--serial") as (target, proc), \
+            hd.connect(target, reply_timeout=0.2) as spoon:
+        spoon.wait_ready()
+        before = spoon.status()
+        rng = random.Random(seed)
+        seeds = [p.encode(m)[:-1] for m in (p.SetDepth(1, 0.008, 0.0), p.Home(2),
+                                            p.SetParam(3, 0x01, 9.0), p.Reboot(4))]
+        import serial
+        raw = serial.serial_for_url(target, timeout=0)
+        with Progress("wire fuzz", 10) as prog:
+            for i in range(n):
+                if i % 2:
+                    f = bytearray(rng.choice(seeds))
+                    f[rng.randrange(len(f))] ^= 1 << rng.randrange(8)
+                    raw.write(bytes(f) + b"\x00")
+                else:
+                    raw.write(rng.randbytes(rng.randint(1, 20)) + b"\x00")
+                if (i + 1) % (n // 10) == 0:
+                    prog.step()
+                    time.sleep(0.05)  # let the real-time board drain its input
+        raw.close()
+        time.sleep(0.5)
+        after = spoon.status()
+        alive = spoon.identify().protocol_version == p.PROTOCOL_VERSION
+        hard = spoon.get_param("tension_hard_limit")
+        rx_errors = spoon.get_param("rx_errors")
         return {"frames": n, "board_alive": alive and proc.poll() is None,
                 "state_unchanged": after.state is before.state and
                 abs(after.dx - before.dx) < 1e-5,
                 "tension_hard_limit_N": hard, "rx_errors": rx_errors}
-    finally:
-        proc.terminate()
-        proc.wait(5)
-        proc.stdout.close()
 
 
 def slcan_fuzz(n: int = 100_000, seed: int = 4) -> dict:
     """Random SLCAN lines, random frames on the board's ids and mutated valid frames, to an
     emulated SLCAN adapter on a pty; then python-can must still talk to the board."""
-    proc = subprocess.Popen([sys.executable, "-m", "firmware_model", "sim", "--slcan"],
-                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-    try:
-        target = proc.stdout.readline().strip()
+    with simulator_process("--slcan") as (target, proc):
         channel = target.removeprefix("can:slcan:").split("?")[0]
         import serial
         raw = serial.serial_for_url(channel, timeout=0)
@@ -233,10 +214,6 @@ def slcan_fuzz(n: int = 100_000, seed: int = 4) -> dict:
                     "answers_after": spoon.identify().protocol_version == p.PROTOCOL_VERSION,
                     "tension_hard_limit_N": spoon.get_param("tension_hard_limit"),
                     "state_after": str(st.state), "faults_after": str(st.faults)}
-    finally:
-        proc.terminate()
-        proc.wait(5)
-        proc.stdout.close()
 
 
 def soak(sim_seconds: float = 600.0) -> dict:
