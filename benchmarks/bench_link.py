@@ -22,15 +22,20 @@ def _sim(*args: str) -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
 
 
-def round_trips(target: str, n: int) -> list[float]:
-    """Seconds per ``status()`` (request, four status frames, ack)."""
+def round_trips(target: str, n: int, period: float = 2e-3) -> list[float]:
+    """Seconds per ``status()`` (request, four status frames, ack), one every ``period`` s as
+    a 500 Hz control loop would ask: back to back, requests would queue behind the board's
+    1 kHz message loop and measure that queue instead of the link."""
     with hd.connect(target, reply_timeout=0.2) as spoon:
         spoon.wait_ready()
         out = []
+        next_t = time.perf_counter()
         for _ in range(n):
+            next_t += period
             t0 = time.perf_counter()
             spoon.status()
             out.append(time.perf_counter() - t0)
+            time.sleep(max(0.0, next_t - time.perf_counter()))  # the caller's own loop rate
         return out
 
 

@@ -159,8 +159,11 @@ class Server:
                 continue
             next_tick = (sim.cycle // decim + 1) * decim
             wait = (next_tick - c0) / rate - (now - t0)
-            if wait_readable(self.port, wait) and self._pump():
-                sim.step(next_tick - sim.cycle)  # reach the parse tick now
+            # wait at most one tick: the board never runs ahead of the wall clock by more than
+            # the one tick an early reply costs, and a signal is served within a tick
+            if wait_readable(self.port, min(wait, decim / rate)) and self._pump():
+                if sim.cycle - target < 2 * decim:  # at most two ticks ahead of the wall
+                    sim.step(next_tick - sim.cycle)  # reach the parse tick now
                 self._flush()
 
     def close(self) -> None:

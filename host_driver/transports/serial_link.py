@@ -30,13 +30,16 @@ class SerialLink(ThreadedLink):
             raise LinkLost(f"{self.url} is closed")
         try:
             self.port.write(p.encode(msg))
-        except (serial.SerialException, OSError, ValueError) as exc:
+        except (serial.SerialException, OSError, ValueError, TypeError, AttributeError) as exc:
+            # pyserial raises TypeError/AttributeError when another thread closes the port
+            # under a write (the heartbeat racing a disconnect): the link is gone all the same
             raise LinkLost(f"{self.url}: {exc}") from None
 
     def _read_once(self):
         try:
             data = self.port.read(max(1, self.port.in_waiting))
         except (serial.SerialException, OSError, ValueError, TypeError, AttributeError) as exc:
+            self._release()  # the peer is gone: free the descriptor now, not at GC time
             raise LinkLost(f"{self.url}: {exc}") from None
         if not data:
             return ()
@@ -48,9 +51,18 @@ class SerialLink(ThreadedLink):
                 out.append(item)
         return out
 
-    def close(self) -> None:
-        super().close()
+    def _release(self) -> None:
+        # pyserial's socket:// close() shuts the socket down and closes it in one try block,
+        # so a peer that already went away (shutdown -> ENOTCONN) leaves the socket open;
+        # close it ourselves
+        sock = getattr(self.port, "_socket", None)
         try:
             self.port.close()
-        except (serial.SerialException, OSError):
+        except (serial.SerialException, OSError, ValueError, AttributeError):
             pass
+        if sock is not None:
+            sock.close()
+
+    def close(self) -> None:
+        super().close()
+        self._release()
