@@ -1,9 +1,9 @@
 """``kirispoon sim``: the simulator standing in for a board behind a real port, in real time.
 
 The loop keeps simulated time on the wall clock (``speed`` x) and waits on the port between
-1 ms chunks. A frame that arrives mid-chunk makes it step at once to the next depth-loop tick
-(at most 1 ms of simulated time ahead of the wall clock), where the firmware parses it and
-the reply goes straight out: the round trip costs the link plus < 1 ms of board time.
+1 ms chunks. A frame that arrives makes it step one PWM cycle at once (never more than two
+ticks ahead of the wall clock), in which the firmware parses it, and the reply goes straight
+out: the round trip costs the link plus 0.1 ms of board time.
 
 Signals act as bench instruments: SIGUSR1 power-cycles the board (flash kept), SIGUSR2 snaps
 the string; SIGINT/SIGTERM stop the server.
@@ -163,7 +163,7 @@ class Server:
             # the one tick an early reply costs, and a signal is served within a tick
             if wait_readable(self.port, min(wait, decim / rate)) and self._pump():
                 if sim.cycle - target < 2 * decim:  # at most two ticks ahead of the wall
-                    sim.step(next_tick - sim.cycle)  # reach the parse tick now
+                    sim.step(1)  # the cycle that parses it, and replies
                 self._flush()
 
     def close(self) -> None:

@@ -8,8 +8,9 @@ Simulated time is ``cycle / pwm_rate``, never an accumulated float. Three ways t
   real port (``kirispoon sim``).
 
 The link is a pair of queues of wire units: byte chunks for serial (COBS frames) or
-``(arbitration_id, data)`` pairs for CAN. The board side parses them at the depth-loop rate,
-as the board's main loop would; the host side is whatever writes and reads those queues.
+``(arbitration_id, data)`` pairs for CAN. The board parses what arrived at the next PWM cycle
+(as a UART with DMA and an idle-line interrupt does) and sends broadcasts at the depth-loop
+rate; the host side is whatever writes and reads those queues.
 """
 from __future__ import annotations
 
@@ -127,15 +128,17 @@ class Simulator:
                 plant.step(0.0, False)
                 continue
             s = plant.sense()
-            if self.cycle % decim == 0:
-                self._service_link()
+            if self.to_board or self.cycle % decim == 0:
+                # frames are parsed the cycle they arrive (the UART DMA's idle-line interrupt);
+                # broadcasts go out at the depth-loop rate
+                self._service_link(periodic=self.cycle % decim == 0)
                 fw = self.firmware
             duty, enabled = fw.tick(s.encoder, s.current_adc, s.supply_voltage)
             plant.step(duty, enabled)
             for obs in self.observers:
                 obs(self)
 
-    def _service_link(self) -> None:
+    def _service_link(self, periodic: bool = True) -> None:
         ep = self.endpoint
         while self.to_board:
             for item in self.port.parse(self.to_board.popleft()):
@@ -143,7 +146,8 @@ class Simulator:
                     ep.receive_error(item)
                 else:
                     ep.receive(item)
-        ep.periodic()
+        if periodic:
+            ep.periodic()
         for msg in ep.outbox:
             self.from_board.append(self.port.encode(msg))
         ep.outbox.clear()
