@@ -21,35 +21,58 @@ from hil_stubs.progress import Progress
 from protocol import params as regmap
 
 
+def _exactly_once(outcomes: list[tuple[float, bool]], executed: list[float]) -> bool:
+    """Walk host outcomes and board executions in order: every acknowledged command ran
+    exactly once, a timed-out one at most once, and nothing ran that was not sent
+    (neighbouring values differ, so the walk is exact)."""
+    i = 0
+    for value, acked in outcomes:
+        if i < len(executed) and abs(executed[i] - value) < 1e-6:
+            i += 1
+        elif acked:
+            return False
+    return i == len(executed)
+
+
+def _command_run(spoon, endpoint, n: int, clock, label: str) -> dict:
+    """``n`` grip_force writes (values cycling through 200 levels) through ``spoon``,
+    counting what the host saw and what ``endpoint`` executed."""
+    calls = []
+    original = endpoint._execute
+    endpoint._execute = lambda m: (calls.append(m), original(m))
+    outcomes, worst = [], 0.0
+    with Progress(label, 10) as prog:
+        for k in range(n):
+            value = round(0.1 + (k % 200) * 0.01, 6)
+            t0 = clock()
+            try:
+                spoon.set_param("grip_force", value)
+                outcomes.append((value, True))
+            except hd.LinkTimeout:
+                outcomes.append((value, False))
+            worst = max(worst, clock() - t0)
+            if (k + 1) % max(1, n // 10) == 0:
+                prog.step()
+    executed = [round(m.value, 6) for m in calls if isinstance(m, p.SetParam)]
+    acked = sum(1 for _, ok in outcomes if ok)
+    return {"commands": n, "acked": acked, "timed_out": n - acked, "executed": len(executed),
+            "duplicate_executions": max(0, len(executed) - n),
+            "exactly_once": _exactly_once(outcomes, executed), "longest_call_s": worst,
+            "call_timeout_s": spoon.retries * spoon.reply_timeout}
+
+
 def lossy_link(n: int = 10_000, seed: int = 7) -> dict:
+    """1 % byte corruption, 1 % frame loss and 0.5 % duplication each way on the embedded
+    board's serial stream (simulated time)."""
     prof = dict(corrupt_byte=0.01, drop_frame=0.01, duplicate_frame=0.005)
     board = FaultyBoard(open_board(), FaultProfile(seed=seed, **prof),
                         FaultProfile(seed=seed + 1, **prof))
     spoon = hd.connect("sim:", board=board, retries=4)
     spoon.wait_ready()
-    ep = board.simulator.endpoint
-    calls = []
-    original = ep._execute
-    ep._execute = lambda m: (calls.append(m), original(m))
-    acked = timed_out = 0
-    worst = 0.0
-    with Progress("lossy link", 10) as prog:
-        for k in range(n):
-            t0 = board.time
-            try:
-                spoon.set_param("grip_force", round(0.1 + (k % 200) * 0.01, 6))
-                acked += 1
-            except hd.LinkTimeout:
-                timed_out += 1
-            worst = max(worst, board.time - t0)
-            if (k + 1) % (n // 10) == 0:
-                prog.step()
-    executed = sum(1 for m in calls if isinstance(m, p.SetParam))
-    return {"commands": n, "acked": acked, "timed_out": timed_out, "executed": executed,
-            "duplicate_executions": max(0, executed - acked - timed_out),
-            "longest_call_s": worst, "call_timeout_s": spoon.retries * spoon.reply_timeout,
-            "faults_injected": {"to_board": board.to_board.counts,
-                                "from_board": board.from_board.counts}}
+    out = _command_run(spoon, board.simulator.endpoint, n, lambda: board.time, "lossy link")
+    out["faults_injected"] = {"to_board": board.to_board.counts,
+                              "from_board": board.from_board.counts}
+    return out
 
 
 def lossy_can_link(n: int = 10_000, seed: int = 1) -> dict:
@@ -66,7 +89,7 @@ def lossy_can_link(n: int = 10_000, seed: int = 1) -> dict:
     from hil_stubs.link_faults import FaultyCanBus
     from host_driver.client import KiriSpoon
     from host_driver.transports.can_link import CanLink
-    channel = f"lossy-report-{os.getpid()}"
+    channel = f"lossy-{os.getpid()}-{seed}"
     server = Server(ServerOptions(port="can", node_id=1, speed=4.0),
                     port=CanBusPort(can.Bus(interface="virtual", channel=channel)))
     thread = threading.Thread(target=server.run, daemon=True)
@@ -79,26 +102,11 @@ def lossy_can_link(n: int = 10_000, seed: int = 1) -> dict:
                                 FaultProfile(seed=seed + 1, **prof))
         spoon = KiriSpoon(link, reply_timeout=0.05, retries=4, heartbeat_period=0.02)
         spoon._handshake()
-        calls = []
-        ep = server.sim.endpoint
-        original = ep._execute
-        ep._execute = lambda m: (calls.append(m), original(m))
-        acked = timed_out = 0
-        with Progress("lossy CAN link", 10) as prog:
-            for k in range(n):
-                try:
-                    spoon.set_param("grip_force", round(0.1 + (k % 200) * 0.01, 6))
-                    acked += 1
-                except hd.LinkTimeout:
-                    timed_out += 1
-                if (k + 1) % (n // 10) == 0:
-                    prog.step()
-        executed = sum(1 for m in calls if isinstance(m, p.SetParam))
+        out = _command_run(spoon, server.sim.endpoint, n, time.monotonic, "lossy CAN link")
+        out["faults_injected"] = {"to_board": link.bus.to_board.counts,
+                                  "from_board": link.bus.from_board.counts}
         spoon.disconnect()
-        return {"commands": n, "acked": acked, "timed_out": timed_out, "executed": executed,
-                "duplicate_executions": max(0, executed - acked - timed_out),
-                "faults_injected": {"to_board": link.bus.to_board.counts,
-                                    "from_board": link.bus.from_board.counts}}
+        return out
     finally:
         server.stop()
         thread.join(5)

@@ -90,12 +90,6 @@ def _piecewise(x, split: float, below: Callable, above: Callable):
     return below(x, SCALAR) if x < split else above(x, SCALAR)
 
 
-def sinh_minus_identity(u):
-    """``sinh(u) - u`` for ``u >= 0``, without cancellation (series below ``U_SPLIT``)."""
-    return _piecewise(u, U_SPLIT, lambda v, xp: v * v * v * sinh_series_ratio(v * v),
-                      lambda v, xp: 0.5 * (xp.exp(v) - xp.exp(-v)) - v)
-
-
 def excess_of(u):
     """Forward relation ``e(u) = sinh(u)/u - 1`` for ``u >= 0`` (0 at 0)."""
     return _piecewise(u, U_SPLIT, lambda v, xp: v * v * sinh_series_ratio(v * v),

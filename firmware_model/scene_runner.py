@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -210,12 +210,3 @@ def compute_metrics(scene: Scene, trace: Trace, event_times: dict, sheet: Sheet)
         else:
             out["fault"], out["fault_latency_s"] = None, None
     return out
-
-
-def scene_names() -> list[str]:
-    return list(SCENES)
-
-
-def with_fidelity(scene: Scene, **changes) -> Scene:
-    """A copy of ``scene`` with some fidelity fields changed."""
-    return replace(scene, fidelity=replace(scene.fidelity, **changes))

@@ -10,7 +10,6 @@ from __future__ import annotations
 import shlex
 import sys
 import threading
-import time
 
 from protocol import params as regmap
 

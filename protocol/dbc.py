@@ -10,7 +10,7 @@ import enum
 import sys
 
 from .can import DEFAULT_NODE_ID, arbitration_id
-from .messages import Field, Message, message_types
+from .messages import Field, message_types
 
 HOST, BOARD = "HOST", "KIRISPOON"
 

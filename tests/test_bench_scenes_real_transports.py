@@ -32,6 +32,8 @@ def poll(spoon, pred, deadline_s=5.0):
 def test_grasp_each_study_food_over_a_pty(food):
     with sim_process("--serial", "--food", food, "--speed", "4") as (target, _):
         with hd.connect(target, reply_timeout=0.2, heartbeat_period=0.02) as spoon:
+            # at 4x a 0.5 s watchdog is 0.125 s of wall time: a loaded CI host can stall longer
+            spoon.set_param("watchdog_timeout", 2.0)
             spoon.wait_ready()
             spoon.open()
             st = spoon.close()
@@ -42,6 +44,7 @@ def test_grasp_each_study_food_over_a_pty(food):
 def test_grasp_over_slcan():
     with sim_process("--slcan", "--food", "grape", "--speed", "4") as (target, _):
         with hd.connect(target, reply_timeout=0.3, heartbeat_period=0.02) as spoon:
+            spoon.set_param("watchdog_timeout", 2.0)
             spoon.wait_ready()
             assert spoon.close().contact
 

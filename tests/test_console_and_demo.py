@@ -5,7 +5,6 @@ import subprocess
 import sys
 
 import pexpect
-import pytest
 
 from sim_process import sim_process
 

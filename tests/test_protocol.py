@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import protocol as p
-from protocol import framing, params
+from protocol import params
 from protocol.dbc import render_dbc
 from strategies import any_message, messages_of
 

@@ -8,54 +8,21 @@ from hypothesis import settings, strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, rule
 
 import host_driver as hd
-import protocol as p
+from benchmarks.bench_reliability import lossy_can_link, lossy_link
 from firmware_model.embedded import open_board
 from firmware_model.firmware.axis import LEGAL_TRANSITIONS
-from hil_stubs.link_faults import FaultProfile, FaultyBoard
-from protocol import params as regmap
-
-
-def _lossy(seed: int):
-    board = open_board()
-    prof = dict(corrupt_byte=0.01, drop_frame=0.01, duplicate_frame=0.005)
-    return FaultyBoard(board, FaultProfile(seed=seed, **prof),
-                       FaultProfile(seed=seed + 1, **prof))
 
 
 def test_lossy_link_every_command_once_or_an_error():
     """1 % byte corruption, 1 % frame loss, 0.5 % duplication, both ways, 2000 commands here
     (10 000 in ``kirispoon report reliability``)."""
-    board = _lossy(7)
-    endpoint_calls = []
-    spoon = hd.connect("sim:", board=board, retries=4)
-    spoon.wait_ready()
-    ep = board.simulator.endpoint
-    original = ep._execute
-    ep._execute = lambda m: (endpoint_calls.append(m), original(m))
-    outcomes, failed = [], 0  # (value, acked) in the order the host sent them
-    grip = regmap.lookup("grip_force").id
-    for k in range(2000):
-        value = round(0.1 + (k % 200) * 0.01, 6)
-        try:
-            spoon.set_param("grip_force", value)
-            outcomes.append((value, True))
-        except hd.LinkTimeout:
-            outcomes.append((value, False))
-            failed += 1
-    executed = [round(m.value, 6) for m in endpoint_calls
-                if isinstance(m, p.SetParam) and m.param == grip]
-    # walk both in order: an acked command ran exactly once; a failed one at most once;
-    # nothing ran that the host did not send (neighbouring values differ, so this is exact)
-    i = 0
-    for value, acked in outcomes:
-        if i < len(executed) and abs(executed[i] - value) < 1e-6:
-            i += 1
-        else:
-            assert not acked, f"acknowledged {value} never ran"
-    assert i == len(executed), "a command ran twice, or ran without being sent"
-    counts = board.to_board.counts
+    r = lossy_link(2000, seed=7)
+    # walked in order: an acked command ran exactly once, a failed one at most once, and
+    # nothing ran that the host did not send
+    assert r["exactly_once"]
+    counts = r["faults_injected"]["to_board"]
     assert counts["corrupted"] > 100 and counts["dropped"] > 10 and counts["duplicated"] > 5
-    assert failed < 20
+    assert r["timed_out"] < 20
 
 
 class SpoonMachine(RuleBasedStateMachine):
@@ -153,53 +120,6 @@ def test_bad_api_input_is_named_and_changes_nothing(bad):
 
 def test_lossy_can_link_every_command_once_or_an_error():
     """The same faults (plus reordering) on CAN frames, over the in-process virtual bus."""
-    import os
-    import threading
-
-    import can
-
-    from firmware_model.board_ports import CanBusPort
-    from firmware_model.serve import Server, ServerOptions
-    from hil_stubs.link_faults import FaultyCanBus
-    from host_driver.client import KiriSpoon
-    from host_driver.transports.can_link import CanLink
-
-    channel = f"lossy-{os.getpid()}"
-    server = Server(ServerOptions(port="can", node_id=1, speed=4.0),
-                    port=CanBusPort(can.Bus(interface="virtual", channel=channel)))
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    try:
-        link = CanLink("virtual", channel)
-        prof = dict(corrupt_byte=0.01, drop_frame=0.01, duplicate_frame=0.005,
-                    delay_frame=0.005)
-        link.bus = FaultyCanBus(link.bus, FaultProfile(seed=1, **prof),
-                                FaultProfile(seed=2, **prof))
-        spoon = KiriSpoon(link, reply_timeout=0.05, retries=4, heartbeat_period=0.02)
-        spoon._handshake()
-        calls = []
-        ep = server.sim.endpoint
-        original = ep._execute
-        ep._execute = lambda m: (calls.append(m), original(m))
-        outcomes = []
-        for k in range(300):
-            value = round(0.1 + (k % 200) * 0.01, 6)
-            try:
-                spoon.set_param("grip_force", value)
-                outcomes.append((value, True))
-            except hd.LinkTimeout:
-                outcomes.append((value, False))
-        executed = [round(m.value, 6) for m in calls if isinstance(m, p.SetParam)]
-        i = 0
-        for value, acked in outcomes:
-            if i < len(executed) and abs(executed[i] - value) < 1e-6:
-                i += 1
-            else:
-                assert not acked, f"acknowledged {value} never ran"
-        assert i == len(executed)
-        assert link.bus.to_board.counts["corrupted"] > 0
-        spoon.disconnect()
-    finally:
-        server.stop()
-        thread.join(5)
-        server.close()
+    r = lossy_can_link(300, seed=1)
+    assert r["exactly_once"]
+    assert r["faults_injected"]["to_board"]["corrupted"] > 0

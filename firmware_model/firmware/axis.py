@@ -92,7 +92,6 @@ class Firmware:
         self.dx_meas = 0.0
         self.active_limit = ActiveLimit.NONE
         self.contact = False
-        self.contact_dx = 0.0
         self._persist = 0  # consecutive depth ticks a detector condition has held
         self._grip_tension = 0.0
         self._quiet = 0
@@ -165,9 +164,8 @@ class Firmware:
         self._adc_samples: list[int] = []  # BOOT calibrates the current sense's zero first
 
     def _set_state(self, new: State) -> None:
-        if new is not self.state or not self.transitions:
-            if self.transitions or new is not State.BOOT:
-                self.transitions.append((self.state, new))
+        if new is not self.state:
+            self.transitions.append((self.state, new))
             self.state = new
 
     def _raise(self, fault: Fault) -> None:
@@ -391,7 +389,6 @@ class Firmware:
             self._persist += 1
             if self._persist >= 2:
                 self.contact = True
-                self.contact_dx = self.dx_meas
                 self.mode = Mode.GRIP
                 self._jam_persist = 0
                 self._set_state(State.HOLDING)
@@ -433,9 +430,7 @@ class Firmware:
         """Force control: tension = sheet force + grip force through the linkage, damped."""
         c = self.config
         dx = min(max(self.dx_meas, 0.0), self.sheet.dx_max * 0.999)
-        ly = self.sheet.width(dx)
-        lever = (self.sheet.lx0 + dx) / ly  # pull per unit of squeeze (virtual work)
-        want = min(self.feedforward.sheet_force(dx) + self.p("grip_force") * lever,
+        want = min(self.feedforward.sheet_force(dx) + self.p("grip_force") * self._lever(dx),
                    self.tension_limit())
         self._grip_tension = want
         i = (want + c.friction_force) / c.force_per_amp - 60.0 * v_meas  # brake the rotor
@@ -541,7 +536,7 @@ class Firmware:
             return 0.0
         dx = min(max(self.dx_meas, 0.0), self.sheet.dx_max * 0.999)
         residual = self.reported_tension - self.feedforward.sheet_force(dx)
-        return max(0.0, residual * self.sheet.width(dx) / (self.sheet.lx0 + dx))
+        return max(0.0, residual / self._lever(dx))
 
     @property
     def flags(self) -> StatusFlag:
