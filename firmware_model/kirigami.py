@@ -191,18 +191,19 @@ class Sheet:
         r = lx / ly
         return self.kx + self.ky * (r * r + dy / ly + dy * r * r / ly)
 
-    def force_and_slope(self, dx: float) -> tuple[float, float]:
-        """``(Ft, dFt/ddx)`` at a float pull ``0 <= dx < dx_max``, *without* validation.
+    def load_terms(self, dx: float) -> tuple[float, float, float]:
+        """``(Ft, dFt/ddx, ly)`` at a float pull ``0 <= dx < dx_max``, *without* validation.
 
         The plant and the firmware call this every cycle on pulls they keep inside the
-        domain themselves; it costs a third of :meth:`force` plus :meth:`force_slope`.
+        domain themselves; it costs a third of :meth:`force` plus :meth:`force_slope`. The
+        width ``ly`` (m) is what food in the spoon is squeezed by.
         """
         half_lx = (self.lx0 + dx) * 0.5
         ly = 2.0 * math.sqrt((self._gap0 - dx * 0.5) * (self._link + half_lx))
         dy = dx * (2.0 * self.lx0 + dx) / (self.ly0 + ly)
         r = 2.0 * half_lx / ly
         return (self.kx * dx + self.ky * dy * r,
-                self.kx + self.ky * (r * r + dy / ly + dy * r * r / ly))
+                self.kx + self.ky * (r * r + dy / ly + dy * r * r / ly), ly)
 
     def geometry(self, dx: FloatOrArray) -> Geometry:
         """``lx, ly, dy, lz`` and ``Ft`` at once (one validation, one root solve)."""

@@ -82,12 +82,14 @@ class _Host:
 
 def run_scene(name_or_scene: str | Scene, *, sheet: Sheet = DEFAULT_SHEET,
               fidelity: Fidelity | None = None, seed: int = 0, feedforward: bool = True,
-              duration: float | None = None, **params: float) -> SceneResult:
+              duration: float | None = None, fused: bool = True,
+              **params: float) -> SceneResult:
     """Run a scene on simulated time; ``fidelity`` overrides the scene's choice, and
-    ``params`` set firmware parameters by name before the scene starts."""
+    ``params`` set firmware parameters by name before the scene starts. ``fused`` False runs
+    every cycle through the parts' own methods (the reference of the fused cycle)."""
     scene = SCENES[name_or_scene] if isinstance(name_or_scene, str) else name_or_scene
     fid = fidelity or scene.fidelity
-    sim = Simulator(plant=build_plant(scene, sheet, fid, seed), sheet=sheet)
+    sim = Simulator(plant=build_plant(scene, sheet, fid, seed), sheet=sheet, fused=fused)
     if not feedforward:
         params["feedforward"] = 0.0
     for name, value in params.items():
@@ -97,32 +99,33 @@ def run_scene(name_or_scene: str | Scene, *, sheet: Sheet = DEFAULT_SHEET,
     # scene time 0 is the moment homing ends (READY), as a host would wait for it
     homed = sim.run_until(lambda s: s.firmware.state is not p.State.HOMING and
                           s.firmware.state is not p.State.BOOT, 5.0)
-    t0 = sim.time
-    events = sorted(scene.events, key=lambda e: e.at)
-    trace = Trace()
-    event_times: dict[str, float] = {}
+    recorder = _Recorder(sim.time)
+    pending = sorted(scene.events, key=lambda e: e.at)
     end = duration if duration is not None else scene.duration
-    pending = list(events)
-    jam_at = None
-    while sim.time - t0 < end - 1e-12:
-        now = sim.time - t0
+    end_cycle = sim.cycle + round(end * sim.config.pwm_rate)
+    while sim.cycle < end_cycle:
+        now = sim.time - recorder.t0
         while pending and pending[0].at <= now + 1e-12:
             ev = pending.pop(0)
-            event_times.setdefault(ev.kind, now)
+            recorder.event_times.setdefault(ev.kind, now)
             _apply(ev, sim, host)
             if ev.kind == "link_drop":  # the watchdog counts from the last frame sent
-                event_times["link_drop"] = host.last_sent - t0
+                recorder.event_times["link_drop"] = host.last_sent - recorder.t0
             if ev.kind == "jam":
-                jam_at = ev.value
+                recorder.jam_at = ev.value
         host.tick()
-        sim.step(RECORD_EVERY)
-        _record(sim, trace, t0)
-        if jam_at is not None and "jam_contact" not in event_times and \
-                sim.plant.state.dx >= jam_at - 1e-6:
-            event_times["jam_contact"] = sim.time - t0
-    metrics = compute_metrics(scene, trace, event_times, sheet)
-    metrics["homing_time_s"] = t0 if homed else None
-    return SceneResult(scene.name, metrics, trace, sim.cycle, event_times)
+        # on to the next event or heartbeat, in whole trace samples
+        until = min(pending[0].at + recorder.t0 if pending else math.inf,
+                    host.next_heartbeat if not host.silent else math.inf)
+        cycles = end_cycle - sim.cycle
+        if until < math.inf:
+            cycles = min(cycles, RECORD_EVERY * max(1, math.ceil(
+                (until - sim.time) * sim.config.pwm_rate / RECORD_EVERY - 1e-6)))
+        sim.step(cycles, on_tick=recorder)
+    trace = recorder.trace(sheet)
+    metrics = compute_metrics(scene, trace, recorder.event_times, sheet)
+    metrics["homing_time_s"] = recorder.t0 if homed else None
+    return SceneResult(scene.name, metrics, trace, sim.cycle, recorder.event_times)
 
 
 def _apply(ev, sim: Simulator, host: _Host) -> None:
@@ -157,21 +160,34 @@ def _apply(ev, sim: Simulator, host: _Host) -> None:
         raise ValueError(f"unknown scene event {kind!r}")
 
 
-def _record(sim: Simulator, tr: Trace, t0: float) -> None:
-    s = sim.plant.state
-    fw = sim.firmware
-    sheet = sim.plant.load.sheet
-    dx = min(max(s.dx, 0.0), math.nextafter(sheet.dx_max, 0.0))
-    tr.t.append(sim.time - t0)
-    tr.depth.append(sheet.depth(dx))
-    tr.dx.append(s.dx)
-    tr.tension.append(s.tension)
-    tr.current.append(s.current)
-    tr.squeeze.append(s.squeeze)
-    tr.state.append(int(fw.state))
-    tr.contact.append(fw.contact)
-    tr.faults.append(int(fw.faults.latched))
-    tr.dx_ref.append(fw.depth_loop.trajectory.x)
+class _Recorder:
+    """Samples the simulation at the depth-loop rate (``Simulator.step``'s ``on_tick``);
+    the depths are computed at the end, in one vectorised call."""
+
+    def __init__(self, t0: float):
+        self.t0 = t0
+        self.event_times: dict[str, float] = {}
+        self.jam_at: float | None = None
+        self.rows: list[tuple] = []
+
+    def __call__(self, sim: Simulator) -> None:
+        s = sim.plant.state
+        fw = sim.firmware
+        t = sim.time - self.t0
+        self.rows.append((t, s.dx, s.tension, s.current, s.squeeze, int(fw.state),
+                          fw.contact, int(fw.faults.latched), fw.depth_loop.trajectory.x))
+        if self.jam_at is not None and "jam_contact" not in self.event_times and \
+                s.dx >= self.jam_at - 1e-6:
+            self.event_times["jam_contact"] = t
+
+    def trace(self, sheet: Sheet) -> Trace:
+        tr = Trace()
+        if self.rows:
+            (tr.t, tr.dx, tr.tension, tr.current, tr.squeeze, tr.state, tr.contact,
+             tr.faults, tr.dx_ref) = (list(col) for col in zip(*self.rows))
+            dx = np.clip(np.asarray(tr.dx), 0.0, math.nextafter(sheet.dx_max, 0.0))
+            tr.depth = sheet.depth(dx).tolist()
+        return tr
 
 
 def compute_metrics(scene: Scene, trace: Trace, event_times: dict, sheet: Sheet) -> dict:

@@ -21,6 +21,7 @@ from typing import Callable, Deque, Iterable
 
 import protocol as p
 
+from . import fused_cycle
 from .firmware.axis import Firmware
 from .firmware.config import BoardConfig
 from .firmware.endpoint import Endpoint
@@ -82,13 +83,13 @@ class Simulator:
     flash: Flash = field(default_factory=Flash)
     config: BoardConfig = field(default_factory=BoardConfig)
     powered: bool = True
+    fused: bool = True  #: run the fused default-fidelity cycle where it applies
 
     def __post_init__(self) -> None:
         self.cycle = 0
         self.to_board: Deque = deque()
         self.from_board: Deque = deque()
         self._power_on()
-        self.observers: list[Callable[["Simulator"], None]] = []
 
     def _power_on(self) -> None:
         self.firmware = Firmware(self.config, ParamStore(self.flash), self.sheet)
@@ -118,25 +119,46 @@ class Simulator:
         self._power_on()
 
     # --- stepping -----------------------------------------------------------------------
-    def step(self, cycles: int = 1) -> None:
-        """Advance ``cycles`` cycles on simulated time."""
-        plant, fw = self.plant, self.firmware
-        decim = fw._decim
+    def step(self, cycles: int = 1,
+             on_tick: Callable[["Simulator"], None] | None = None) -> None:
+        """Advance ``cycles`` cycles on simulated time; ``on_tick(self)`` after every cycle
+        that ends a depth-loop period (1 kHz), to read the state (not to change it).
+
+        Where the plant's fidelity allows, :mod:`firmware_model.fused_cycle` runs them (the
+        same arithmetic, bit for bit, ~2x faster); :meth:`cycle_once` is the per-part
+        reference it is checked against, and runs everything else."""
+        if self.fused and fused_cycle.eligible(self):
+            fused_cycle.run(self, cycles, on_tick)
+            return
+        decim = self.firmware._decim
         for _ in range(cycles):
-            self.cycle += 1
-            if not self.powered:
-                plant.step(0.0, False)
-                continue
-            s = plant.sense()
-            if self.to_board or self.cycle % decim == 0:
-                # frames are parsed the cycle they arrive (the UART DMA's idle-line interrupt);
-                # broadcasts go out at the depth-loop rate
-                self._service_link(periodic=self.cycle % decim == 0)
-                fw = self.firmware
-            duty, enabled = fw.tick(s.encoder, s.current_adc, s.supply_voltage)
-            plant.step(duty, enabled)
-            for obs in self.observers:
-                obs(self)
+            self.cycle_once()
+            if on_tick is not None and self.cycle % decim == 0:
+                on_tick(self)
+
+    def cycle_once(self) -> None:
+        """One cycle through the parts' own methods: link, firmware, plant.
+
+        Frames are parsed the cycle they arrive (the UART DMA's idle-line interrupt), before
+        the PWM interrupt; broadcasts go out at the depth-loop rate, between the interrupt's
+        measurements and the depth task."""
+        self.cycle += 1
+        plant = self.plant
+        if not self.powered:
+            plant.step(0.0, False)
+            return
+        if self.to_board:
+            self._service_link(False)
+        s = plant.sense()
+        fw = self.firmware
+        measured = fw.measure(s.encoder, s.current_adc, s.supply_voltage)
+        if self.cycle % fw._decim == 0:
+            self._service_link(True)
+        if measured:
+            fw.depth_task_if_due()
+            plant.step(*fw.drive())
+        else:
+            plant.step(0.0, False)
 
     def _service_link(self, periodic: bool = True) -> None:
         ep = self.endpoint

@@ -1,8 +1,8 @@
 """The axis: state machine, homing, grasp, fault detection, and the two control rates.
 
-``Firmware.tick`` is the timer interrupt: every cycle (PWM rate) it runs the encoder PLL and
-the current loop; every ``pwm_rate/depth_rate`` cycles it also runs the depth-loop task
-(messages, state machine, trajectory, PID, detectors, telemetry).
+The timer interrupt, every cycle (PWM rate), is ``measure`` (current, encoder PLL,
+observers) then ``drive`` (the current loop's duty); every ``pwm_rate/depth_rate`` cycles
+the depth-loop task (state machine, trajectory, PID, detectors) runs between the two.
 
 States (``protocol.enums.State``) and the only transitions taken (``LEGAL_TRANSITIONS``):
 
@@ -258,14 +258,16 @@ class Firmware:
             self._set_state(State.HOLDING if was_holding else State.READY)
 
     # --- the timer interrupt --------------------------------------------------------
-    def tick(self, encoder_raw: int, current_adc: int, supply: float) -> tuple[float, bool]:
-        """One PWM cycle. Returns ``(duty, bridge_enabled)``."""
+    def measure(self, encoder_raw: int, current_adc: int, supply: float) -> bool:
+        """The PWM interrupt's first half, on this cycle's samples: the ADC zero calibration
+        in BOOT (returns False: the bridge stays open); otherwise current, encoder PLL and
+        the observers. ``supply`` in V."""
         c = self.config
         self.cycle += 1
         self.supply = supply
         if self.state is State.BOOT:
             self._calibrate_adc(current_adc)
-            return 0.0, False
+            return False
         self.i_meas = self.current_loop.adc_to_amps(current_adc)
         emf_speed = (self._duty * supply - c.resistance * self.i_meas) / c.ke
         tr = self.depth_loop.trajectory
@@ -288,15 +290,24 @@ class Firmware:
             self.momentum.update(self.i_meas, speed, self._model_tension)
         else:
             self.momentum.reset(speed)
+        return True
+
+    def depth_task_if_due(self) -> None:
+        """Every ``pwm_rate/depth_rate`` cycles: the depth-loop task, on this cycle's
+        estimates."""
         if self.cycle % self._decim == 0:
             self.depth_task()
+
+    def drive(self) -> tuple[float, bool]:
+        """The PWM interrupt's second half: part errors, then the current loop's duty.
+        Returns ``(duty, bridge_enabled)``."""
         self._collect_part_errors()
         if self.mode is Mode.OFF or self.mode is Mode.BRAKE:
             self._duty = 0.0
             return 0.0, self.mode is Mode.BRAKE
         cl = self.current_loop
         cl.limit = self.current_limit()
-        duty = cl.update(self.i_ref, self.i_meas, self.encoder.motor_speed, supply)
+        duty = cl.update(self.i_ref, self.i_meas, self.encoder.motor_speed, self.supply)
         self._collect_part_errors()
         if self.mode is Mode.OFF or self.mode is Mode.BRAKE:
             duty = 0.0

@@ -26,7 +26,7 @@ class Feedforward:
     def sheet_force(self, dx: float) -> float:
         """The sheet's own force (N) at pull ``dx``, clamped into the model's domain."""
         top = self.sheet.dx_max * 0.999
-        return self.sheet.force_and_slope(0.0 if dx < 0.0 else (top if dx > top else dx))[0]
+        return self.sheet.load_terms(0.0 if dx < 0.0 else (top if dx > top else dx))[0]
 
     def current(self, x: float, v: float, a: float) -> float:
         if not self.enabled:

@@ -214,9 +214,9 @@ class Endpoint:
         """Called once per depth-loop tick: fault events, telemetry and status broadcasts."""
         fw = self.fw
         new = fw.take_new_faults()
-        for bit in Fault:
-            if bit and bit in new:
-                self.outbox.append(p.FaultEvent(bit, fw.faults.latched, fw.cycle & 0xFFFFFFFF))
+        if new:
+            self.outbox.extend(p.FaultEvent(bit, fw.faults.latched, fw.cycle & 0xFFFFFFFF)
+                               for bit in Fault if bit and bit in new)
         dt = 1.0 / fw.config.depth_rate
         rate = fw.p("telemetry_rate")
         if rate > 0:

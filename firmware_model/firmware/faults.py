@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import enum
+import functools
 from dataclasses import dataclass
 
 from protocol.enums import Fault
@@ -52,14 +53,24 @@ class FaultManager:
     @property
     def blocking(self) -> Fault:
         """Latched faults that stop motion (all but warnings)."""
-        return Fault(sum(int(f) for f in Fault if f and f in self.latched
-                         and ACTIONS[f] is not Action.NONE))
+        return _blocking(self.latched)
 
     @property
     def action(self) -> Action:
         """The most conservative action of the latched faults: COAST, BRAKE, HOLD_CAPPED, NONE."""
-        actions = {ACTIONS[f] for f in Fault if f and f in self.latched}
-        for a in (Action.COAST, Action.BRAKE, Action.HOLD_CAPPED):
-            if a in actions:
-                return a
-        return Action.NONE
+        return _action(self.latched)
+
+
+@functools.lru_cache(maxsize=None)  # 2**10 sets at most; the depth task asks every tick
+def _blocking(latched: Fault) -> Fault:
+    return Fault(sum(int(f) for f in Fault if f and f in latched
+                     and ACTIONS[f] is not Action.NONE))
+
+
+@functools.lru_cache(maxsize=None)
+def _action(latched: Fault) -> Action:
+    actions = {ACTIONS[f] for f in Fault if f and f in latched}
+    for a in (Action.COAST, Action.BRAKE, Action.HOLD_CAPPED):
+        if a in actions:
+            return a
+    return Action.NONE

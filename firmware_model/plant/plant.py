@@ -19,6 +19,7 @@ Integrators, chosen per part (the hard cases are in ``tests/test_plant.py``):
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from .current_sense import CurrentSense
@@ -121,12 +122,11 @@ class Plant:
     # --- the load seen through the string -----------------------------------------------
     def _load_force(self, dx: float) -> tuple[float, float, float]:
         """``(force, slope, squeeze)``: sheet (with stops) plus food, at pull ``dx``."""
-        f, k = self.load.static_force(dx)
+        f, k, ly = self.load.static_force(dx)
         food = self.food
         if food is None:
             return f, k, 0.0
         sheet = self.load.sheet
-        ly = sheet.width(min(dx, self.load.stop))
         squeeze = food.squeeze(ly)
         if squeeze == 0.0:
             return f, k, 0.0
@@ -190,7 +190,8 @@ class Plant:
             if w == 0.0 and abs(torque) <= m.coulomb:
                 w_new = 0.0  # stuck: static friction holds
             else:
-                fric = m.friction_torque(w if w != 0.0 else torque)
+                # from rest, Coulomb friction opposes the torque that breaks it loose
+                fric = m.friction_torque(w) if w != 0.0 else math.copysign(m.coulomb, torque)
                 w_new = w + h * (torque - fric) / m.inertia
                 if w != 0.0 and (w_new > 0.0) != (w > 0.0) and abs(torque) <= m.coulomb:
                     w_new = 0.0  # friction stops it within the step: stick, don't reverse

@@ -32,10 +32,13 @@ class SheetLoad:
         """Pull (m) beyond which the end stop or the jam pushes back."""
         return self.stop if self.jam_at is None else min(self.stop, self.jam_at)
 
-    def static_force(self, dx: float) -> tuple[float, float]:
-        """``(force, dforce/ddx)`` of the sheet at ``dx`` >= 0 (N, N/m), stops included."""
+    def static_force(self, dx: float) -> tuple[float, float, float]:
+        """``(force, dforce/ddx, width)`` of the sheet at ``dx`` >= 0 (N, N/m, m), stops
+        included; the width stops shrinking at the stroke stop."""
         lim = self.limit()
         if dx <= lim:
-            return self.sheet.force_and_slope(dx if dx > 0.0 else 0.0)
-        f, k = self.sheet.force_and_slope(lim)
-        return f + (k + self.stop_stiffness) * (dx - lim), k + self.stop_stiffness
+            return self.sheet.load_terms(dx if dx > 0.0 else 0.0)
+        f, k, ly = self.sheet.load_terms(lim)
+        if lim < self.stop:  # jammed short of the stop: the sheet still closes
+            ly = self.sheet.load_terms(min(dx, self.stop))[2]
+        return f + (k + self.stop_stiffness) * (dx - lim), k + self.stop_stiffness, ly

@@ -1,0 +1,314 @@
+"""The default-fidelity cycle, fused into one loop over local variables.
+
+:meth:`Simulator.cycle_once` steps every part through its own methods: readable, general
+(every fidelity), and ~40 Python calls a cycle. This module runs the same cycle for the
+plant the scenes choose by default (dynamic electrical, elastic string, ideal sensors, one
+plant step per cycle, no backlash) as straight-line arithmetic on locals. It performs the
+per-part path's floating-point operations in the same order, so the two agree bit for bit
+(``tests/test_fused_cycle.py`` runs every scene both ways); the per-part path is its
+reference, and ``kirispoon report speed`` prints both speeds.
+
+Whatever is not routine runs through :meth:`Simulator.cycle_once` for that cycle, after the
+locals are written back: a frame waiting on the link, BOOT, a latched part error, and any
+cycle on which the overcurrent trip, the thermal foldback or the encoder-frozen detector
+could act. The periodic broadcasts and the depth-loop task (every 10th cycle) run through
+their own methods between the firmware's measurements and its current loop, exactly where
+:meth:`Simulator.cycle_once` runs them.
+"""
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Callable
+
+from protocol.enums import State
+
+from .firmware.axis import Firmware, Mode
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .simulator import Simulator
+
+_TWO_PI = 2.0 * math.pi
+
+
+def eligible(sim: "Simulator") -> bool:
+    """Whether ``sim``'s plant is one the fused cycle computes exactly."""
+    plant = sim.plant
+    fid = plant.fidelity
+    return (sim.powered and fid.electrical == "dynamic" and fid.string == "elastic"
+            and fid.substeps == 1 and not plant.gearbox.backlash and not plant.string.broken
+            and not plant.encoder.lost and plant.encoder.noise_counts == 0.0
+            and plant.current_sense.noise == 0.0 and plant.current_sense.offset == 0.0)
+
+
+def _fw_state(fw: Firmware) -> tuple:
+    """The firmware's per-cycle state, in the order :func:`_set_fw_state` takes it."""
+    enc, cl = fw.encoder, fw.current_loop
+    return (fw.cycle, fw._duty, enc.count, enc._last_raw, enc.pos_est, enc.vel_est,
+            enc.frozen_time, fw.observer._lp, fw.momentum.momentum, fw.momentum.residual,
+            cl.integrator, cl.thermal.rise, cl.clamped)
+
+
+def _set_fw_state(fw: Firmware, cycle: int, duty: float, count: int, last_raw: int,
+                  pos: float, vel: float, frozen: float, lp: float, mom: float, res: float,
+                  integ: float, rise: float, clamped: bool, supply: float, i_meas: float,
+                  limit: float | None) -> None:
+    fw.cycle, fw._duty, fw.supply, fw.i_meas = cycle, duty, supply, i_meas
+    enc, cl = fw.encoder, fw.current_loop
+    enc.count, enc._last_raw, enc.pos_est, enc.vel_est, enc.frozen_time = \
+        count, last_raw, pos, vel, frozen
+    fw.observer._lp = lp
+    fw.observer.tension = lp if lp > 0.0 else 0.0
+    fw.momentum.momentum, fw.momentum.residual = mom, res
+    cl.integrator, cl.thermal.rise, cl.clamped = integ, rise, clamped
+    if limit is not None:
+        cl.limit = limit
+
+
+def _fw_settings(fw: Firmware) -> tuple:
+    """What the depth task and the link hand the PWM work: flags from the mode, the
+    references, the current limit, the loop gains and the ADC zero."""
+    mode = fw.mode
+    tr = fw.depth_loop.trajectory
+    cl = fw.current_loop
+    off_or_brake = mode is Mode.OFF or mode is Mode.BRAKE
+    thermal = cl.thermal
+    rare_rise = min(thermal.foldback_start, thermal.fault_level) - 0.1
+    return (not off_or_brake, off_or_brake, mode is Mode.BRAKE,
+            fw.homed and (mode is Mode.POSITION or mode is Mode.CLOSING), fw.homed,
+            fw._model_tension, fw.i_ref, tr.v, tr.a, fw.current_limit(), cl.kp,
+            cl.ki * (1.0 / fw.config.pwm_rate), cl.zero_code, rare_rise,
+            2.0 * fw.encoder.pll_bandwidth * (1.0 / fw.config.pwm_rate),
+            fw.encoder.pll_bandwidth ** 2 * (1.0 / fw.config.pwm_rate),
+            ((1.0 / fw.config.pwm_rate) / fw.observer.tau), fw.momentum.gain,
+            thermal.resistance_thermal, thermal.time_constant,
+            fw.state is State.BOOT or bool(cl.errors) or bool(fw.encoder.errors)
+            or fw.encoder._last_raw is None)
+
+
+def _plant_state(plant) -> tuple:
+    s = plant.state
+    return s.current, s.speed, s.angle, s.dx, s.tension, s.squeeze, plant._p
+
+
+def _set_plant_state(plant, current: float, speed: float, angle: float, dx: float,
+                     tension: float, squeeze: float, p: float, raw: int | None) -> None:
+    s = plant.state
+    s.current, s.speed, s.angle, s.dx, s.tension, s.squeeze = \
+        current, speed, angle, dx, tension, squeeze
+    s.output_angle = angle / plant.gearbox.ratio
+    plant._p = p
+    if raw is not None:  # the counter value the firmware last read (none yet in BOOT)
+        plant.encoder._frozen = raw
+
+
+def run(sim: "Simulator", cycles: int,
+        on_tick: Callable[["Simulator"], None] | None = None) -> None:  # noqa: C901
+    """Advance ``sim`` by ``cycles`` cycles (its plant must be :func:`eligible`), calling
+    ``on_tick(sim)`` with the state written back after each cycle that ends a depth-loop
+    period, as :meth:`Simulator.step` does."""
+    plant = sim.plant
+    fw = sim.firmware
+    c = fw.config
+    decim = fw._decim
+    to_board = sim.to_board
+    # --- constants: the board's beliefs, then the plant's parts ------------------------
+    dt = 1.0 / c.pwm_rate
+    pwm_rate = c.pwm_rate
+    k_adc = 2.0 * c.adc_full_scale / (1 << c.adc_bits)
+    c_res, c_ke, c2p, fpa, ff, vfs, rm = (c.resistance, c.ke, c.counts_to_pulley,
+                                          c.force_per_amp, c.friction_force,
+                                          c.viscous_force_per_speed, c.reflected_mass)
+    cpr_fw = c.counts_per_motor_rev
+    oc_trip = c.overcurrent_trip
+    hb, m, load, sheet, food = plant.hbridge, plant.motor, plant.load, plant.load.sheet, \
+        plant.food
+    v_nom, sag, r_src = hb.supply_voltage, hb.sag, hb.source_resistance
+    cpr = plant.encoder.counts_per_rev
+    wrap = (1 << plant.encoder.bits) - 1
+    lsb = plant.current_sense.lsb
+    mid = 1 << (plant.current_sense.bits - 1)
+    top_code = (1 << plant.current_sense.bits) - 1
+    m_r, m_ke, m_kt, coulomb, viscous, inertia = (m.resistance, m.ke, m.kt, m.coulomb,
+                                                  m.viscous, m.inertia)
+    decay, to_motor, h = plant._decay, plant._to_motor, plant._h
+    ratio, radius = plant.gearbox.ratio, plant.pulley.radius
+    lim_x = load.limit()
+    ks, cs = plant.string.stiffness, plant.string.damping
+    off = plant.string_offset
+    k_taut, k_slack = (load.viscosity + cs) / h, load.viscosity / h
+    lx0, ly0, kx, ky, gap0, link = (sheet.lx0, sheet.ly0, sheet.kx, sheet.ky, sheet._gap0,
+                                    sheet._link)
+    two_lx0 = 2.0 * lx0
+    has_food = food is not None
+    food_w, food_k = (food.width, food.stiffness) if has_food else (0.0, 0.0)
+
+    def sample(angle: float, current: float) -> tuple[int, int, float]:
+        """``plant.sense()``: encoder counter, current ADC code, supply (V)."""
+        code = int(current / lsb + mid + 0.5)
+        supply = v_nom - sag - r_src * abs(current)
+        return (math.floor(angle * cpr / _TWO_PI) & wrap,
+                0 if code < 0 else (top_code if code > top_code else code),
+                supply if supply > 0.0 else 0.0)
+
+    # --- state -------------------------------------------------------------------------
+    current, speed, angle, dx, tension, squeeze, p = _plant_state(plant)
+    (fw_cycle, duty_prev, count, last_raw, pos, vel, frozen, lp, mom, res, integ, rise,
+     clamped) = _fw_state(fw)
+    (active, off_or_brake, brake, mom_on, homed, model_t, i_ref, tr_v, tr_a, limit, kp,
+     k_int, zero_code, rare_rise, k_pos, k_vel, k_lp, gain, r_th, tau_th,
+     rare_fw) = _fw_settings(fw)
+    fw_supply, fw_i_meas, limit_set = fw.supply, fw.i_meas, None
+    sim_cycle = first = sim.cycle
+    tick_every = decim if on_tick is not None else 1 << 62
+    raw, code, supply = sample(angle, current)
+    for k in range(cycles + 1):
+        i_meas = (code - zero_code) * k_adc
+        rare = to_board or rare_fw or abs(i_meas) > oc_trip or rise > rare_rise or \
+            frozen > 0.004
+        if rare or sim_cycle % tick_every == 0 or k == cycles:
+            # write the state back: to end, to show it, or to hand this cycle to the parts
+            _set_fw_state(fw, fw_cycle, duty_prev, count, last_raw, pos, vel, frozen, lp,
+                          mom, res, integ, rise, clamped, fw_supply, fw_i_meas, limit_set)
+            _set_plant_state(plant, current, speed, angle, dx, tension, squeeze, p,
+                             last_raw)
+            sim.cycle = sim_cycle
+            if on_tick is not None and sim_cycle % decim == 0 and sim_cycle != first:
+                on_tick(sim)  # the cycle before ended a depth-loop period
+            if k == cycles:
+                return
+        if rare:  # not routine: this cycle goes through the parts' own methods
+            sim.cycle_once()
+            sim_cycle, fw = sim.cycle, sim.firmware
+            current, speed, angle, dx, tension, squeeze, p = _plant_state(plant)
+            (fw_cycle, duty_prev, count, last_raw, pos, vel, frozen, lp, mom, res, integ,
+             rise, clamped) = _fw_state(fw)
+            (active, off_or_brake, brake, mom_on, homed, model_t, i_ref, tr_v, tr_a, limit,
+             kp, k_int, zero_code, rare_rise, k_pos, k_vel, k_lp, gain, r_th, tau_th,
+             rare_fw) = _fw_settings(fw)
+            fw_supply, fw_i_meas, limit_set = fw.supply, fw.i_meas, None
+            raw, code, supply = sample(angle, current)
+            continue
+        sim_cycle += 1
+        fw_cycle += 1
+        # --- Firmware.measure: PLL with the model's acceleration, observers -------------
+        emf_speed = (duty_prev * supply - c_res * i_meas) / c_ke
+        v_pull = vel * c2p
+        net = fpa * i_meas - model_t
+        if abs(v_pull) > 1e-3:
+            net -= math.copysign(ff, v_pull) + vfs * v_pull
+        elif abs(net) <= ff:
+            net = 0.0
+        else:
+            net -= math.copysign(ff, net)
+        accel = net / rm if active and homed else 0.0
+        delta = (raw - last_raw + 0x8000) % 0x10000 - 0x8000
+        last_raw = raw
+        count += delta
+        pos += dt * vel
+        vel += dt * accel / c2p
+        err = count - pos
+        pos += k_pos * err
+        vel += k_vel * err
+        if delta == 0 and abs(emf_speed if active else 0.0) * cpr_fw / _TWO_PI > 500.0:
+            frozen += dt
+        else:
+            frozen = 0.0
+        v_pull = vel * c2p
+        v = tr_v if abs(tr_v) > 1e-4 else v_pull
+        fric = math.copysign(ff, v) + vfs * v if abs(v) > 1e-3 else 0.0
+        lp += k_lp * (fpa * i_meas - fric - rm * tr_a - lp)
+        if mom_on and abs(v_pull) > 1e-3:
+            fric = math.copysign(ff, v_pull) + vfs * v_pull
+            mom += (fpa * i_meas - fric - model_t + res) / pwm_rate
+            res = gain * (rm * v_pull - mom)
+        else:
+            mom = rm * v_pull
+            res = 0.0
+        fw_supply, fw_i_meas = supply, i_meas
+        # --- every 10th cycle: broadcasts, then the depth task ----------------------------
+        if sim_cycle % decim == 0 or fw_cycle % decim == 0:
+            _set_fw_state(fw, fw_cycle, duty_prev, count, last_raw, pos, vel, frozen, lp,
+                          mom, res, integ, rise, clamped, fw_supply, fw_i_meas, limit_set)
+            sim.cycle = sim_cycle
+            if sim_cycle % decim == 0:
+                sim._service_link(True)
+            fw.depth_task_if_due()
+            (active, off_or_brake, brake, mom_on, homed, model_t, i_ref, tr_v, tr_a, limit,
+             kp, k_int, zero_code, rare_rise, k_pos, k_vel, k_lp, gain, r_th, tau_th,
+             rare_fw) = _fw_settings(fw)
+            (fw_cycle, duty_prev, count, last_raw, pos, vel, frozen, lp, mom, res, integ,
+             rise, clamped) = _fw_state(fw)
+        # --- Firmware.drive: the current loop ---------------------------------------------
+        if off_or_brake:
+            duty_prev = duty = 0.0
+            enabled = brake
+        else:
+            limit_set = limit
+            rise += dt * (c_res * i_meas * i_meas * r_th - rise) / tau_th
+            clamped = abs(i_ref) > limit
+            i_cmd = limit if i_ref > limit else (-limit if i_ref < -limit else i_ref)
+            err = i_cmd - i_meas
+            volts = kp * err + integ + c_ke * (vel * 2.0 * math.pi / cpr_fw) + c_res * i_cmd
+            duty = volts / (supply if supply > 0.1 else 0.1)
+            if -1.0 < duty < 1.0 or (duty >= 1.0) != (err > 0.0):
+                integ += k_int * err
+            duty_prev = duty = 1.0 if duty > 1.0 else (-1.0 if duty < -1.0 else duty)
+            enabled = True
+        # --- Plant.step: bridge, R-L, shaft, string against the sheet -------------------
+        if enabled:
+            i_inf = (duty * supply - m_ke * speed) / m_r
+            current = i_inf + (current - i_inf) * decay
+        else:
+            current = 0.0
+        torque = m_kt * current - tension * to_motor
+        w = speed
+        if w == 0.0 and abs(torque) <= coulomb:
+            speed = 0.0
+        else:
+            fric = math.copysign(coulomb, w) + viscous * w if w != 0.0 else \
+                math.copysign(coulomb, torque)
+            speed = w + h * (torque - fric) / inertia
+            if w != 0.0 and (speed > 0.0) != (w > 0.0) and abs(torque) <= coulomb:
+                speed = 0.0
+        angle += h * speed
+        p_old = p
+        p = radius * (angle / ratio)
+        # the load at the old pull: Sheet.load_terms (or the stops), plus the food
+        if dx <= lim_x:
+            x = dx if dx > 0.0 else 0.0
+            half_lx = (lx0 + x) * 0.5
+            ly = 2.0 * math.sqrt((gap0 - x * 0.5) * (link + half_lx))
+            dy = x * (two_lx0 + x) / (ly0 + ly)
+            r = 2.0 * half_lx / ly
+            g = kx * x + ky * dy * r
+            gk = kx + ky * (r * r + dy / ly + dy * r * r / ly)
+        else:
+            g, gk, ly = load.static_force(dx)
+        if has_food and food_w - ly > 0.0:
+            gap = food_w - ly
+            r = (lx0 + dx) / ly
+            g = g + food_k * gap * r
+            gk = gk + food_k * (r * r + gap * (1.0 / ly + r * r / ly))
+        s_pred = p - dx + off
+        delta = (ks * s_pred + cs * (p - p_old) / h - g) / (gk + k_taut + ks)
+        stretch = s_pred - delta
+        tension = ks * stretch + cs * ((p - p_old) - delta) / h
+        if stretch > 0.0 and tension > 0.0 and dx + delta >= 0.0:
+            dx += delta
+        else:
+            dx = dx - g / (gk + k_slack)
+            dx = dx if dx > 0.0 else 0.0
+            tension = 0.0
+        if has_food:  # the squeeze at the new pull
+            if dx <= lim_x:
+                x = dx if dx > 0.0 else 0.0
+                ly = 2.0 * math.sqrt((gap0 - x * 0.5) * (link + (lx0 + x) * 0.5))
+            else:
+                ly = load.static_force(dx)[2]
+            squeeze = food_k * (food_w - ly) if food_w - ly > 0.0 else 0.0
+        # --- the next cycle's samples: plant.sense() -----------------------------------
+        code = int(current / lsb + mid + 0.5)
+        code = 0 if code < 0 else (top_code if code > top_code else code)
+        supply = v_nom - sag - r_src * abs(current)
+        supply = supply if supply > 0.0 else 0.0
+        raw = math.floor(angle * cpr / _TWO_PI) & wrap

@@ -1,0 +1,93 @@
+"""The fused default-fidelity cycle against its reference, the per-part path: bit for bit."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+import protocol as p
+from firmware_model import fused_cycle
+from firmware_model.plant import (FOODS, CurrentSense, Encoder, Fidelity, Plant,
+                                  SheetLoad)
+from firmware_model.scene_runner import run_scene
+from firmware_model.scenes import SCENES
+from firmware_model.simulator import Simulator
+
+
+def _snapshot(sim: Simulator) -> tuple:
+    """Everything either path writes: plant, firmware parts, link, clocks."""
+    fw, s = sim.firmware, sim.plant.state
+    enc, cl, tr = fw.encoder, fw.current_loop, fw.depth_loop.trajectory
+    return (sim.cycle, s.current, s.speed, s.angle, s.output_angle, s.dx, s.tension,
+            s.squeeze, sim.plant._p, sim.plant.encoder._frozen,
+            fw.cycle, fw.state, fw.mode, fw.i_ref, fw.i_meas, fw.supply, fw._duty,
+            fw.dx_meas, fw.tension_est, fw.contact, fw.faults.latched,
+            enc.count, enc._last_raw, enc.pos_est, enc.vel_est, enc.frozen_time,
+            enc.home_offset, fw.observer._lp, fw.observer.tension, fw.momentum.momentum,
+            fw.momentum.residual, cl.integrator, cl.thermal.rise, cl.limit, cl.clamped,
+            tr.x, tr.v, tr.a, tr.target, fw.depth_loop.integrator, tuple(sim.from_board))
+
+
+@pytest.mark.parametrize("name", sorted(SCENES))
+def test_every_scene_is_bit_identical_both_ways(scene_results, name):
+    fused = scene_results[name]
+    reference = run_scene(name, fused=False)
+    assert fused.cycles == reference.cycles
+    assert fused.metrics == reference.metrics
+    a, b = fused.trace.arrays(), reference.trace.arrays()
+    for key in a:
+        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+
+
+_COMMANDS = st.sampled_from([
+    lambda seq: p.SetDepth(seq, 6e-3, 0.0), lambda seq: p.SetDepth(seq, 11e-3, 0.05),
+    lambda seq: p.SetDisplacement(seq, 2e-3, 0.0), p.Open, p.Close, p.Stop, p.Disable,
+    p.Heartbeat, p.ClearFaults, p.Home, p.Reboot, p.RequestStatus,
+    lambda seq: p.SetParam(seq, p.params.BY_NAME["current_limit"].id, 0.4),
+    lambda seq: p.SetParam(seq, p.params.BY_NAME["telemetry_rate"].id, 1000.0),
+])
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(script=st.lists(st.tuples(_COMMANDS, st.integers(1, 900),
+                                 st.sampled_from(["none", "sag", "hot", "jam"])),
+                       min_size=1, max_size=8),
+       food=st.sampled_from([None, "grape", "almond"]))
+def test_random_scripts_are_bit_identical_both_ways(script, food):
+    """Commands, odd step sizes, a sagging supply, a hot winding (thermal foldback and
+    OVERTEMP run through the parts' methods) and a jam, on both paths side by side."""
+    sims = [Simulator(plant=Plant(food=FOODS[food] if food else None), fused=fused)
+            for fused in (True, False)]
+    for sim in sims:
+        sim.run_until(lambda s: s.firmware.state is p.State.READY, 5.0)
+    assert fused_cycle.eligible(sims[0])
+    for seq, (command, cycles, event) in enumerate(script, start=1):
+        for sim in sims:
+            sim.host_send(p.encode(command(seq & 0xFF)))
+            if event == "sag":
+                sim.plant.hbridge.sag = 1.0
+            elif event == "hot":
+                sim.firmware.current_loop.thermal.rise = 74.99
+            elif event == "jam":
+                sim.plant.load.jam_at = 3e-3
+            sim.step(cycles)
+        assert _snapshot(sims[0]) == _snapshot(sims[1])
+
+
+@pytest.mark.parametrize("fidelity", [Fidelity(electrical="quasi_static"),
+                                      Fidelity(string="rigid"), Fidelity(substeps=2),
+                                      Fidelity(sensor_noise=True)])
+def test_other_fidelities_take_the_per_part_path(fidelity):
+    plant = Plant(fidelity=fidelity, encoder=Encoder(noise_counts=0.05),
+                  current_sense=CurrentSense(noise=3e-3))
+    assert not fused_cycle.eligible(Simulator(plant=plant))
+
+
+def test_a_broken_string_or_a_lost_encoder_hands_over_to_the_parts():
+    sim = Simulator(plant=Plant(load=SheetLoad()))
+    assert fused_cycle.eligible(sim)
+    sim.plant.string.broken = True
+    assert not fused_cycle.eligible(sim)
+    sim.plant.string.broken = False
+    sim.plant.encoder.lost = True
+    assert not fused_cycle.eligible(sim)
