@@ -1,9 +1,14 @@
 """Simulation speed against error: each fidelity a scene may choose, against the reference.
 
-The reference is the same scene at full fidelity with a 10x finer plant step (10 plant
-substeps per 10 kHz firmware cycle). For each variant it prints the real-time factor
-(simulated s per wall s), cycles per second, the largest depth and tension deviation from the
-reference trajectory, and the change in the scene's metrics.
+For each scene and fidelity: the real-time factor (simulated s per wall s) and cycles per
+second of the closed-loop scene; the plant's own error, from replaying that run's bridge
+inputs through the reference plant (:mod:`benchmarks.plant_replay`: 10 substeps a cycle,
+itself checked against solve_ivp Radau at rtol 1e-10); and the change in the scene's
+metrics against the reference run closed loop. ``sensor_noise`` changes what the firmware
+sees, not the plant, so its error is the closed-loop deviation instead. Two more row kinds:
+the per-part path the fused cycle is checked against (same results bit for bit, slower),
+and solve_ivp alone, as a user would integrate the plant, at several tolerances.
+
 ``python -m benchmarks.bench_simulation [--quick]``.
 """
 from __future__ import annotations
@@ -14,8 +19,10 @@ import time
 import numpy as np
 
 from firmware_model.plant import Fidelity
-from firmware_model.scene_runner import run_scene
+from firmware_model.scene_runner import SceneResult, run_scene
 from hil_stubs.progress import Progress
+
+from .plant_replay import REFERENCE, compare, record, replay, replay_continuous
 
 VARIANTS: dict[str, Fidelity] = {
     "default": Fidelity(),
@@ -25,63 +32,135 @@ VARIANTS: dict[str, Fidelity] = {
     "sensor_noise": Fidelity(sensor_noise=True),
     "substeps_2": Fidelity(substeps=2),
 }
-REFERENCE = Fidelity(substeps=10)
 SCENES = ("step-depth", "grasp-grape", "bench-pull")
+#: where each scene's solve_ivp window starts, s after READY: its busiest moment
+WINDOW_AT = {"step-depth": 0.2, "grasp-grape": 0.5, "bench-pull": 0.2}
+#: what a user might call instead: (method, rtol)
+SOLVE_IVP = (("RK45", 1e-3), ("RK45", 1e-6), ("LSODA", 1e-6), ("Radau", 1e-6))
+TOLERANCE = {"depth_error_m": 1e-6, "tension_error_N": 1e-3}
 
 
-def _run(scene: str, fid: Fidelity):
+def _timed(scene: str, fidelity: Fidelity, fused: bool = True) -> tuple[SceneResult, float]:
     t0 = time.perf_counter()
-    res = run_scene(scene, fidelity=fid)
-    wall = time.perf_counter() - t0
-    return res, wall
+    result = run_scene(scene, fidelity=fidelity, fused=fused)
+    return result, time.perf_counter() - t0
 
 
-def measure(scenes=SCENES, variants=None, show: bool = True) -> list[dict]:
+def _closed_loop_error(result: SceneResult, ref: SceneResult) -> dict:
+    a, r = result.trace.arrays(), ref.trace.arrays()
+    n = min(a["t"].size, r["t"].size)
+    depth = float(np.max(np.abs(a["depth"][:n] - r["depth"][:n])))
+    tension = float(np.max(np.abs(a["tension"][:n] - r["tension"][:n])))
+    return {"depth_error_m": depth, "depth_error_raw_m": depth, "tension_error_N": tension,
+            "pull_error_m": float(np.max(np.abs(a["dx"][:n] - r["dx"][:n])))}
+
+
+def _row(scene: str, variant: str, result: SceneResult, wall: float, errors: dict,
+         reference: str, ref_metrics: dict) -> dict:
+    sim_s = result.cycles / 10_000
+    row = {"scene": scene, "variant": variant, "realtime_factor": sim_s / wall,
+           "cycles_per_s": result.cycles / wall, "reference": reference, **errors,
+           "metrics": result.metrics,
+           "metric_change": {k: v - ref_metrics[k] for k, v in result.metrics.items()
+                             if isinstance(v, float) and isinstance(ref_metrics.get(k), float)}}
+    row["within_tolerance"] = all(row[k] <= tol for k, tol in TOLERANCE.items())
+    return row
+
+
+def measure(scenes=SCENES, variants=None, window_cycles: int = 1000,
+            show: bool = True) -> dict:
+    """``{"rows": [...], "cross_check": [...], "solve_ivp": [...]}``, SI units."""
     variants = variants or VARIANTS
-    rows = []
-    total = len(scenes) * (len(variants) + 1)
-    prog = Progress("simulation", total) if show else None
-    for scene in scenes:
-        ref, _ = _run(scene, REFERENCE)
+    steps = len(scenes) * (len(variants) + 3 + len(SOLVE_IVP))
+    prog = Progress("simulation", steps) if show else None
+    rows, cross, user = [], [], []
+
+    def tick(what: str) -> None:
         if prog:
-            prog.step(f"{scene} reference")
-        ra = ref.trace.arrays()
+            prog.step(what)
+
+    for scene in scenes:
+        ref_run, _ = _timed(scene, REFERENCE)
+        tick(f"{scene} reference")
         for name, fid in variants.items():
-            res, wall = _run(scene, fid)
-            a = res.trace.arrays()
-            n = min(len(a["t"]), len(ra["t"]))
-            sim_s = res.cycles / 10_000
-            rows.append({
-                "scene": scene, "variant": name, "realtime_factor": sim_s / wall,
-                "cycles_per_s": res.cycles / wall,
-                "depth_error_m": float(np.max(np.abs(a["depth"][:n] - ra["depth"][:n]))),
-                "tension_error_N": float(np.max(np.abs(a["tension"][:n] - ra["tension"][:n]))),
-                "metrics": res.metrics,
-                "metric_change": {k: (v - ref.metrics[k]) for k, v in res.metrics.items()
-                                  if isinstance(v, float) and isinstance(ref.metrics.get(k),
-                                                                         float)},
-            })
-            if prog:
-                prog.step(f"{scene} {name}")
+            result, wall = _timed(scene, fid)
+            if name == "sensor_noise":
+                errors, how = _closed_loop_error(result, ref_run), "reference run, closed loop"
+            else:
+                inputs, _ = record(scene, fid)
+                own, _ = replay(scene, inputs, fid)
+                ref, _ = replay(scene, inputs, REFERENCE)
+                errors, how = compare(own, ref), "its inputs replayed, 10x finer plant step"
+            rows.append(_row(scene, name, result, wall, errors, how, ref_run.metrics))
+            tick(f"{scene} {name}")
+        per_part, wall = _timed(scene, Fidelity(), fused=False)
+        fused = next(r for r in rows if r["scene"] == scene and r["variant"] == "default")
+        same = per_part.metrics == fused["metrics"]
+        rows.append({**_row(scene, "per-part path", per_part, wall,
+                            {k: 0.0 if same else float("nan") for k in
+                             ("depth_error_m", "depth_error_raw_m", "pull_error_m",
+                              "tension_error_N")},
+                            "the fused cycle (bit for bit)", ref_run.metrics),
+                     "bit_identical": same})
+        tick(f"{scene} per-part path")
+        inputs, result = record(scene, Fidelity())
+        start = round((result.metrics["homing_time_s"] + WINDOW_AT[scene]) * 10_000)
+        stop = min(start + window_cycles, len(inputs))
+        ref, _ = replay(scene, inputs, REFERENCE, start, stop)
+        own, _ = replay(scene, inputs, Fidelity(), start, stop)
+        radau, per_cycle, evals = replay_continuous(scene, inputs, start, stop)
+        cross.append({"scene": scene, "window_cycles": stop - start,
+                      "method": "Radau", "rtol": 1e-10, "s_per_cycle": per_cycle,
+                      "evaluations_per_cycle": evals, **compare(ref, radau)})
+        tick(f"{scene} solve_ivp Radau 1e-10 cross-check")
+        ours_s = fused["cycles_per_s"] ** -1
+        for method, rtol in SOLVE_IVP:
+            traj, per_cycle, evals = replay_continuous(scene, inputs, start, stop, method, rtol)
+            user.append({"scene": scene, "method": method, "rtol": rtol,
+                         "s_per_cycle": per_cycle, "evaluations_per_cycle": evals,
+                         "ratio_to_ours": per_cycle / ours_s, **compare(traj, ref),
+                         "ours": compare(own, ref)})
+            tick(f"{scene} solve_ivp {method} {rtol:g}")
     if prog:
         prog.__exit__()
-    return rows
+    return {"rows": rows, "cross_check": cross, "solve_ivp": user}
 
 
-def print_table(rows: list[dict]) -> None:
-    print(f"{'scene':12s} {'variant':24s} {'RTF':>6s} {'cycles/s':>9s} {'depth err um':>13s} "
-          f"{'tension err mN':>15s}")
-    for r in rows:
+def vs_solve_ivp(user_rows: list[dict], scene: str) -> dict | None:
+    """The fastest solve_ivp setting at least as accurate as ours on ``scene`` (depth and
+    tension), with its time ratio to ours; None if none is."""
+    ok = [u for u in user_rows if u["scene"] == scene
+          and u["depth_error_m"] <= max(u["ours"]["depth_error_m"], 1e-12)
+          and u["tension_error_N"] <= max(u["ours"]["tension_error_N"], 1e-12)]
+    return min(ok, key=lambda u: u["s_per_cycle"]) if ok else None
+
+
+def print_tables(out: dict) -> None:
+    print(f"{'scene':12s} {'variant':24s} {'RTF':>6s} {'cycles/s':>9s} {'depth um':>9s} "
+          f"{'(raw)':>8s} {'pull um':>8s} {'tension mN':>11s}  ok")
+    for r in out["rows"]:
         print(f"{r['scene']:12s} {r['variant']:24s} {r['realtime_factor']:6.1f} "
-              f"{r['cycles_per_s']:9.0f} {r['depth_error_m'] * 1e6:13.3f} "
-              f"{r['tension_error_N'] * 1e3:15.3f}")
+              f"{r['cycles_per_s']:9.0f} {r['depth_error_m'] * 1e6:9.3f} "
+              f"{r['depth_error_raw_m'] * 1e6:8.2f} {r['pull_error_m'] * 1e6:8.3f} "
+              f"{r['tension_error_N'] * 1e3:11.4f}  {'yes' if r['within_tolerance'] else 'NO'}")
+    print("\nreference (10 substeps) against solve_ivp Radau rtol 1e-10, on a window:")
+    for c in out["cross_check"]:
+        print(f"  {c['scene']:12s} {c['window_cycles']} cycles: pull {c['pull_error_m']:.2e} m,"
+              f" depth {c['depth_error_m']:.2e} m, tension {c['tension_error_N']:.2e} N; "
+              f"{c['s_per_cycle'] * 1e3:.2f} ms/cycle")
+    print("\nsolve_ivp alone, same inputs, same window (error against the reference):")
+    for u in out["solve_ivp"]:
+        print(f"  {u['scene']:12s} {u['method']:6s} rtol {u['rtol']:<6g} "
+              f"{u['s_per_cycle'] * 1e6:9.0f} us/cycle = {u['ratio_to_ours']:7.0f}x ours; "
+              f"depth {u['depth_error_m']:.2e} m, tension {u['tension_error_N']:.2e} N")
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--quick", action="store_true", help="step-depth only")
+    ap.add_argument("--quick", action="store_true", help="step-depth only, shorter window")
     args = ap.parse_args(argv)
-    print_table(measure(("step-depth",) if args.quick else SCENES))
+    print_tables(measure(("step-depth",) if args.quick else SCENES,
+                         window_cycles=300 if args.quick else 1000))
 
 
 if __name__ == "__main__":

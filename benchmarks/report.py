@@ -32,7 +32,7 @@ def _run(args) -> int:
 
 
 def speed_report(quick: bool) -> dict:
-    from . import bench_catenary, bench_link, bench_protocol, bench_simulation
+    from . import bench_catenary, bench_link, bench_protocol, bench_simulation, bench_sweep
     rows = []
     for r in bench_catenary.measure(n_vector=200_000 if quick else 1_000_000,
                                     n_scalar=5_000 if quick else 20_000,
@@ -42,14 +42,38 @@ def speed_report(quick: bool) -> dict:
                              speed=speed, speed_unit="evals/s", error=r["max_rel_error"],
                              error_unit="relative depth error", reference="mpmath 50 digits"))
     scenes = ("step-depth",) if quick else bench_simulation.SCENES
-    sim_rows = bench_simulation.measure(scenes)
-    for r in sim_rows:
+    sim = bench_simulation.measure(scenes, window_cycles=300 if quick else 1000)
+    for r in sim["rows"]:
         rows.append(dict(component=f"simulation {r['scene']}", variant=r["variant"],
                          speed=r["realtime_factor"], speed_unit="sim s / wall s",
-                         error=r["depth_error_m"], error_unit="m max depth deviation",
-                         tension_error_N=r["tension_error_N"],
+                         error=r["depth_error_m"], error_unit="m max depth error (shaped)",
+                         depth_error_raw_m=r["depth_error_raw_m"],
+                         pull_error_m=r["pull_error_m"], tension_error_N=r["tension_error_N"],
+                         cycles_per_s=r["cycles_per_s"], within_tolerance=r["within_tolerance"],
                          metric_change=r["metric_change"],
-                         reference="same scene, full fidelity, 10x finer plant step"))
+                         reference=f"same scene, full fidelity, 10x finer plant step: "
+                                   f"{r['reference']}"))
+    for c in sim["cross_check"]:
+        rows.append(dict(component=f"simulation {c['scene']}", variant="reference vs Radau",
+                         speed=1.0 / (c["s_per_cycle"] * 10_000), speed_unit="sim s / wall s",
+                         error=c["depth_error_m"], error_unit="m max depth error (shaped)",
+                         pull_error_m=c["pull_error_m"], tension_error_N=c["tension_error_N"],
+                         reference="solve_ivp Radau rtol 1e-10 on the continuous plant, "
+                                   f"{c['window_cycles']} cycles"))
+    for u in sim["solve_ivp"]:
+        rows.append(dict(component=f"simulation {u['scene']}",
+                         variant=f"solve_ivp {u['method']} {u['rtol']:g}",
+                         speed=1.0 / (u["s_per_cycle"] * 10_000), speed_unit="sim s / wall s",
+                         error=u["depth_error_m"], error_unit="m max depth error (shaped)",
+                         tension_error_N=u["tension_error_N"],
+                         ratio_to_ours=u["ratio_to_ours"],
+                         reference="the reference, plant only, same inputs and window"))
+    sweep = bench_sweep.measure(8 if quick else 24)
+    rows.append(dict(component="sweep", variant=f"{sweep['workers']} workers",
+                     speed=sweep["runs_per_s"][sweep["workers"]], speed_unit="runs/s",
+                     error=0.0 if sweep["same_results"] else float("nan"),
+                     error_unit="(same metrics as 1 worker)", ratio=sweep["ratio"],
+                     reference=f"1 worker: {sweep['runs_per_s'][1]:.2f} runs/s"))
     rows += _feedforward_rows()
     for r in bench_protocol.measure_codec(5_000 if quick else 20_000):
         rows.append(dict(component="link codec", variant=r["message"],
@@ -63,12 +87,19 @@ def speed_report(quick: bool) -> dict:
                          error=link[kind]["p99_ms"] * 1e-3, error_unit="s p99 latency",
                          reference="status request to ack, paced simulator",
                          median_ms=link[kind]["median_ms"]))
-    head = next(r for r in sim_rows if r["scene"] == "step-depth" and r["variant"] == "default")
+    head = next(r for r in sim["rows"]
+                if r["scene"] == "step-depth" and r["variant"] == "default")
+    user = bench_simulation.vs_solve_ivp(sim["solve_ivp"], "step-depth")
+    flags = [f"{r['scene']} {r['variant']}: depth {r['depth_error_m'] * 1e6:.2f} um, "
+             f"tension {r['tension_error_N'] * 1e3:.2f} mN (limits 1 um, 1 mN)"
+             for r in sim["rows"] if r["variant"] == "default" and not r["within_tolerance"]]
     return {"headline": {"realtime_factor": head["realtime_factor"],
-                         "depth_error_m": head["depth_error_m"], "vs_solve_ivp": None},
-            "rows": rows,
-            "not_measured": ["solve_ivp cross-check and comparison (not built yet)"],
-            "targets": {"realtime_factor": 50.0, "depth_error_m": 1e-6}}
+                         "depth_error_m": head["depth_error_m"],
+                         "vs_solve_ivp": user["ratio_to_ours"] if user else None},
+            "vs_solve_ivp_setting": f"{user['method']} rtol {user['rtol']:g}" if user else None,
+            "rows": rows, "flags": flags, "sweep": sweep,
+            "targets": {"realtime_factor": 50.0, "depth_error_m": 1e-6,
+                        "vs_solve_ivp": 20.0, "sweep_ratio": 1.8}}
 
 
 def _feedforward_rows() -> list[dict]:
@@ -133,9 +164,15 @@ def _print(report: dict) -> None:
             print(f"{r['component']:24s} {r['variant']:26s} {r['speed']:12.4g} "
                   f"{r['speed_unit']:16s} {r['error']:10.3g} {r['error_unit']}")
         h = report["headline"]
-        print(f"headline step-depth: {h['realtime_factor']:.1f}x real time (target 50x), "
-              f"depth error {h['depth_error_m'] * 1e6:.2f} um vs reference (target 1 um); "
-              f"not measured: {', '.join(report['not_measured'])}")
+        t = report["targets"]
+        print(f"headline step-depth: {h['realtime_factor']:.1f}x real time (target "
+              f"{t['realtime_factor']:.0f}x), depth error {h['depth_error_m'] * 1e6:.2f} um "
+              f"against the reference (target 1 um), {h['vs_solve_ivp'] or float('nan'):.0f}x "
+              f"faster than solve_ivp ({report['vs_solve_ivp_setting']}) at no worse error "
+              f"(target {t['vs_solve_ivp']:.0f}x); sweep {report['sweep']['ratio']:.2f}x on "
+              f"{report['sweep']['workers']} workers (target {t['sweep_ratio']}x)")
+        for flag in report["flags"]:
+            print(f"FLAG: a scene's default fidelity is outside tolerance: {flag}")
     else:
         json.dump(report, sys.stdout, indent=2)
         print()

@@ -36,6 +36,7 @@ def eligible(sim: "Simulator") -> bool:
     fid = plant.fidelity
     return (sim.powered and fid.electrical == "dynamic" and fid.string == "elastic"
             and fid.substeps == 1 and not plant.gearbox.backlash and not plant.string.broken
+            and plant.input_log is None
             and not plant.encoder.lost and plant.encoder.noise_counts == 0.0
             and plant.current_sense.noise == 0.0 and plant.current_sense.offset == 0.0)
 
@@ -131,6 +132,7 @@ def run(sim: "Simulator", cycles: int,
     m_r, m_ke, m_kt, coulomb, viscous, inertia = (m.resistance, m.ke, m.kt, m.coulomb,
                                                   m.viscous, m.inertia)
     decay, to_motor, h = plant._decay, plant._to_motor, plant._h
+    half_h = h * 0.5
     ratio, radius = plant.gearbox.ratio, plant.pulley.radius
     lim_x = load.limit()
     ks, cs = plant.string.stiffness, plant.string.damping
@@ -254,23 +256,22 @@ def run(sim: "Simulator", cycles: int,
                 integ += k_int * err
             duty_prev = duty = 1.0 if duty > 1.0 else (-1.0 if duty < -1.0 else duty)
             enabled = True
-        # --- Plant.step: bridge, R-L, shaft, string against the sheet -------------------
-        if enabled:
-            i_inf = (duty * supply - m_ke * speed) / m_r
-            current = i_inf + (current - i_inf) * decay
-        else:
+        # --- Plant.step: kick, drift (R-L step meanwhile), string, kick -----------------
+        if not enabled:
             current = 0.0
-        torque = m_kt * current - tension * to_motor
         w = speed
-        if w == 0.0 and abs(torque) <= coulomb:
-            speed = 0.0
+        torque = m_kt * current - tension * to_motor
+        if w == 0.0:
+            w_half = 0.0 if abs(torque) <= coulomb else \
+                half_h * (torque - math.copysign(coulomb, torque)) / inertia
         else:
-            fric = math.copysign(coulomb, w) + viscous * w if w != 0.0 else \
-                math.copysign(coulomb, torque)
-            speed = w + h * (torque - fric) / inertia
-            if w != 0.0 and (speed > 0.0) != (w > 0.0) and abs(torque) <= coulomb:
-                speed = 0.0
-        angle += h * speed
+            w_half = w + half_h * (torque - (math.copysign(coulomb, w) + viscous * w)) / inertia
+            if (w_half > 0.0) != (w > 0.0) and abs(torque) <= coulomb:
+                w_half = 0.0
+        angle += h * w_half
+        if enabled:
+            i_inf = (duty * supply - m_ke * w_half) / m_r
+            current = i_inf + (current - i_inf) * decay
         p_old = p
         p = radius * (angle / ratio)
         # the load at the old pull: Sheet.load_terms (or the stops), plus the food
@@ -296,9 +297,22 @@ def run(sim: "Simulator", cycles: int,
         if stretch > 0.0 and tension > 0.0 and dx + delta >= 0.0:
             dx += delta
         else:
-            dx = dx - g / (gk + k_slack)
-            dx = dx if dx > 0.0 else 0.0
-            tension = 0.0
+            new = dx - g / (gk + k_slack)
+            new = new if new > 0.0 else 0.0
+            if p - new + off > 0.0 and p_old - dx + off <= 0.0:  # drawn taut in the step
+                new, tension = plant._taut_onset(dx, g, gk, p_old, p, h)
+            else:
+                tension = 0.0
+            dx = new
+        torque = m_kt * current - tension * to_motor
+        if w_half == 0.0:
+            speed = 0.0 if abs(torque) <= coulomb else \
+                half_h * (torque - math.copysign(coulomb, torque)) / inertia
+        else:
+            speed = w_half + half_h * (torque - (math.copysign(coulomb, w_half)
+                                                 + viscous * w_half)) / inertia
+            if (speed > 0.0) != (w_half > 0.0) and abs(torque) <= coulomb:
+                speed = 0.0
         if has_food:  # the squeeze at the new pull
             if dx <= lim_x:
                 x = dx if dx > 0.0 else 0.0

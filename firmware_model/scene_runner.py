@@ -48,12 +48,14 @@ class SceneResult:
     event_times: dict
 
 
-def build_plant(scene: Scene, sheet: Sheet, fidelity: Fidelity, seed: int) -> Plant:
+def build_plant(scene: Scene, sheet: Sheet, fidelity: Fidelity, seed: int,
+                input_log: list | None = None) -> Plant:
     """The plant with only what ``scene`` needs: food if it names one, noise if asked."""
     return Plant(load=SheetLoad(sheet), food=FOODS[scene.food] if scene.food else None,
                  fidelity=fidelity, string_offset=scene.string_offset,
                  encoder=Encoder(noise_counts=0.05, seed=seed),
-                 current_sense=CurrentSense(noise=3e-3, offset=2e-3, seed=seed + 1))
+                 current_sense=CurrentSense(noise=3e-3, offset=2e-3, seed=seed + 1),
+                 input_log=input_log)
 
 
 class _Host:
@@ -83,13 +85,15 @@ class _Host:
 def run_scene(name_or_scene: str | Scene, *, sheet: Sheet = DEFAULT_SHEET,
               fidelity: Fidelity | None = None, seed: int = 0, feedforward: bool = True,
               duration: float | None = None, fused: bool = True,
-              **params: float) -> SceneResult:
+              input_log: list | None = None, **params: float) -> SceneResult:
     """Run a scene on simulated time; ``fidelity`` overrides the scene's choice, and
     ``params`` set firmware parameters by name before the scene starts. ``fused`` False runs
-    every cycle through the parts' own methods (the reference of the fused cycle)."""
+    every cycle through the parts' own methods (the reference of the fused cycle);
+    ``input_log``, a list, collects the plant's inputs (:attr:`Plant.input_log`)."""
     scene = SCENES[name_or_scene] if isinstance(name_or_scene, str) else name_or_scene
     fid = fidelity or scene.fidelity
-    sim = Simulator(plant=build_plant(scene, sheet, fid, seed), sheet=sheet, fused=fused)
+    sim = Simulator(plant=build_plant(scene, sheet, fid, seed, input_log), sheet=sheet,
+                    fused=fused)
     if not feedforward:
         params["feedforward"] = 0.0
     for name, value in params.items():

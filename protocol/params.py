@@ -85,8 +85,9 @@ PARAMS: tuple[Param, ...] = HARD_LIMITS + (
     _p(0x16, "speed_limit", "float", "m/s", 1e-4, 0.25, 0.12, "rw", "pull speed limit"),
     _p(0x17, "accel_limit", "float", "m/s^2", 1e-3, 50.0, 4.0, "rw",
        "pull acceleration limit (4 m/s^2 x 3.2 kg reflected = 0.7 A, inside the 1 A limit)"),
-    _p(0x18, "close_speed", "float", "m/s", 1e-4, 0.25, 0.02, "rw",
-       "pull speed while closing (gentle near food)"),
+    _p(0x18, "close_speed", "float", "m/s", 1e-4, 0.25, 0.015, "rw",
+       "pull speed while closing (gentle near food: contact is seen 5-10 ms after the "
+       "touch, so the squeeze a firm food takes in that time scales with this)"),
     _p(0x19, "contact_threshold", "float", "N", 0.02, 2.0, 0.12, "rw",
        "tension residual over the sheet model that means food contact"),
     _p(0x20, "depth_kp", "float", "A/m", 0.0, 1e4, 600.0, "rw", "pull loop proportional gain"),

@@ -23,6 +23,17 @@ def test_speed_report_rows_and_headline():
             "link round trip"} <= comps
     ff = {row["variant"]: row["error"] for row in r["rows"] if row["component"] == "feedforward"}
     assert ff["on"] * 3 <= ff["off"]
+    sim = {row["variant"]: row for row in r["rows"]
+           if row["component"] == "simulation step-depth"}
+    # the reference agrees with solve_ivp (Radau, rtol 1e-10) to well under a micrometre
+    assert sim["reference vs Radau"]["pull_error_m"] < 1e-7
+    assert sim["per-part path"]["error"] == 0.0  # the fused cycle, bit for bit
+    assert r["headline"]["realtime_factor"] == sim["default"]["speed"] > 0
+    assert r["headline"]["depth_error_m"] == sim["default"]["error"]
+    assert r["headline"]["vs_solve_ivp"] > 1.0 and r["vs_solve_ivp_setting"]
+    # a default outside 1 um / 1 mN is flagged, and only then
+    assert bool(r["flags"]) == (not sim["default"]["within_tolerance"])
+    assert r["sweep"]["same_results"] and r["sweep"]["workers"] >= 1
 
 
 def test_reliability_report_counts():

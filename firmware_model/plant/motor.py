@@ -41,3 +41,18 @@ class DCMotor:
     def friction_torque(self, speed: float) -> float:
         """Coulomb plus viscous torque (N*m) opposing a non-zero ``speed`` (rad/s)."""
         return math.copysign(self.coulomb, speed) + self.viscous * speed
+
+    def kick(self, speed: float, torque: float, dt: float) -> float:
+        """The shaft speed (rad/s) after ``dt`` s of ``torque`` (N*m) from ``speed``, with
+        stick-slip: a shaft at rest stays there while static friction can hold the torque,
+        and friction stops a slowing shaft at 0 instead of reversing it."""
+        if speed == 0.0:
+            if abs(torque) <= self.coulomb:
+                return 0.0
+            # from rest, Coulomb friction opposes the torque that breaks it loose
+            return dt * (torque - math.copysign(self.coulomb, torque)) / self.inertia
+        new = speed + dt * (torque - self.friction_torque(speed)) / self.inertia
+        if (new > 0.0) != (speed > 0.0) and abs(torque) <= self.coulomb:
+            return 0.0
+        return new
+

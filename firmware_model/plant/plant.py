@@ -105,6 +105,9 @@ class Plant:
     fidelity: Fidelity = field(default_factory=Fidelity)
     string_offset: float = 0.0
     state: PlantState = field(default_factory=PlantState)
+    #: when a list, every step appends its ``(duty, enabled)``: the firmware's zero-order-hold
+    #: outputs, which replayed through another plant show that plant's error
+    input_log: list[tuple[float, bool]] | None = None
 
     def __post_init__(self) -> None:
         if not self.fidelity.sensor_noise:  # an ideal sensor set: no jitter, noise or offset
@@ -152,11 +155,7 @@ class Plant:
                 s.dx, s.squeeze = new, squeeze
                 return
         elif not string.broken:
-            ks, cs = string.stiffness, string.damping
-            s_pred = p - s.dx + off
-            delta = (ks * s_pred + cs * (p - p_old) / h - g) / (gk + (c + cs) / h + ks)
-            stretch = s_pred - delta
-            tension = ks * stretch + cs * ((p - p_old) - delta) / h
+            delta, stretch, tension = self._taut(s.dx, g, gk, p_old, p, h)
             if stretch > 0.0 and tension > 0.0 and s.dx + delta >= 0.0:
                 s.dx += delta
                 s.tension = tension
@@ -164,39 +163,68 @@ class Plant:
                 return
         # slack (or broken): the sheet relaxes on its own, against its viscosity
         new = s.dx - g / (gk + c / h)
-        s.dx = new if new > 0.0 else 0.0
-        s.tension = 0.0
+        new = new if new > 0.0 else 0.0
+        tension = 0.0
+        if not string.broken and self.fidelity.string == "elastic" and \
+                p - new + off > 0.0 and p_old - s.dx + off <= 0.0:
+            new, tension = self._taut_onset(s.dx, g, gk, p_old, p, h)
+        s.dx = new
+        s.tension = tension
         s.squeeze = self._load_force(s.dx)[2]
+
+    def _taut(self, dx: float, g: float, gk: float, p_from: float, p: float,
+              h: float) -> tuple[float, float, float]:
+        """The taut string over ``h`` s as the pulley goes ``p_from -> p``: the backward-Euler
+        step of the sheet's pull, ``(delta, stretch, tension)`` at its end (m, m, N)."""
+        ks, cs, c = self.string.stiffness, self.string.damping, self.load.viscosity
+        s_pred = p - dx + self.string_offset
+        delta = (ks * s_pred + cs * (p - p_from) / h - g) / (gk + (c + cs) / h + ks)
+        stretch = s_pred - delta
+        return delta, stretch, ks * stretch + cs * ((p - p_from) - delta) / h
+
+    def _taut_onset(self, dx: float, g: float, gk: float, p_old: float, p: float,
+                    h: float) -> tuple[float, float]:
+        """A slack string drawn taut within the step: slack up to the moment its stretch
+        crosses zero (linear in the step), taut after it. Returns ``(dx, tension)``.
+
+        Without this the onset waits for the step's end: a tension of a few mN a cycle
+        late, and near the rest pull (``depth ~ sqrt(dx)``) tens of um of depth."""
+        c = self.load.viscosity
+        off = self.string_offset
+        slack_end = dx - g / (gk + c / h)
+        s0, s1 = p_old - dx + off, p - max(slack_end, 0.0) + off
+        theta = s0 / (s0 - s1)
+        mid = dx - g / (gk + c / (theta * h)) if theta > 0.0 else dx
+        mid = mid if mid > 0.0 else 0.0
+        p_mid = p_old + theta * (p - p_old)
+        g2, gk2, _ = self._load_force(mid)
+        delta, stretch, tension = self._taut(mid, g2, gk2, p_mid, p, (1.0 - theta) * h)
+        if stretch > 0.0 and tension > 0.0 and mid + delta >= 0.0:
+            return mid + delta, tension
+        return max(slack_end, 0.0), 0.0
 
     # --- one cycle --------------------------------------------------------------------
     def step(self, duty: float, enabled: bool = True) -> None:
         """Advance one cycle with PWM ``duty`` in [-1, 1]; ``enabled=False`` coasts (open
         bridge: no current)."""
+        if self.input_log is not None:
+            self.input_log.append((duty, enabled))
         s = self.state
         m = self.motor
         h = self._h
         ratio, radius = self.gearbox.ratio, self.pulley.radius
         backlash = self.gearbox.backlash
         for _ in range(self.fidelity.substeps):
-            if enabled:
+            if not enabled:
+                s.current = 0.0  # the bridge opened at the step's start
+            # Stormer-Verlet, kick-drift-kick: half a step of the torque at the start ...
+            w_half = m.kick(s.speed, m.kt * s.current - s.tension * self._to_motor, h * 0.5)
+            s.angle += h * w_half
+            if enabled:  # ... the electrical step over the drift, at the mid-step speed ...
                 v = self.hbridge.terminal_voltage(duty, s.current)
-                i_inf = (v - m.ke * s.speed) / m.resistance
+                i_inf = (v - m.ke * w_half) / m.resistance
                 s.current = i_inf if self.fidelity.electrical == "quasi_static" else \
                     i_inf + (s.current - i_inf) * self._decay
-            else:
-                s.current = 0.0
-            torque = m.kt * s.current - s.tension * self._to_motor
-            w = s.speed
-            if w == 0.0 and abs(torque) <= m.coulomb:
-                w_new = 0.0  # stuck: static friction holds
-            else:
-                # from rest, Coulomb friction opposes the torque that breaks it loose
-                fric = m.friction_torque(w) if w != 0.0 else math.copysign(m.coulomb, torque)
-                w_new = w + h * (torque - fric) / m.inertia
-                if w != 0.0 and (w_new > 0.0) != (w > 0.0) and abs(torque) <= m.coulomb:
-                    w_new = 0.0  # friction stops it within the step: stick, don't reverse
-            s.speed = w_new
-            s.angle += h * w_new
             shaft_out = s.angle / ratio
             if backlash:
                 half = backlash / 2.0
@@ -211,6 +239,8 @@ class Plant:
             p = radius * out
             self._p = p
             self._string_step(s, p_old, p, h)
+            # ... and half a step of the torque at the end
+            s.speed = m.kick(w_half, m.kt * s.current - s.tension * self._to_motor, h * 0.5)
 
     def sense(self) -> SensorReadings:
         """The sensor readings the firmware gets this cycle."""

@@ -1,0 +1,62 @@
+"""Replaying the bridge inputs: the plant's own error, and the continuous cross-check."""
+from __future__ import annotations
+
+import numpy as np
+
+from benchmarks.plant_replay import REFERENCE, compare, record, replay, replay_continuous
+from firmware_model.plant import Fidelity, Plant
+from firmware_model.sweep import Sweeper, SweepError
+
+import pytest
+
+
+def test_replaying_a_runs_inputs_reproduces_it_bit_for_bit():
+    inputs, result = record("step-depth", Fidelity())
+    own, plant = replay("step-depth", inputs, Fidelity())
+    assert len(inputs) == result.cycles
+    # the trace samples every 10th cycle, from READY on
+    start = len(inputs) - 10 * len(result.trace.dx)
+    np.testing.assert_array_equal(own.dx[start + 9::10], np.asarray(result.trace.dx))
+    np.testing.assert_array_equal(own.tension[start + 9::10], np.asarray(result.trace.tension))
+
+
+def test_reference_agrees_with_radau_and_the_default_is_close():
+    inputs, result = record("step-depth", Fidelity())
+    start = round((result.metrics["homing_time_s"] + 0.2) * 10_000)
+    ref, _ = replay("step-depth", inputs, REFERENCE, start, start + 120)
+    own, _ = replay("step-depth", inputs, Fidelity(), start, start + 120)
+    radau, per_cycle, evals = replay_continuous("step-depth", inputs, start, start + 120)
+    assert compare(ref, radau)["pull_error_m"] < 1e-7 and per_cycle > 0 and evals > 1
+    err = compare(own, ref)
+    assert 0.0 < err["pull_error_m"] < 1e-6 and err["tension_error_N"] < 1e-3
+    assert ref.dx[-1] > ref.dx[0]  # the window has motion in it
+
+
+def test_a_string_drawn_taut_mid_step_takes_tension_within_that_step():
+    """The onset is resolved inside the step: a 1-substep plant and a 100-substep one agree
+    on the tension of the cycle in which the string goes taut."""
+    plants = [Plant(fidelity=Fidelity(substeps=n), string_offset=-2e-6) for n in (1, 100)]
+    taut_at = []
+    for plant in plants:
+        for k in range(400):
+            plant.step(0.5, True)
+            if plant.state.tension > 0.0:
+                taut_at.append((k, plant.state.tension))
+                break
+    (k1, t1), (k100, t100) = taut_at
+    assert k1 == k100 and abs(t1 - t100) < 0.1 * t100
+
+
+def test_sweep_gives_the_same_results_on_one_worker_and_two():
+    sets = [{"seed": 1, "depth_kp": 500.0}, {"seed": 2, "depth_kp": 700.0}]
+    with Sweeper(1) as one, Sweeper(2) as two:
+        a = [r.metrics for r in one.run("step-depth", sets)]
+        b = [r.metrics for r in two.run("step-depth", sets)]
+    assert a == b and a[0] != a[1]
+
+
+def test_sweep_refuses_what_cannot_run():
+    with pytest.raises(SweepError):
+        Sweeper(0)
+    with Sweeper(1) as sw, pytest.raises(SweepError):
+        sw.run("no-such-scene", [{}])
