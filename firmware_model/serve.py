@@ -1,9 +1,10 @@
 """``kirispoon sim``: the simulator standing in for a board behind a real port, in real time.
 
 The loop keeps simulated time on the wall clock (``speed`` x) and waits on the port between
-1 ms chunks. A frame that arrives makes it step one PWM cycle at once (never more than two
-ticks ahead of the wall clock), in which the firmware parses it, and the reply goes straight
-out: the round trip costs the link plus 0.1 ms of board time.
+1 ms chunks. A frame that arrives is parsed and answered at once, between cycles (as the
+board's UART interrupt does; :meth:`Simulator.serve_link`), and the reply goes straight out:
+the round trip costs the link plus ~0.1 ms of board time, and the board never runs ahead of
+the wall clock.
 
 Signals act as bench instruments: SIGUSR1 power-cycles the board (flash kept), SIGUSR2 snaps
 the string; SIGINT/SIGTERM stop the server.
@@ -159,11 +160,10 @@ class Server:
                 continue
             next_tick = (sim.cycle // decim + 1) * decim
             wait = (next_tick - c0) / rate - (now - t0)
-            # wait at most one tick: the board never runs ahead of the wall clock by more than
-            # the one tick an early reply costs, and a signal is served within a tick
+            # wait at most one tick, so that a signal is served within a tick; what arrives
+            # is answered at once, between cycles (the board's UART interrupt)
             if wait_readable(self.port, min(wait, decim / rate)) and self._pump():
-                if sim.cycle - target < 2 * decim:  # at most two ticks ahead of the wall
-                    sim.step(1)  # the cycle that parses it, and replies
+                sim.serve_link()
                 self._flush()
 
     def close(self) -> None:

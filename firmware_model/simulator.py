@@ -147,8 +147,7 @@ class Simulator:
         if not self.powered:
             plant.step(0.0, False)
             return
-        if self.to_board:
-            self._service_link(False)
+        self.serve_link()
         s = plant.sense()
         fw = self.firmware
         measured = fw.measure(s.encoder, s.current_adc, s.supply_voltage)
@@ -159,6 +158,12 @@ class Simulator:
             plant.step(*fw.drive())
         else:
             plant.step(0.0, False)
+
+    def serve_link(self) -> None:
+        """Parse and answer what has arrived, now, between cycles: what the next cycle would
+        do first. A server calls it as input arrives, so a reply waits for no cycle."""
+        if self.to_board and self.powered:
+            self._service_link(False)
 
     def _service_link(self, periodic: bool = True) -> None:
         ep = self.endpoint

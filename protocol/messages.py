@@ -74,6 +74,10 @@ class Field:
 
     def physical_range(self) -> tuple[float, float]:
         """``(min, max)`` of the physical value: the declared bounds, else the raw range."""
+        return self._physical_range
+
+    @functools.cached_property
+    def _physical_range(self) -> tuple[float, float]:
         _, lo, hi = _KINDS[self.kind]
         lo_p = self.minimum if self.minimum is not None else lo * self.scale + self.offset
         hi_p = self.maximum if self.maximum is not None else hi * self.scale + self.offset

@@ -58,9 +58,12 @@ class Link(ABC):
                 self._cond.wait(min(left, 0.05))
         return True
 
-    def _emit(self, item: p.Message | Exception) -> None:
+    def _emit(self, items) -> None:
+        """Deliver ``items`` (messages, link errors), then wake the waiters once: a reply
+        group of five frames costs the caller one wake-up, not five."""
         if self._deliver is not None:
-            self._deliver(item)
+            for item in items:
+                self._deliver(item)
         self.notify()
 
 
@@ -76,11 +79,12 @@ class ThreadedLink(Link):
     def _run(self) -> None:
         while not self.closed:
             try:
-                for item in self._read_once():
-                    self._emit(item)
+                items = self._read_once()
+                if items:
+                    self._emit(items)
             except LinkLost as exc:
                 if not self.closed:
-                    self._emit(exc)
+                    self._emit((exc,))
                 self.closed = True
                 return
 

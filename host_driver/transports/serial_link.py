@@ -38,6 +38,8 @@ class SerialLink(ThreadedLink):
     def _read_once(self):
         try:
             data = self.port.read(max(1, self.port.in_waiting))
+            if data and self.port.in_waiting:  # the rest of a reply group, in this batch
+                data += self.port.read(self.port.in_waiting)
         except (serial.SerialException, OSError, ValueError, TypeError, AttributeError) as exc:
             self._release()  # the peer is gone: free the descriptor now, not at GC time
             raise LinkLost(f"{self.url}: {exc}") from None
