@@ -266,8 +266,8 @@ def run(sim: "Simulator", cycles: int,
                 half_h * (torque - math.copysign(coulomb, torque)) / inertia
         else:
             w_half = w + half_h * (torque - (math.copysign(coulomb, w) + viscous * w)) / inertia
-            if (w_half > 0.0) != (w > 0.0) and abs(torque) <= coulomb:
-                w_half = 0.0
+            if (w_half > 0.0) != (w > 0.0):
+                w_half = m.through_zero(w, torque, half_h)
         angle += h * w_half
         if enabled:
             i_inf = (duty * supply - m_ke * w_half) / m_r
@@ -311,8 +311,8 @@ def run(sim: "Simulator", cycles: int,
         else:
             speed = w_half + half_h * (torque - (math.copysign(coulomb, w_half)
                                                  + viscous * w_half)) / inertia
-            if (speed > 0.0) != (w_half > 0.0) and abs(torque) <= coulomb:
-                speed = 0.0
+            if (speed > 0.0) != (w_half > 0.0):
+                speed = m.through_zero(w_half, torque, half_h)
         if has_food:  # the squeeze at the new pull
             if dx <= lim_x:
                 x = dx if dx > 0.0 else 0.0

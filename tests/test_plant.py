@@ -127,3 +127,17 @@ def test_quasi_static_and_rigid_fidelity_track_the_full_model():
     for fid in (Fidelity(electrical="quasi_static"), Fidelity(string="rigid")):
         s = run(fid)
         assert abs(s.dx - full.dx) < 0.3e-3, fid
+
+
+def test_a_kick_through_zero_turns_friction_round_at_the_zero():
+    """Constant torque reversing a spinning shaft: one kick lands where the exact piecewise
+    solution does (friction opposes the motion on each side of the zero)."""
+    m = DCMotor(viscous=0.0)
+    w0, torque, dt = 2.0, -4e-4, 1e-4
+    accel_before = (torque - m.coulomb) / m.inertia   # still turning forward
+    accel_after = (torque + m.coulomb) / m.inertia    # reversed
+    t0 = -w0 / accel_before
+    assert 0.0 < t0 < dt
+    exact = accel_after * (dt - t0)
+    assert m.kick(w0, torque, dt) == pytest.approx(exact, rel=1e-12)
+    assert m.kick(0.1, 0.5 * m.coulomb, dt) == 0.0     # static friction catches it instead

@@ -52,7 +52,17 @@ class DCMotor:
             # from rest, Coulomb friction opposes the torque that breaks it loose
             return dt * (torque - math.copysign(self.coulomb, torque)) / self.inertia
         new = speed + dt * (torque - self.friction_torque(speed)) / self.inertia
-        if (new > 0.0) != (speed > 0.0) and abs(torque) <= self.coulomb:
-            return 0.0
+        if (new > 0.0) != (speed > 0.0):
+            return self.through_zero(speed, torque, dt)
         return new
+
+    def through_zero(self, speed: float, torque: float, dt: float) -> float:
+        """The speed after ``dt`` for a shaft that reaches 0 within it: stuck if static
+        friction holds ``torque``, else reversed, with friction turned round at the zero
+        (applying the old direction's friction for the whole ``dt`` would over-drive the
+        reversal by up to ``2 coulomb dt / J``)."""
+        if abs(torque) <= self.coulomb:
+            return 0.0
+        to_zero = speed * self.inertia / (self.friction_torque(speed) - torque)
+        return (dt - to_zero) * (torque - math.copysign(self.coulomb, torque)) / self.inertia
 
