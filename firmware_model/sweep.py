@@ -4,8 +4,9 @@ Each set is the keyword arguments of :func:`~firmware_model.scene_runner.run_sce
 ``fidelity``, a ``seed``, a ``sheet``, ``feedforward``, ``duration`` and firmware parameters
 by name (``grip_force=0.4``). Runs are independent and seeded, so the results are the same,
 in the same order, on one worker or many. Workers are spawned processes (a forked child of a
-process with I/O threads can inherit a held lock); a :class:`Sweeper` keeps its pool, so
-repeated sweeps pay the interpreter start-up once.
+process with I/O threads can inherit a held lock), so a script that sweeps must guard its
+entry point with ``if __name__ == "__main__":`` (each worker imports the main module); a
+:class:`Sweeper` keeps its pool, so repeated sweeps pay the interpreter start-up once.
 
 >>> with Sweeper(workers=2) as sw:                                     # doctest: +SKIP
 ...     results = sw.run("grasp-grape", [{"grip_force": g} for g in (0.3, 0.6, 0.9)])

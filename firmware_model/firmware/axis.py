@@ -414,7 +414,10 @@ class Firmware:
         r = self.momentum.residual
         if tr.v == 0.0:  # 25 ms still: the 5 ms filter has forgotten the braking current
             broken = self._quiet >= 25 and model > 1.0 and (
-                self.tension_est < model - self.config.friction_force - 0.2
+                # still by the encoder too: a rotor still settling (back from an overshoot,
+                # braking) draws anything
+                (abs(v_meas) < 2e-3
+                 and self.tension_est < model - self.config.friction_force - 0.2)
                 or r > max(0.7 * model, 0.8))  # the unloaded rotor lurches: the observer wakes
         else:
             broken = settled and model > 0.5 and r > max(0.7 * model, 0.4)

@@ -67,10 +67,11 @@ class DepthLoop:
         e = tr.x - dx_meas
         ff = self.feedforward.current(tr.x, tr.v, tr.a)
         out = ff + self.kp * e + self.integrator + self.kd * (tr.v - v_meas)
-        if tr.v == 0.0 and abs(e) < self.config.counts_to_pulley:
+        if tr.v == 0.0 and abs(e) < self.config.counts_to_pulley and ff != 0.0:
             # holding within one count: friction holds, so let the integrator bleed away
             # (50 ms) and the current settle on the model's force instead of anywhere in the
-            # +-0.6 N stiction band; the estimate, and a broken string, then read true
+            # +-0.6 N stiction band; the estimate, and a broken string, then read true.
+            # (Without the feedforward the integrator is what holds: it stays.)
             self.integrator *= 0.98
         elif i_min < out < i_max or (out >= i_max) != (e > 0.0):
             self.integrator += self.ki * dt * e
