@@ -244,13 +244,11 @@ class CanBusPort:
 
 
 def wait_readable(port, timeout: float) -> bool:
-    """Block until ``port`` has input or ``timeout`` s pass."""
+    """Block until ``port`` has input or ``timeout`` s pass (0: just look)."""
     if hasattr(port, "wait"):
         return port.wait(timeout)
-    if timeout <= 0:
-        return False
     try:
-        r, _, _ = select.select([port.fileno()], [], [], timeout)
+        r, _, _ = select.select([port.fileno()], [], [], max(timeout, 0.0))
     except (OSError, ValueError):
         return False
     return bool(r)

@@ -39,6 +39,9 @@ class ServerOptions:
     params: Path | None = None       #: parameter flash file (kept across restarts)
     speed: float = 1.0               #: simulated seconds per wall second
     duration: float | None = None    #: stop after this many wall seconds
+    #: s after a frame during which the server polls its port instead of sleeping on it
+    #: (lower latency for a host in a loop, at the cost of a busy core meanwhile); 0: never
+    poll_after_rx: float = 0.005
 
 
 def build_simulator(opts: ServerOptions) -> Simulator:
@@ -69,6 +72,9 @@ class Server:
         else:
             self.port = PtyPort()
         self.stopping = False
+        self._last_rx = -1e9
+        # not on SLCAN: python-can's reader on the host side needs the other core more
+        self._poll_window = 0.0 if opts.port == "slcan" else opts.poll_after_rx
         self._pending_power_cycle = False
         self._scene_events = [e for e in (SCENES[opts.scene].events if opts.scene else ())
                               if e.kind in _PLANT_EVENTS]
@@ -161,8 +167,14 @@ class Server:
             next_tick = (sim.cycle // decim + 1) * decim
             wait = (next_tick - c0) / rate - (now - t0)
             # wait at most one tick, so that a signal is served within a tick; what arrives
-            # is answered at once, between cycles (the board's UART interrupt)
-            if wait_readable(self.port, min(wait, decim / rate)) and self._pump():
+            # is answered at once, between cycles (the board's UART interrupt). For a while
+            # after a frame the wait polls instead of sleeping: a host in a control loop sends
+            # again soon, and a process woken from sleep runs its first tens of microseconds
+            # of Python several times slower (most of a 0.5 ms round trip)
+            hot = now - self._last_rx < self._poll_window
+            if wait_readable(self.port, 0.0 if hot else min(wait, decim / rate)) and \
+                    self._pump():
+                self._last_rx = time.perf_counter()
                 sim.serve_link()
                 self._flush()
 

@@ -107,6 +107,10 @@ def test_feedforward_cuts_closing_ramp_tracking_error_threefold():
         tr = res.trace.arrays()
         moving = tr["t"] > 0.1
         rms[ff] = float(np.sqrt(np.mean((tr["dx"][moving] - tr["dx_ref"][moving]) ** 2)))
+        # without the feedforward the PID overshoots and settles back: no fault for that
+        # (the still-hold string-break check once read the settling rotor as a broken string)
+        assert not any(tr["faults"]), (ff, res.event_times)
+        assert tr["state"][-1] == int(p.State.HOLDING)
     assert rms[True] * 3 <= rms[False], rms
 
 
