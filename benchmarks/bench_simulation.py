@@ -36,7 +36,7 @@ SCENES = ("step-depth", "grasp-grape", "bench-pull")
 #: where each scene's solve_ivp window starts, s after READY: its busiest moment
 WINDOW_AT = {"step-depth": 0.2, "grasp-grape": 0.5, "bench-pull": 0.2}
 #: what a user might call instead: (method, rtol)
-SOLVE_IVP = (("RK45", 1e-3), ("RK45", 1e-6), ("LSODA", 1e-6), ("Radau", 1e-6))
+SOLVE_IVP = (("RK23", 1e-2), ("RK45", 1e-3), ("RK45", 1e-6), ("LSODA", 1e-6), ("Radau", 1e-6))
 TOLERANCE = {"depth_error_m": 1e-6, "tension_error_N": 1e-3}
 
 
@@ -64,6 +64,7 @@ def _row(scene: str, variant: str, result: SceneResult, wall: float, errors: dic
            "metric_change": {k: v - ref_metrics[k] for k, v in result.metrics.items()
                              if isinstance(v, float) and isinstance(ref_metrics.get(k), float)}}
     row["within_tolerance"] = all(row[k] <= tol for k, tol in TOLERANCE.items())
+    row["trace"] = result.trace
     return row
 
 
@@ -95,12 +96,14 @@ def measure(scenes=SCENES, variants=None, window_cycles: int = 1000,
             tick(f"{scene} {name}")
         per_part, wall = _timed(scene, Fidelity(), fused=False)
         fused = next(r for r in rows if r["scene"] == scene and r["variant"] == "default")
-        same = per_part.metrics == fused["metrics"]
-        rows.append({**_row(scene, "per-part path", per_part, wall,
-                            {k: 0.0 if same else float("nan") for k in
-                             ("depth_error_m", "depth_error_raw_m", "pull_error_m",
-                              "tension_error_N")},
-                            "the fused cycle (bit for bit)", ref_run.metrics),
+        same = per_part.metrics == fused["metrics"] and all(
+            np.array_equal(a, b) for a, b in zip(per_part.trace.arrays().values(),
+                                                  fused["trace"].arrays().values()))
+        errors = {k: fused[k] if same else float("nan") for k in
+                  ("depth_error_m", "depth_error_raw_m", "pull_error_m", "tension_error_N")}
+        rows.append({**_row(scene, "per-part path", per_part, wall, errors,
+                            "as default: the same trajectory, bit for bit" if same
+                            else "NOT the fused cycle's trajectory", ref_run.metrics),
                      "bit_identical": same})
         tick(f"{scene} per-part path")
         inputs, result = record(scene, Fidelity())
@@ -123,6 +126,8 @@ def measure(scenes=SCENES, variants=None, window_cycles: int = 1000,
             tick(f"{scene} solve_ivp {method} {rtol:g}")
     if prog:
         prog.__exit__()
+    for r in rows:
+        del r["trace"]
     return {"rows": rows, "cross_check": cross, "solve_ivp": user}
 
 

@@ -261,13 +261,10 @@ def run(sim: "Simulator", cycles: int,
             current = 0.0
         w = speed
         torque = m_kt * current - tension * to_motor
-        if w == 0.0:
-            w_half = 0.0 if abs(torque) <= coulomb else \
-                half_h * (torque - math.copysign(coulomb, torque)) / inertia
-        else:
-            w_half = w + half_h * (torque - (math.copysign(coulomb, w) + viscous * w)) / inertia
-            if (w_half > 0.0) != (w > 0.0):
-                w_half = m.through_zero(w, torque, half_h)
+        w_half = m.kick(w, torque, half_h) if w == 0.0 else \
+            w + half_h * (torque - (math.copysign(coulomb, w) + viscous * w)) / inertia
+        if w != 0.0 and (w_half > 0.0) != (w > 0.0):  # DCMotor.kick, moving: inline
+            w_half = m.through_zero(w, torque, half_h)
         angle += h * w_half
         if enabled:
             i_inf = (duty * supply - m_ke * w_half) / m_r
@@ -305,14 +302,11 @@ def run(sim: "Simulator", cycles: int,
                 tension = 0.0
             dx = new
         torque = m_kt * current - tension * to_motor
-        if w_half == 0.0:
-            speed = 0.0 if abs(torque) <= coulomb else \
-                half_h * (torque - math.copysign(coulomb, torque)) / inertia
-        else:
-            speed = w_half + half_h * (torque - (math.copysign(coulomb, w_half)
-                                                 + viscous * w_half)) / inertia
-            if (speed > 0.0) != (w_half > 0.0):
-                speed = m.through_zero(w_half, torque, half_h)
+        speed = m.kick(w_half, torque, half_h) if w_half == 0.0 else \
+            w_half + half_h * (torque - (math.copysign(coulomb, w_half) + viscous * w_half)) \
+            / inertia
+        if w_half != 0.0 and (speed > 0.0) != (w_half > 0.0):
+            speed = m.through_zero(w_half, torque, half_h)
         if has_food:  # the squeeze at the new pull
             if dx <= lim_x:
                 x = dx if dx > 0.0 else 0.0

@@ -27,7 +27,8 @@ def test_speed_report_rows_and_headline():
            if row["component"] == "simulation step-depth"}
     # the reference agrees with solve_ivp (Radau, rtol 1e-10) to well under a micrometre
     assert sim["reference vs Radau"]["pull_error_m"] < 1e-7
-    assert sim["per-part path"]["error"] == 0.0  # the fused cycle, bit for bit
+    # the per-part path is the fused cycle's trajectory, bit for bit: the same error
+    assert sim["per-part path"]["error"] == sim["default"]["error"]
     assert r["headline"]["realtime_factor"] == sim["default"]["speed"] > 0
     assert r["headline"]["depth_error_m"] == sim["default"]["error"]
     assert r["headline"]["vs_solve_ivp"] > 1.0 and r["vs_solve_ivp_setting"]

@@ -19,7 +19,6 @@ Integrators, chosen per part (the hard cases are in ``tests/test_plant.py``):
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 from .current_sense import CurrentSense
