@@ -65,22 +65,27 @@ def _set_fw_state(fw: Firmware, cycle: int, duty: float, count: int, last_raw: i
         cl.limit = limit
 
 
-def _fw_settings(fw: Firmware) -> tuple:
-    """What the depth task and the link hand the PWM work: flags from the mode, the
-    references, the current limit, the loop gains and the ADC zero."""
+def _fw_references(fw: Firmware) -> tuple:
+    """What the depth task hands the PWM work each tick: flags from the mode, the model's
+    tension, the current command and the trajectory's speed and acceleration."""
     mode = fw.mode
     tr = fw.depth_loop.trajectory
-    cl = fw.current_loop
     off_or_brake = mode is Mode.OFF or mode is Mode.BRAKE
-    thermal = cl.thermal
-    rare_rise = min(thermal.foldback_start, thermal.fault_level) - 0.1
     return (not off_or_brake, off_or_brake, mode is Mode.BRAKE,
             fw.homed and (mode is Mode.POSITION or mode is Mode.CLOSING), fw.homed,
-            fw._model_tension, fw.i_ref, tr.v, tr.a, fw.current_limit(), cl.kp,
-            cl.ki * (1.0 / fw.config.pwm_rate), cl.zero_code, rare_rise,
-            2.0 * fw.encoder.pll_bandwidth * (1.0 / fw.config.pwm_rate),
-            fw.encoder.pll_bandwidth ** 2 * (1.0 / fw.config.pwm_rate),
-            ((1.0 / fw.config.pwm_rate) / fw.observer.tau), fw.momentum.gain,
+            fw._model_tension, fw.i_ref, tr.v, tr.a)
+
+
+def _fw_settings(fw: Firmware) -> tuple:
+    """What only a frame (a parameter, a reboot) or a non-routine cycle changes: the current
+    limit, the loop gains, the ADC zero, and whether the next cycle is routine at all."""
+    cl = fw.current_loop
+    thermal = cl.thermal
+    dt = 1.0 / fw.config.pwm_rate
+    bw = fw.encoder.pll_bandwidth
+    return (fw.current_limit(), cl.kp, cl.ki * dt, cl.zero_code,
+            min(thermal.foldback_start, thermal.fault_level) - 0.1,
+            2.0 * bw * dt, bw ** 2 * dt, dt / fw.observer.tau, fw.momentum.gain,
             thermal.resistance_thermal, thermal.time_constant,
             fw.state is State.BOOT or bool(cl.errors) or bool(fw.encoder.errors)
             or fw.encoder._last_raw is None)
@@ -156,8 +161,8 @@ def run(sim: "Simulator", cycles: int,
     current, speed, angle, dx, tension, squeeze, p = _plant_state(plant)
     (fw_cycle, duty_prev, count, last_raw, pos, vel, frozen, lp, mom, res, integ, rise,
      clamped) = _fw_state(fw)
-    (active, off_or_brake, brake, mom_on, homed, model_t, i_ref, tr_v, tr_a, limit, kp,
-     k_int, zero_code, rare_rise, k_pos, k_vel, k_lp, gain, r_th, tau_th,
+    active, off_or_brake, brake, mom_on, homed, model_t, i_ref, tr_v, tr_a = _fw_references(fw)
+    (limit, kp, k_int, zero_code, rare_rise, k_pos, k_vel, k_lp, gain, r_th, tau_th,
      rare_fw) = _fw_settings(fw)
     fw_supply, fw_i_meas, limit_set = fw.supply, fw.i_meas, None
     sim_cycle = first = sim.cycle
@@ -184,8 +189,9 @@ def run(sim: "Simulator", cycles: int,
             current, speed, angle, dx, tension, squeeze, p = _plant_state(plant)
             (fw_cycle, duty_prev, count, last_raw, pos, vel, frozen, lp, mom, res, integ,
              rise, clamped) = _fw_state(fw)
-            (active, off_or_brake, brake, mom_on, homed, model_t, i_ref, tr_v, tr_a, limit,
-             kp, k_int, zero_code, rare_rise, k_pos, k_vel, k_lp, gain, r_th, tau_th,
+            active, off_or_brake, brake, mom_on, homed, model_t, i_ref, tr_v, tr_a = \
+                _fw_references(fw)
+            (limit, kp, k_int, zero_code, rare_rise, k_pos, k_vel, k_lp, gain, r_th, tau_th,
              rare_fw) = _fw_settings(fw)
             fw_supply, fw_i_meas, limit_set = fw.supply, fw.i_meas, None
             raw, code, supply = sample(angle, current)
@@ -235,11 +241,11 @@ def run(sim: "Simulator", cycles: int,
             if sim_cycle % decim == 0:
                 sim._service_link(True)
             fw.depth_task_if_due()
-            (active, off_or_brake, brake, mom_on, homed, model_t, i_ref, tr_v, tr_a, limit,
-             kp, k_int, zero_code, rare_rise, k_pos, k_vel, k_lp, gain, r_th, tau_th,
-             rare_fw) = _fw_settings(fw)
-            (fw_cycle, duty_prev, count, last_raw, pos, vel, frozen, lp, mom, res, integ,
-             rise, clamped) = _fw_state(fw)
+            # the task reads the state and changes only its references (and, raising a
+            # fault, the current loop's integrator)
+            active, off_or_brake, brake, mom_on, homed, model_t, i_ref, tr_v, tr_a = \
+                _fw_references(fw)
+            integ = fw.current_loop.integrator
         # --- Firmware.drive: the current loop ---------------------------------------------
         if off_or_brake:
             duty_prev = duty = 0.0

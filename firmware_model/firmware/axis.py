@@ -375,16 +375,15 @@ class Firmware:
                 + c.reflected_mass * max(tr.a, 0.0)) / c.force_per_amp
 
     def _position_step(self, v_meas: float) -> None:
-        c = self.config
         dl = self.depth_loop
-        i_cap = min(self.current_limit(), self._tension_current_cap())
-        self.i_ref = dl.update(self.dx_meas, v_meas, i_cap, -self.current_limit())
+        i_limit = self.current_limit()
+        i_cap = min(i_limit, self._tension_current_cap())
+        self.i_ref = dl.update(self.dx_meas, v_meas, i_cap, -i_limit)
         if self.i_ref >= i_cap:
-            self.active_limit = ActiveLimit.TENSION if i_cap < self.current_limit() \
-                else ActiveLimit.CURRENT
+            self.active_limit = ActiveLimit.TENSION if i_cap < i_limit else ActiveLimit.CURRENT
         elif abs(dl.trajectory.v) >= dl.trajectory.v_max > 0:
             self.active_limit = ActiveLimit.SPEED
-        model = self.feedforward.sheet_force(self.dx_meas) + c.sheet_viscosity * v_meas
+        model = self._model_tension  # the sheet's force at dx_meas, and its viscous term
         moving = self.state is State.MOVING
         tr = dl.trajectory
         self._quiet = self._quiet + 1 if tr.a == 0.0 else 0  # ms since the last planned accel
