@@ -108,7 +108,7 @@ def _set_plant_state(plant, current: float, speed: float, angle: float, dx: floa
 
 
 def run(sim: "Simulator", cycles: int,
-        on_tick: Callable[["Simulator"], None] | None = None) -> None:  # noqa: C901
+        on_tick: Callable[["Simulator"], object] | None = None) -> None:  # noqa: C901
     """Advance ``sim`` by ``cycles`` cycles (its plant must be :func:`eligible`), calling
     ``on_tick(sim)`` with the state written back after each cycle that ends a depth-loop
     period, as :meth:`Simulator.step` does."""
@@ -179,8 +179,9 @@ def run(sim: "Simulator", cycles: int,
             _set_plant_state(plant, current, speed, angle, dx, tension, squeeze, p,
                              last_raw)
             sim.cycle = sim_cycle
-            if on_tick is not None and sim_cycle % decim == 0 and sim_cycle != first:
-                on_tick(sim)  # the cycle before ended a depth-loop period
+            if on_tick is not None and sim_cycle % decim == 0 and sim_cycle != first and \
+                    on_tick(sim):  # the cycle before ended a depth-loop period
+                return  # asked to stop there
             if k == cycles:
                 return
         if rare:  # not routine: this cycle goes through the parts' own methods

@@ -120,9 +120,10 @@ class Simulator:
 
     # --- stepping -----------------------------------------------------------------------
     def step(self, cycles: int = 1,
-             on_tick: Callable[["Simulator"], None] | None = None) -> None:
+             on_tick: Callable[["Simulator"], object] | None = None) -> None:
         """Advance ``cycles`` cycles on simulated time; ``on_tick(self)`` after every cycle
-        that ends a depth-loop period (1 kHz), to read the state (not to change it).
+        that ends a depth-loop period (1 kHz), to read the state (not to change it): when it
+        returns something true, the stepping stops there.
 
         Where the plant's fidelity allows, :mod:`firmware_model.fused_cycle` runs them (the
         same arithmetic, bit for bit, ~2x faster); :meth:`cycle_once` is the per-part
@@ -133,8 +134,8 @@ class Simulator:
         decim = self.firmware._decim
         for _ in range(cycles):
             self.cycle_once()
-            if on_tick is not None and self.cycle % decim == 0:
-                on_tick(self)
+            if on_tick is not None and self.cycle % decim == 0 and on_tick(self):
+                return
 
     def cycle_once(self) -> None:
         """One cycle through the parts' own methods: link, firmware, plant.
@@ -190,6 +191,11 @@ class Simulator:
         """Step until ``condition(self)`` holds (checked every ``check_every`` cycles) or
         ``timeout`` simulated seconds pass. Returns whether it held."""
         end = self.cycle + round(timeout * self.config.pwm_rate)
+        if condition(self):
+            return True
+        if check_every == self.firmware._decim and self.cycle % check_every == 0:
+            self.step(end - self.cycle, on_tick=condition)  # checked at each depth tick
+            return condition(self)
         while self.cycle < end:
             if condition(self):
                 return True

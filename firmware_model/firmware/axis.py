@@ -336,8 +336,10 @@ class Firmware:
         self.tension_est = self.observer.tension if self.mode not in (Mode.OFF, Mode.BRAKE) \
             else 0.0
         self.dx_meas = self.encoder.pull(self._stretch_tension())
+        # (unhomed, the pull means nothing yet, and neither the PLL's acceleration nor the
+        # momentum observer use the model)
         self._model_tension = self.feedforward.sheet_force(self.dx_meas) + \
-            c.sheet_viscosity * self.encoder.pulley_speed
+            c.sheet_viscosity * self.encoder.pulley_speed if self.homed else 0.0
         self._check_supply()
         if self.watchdog.expired(self.now) and Fault.WATCHDOG not in self.faults.latched:
             self._raise(Fault.WATCHDOG)
@@ -364,8 +366,7 @@ class Firmware:
         tension is used instead (the food adds to what the model knows)."""
         if self.mode is Mode.GRIP:
             return self._grip_tension
-        wound = self.encoder.pull(0.0)
-        return self.feedforward.sheet_force(wound) if self.homed else 0.0
+        return self.feedforward.sheet_force(self.encoder.pull(0.0)) if self.homed else 0.0
 
     def _tension_current_cap(self) -> float:
         """Current (A) at which the static string tension reaches the tension limit."""
