@@ -50,8 +50,10 @@ class Sweeper:
         if scene not in SCENES:
             raise SweepError(f"unknown scene {scene!r}; known: {', '.join(SCENES)}")
         jobs = [(scene, dict(params)) for params in param_sets]
-        results: Iterable[SceneResult] = (self._pool.map(_one, jobs) if self._pool
-                                          else map(_one, jobs))
+        # a few jobs per hand-over: fewer round trips through the pool's queues
+        chunk = max(1, len(jobs) // (4 * self.workers))
+        results: Iterable[SceneResult] = (self._pool.map(_one, jobs, chunksize=chunk)
+                                          if self._pool else map(_one, jobs))
         out = []
         for k, result in enumerate(results):
             out.append(result)

@@ -3,17 +3,24 @@
 Integrators, chosen per part (the hard cases are in ``tests/test_plant.py``):
 
 * **Electrical** (R-L with back-EMF): the exact zero-order-hold solution over the step, with
-  the speed held. Stable for any step, exact for constant speed. ``quasi_static`` drops ``L``
-  (``i = (v - ke w)/R``): 2.5x cheaper, errs by the L/R lag (0.125 ms).
-* **Motor shaft**: semi-implicit (symplectic) Euler with stick-slip Coulomb friction: the
-  speed is set to 0 where friction would reverse it. Stable while ``w_n dt < 2``; the stiffest
-  case, a 1e6 N/m string on the reflected inertia, has ``w_n dt = 0.06``.
+  the speed held at its mid-step value. Stable for any step, exact for constant speed.
+  ``quasi_static`` drops ``L`` (``i = (v - ke w)/R``): errs by the L/R lag (0.125 ms).
+* **Motor shaft**: Stormer-Verlet kick-drift-kick (second order in position: symplectic
+  Euler alone puts the position half a step ahead, 6 um at 0.12 m/s) with stick-slip Coulomb
+  friction (:meth:`DCMotor.kick`: a shaft at rest stays while static friction holds, and a
+  kick through zero turns friction round at the zero). Stable while ``w_n dt < 2``; the
+  stiffest case, a 1e6 N/m string on the reflected inertia, has ``w_n dt = 0.06``.
 * **String and sheet**: the sheet is massless, so its pull ``dx`` follows from the force
   balance ``T(p - dx) = Ft(dx) + c dx' + food(dx)``. It is solved implicitly (one linearised
   backward-Euler step of ``dx``, which is exact for the string's linear spring and damper);
   the sheet's ~20 us relaxation against the string would need substeps explicitly. The
   unilateral string is handled by solving the taut case and falling back to slack (T = 0)
-  when the taut solution would pull with negative tension.
+  when the taut solution would pull with negative tension; a slack string drawn taut within
+  the step is split at the moment it goes taut (:meth:`Plant._taut_onset`).
+
+Against the same plant at 10 substeps, replaying a scene's inputs, the pull errs by 0.4 um
+and the tension by 0.1 mN at most (``kirispoon report speed``); that reference is within
+2e-8 m of ``solve_ivp`` Radau at rtol 1e-10 on :mod:`.continuous`.
 * ``rigid`` string: ``dx = p`` whenever taut (no string states); right for slow scenes,
   wrong for impacts, where the string's stretch sets the peak tension.
 """
