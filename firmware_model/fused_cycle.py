@@ -146,6 +146,7 @@ def run(sim: "Simulator", cycles: int,
     lx0, ly0, kx, ky, gap0, link = (sheet.lx0, sheet.ly0, sheet.kx, sheet.ky, sheet._gap0,
                                     sheet._link)
     two_lx0 = 2.0 * lx0
+    sqrt, floor, pi = math.sqrt, math.floor, math.pi
     has_food = food is not None
     food_w, food_k = (food.width, food.stiffness) if has_food else (0.0, 0.0)
 
@@ -170,8 +171,9 @@ def run(sim: "Simulator", cycles: int,
     raw, code, supply = sample(angle, current)
     for k in range(cycles + 1):
         i_meas = (code - zero_code) * k_adc
-        rare = to_board or rare_fw or abs(i_meas) > oc_trip or rise > rare_rise or \
-            frozen > 0.004
+        # (comparisons for abs() and copysign() below: fewer calls, the same numbers)
+        rare = to_board or rare_fw or i_meas > oc_trip or i_meas < -oc_trip or \
+            rise > rare_rise or frozen > 0.004
         if rare or sim_cycle % tick_every == 0 or k == cycles:
             # write the state back: to end, to show it, or to hand this cycle to the parts
             _set_fw_state(fw, fw_cycle, duty_prev, count, last_raw, pos, vel, frozen, lp,
@@ -200,15 +202,14 @@ def run(sim: "Simulator", cycles: int,
         sim_cycle += 1
         fw_cycle += 1
         # --- Firmware.measure: PLL with the model's acceleration, observers -------------
-        emf_speed = (duty_prev * supply - c_res * i_meas) / c_ke
         v_pull = vel * c2p
         net = fpa * i_meas - model_t
-        if abs(v_pull) > 1e-3:
-            net -= math.copysign(ff, v_pull) + vfs * v_pull
-        elif abs(net) <= ff:
+        if v_pull > 1e-3 or v_pull < -1e-3:
+            net -= (ff if v_pull > 0.0 else -ff) + vfs * v_pull
+        elif -ff <= net <= ff:
             net = 0.0
         else:
-            net -= math.copysign(ff, net)
+            net -= ff if net > 0.0 else -ff
         accel = net / rm if active and homed else 0.0
         delta = (raw - last_raw + 0x8000) % 0x10000 - 0x8000
         last_raw = raw
@@ -218,16 +219,17 @@ def run(sim: "Simulator", cycles: int,
         err = count - pos
         pos += k_pos * err
         vel += k_vel * err
-        if delta == 0 and abs(emf_speed if active else 0.0) * cpr_fw / _TWO_PI > 500.0:
-            frozen += dt
+        if delta == 0 and active and \
+                abs((duty_prev * supply - c_res * i_meas) / c_ke) * cpr_fw / _TWO_PI > 500.0:
+            frozen += dt  # counts still while the back-EMF says the shaft turns
         else:
             frozen = 0.0
         v_pull = vel * c2p
-        v = tr_v if abs(tr_v) > 1e-4 else v_pull
-        fric = math.copysign(ff, v) + vfs * v if abs(v) > 1e-3 else 0.0
+        v = tr_v if tr_v > 1e-4 or tr_v < -1e-4 else v_pull
+        fric = (ff if v > 0.0 else -ff) + vfs * v if v > 1e-3 or v < -1e-3 else 0.0
         lp += k_lp * (fpa * i_meas - fric - rm * tr_a - lp)
-        if mom_on and abs(v_pull) > 1e-3:
-            fric = math.copysign(ff, v_pull) + vfs * v_pull
+        if mom_on and (v_pull > 1e-3 or v_pull < -1e-3):
+            fric = (ff if v_pull > 0.0 else -ff) + vfs * v_pull
             mom += (fpa * i_meas - fric - model_t + res) / pwm_rate
             res = gain * (rm * v_pull - mom)
         else:
@@ -254,10 +256,10 @@ def run(sim: "Simulator", cycles: int,
         else:
             limit_set = limit
             rise += dt * (c_res * i_meas * i_meas * r_th - rise) / tau_th
-            clamped = abs(i_ref) > limit
+            clamped = i_ref > limit or i_ref < -limit
             i_cmd = limit if i_ref > limit else (-limit if i_ref < -limit else i_ref)
             err = i_cmd - i_meas
-            volts = kp * err + integ + c_ke * (vel * 2.0 * math.pi / cpr_fw) + c_res * i_cmd
+            volts = kp * err + integ + c_ke * (vel * 2.0 * pi / cpr_fw) + c_res * i_cmd
             duty = volts / (supply if supply > 0.1 else 0.1)
             if -1.0 < duty < 1.0 or (duty >= 1.0) != (err > 0.0):
                 integ += k_int * err
@@ -269,7 +271,8 @@ def run(sim: "Simulator", cycles: int,
         w = speed
         torque = m_kt * current - tension * to_motor
         w_half = m.kick(w, torque, half_h) if w == 0.0 else \
-            w + half_h * (torque - (math.copysign(coulomb, w) + viscous * w)) / inertia
+            w + half_h * (torque - ((coulomb if w > 0.0 else -coulomb) + viscous * w)) \
+            / inertia
         if w != 0.0 and (w_half > 0.0) != (w > 0.0):  # DCMotor.kick, moving: inline
             w_half = m.through_zero(w, torque, half_h)
         angle += h * w_half
@@ -282,7 +285,7 @@ def run(sim: "Simulator", cycles: int,
         if dx <= lim_x:
             x = dx if dx > 0.0 else 0.0
             half_lx = (lx0 + x) * 0.5
-            ly = 2.0 * math.sqrt((gap0 - x * 0.5) * (link + half_lx))
+            ly = 2.0 * sqrt((gap0 - x * 0.5) * (link + half_lx))
             dy = x * (two_lx0 + x) / (ly0 + ly)
             r = 2.0 * half_lx / ly
             g = kx * x + ky * dy * r
@@ -310,20 +313,20 @@ def run(sim: "Simulator", cycles: int,
             dx = new
         torque = m_kt * current - tension * to_motor
         speed = m.kick(w_half, torque, half_h) if w_half == 0.0 else \
-            w_half + half_h * (torque - (math.copysign(coulomb, w_half) + viscous * w_half)) \
-            / inertia
+            w_half + half_h * (torque - ((coulomb if w_half > 0.0 else -coulomb)
+                                         + viscous * w_half)) / inertia
         if w_half != 0.0 and (speed > 0.0) != (w_half > 0.0):
             speed = m.through_zero(w_half, torque, half_h)
         if has_food:  # the squeeze at the new pull
             if dx <= lim_x:
                 x = dx if dx > 0.0 else 0.0
-                ly = 2.0 * math.sqrt((gap0 - x * 0.5) * (link + (lx0 + x) * 0.5))
+                ly = 2.0 * sqrt((gap0 - x * 0.5) * (link + (lx0 + x) * 0.5))
             else:
                 ly = load.static_force(dx)[2]
             squeeze = food_k * (food_w - ly) if food_w - ly > 0.0 else 0.0
         # --- the next cycle's samples: plant.sense() -----------------------------------
         code = int(current / lsb + mid + 0.5)
         code = 0 if code < 0 else (top_code if code > top_code else code)
-        supply = v_nom - sag - r_src * abs(current)
+        supply = v_nom - sag - r_src * (current if current > 0.0 else -current)
         supply = supply if supply > 0.0 else 0.0
-        raw = math.floor(angle * cpr / _TWO_PI) & wrap
+        raw = floor(angle * cpr / _TWO_PI) & wrap
