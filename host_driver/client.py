@@ -194,20 +194,17 @@ class KiriSpoon:
             seq = self._seq
             msg = make(seq)
             self._replies.pop(seq, None)
-            try:
-                for _ in range(self.retries):
-                    self._link.send(msg)
-                    if self._link.wait(lambda: seq in self._replies or self._lost is not None,
-                                       self.reply_timeout):
-                        self._check_link()
-                        reply = self._replies.pop(seq)
-                        break
-                else:
+            for _ in range(self.retries):
+                self._link.send(msg)
+                if self._link.wait(lambda: seq in self._replies or self._lost is not None,
+                                   self.reply_timeout):
                     self._check_link()
-                    raise LinkTimeout(f"{what}: no reply in {self.retries} x "
-                                      f"{self.reply_timeout} s")
-            finally:
-                self._link.reply_received()
+                    reply = self._replies.pop(seq)
+                    break
+            else:
+                self._check_link()
+                raise LinkTimeout(f"{what}: no reply in {self.retries} x "
+                                  f"{self.reply_timeout} s")
         if isinstance(reply, p.Nack):
             if reply.reason is NackReason.BAD_VERSION:
                 raise ProtocolMismatch(f"{what}: the board does not speak protocol version "

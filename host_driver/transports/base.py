@@ -40,9 +40,6 @@ class Link(ABC):
         self.closed = True
         self.notify()
 
-    def reply_received(self) -> None:
-        """The client has the reply it waited for (a link that polls for it may stop)."""
-
     def now(self) -> float:
         """The link's clock (s)."""
         return time.monotonic()
@@ -71,25 +68,7 @@ class Link(ABC):
 
 
 class ThreadedLink(Link):
-    """A link whose receive side runs in one daemon I/O thread calling :meth:`_read_once`.
-
-    ``poll_after_send`` (s, default 2 ms): after a request, until its reply is in or that
-    long has passed, the I/O thread polls the port instead of sleeping on it. A thread woken
-    from sleep runs its first tens of microseconds of Python several times slower, which was
-    a third of a 0.5 ms round trip over a pty; polling takes it out, at the cost of a busy
-    core while a call is in flight (all the time, for a 500 Hz caller). 0 turns it off.
-    """
-
-    poll_after_send = 2e-3
-    _poll_until = 0.0
-
-    def _expect_reply(self, msg: p.Message) -> None:
-        """Called by :meth:`send`: a request (not a heartbeat) starts the polling window."""
-        if self.poll_after_send > 0.0 and not isinstance(msg, p.Heartbeat):
-            self._poll_until = time.perf_counter() + self.poll_after_send
-
-    def reply_received(self) -> None:
-        self._poll_until = 0.0
+    """A link whose receive side runs in one daemon I/O thread calling :meth:`_read_once`."""
 
     def start(self, deliver) -> None:
         super().start(deliver)
@@ -100,12 +79,9 @@ class ThreadedLink(Link):
     def _run(self) -> None:
         while not self.closed:
             try:
-                polling = time.perf_counter() < self._poll_until
-                items = self._read_once(0.0 if polling else 0.02)
+                items = self._read_once()
                 if items:
                     self._emit(items)
-                elif polling:
-                    time.sleep(0)  # hand the interpreter lock round: the caller may want it
             except LinkLost as exc:
                 if not self.closed:
                     self._emit((exc,))
@@ -113,5 +89,5 @@ class ThreadedLink(Link):
                 return
 
     @abstractmethod
-    def _read_once(self, timeout: float):
-        """Wait up to ``timeout`` s (0: just look) and return the messages that arrived."""
+    def _read_once(self):
+        """Block briefly (<= 50 ms) and return the messages/errors that arrived."""

@@ -31,15 +31,14 @@ class CanLink(ThreadedLink):
         if self.closed:
             raise LinkLost(f"{self.url} is closed")
         can_id, data = p.encode_can(msg, self.node_id)
-        self._expect_reply(msg)
         try:
             self.bus.send(can.Message(arbitration_id=can_id, data=data, is_extended_id=False))
         except (can.CanError, OSError, ValueError) as exc:
             raise LinkLost(f"{self.url}: {exc}") from None
 
-    def _read_once(self, timeout: float):
+    def _read_once(self):
         try:
-            frame = self.bus.recv(timeout)
+            frame = self.bus.recv(0.02)
         except (can.CanError, OSError, ValueError, TypeError, AttributeError) as exc:
             raise LinkLost(f"{self.url}: {exc}") from None
         if frame is None or frame.is_extended_id or frame.is_remote_frame:

@@ -10,15 +10,13 @@ from .base import ThreadedLink
 
 
 class SerialLink(ThreadedLink):
-    """COBS/CRC frames over a pyserial port. ``baudrate`` matters only on real UARTs;
-    ``poll_after_send`` as :class:`ThreadedLink` has it."""
+    """COBS/CRC frames over a pyserial port. ``baudrate`` matters only on real UARTs."""
 
     kind = "serial"
 
-    def __init__(self, url: str, baudrate: int = 1_000_000, poll_after_send: float = 2e-3):
+    def __init__(self, url: str, baudrate: int = 1_000_000):
         super().__init__()
         self.url = url
-        self.poll_after_send = poll_after_send
         try:
             self.port = serial.serial_for_url(url, baudrate=baudrate, timeout=0.02,
                                               write_timeout=0.5)
@@ -30,7 +28,6 @@ class SerialLink(ThreadedLink):
     def send(self, msg: p.Message) -> None:
         if self.closed:
             raise LinkLost(f"{self.url} is closed")
-        self._expect_reply(msg)
         try:
             self.port.write(p.encode(msg))
         except (serial.SerialException, OSError, ValueError, TypeError, AttributeError) as exc:
@@ -38,13 +35,9 @@ class SerialLink(ThreadedLink):
             # under a write (the heartbeat racing a disconnect): the link is gone all the same
             raise LinkLost(f"{self.url}: {exc}") from None
 
-    def _read_once(self, timeout: float):
+    def _read_once(self):
         try:
-            if timeout <= 0.0:
-                waiting = self.port.in_waiting  # polling: look, don't sleep
-                data = self.port.read(waiting) if waiting else b""
-            else:  # the port's own 20 ms read timeout
-                data = self.port.read(max(1, self.port.in_waiting))
+            data = self.port.read(max(1, self.port.in_waiting))
             if data and self.port.in_waiting:  # the rest of a reply group, in this batch
                 data += self.port.read(self.port.in_waiting)
         except (serial.SerialException, OSError, ValueError, TypeError, AttributeError) as exc:

@@ -47,9 +47,8 @@ def open_link(target: str, **options) -> Link:
     opts = {**t.options, **options}
     if t.kind == "serial":
         from .serial_link import SerialLink
-        return SerialLink(t.address, **{k: int(v) if k == "baudrate" else float(v)
-                                        for k, v in opts.items()
-                                        if k in ("baudrate", "poll_after_send")})
+        return SerialLink(t.address, **{k: int(v) for k, v in opts.items()
+                                        if k == "baudrate"})
     if t.kind == "can":
         from .can_link import CanLink
         node = int(opts.pop("node", opts.pop("node_id", 1)))
