@@ -292,7 +292,8 @@ def run(sim: "Simulator", cycles: int,
             gk = kx + ky * (r * r + dy / ly + dy * r * r / ly)
         else:
             g, gk, ly = load.static_force(dx)
-        if has_food and food_w - ly > 0.0:
+        touching = has_food and food_w - ly > 0.0
+        if touching:
             gap = food_w - ly
             r = (lx0 + dx) / ly
             g = g + food_k * gap * r
@@ -301,7 +302,9 @@ def run(sim: "Simulator", cycles: int,
         delta = (ks * s_pred + cs * (p - p_old) / h - g) / (gk + k_taut + ks)
         stretch = s_pred - delta
         tension = ks * stretch + cs * ((p - p_old) - delta) / h
-        if stretch > 0.0 and tension > 0.0 and dx + delta >= 0.0:
+        dx_old = dx
+        taut = stretch > 0.0 and tension > 0.0 and dx + delta >= 0.0
+        if taut:
             dx += delta
         else:
             new = dx - g / (gk + k_slack)
@@ -311,12 +314,6 @@ def run(sim: "Simulator", cycles: int,
             else:
                 tension = 0.0
             dx = new
-        torque = m_kt * current - tension * to_motor
-        speed = m.kick(w_half, torque, half_h) if w_half == 0.0 else \
-            w_half + half_h * (torque - ((coulomb if w_half > 0.0 else -coulomb)
-                                         + viscous * w_half)) / inertia
-        if w_half != 0.0 and (speed > 0.0) != (w_half > 0.0):
-            speed = m.through_zero(w_half, torque, half_h)
         if has_food:  # the squeeze at the new pull
             if dx <= lim_x:
                 x = dx if dx > 0.0 else 0.0
@@ -324,6 +321,14 @@ def run(sim: "Simulator", cycles: int,
             else:
                 ly = load.static_force(dx)[2]
             squeeze = food_k * (food_w - ly) if food_w - ly > 0.0 else 0.0
+            if taut and (squeeze > 0.0) != touching:  # food touched or let go meanwhile
+                dx, tension, squeeze = plant._contact_step(dx_old, delta, tension, p_old, p, h)
+        torque = m_kt * current - tension * to_motor
+        speed = m.kick(w_half, torque, half_h) if w_half == 0.0 else \
+            w_half + half_h * (torque - ((coulomb if w_half > 0.0 else -coulomb)
+                                         + viscous * w_half)) / inertia
+        if w_half != 0.0 and (speed > 0.0) != (w_half > 0.0):
+            speed = m.through_zero(w_half, torque, half_h)
         # --- the next cycle's samples: plant.sense() -----------------------------------
         code = int(current / lsb + mid + 0.5)
         code = 0 if code < 0 else (top_code if code > top_code else code)

@@ -60,3 +60,18 @@ def test_sweep_refuses_what_cannot_run():
         Sweeper(0)
     with Sweeper(1) as sw, pytest.raises(SweepError):
         sw.run("no-such-scene", [{}])
+
+
+def test_food_touched_within_a_step_gets_its_stiffness_in_that_step():
+    """The food's contact is a kink in the load: the step that crosses it is re-linearised
+    where it lands, so one substep and a hundred agree on the tension of that cycle."""
+    from firmware_model.plant import FOODS
+
+    def contact(substeps):
+        plant = Plant(fidelity=Fidelity(substeps=substeps), food=FOODS["almond"])
+        for k in range(20000):
+            plant.step(0.12, True)
+            if plant.state.squeeze > 0.0:
+                return k, plant.state.tension
+    (k1, t1), (k100, t100) = contact(1), contact(100)
+    assert k1 == k100 and abs(t1 - t100) < 6e-3  # 12.7 mN without the re-linearisation

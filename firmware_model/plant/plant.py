@@ -147,7 +147,7 @@ class Plant:
 
     def _string_step(self, s: PlantState, p_old: float, p: float, h: float) -> None:
         """Advance ``dx``, ``tension`` and ``squeeze`` implicitly to pulley position ``p``."""
-        g, gk, _ = self._load_force(s.dx)
+        g, gk, squeeze0 = self._load_force(s.dx)
         c = self.load.viscosity
         string = self.string
         off = self.string_offset
@@ -163,9 +163,12 @@ class Plant:
         elif not string.broken:
             delta, stretch, tension = self._taut(s.dx, g, gk, p_old, p, h)
             if stretch > 0.0 and tension > 0.0 and s.dx + delta >= 0.0:
-                s.dx += delta
-                s.tension = tension
-                s.squeeze = self._load_force(s.dx)[2]
+                squeeze = self._load_force(s.dx + delta)[2]
+                if (squeeze > 0.0) != (squeeze0 > 0.0):  # food touched or let go meanwhile
+                    s.dx, s.tension, s.squeeze = self._contact_step(s.dx, delta, tension,
+                                                                    p_old, p, h)
+                else:
+                    s.dx, s.tension, s.squeeze = s.dx + delta, tension, squeeze
                 return
         # slack (or broken): the sheet relaxes on its own, against its viscosity
         new = s.dx - g / (gk + c / h)
@@ -187,6 +190,23 @@ class Plant:
         delta = (ks * s_pred + cs * (p - p_from) / h - g) / (gk + (c + cs) / h + ks)
         stretch = s_pred - delta
         return delta, stretch, ks * stretch + cs * ((p - p_from) - delta) / h
+
+    def _contact_step(self, dx: float, delta: float, tension: float, p_old: float, p: float,
+                      h: float) -> tuple[float, float, float]:
+        """The taut step again, linearised where the first one ended: the food's contact
+        is a kink in the load, and a step linearised on one side of it misses the other
+        side's stiffness (a few mN at the touch). One Newton step on the backward-Euler
+        balance. Returns ``(dx, tension, squeeze)``."""
+        ks, cs, c = self.string.stiffness, self.string.damping, self.load.viscosity
+        g1, gk1, _ = self._load_force(dx + delta)
+        s_pred = p - dx + self.string_offset
+        residual = ks * (s_pred - delta) + cs * ((p - p_old) - delta) / h - c * delta / h - g1
+        new = delta + residual / (ks + (c + cs) / h + gk1)
+        stretch = s_pred - new
+        new_tension = ks * stretch + cs * ((p - p_old) - new) / h
+        if stretch > 0.0 and new_tension > 0.0 and dx + new >= 0.0:
+            delta, tension = new, new_tension
+        return dx + delta, tension, self._load_force(dx + delta)[2]
 
     def _taut_onset(self, dx: float, g: float, gk: float, p_old: float, p: float,
                     h: float) -> tuple[float, float]:
