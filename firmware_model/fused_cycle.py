@@ -2,8 +2,8 @@
 
 :meth:`Simulator.cycle_once` steps every part through its own methods: readable, general
 (every fidelity), and ~40 Python calls a cycle. This module runs the same cycle for the
-plant the scenes choose by default (dynamic electrical, elastic string, ideal sensors, one
-plant step per cycle, no backlash) as straight-line arithmetic on locals. It performs the
+plant the scenes choose by default (dynamic electrical, elastic string, ideal sensors, no
+backlash; any number of plant substeps) as straight-line arithmetic on locals. It performs the
 per-part path's floating-point operations in the same order, so the two agree bit for bit
 (``tests/test_fused_cycle.py`` runs every scene both ways); the per-part path is its
 reference, and ``kirispoon report speed`` prints both speeds.
@@ -35,7 +35,7 @@ def eligible(sim: "Simulator") -> bool:
     plant = sim.plant
     fid = plant.fidelity
     return (sim.powered and fid.electrical == "dynamic" and fid.string == "elastic"
-            and fid.substeps == 1 and not plant.gearbox.backlash and not plant.string.broken
+            and not plant.gearbox.backlash and not plant.string.broken
             and plant.input_log is None
             and not plant.encoder.lost and plant.encoder.noise_counts == 0.0
             and plant.current_sense.noise == 0.0 and plant.current_sense.offset == 0.0)
@@ -138,6 +138,7 @@ def run(sim: "Simulator", cycles: int,
                                                   m.viscous, m.inertia)
     decay, to_motor, h = plant._decay, plant._to_motor, plant._h
     half_h = h * 0.5
+    substeps = plant.fidelity.substeps
     ratio, radius = plant.gearbox.ratio, plant.pulley.radius
     lim_x = load.limit()
     ks, cs = plant.string.stiffness, plant.string.damping
@@ -265,70 +266,74 @@ def run(sim: "Simulator", cycles: int,
                 integ += k_int * err
             duty_prev = duty = 1.0 if duty > 1.0 else (-1.0 if duty < -1.0 else duty)
             enabled = True
-        # --- Plant.step: kick, drift (R-L step meanwhile), string, kick -----------------
-        if not enabled:
-            current = 0.0
-        w = speed
-        torque = m_kt * current - tension * to_motor
-        w_half = m.kick(w, torque, half_h) if w == 0.0 else \
-            w + half_h * (torque - ((coulomb if w > 0.0 else -coulomb) + viscous * w)) \
-            / inertia
-        if w != 0.0 and (w_half > 0.0) != (w > 0.0):  # DCMotor.kick, moving: inline
-            w_half = m.through_zero(w, torque, half_h)
-        angle += h * w_half
-        if enabled:
-            i_inf = (duty * supply - m_ke * w_half) / m_r
-            current = i_inf + (current - i_inf) * decay
-        p_old = p
-        p = radius * (angle / ratio)
-        # the load at the old pull: Sheet.load_terms (or the stops), plus the food
-        if dx <= lim_x:
-            x = dx if dx > 0.0 else 0.0
-            half_lx = (lx0 + x) * 0.5
-            ly = 2.0 * sqrt((gap0 - x * 0.5) * (link + half_lx))
-            dy = x * (two_lx0 + x) / (ly0 + ly)
-            r = 2.0 * half_lx / ly
-            g = kx * x + ky * dy * r
-            gk = kx + ky * (r * r + dy / ly + dy * r * r / ly)
-        else:
-            g, gk, ly = load.static_force(dx)
-        touching = has_food and food_w - ly > 0.0
-        if touching:
-            gap = food_w - ly
-            r = (lx0 + dx) / ly
-            g = g + food_k * gap * r
-            gk = gk + food_k * (r * r + gap * (1.0 / ly + r * r / ly))
-        s_pred = p - dx + off
-        delta = (ks * s_pred + cs * (p - p_old) / h - g) / (gk + k_taut + ks)
-        stretch = s_pred - delta
-        tension = ks * stretch + cs * ((p - p_old) - delta) / h
-        dx_old = dx
-        taut = stretch > 0.0 and tension > 0.0 and dx + delta >= 0.0
-        if taut:
-            dx += delta
-        else:
-            new = dx - g / (gk + k_slack)
-            new = new if new > 0.0 else 0.0
-            if p - new + off > 0.0 and p_old - dx + off <= 0.0:  # drawn taut in the step
-                new, tension = plant._taut_onset(dx, g, gk, p_old, p, h)
-            else:
-                tension = 0.0
-            dx = new
-        if has_food:  # the squeeze at the new pull
+        # --- Plant.step: kick, drift (R-L step meanwhile), string, kick; per substep ---
+        for sub in range(substeps):
+            if sub:  # the bridge's supply under the current the substep starts with
+                supply = v_nom - sag - r_src * (current if current > 0.0 else -current)
+                supply = supply if supply > 0.0 else 0.0
+            if not enabled:
+                current = 0.0
+            w = speed
+            torque = m_kt * current - tension * to_motor
+            w_half = m.kick(w, torque, half_h) if w == 0.0 else \
+                w + half_h * (torque - ((coulomb if w > 0.0 else -coulomb) + viscous * w)) \
+                / inertia
+            if w != 0.0 and (w_half > 0.0) != (w > 0.0):  # DCMotor.kick, moving: inline
+                w_half = m.through_zero(w, torque, half_h)
+            angle += h * w_half
+            if enabled:
+                i_inf = (duty * supply - m_ke * w_half) / m_r
+                current = i_inf + (current - i_inf) * decay
+            p_old = p
+            p = radius * (angle / ratio)
+            # the load at the old pull: Sheet.load_terms (or the stops), plus the food
             if dx <= lim_x:
                 x = dx if dx > 0.0 else 0.0
-                ly = 2.0 * sqrt((gap0 - x * 0.5) * (link + (lx0 + x) * 0.5))
+                half_lx = (lx0 + x) * 0.5
+                ly = 2.0 * sqrt((gap0 - x * 0.5) * (link + half_lx))
+                dy = x * (two_lx0 + x) / (ly0 + ly)
+                r = 2.0 * half_lx / ly
+                g = kx * x + ky * dy * r
+                gk = kx + ky * (r * r + dy / ly + dy * r * r / ly)
             else:
-                ly = load.static_force(dx)[2]
-            squeeze = food_k * (food_w - ly) if food_w - ly > 0.0 else 0.0
-            if taut and (squeeze > 0.0) != touching:  # food touched or let go meanwhile
-                dx, tension, squeeze = plant._contact_step(dx_old, delta, tension, p_old, p, h)
-        torque = m_kt * current - tension * to_motor
-        speed = m.kick(w_half, torque, half_h) if w_half == 0.0 else \
-            w_half + half_h * (torque - ((coulomb if w_half > 0.0 else -coulomb)
-                                         + viscous * w_half)) / inertia
-        if w_half != 0.0 and (speed > 0.0) != (w_half > 0.0):
-            speed = m.through_zero(w_half, torque, half_h)
+                g, gk, ly = load.static_force(dx)
+            touching = has_food and food_w - ly > 0.0
+            if touching:
+                gap = food_w - ly
+                r = (lx0 + dx) / ly
+                g = g + food_k * gap * r
+                gk = gk + food_k * (r * r + gap * (1.0 / ly + r * r / ly))
+            s_pred = p - dx + off
+            delta = (ks * s_pred + cs * (p - p_old) / h - g) / (gk + k_taut + ks)
+            stretch = s_pred - delta
+            tension = ks * stretch + cs * ((p - p_old) - delta) / h
+            dx_old = dx
+            taut = stretch > 0.0 and tension > 0.0 and dx + delta >= 0.0
+            if taut:
+                dx += delta
+            else:
+                new = dx - g / (gk + k_slack)
+                new = new if new > 0.0 else 0.0
+                if p - new + off > 0.0 and p_old - dx + off <= 0.0:  # drawn taut in the step
+                    new, tension = plant._taut_onset(dx, g, gk, p_old, p, h)
+                else:
+                    tension = 0.0
+                dx = new
+            if has_food:  # the squeeze at the new pull
+                if dx <= lim_x:
+                    x = dx if dx > 0.0 else 0.0
+                    ly = 2.0 * sqrt((gap0 - x * 0.5) * (link + (lx0 + x) * 0.5))
+                else:
+                    ly = load.static_force(dx)[2]
+                squeeze = food_k * (food_w - ly) if food_w - ly > 0.0 else 0.0
+                if taut and (squeeze > 0.0) != touching:  # food touched or let go meanwhile
+                    dx, tension, squeeze = plant._contact_step(dx_old, delta, tension, p_old, p, h)
+            torque = m_kt * current - tension * to_motor
+            speed = m.kick(w_half, torque, half_h) if w_half == 0.0 else \
+                w_half + half_h * (torque - ((coulomb if w_half > 0.0 else -coulomb)
+                                             + viscous * w_half)) / inertia
+            if w_half != 0.0 and (speed > 0.0) != (w_half > 0.0):
+                speed = m.through_zero(w_half, torque, half_h)
         # --- the next cycle's samples: plant.sense() -----------------------------------
         code = int(current / lsb + mid + 0.5)
         code = 0 if code < 0 else (top_code if code > top_code else code)

@@ -74,9 +74,18 @@ def test_random_scripts_are_bit_identical_both_ways(script, food):
         assert _snapshot(sims[0]) == _snapshot(sims[1])
 
 
+@pytest.mark.parametrize("name", ["step-depth", "grasp-almond"])
+def test_substeps_are_bit_identical_both_ways(name):
+    """The fused cycle also runs the plant in substeps (the report's reference uses 10)."""
+    fid = Fidelity(substeps=3)
+    a, b = run_scene(name, fidelity=fid), run_scene(name, fidelity=fid, fused=False)
+    assert a.metrics == b.metrics
+    for key, values in a.trace.arrays().items():
+        np.testing.assert_array_equal(values, b.trace.arrays()[key], err_msg=key)
+
+
 @pytest.mark.parametrize("fidelity", [Fidelity(electrical="quasi_static"),
-                                      Fidelity(string="rigid"), Fidelity(substeps=2),
-                                      Fidelity(sensor_noise=True)])
+                                      Fidelity(string="rigid"), Fidelity(sensor_noise=True)])
 def test_other_fidelities_take_the_per_part_path(fidelity):
     plant = Plant(fidelity=fidelity, encoder=Encoder(noise_counts=0.05),
                   current_sense=CurrentSense(noise=3e-3))
