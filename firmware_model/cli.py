@@ -25,6 +25,9 @@ def add_sim_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--params", type=Path, help="parameter flash file, kept across restarts")
     p.add_argument("--speed", type=float, default=1.0, help="simulated s per wall s")
     p.add_argument("--duration", type=float, help="stop after this many wall seconds")
+    p.add_argument("--poll-ms", type=float, default=5.0,
+                   help="ms after a frame spent polling the port instead of sleeping (lower "
+                        "latency for a host in a loop, a busy core meanwhile; 0: never)")
     p.set_defaults(func=_run_sim)
 
 
@@ -40,7 +43,8 @@ def _run_sim(args) -> int:
         port = "slcan"
     serve_forever(ServerOptions(port=port, tcp_host=host, tcp_port=tcp_port, sheet=args.sheet,
                                 scene=args.scene, food=args.food, node_id=args.node_id,
-                                params=args.params, speed=args.speed, duration=args.duration))
+                                params=args.params, speed=args.speed, duration=args.duration,
+                                poll_after_rx=args.poll_ms * 1e-3))
     return 0
 
 
