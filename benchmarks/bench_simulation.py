@@ -64,7 +64,6 @@ def _row(scene: str, variant: str, result: SceneResult, wall: float, errors: dic
            "metric_change": {k: v - ref_metrics[k] for k, v in result.metrics.items()
                              if isinstance(v, float) and isinstance(ref_metrics.get(k), float)}}
     row["within_tolerance"] = all(row[k] <= tol for k, tol in TOLERANCE.items())
-    row["trace"] = result.trace
     return row
 
 
@@ -83,8 +82,10 @@ def measure(scenes=SCENES, variants=None, window_cycles: int = 1000,
     for scene in scenes:
         ref_run, _ = _timed(scene, REFERENCE)
         tick(f"{scene} reference")
+        runs: dict[str, SceneResult] = {}
         for name, fid in variants.items():
             result, wall = _timed(scene, fid)
+            runs[name] = result
             if name == "sensor_noise":
                 errors, how = _closed_loop_error(result, ref_run), "reference run, closed loop"
             else:
@@ -98,7 +99,7 @@ def measure(scenes=SCENES, variants=None, window_cycles: int = 1000,
         fused = next(r for r in rows if r["scene"] == scene and r["variant"] == "default")
         same = per_part.metrics == fused["metrics"] and all(
             np.array_equal(a, b) for a, b in zip(per_part.trace.arrays().values(),
-                                                  fused["trace"].arrays().values()))
+                                                  runs["default"].trace.arrays().values()))
         errors = {k: fused[k] if same else float("nan") for k in
                   ("depth_error_m", "depth_error_raw_m", "pull_error_m", "tension_error_N")}
         rows.append({**_row(scene, "per-part path", per_part, wall, errors,
@@ -126,8 +127,6 @@ def measure(scenes=SCENES, variants=None, window_cycles: int = 1000,
             tick(f"{scene} solve_ivp {method} {rtol:g}")
     if prog:
         prog.__exit__()
-    for r in rows:
-        del r["trace"]
     return {"rows": rows, "cross_check": cross, "solve_ivp": user}
 
 

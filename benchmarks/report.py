@@ -50,8 +50,7 @@ def speed_report(quick: bool) -> dict:
                          depth_error_raw_m=r["depth_error_raw_m"],
                          pull_error_m=r["pull_error_m"], tension_error_N=r["tension_error_N"],
                          cycles_per_s=r["cycles_per_s"], within_tolerance=r["within_tolerance"],
-                         **({"bit_identical": r["bit_identical"]} if "bit_identical" in r
-                            else {}),
+                         bit_identical=r.get("bit_identical"),
                          metric_change=r["metric_change"],
                          reference=f"same scene, full fidelity, 10x finer plant step: "
                                    f"{r['reference']}"))

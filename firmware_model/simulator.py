@@ -1,20 +1,18 @@
 """The runner: one integer cycle counter drives the plant, the firmware and the link.
 
-Simulated time is ``cycle / pwm_rate``, never an accumulated float. Three ways to run:
-
-* :meth:`Simulator.step` / :meth:`Simulator.run_until`: as fast as possible on simulated
-  time, from Python (tests, scenes, reports);
-* :meth:`Simulator.run_paced`: tied to the wall clock, for standing in for a board behind a
-  real port (``kirispoon sim``).
+Simulated time is ``cycle / pwm_rate``, never an accumulated float. :meth:`Simulator.step`
+and :meth:`Simulator.run_until` run as fast as possible on simulated time (tests, scenes,
+reports); :mod:`firmware_model.serve` ties the same steps to the wall clock for standing in
+for a board behind a real port (``kirispoon sim``).
 
 The link is a pair of queues of wire units: byte chunks for serial (COBS frames) or
-``(arbitration_id, data)`` pairs for CAN. The board parses what arrived at the next PWM cycle
-(as a UART with DMA and an idle-line interrupt does) and sends broadcasts at the depth-loop
-rate; the host side is whatever writes and reads those queues.
+``(arbitration_id, data)`` pairs for CAN. The board parses what arrived before the next PWM
+cycle (as a UART with DMA and an idle-line interrupt does; :meth:`Simulator.serve_link`) and
+sends broadcasts at the depth-loop rate; the host side is whatever writes and reads those
+queues.
 """
 from __future__ import annotations
 
-import time
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Callable, Deque, Iterable
@@ -201,23 +199,6 @@ class Simulator:
                 return True
             self.step(min(check_every, end - self.cycle))
         return condition(self)
-
-    def run_paced(self, stop: Callable[[], bool], on_tick: Callable[[], None] | None = None,
-                  chunk: int = 10, speed: float = 1.0) -> None:
-        """Step in real time (``speed`` x) until ``stop()``: ``chunk`` cycles at a time,
-        sleeping off what is left of each chunk's wall-time budget; ``on_tick`` does the I/O."""
-        rate = self.config.pwm_rate * speed
-        t0 = time.perf_counter()
-        c0 = self.cycle
-        while not stop():
-            if on_tick is not None:
-                on_tick()
-            self.step(chunk)
-            ahead = (self.cycle - c0) / rate - (time.perf_counter() - t0)
-            if ahead > 0:
-                time.sleep(ahead)
-            elif ahead < -0.25:  # fell behind by more than a quarter second: re-anchor
-                t0, c0 = time.perf_counter(), self.cycle
 
     # --- host side of the link ----------------------------------------------------------
     def host_send(self, item) -> None:

@@ -33,9 +33,6 @@ class ContinuousPlant:
                  atol: tuple[float, float, float, float] = (1e-12, 1e-9, 1e-11, 1e-14)):
         self.plant = plant
         self.method, self.rtol, self.atol = method, rtol, np.asarray(atol)
-        m = plant.motor
-        self._to_motor = plant._to_motor
-        self._coulomb = m.coulomb
         self.evaluations = 0  #: right-hand-side calls so far (cost, beside wall time)
 
     # --- the pieces ------------------------------------------------------------------
@@ -57,7 +54,7 @@ class ContinuousPlant:
         return 0.0, -g / c
 
     def _torque(self, i: float, tension: float) -> float:
-        return self.plant.motor.kt * i - tension * self._to_motor
+        return self.plant.motor.kt * i - tension * self.plant._to_motor
 
     def _rhs(self, duty: float, enabled: bool, direction: float):
         """The right-hand side in one mode: ``direction`` +-1 slipping, 0 stuck."""
@@ -82,7 +79,7 @@ class ContinuousPlant:
         if y[1] != 0.0:
             return math.copysign(1.0, y[1])
         torque = self._torque(y[0], self._sheet(0.0, y[2], y[3])[0])
-        return 0.0 if abs(torque) <= self._coulomb else math.copysign(1.0, torque)
+        return 0.0 if abs(torque) <= self.plant.motor.coulomb else math.copysign(1.0, torque)
 
     # --- one cycle ---------------------------------------------------------------------
     def step(self, y: np.ndarray, duty: float, enabled: bool, dt: float) -> np.ndarray:
@@ -97,7 +94,7 @@ class ContinuousPlant:
             if direction == 0.0:
                 def unstick(_t, yy):
                     return abs(self._torque(yy[0], self._sheet(0.0, yy[2], yy[3])[0])) \
-                        - self._coulomb
+                        - self.plant.motor.coulomb
                 event = unstick
             else:
                 def event(_t, yy, direction=direction):

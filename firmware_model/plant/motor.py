@@ -46,11 +46,8 @@ class DCMotor:
         """The shaft speed (rad/s) after ``dt`` s of ``torque`` (N*m) from ``speed``, with
         stick-slip: a shaft at rest stays there while static friction can hold the torque,
         and friction stops a slowing shaft at 0 instead of reversing it."""
-        if speed == 0.0:
-            if abs(torque) <= self.coulomb:
-                return 0.0
-            # from rest, Coulomb friction opposes the torque that breaks it loose
-            return dt * (torque - math.copysign(self.coulomb, torque)) / self.inertia
+        if speed == 0.0:  # at the zero already
+            return self.through_zero(speed, torque, dt)
         new = speed + dt * (torque - self.friction_torque(speed)) / self.inertia
         if (new > 0.0) != (speed > 0.0):
             return self.through_zero(speed, torque, dt)
@@ -60,7 +57,8 @@ class DCMotor:
         """The speed after ``dt`` for a shaft that reaches 0 within it: stuck if static
         friction holds ``torque``, else reversed, with friction turned round at the zero
         (applying the old direction's friction for the whole ``dt`` would over-drive the
-        reversal by up to ``2 coulomb dt / J``)."""
+        reversal by up to ``2 coulomb dt / J``); from rest, friction opposes the torque that
+        breaks the shaft loose."""
         if abs(torque) <= self.coulomb:
             return 0.0
         to_zero = speed * self.inertia / (self.friction_torque(speed) - torque)
