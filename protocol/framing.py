@@ -63,13 +63,13 @@ def decode_body(encoded: bytes, version: int = PROTOCOL_VERSION) -> Message:
         raise FrameError(f"bad COBS: {exc}") from None
     if not MIN_RAW <= len(raw) <= MAX_RAW:
         raise LengthError(f"frame of {len(raw)} raw bytes outside [{MIN_RAW}, {MAX_RAW}]")
-    body, crc = raw[:-_TRAILER], int.from_bytes(raw[-_TRAILER:], "big")
-    if crc16(body) != crc:
-        raise CrcError(f"CRC {crc:#06x} != computed {crc16(body):#06x}")
-    msg_id, payload = body[1], body[_HEADER:]
-    if body[0] != version:
-        raise VersionError(f"protocol version {body[0]} (this side speaks {version})",
-                           version=body[0], msg_id=msg_id, seq=payload[0] if payload else None)
+    if binascii.crc_hqx(raw, CRC_INIT):  # over body and CRC together: 0 when they agree
+        raise CrcError(f"CRC {int.from_bytes(raw[-_TRAILER:], 'big'):#06x} != computed "
+                       f"{crc16(raw[:-_TRAILER]):#06x}")
+    msg_id, payload = raw[1], raw[_HEADER:-_TRAILER]
+    if raw[0] != version:
+        raise VersionError(f"protocol version {raw[0]} (this side speaks {version})",
+                           version=raw[0], msg_id=msg_id, seq=payload[0] if payload else None)
     return decode_payload(msg_id, payload)
 
 
@@ -107,39 +107,38 @@ class Deframer:
 
     def feed(self, data: bytes) -> Iterator[Message | ProtocolError]:
         """Yield, in order, a message or the :class:`ProtocolError` for each completed frame."""
-        start = 0
-        while True:
-            end = data.find(0, start)
-            chunk = data[start:] if end < 0 else data[start:end]
-            if not self._overflow:
-                if len(self._buf) + len(chunk) > MAX_ENCODED:
-                    self._overflow = True
-                    self._buf.clear()
-                else:
-                    self._buf += chunk
-            if end < 0:
-                return
-            start = end + 1
-            if self._overflow:
+        *complete, tail = bytes(data).split(DELIMITER)
+        for frame in complete:
+            if self._buf or self._overflow:  # the frame began in an earlier chunk
+                overflow = self._overflow or len(self._buf) + len(frame) > MAX_ENCODED
+                frame = bytes(self._buf) + frame
+                self._buf.clear()
                 self._overflow = False
+            else:
+                overflow = len(frame) > MAX_ENCODED
+            if overflow:
                 self.stats.length_errors += 1
                 yield LengthError(f"frame longer than {MAX_ENCODED} bytes dropped")
-                continue
-            if not self._buf:
-                continue  # back-to-back delimiters: an idle line, not an error
-            frame = bytes(self._buf)
-            self._buf.clear()
-            try:
-                msg = decode_body(frame, self.version)
-            except CrcError as exc:
-                self.stats.crc_errors += 1
-                yield exc
-            except LengthError as exc:
-                self.stats.length_errors += 1
-                yield exc
-            except ProtocolError as exc:
-                self.stats.other_errors += 1
-                yield exc
+            elif frame:  # (back-to-back delimiters are an idle line, not an error)
+                yield self._decode(frame)
+        if not self._overflow:
+            if len(self._buf) + len(tail) > MAX_ENCODED:
+                self._overflow = True
+                self._buf.clear()
             else:
-                self.stats.frames += 1
-                yield msg
+                self._buf += tail
+
+    def _decode(self, frame: bytes) -> Message | ProtocolError:
+        try:
+            msg = decode_body(frame, self.version)
+        except CrcError as exc:
+            self.stats.crc_errors += 1
+            return exc
+        except LengthError as exc:
+            self.stats.length_errors += 1
+            return exc
+        except ProtocolError as exc:
+            self.stats.other_errors += 1
+            return exc
+        self.stats.frames += 1
+        return msg

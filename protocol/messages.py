@@ -14,9 +14,10 @@ from __future__ import annotations
 import enum
 import functools
 import math
+import operator
 import struct
 from dataclasses import dataclass, fields as dc_fields
-from typing import ClassVar, Type
+from typing import Callable, ClassVar, Type
 
 from .enums import ActiveLimit, Fault, NackReason, State, StatusFlag
 from .errors import FieldError, LengthError, UnknownMessageError
@@ -116,6 +117,66 @@ class Field:
         _, rlo, rhi = _KINDS[self.kind]
         return min(max(raw, rlo), rhi)
 
+    @functools.cached_property
+    def encoder(self) -> Callable[[object, str], int | float]:
+        """:meth:`to_raw` specialised to this field, built once: the common valid value (the
+        field's own type, inside the range) in a few operations; anything else goes through
+        :meth:`to_raw`, which raises the named error. Same results (tests/test_protocol.py)."""
+        slow = self.to_raw
+        if self.enum is not None:
+            kind = self.enum
+            is_flag, mask, _ = self._enum_check
+            if is_flag:
+                def enc_flag(value, msg):
+                    if type(value) is kind and not value._value_ & ~mask:
+                        return value._value_
+                    return slow(value, msg)
+                return enc_flag
+
+            def enc_enum(value, msg):
+                return value._value_ if type(value) is kind else slow(value, msg)
+            return enc_enum
+        lo, hi = self._physical_range
+        if self.is_float:
+            def enc_float(value, msg):
+                # (a NaN fails the range test too: it compares false)
+                return value if type(value) is float and lo <= value <= hi else slow(value, msg)
+            return enc_float
+        offset, scale = self.offset, self.scale
+        _, rlo, rhi = _KINDS[self.kind]
+
+        def enc_int(value, msg):
+            t = type(value)
+            if (t is float or t is int) and lo <= value <= hi:
+                raw = round((value - offset) / scale)
+                return rlo if raw < rlo else (rhi if raw > rhi else raw)
+            return slow(value, msg)
+        return enc_int
+
+    @functools.cached_property
+    def decoder(self) -> Callable[[int | float, str, int, int | None], object]:
+        """:meth:`from_raw` specialised to this field, built once: a known enum member or an
+        in-range value at once, anything else through :meth:`from_raw` for its error."""
+        slow = self.from_raw
+        if self.enum is not None:
+            members = self.enum._value2member_map_  # (filled as flag combinations are seen)
+
+            def dec_enum(raw, msg, msg_id, seq):
+                member = members.get(raw)
+                return member if member is not None else slow(raw, msg, msg_id, seq)
+            return dec_enum
+        lo, hi = self._physical_range
+        if self.is_float or self.is_integer_valued:
+            def dec_plain(raw, msg, msg_id, seq):  # (inf and NaN fail the range test)
+                return raw if lo <= raw <= hi else slow(raw, msg, msg_id, seq)
+            return dec_plain
+        offset, scale = self.offset, self.scale
+
+        def dec_scaled(raw, msg, msg_id, seq):
+            value = raw * scale + offset
+            return value if lo <= value <= hi else slow(raw, msg, msg_id, seq)
+        return dec_scaled
+
     def from_raw(self, raw: int | float, msg: str, msg_id: int, seq: int | None):
         """Physical value (or enum member) from a raw wire value; checks range and enum."""
         if self.enum is not None:
@@ -151,6 +212,9 @@ class Message:
     FIELDS: ClassVar[tuple[Field, ...]]
     IS_COMMAND: ClassVar[bool] = False
     _STRUCT: ClassVar[struct.Struct]
+    _ENCODERS: ClassVar[tuple]  #: each field's :attr:`Field.encoder`, in wire order
+    _DECODERS: ClassVar[tuple]
+    _VALUES: ClassVar[Callable]  #: the field values of a message, as a tuple
 
     @property
     def name(self) -> str:
@@ -170,6 +234,10 @@ def message(msg_id: int, *fields: Field, command: bool = False):
             raise TypeError(f"{cls.__name__}: dataclass fields {names} != wire fields")
         cls.ID, cls.FIELDS, cls.IS_COMMAND = msg_id, tuple(fields), command
         cls._STRUCT = struct.Struct("<" + "".join(f.struct_code for f in fields))
+        cls._ENCODERS = tuple(f.encoder for f in fields)
+        cls._DECODERS = tuple(f.decoder for f in fields)
+        getter = operator.attrgetter(*names) if names else (lambda msg: ())
+        cls._VALUES = staticmethod(getter if len(names) > 1 else lambda msg: (getter(msg),))
         if cls._STRUCT.size > MAX_PAYLOAD or msg_id in _REGISTRY or not 0 < msg_id < 64:
             raise TypeError(f"{cls.__name__}: bad id {msg_id:#x} or payload > {MAX_PAYLOAD}")
         _REGISTRY[msg_id] = cls
@@ -414,8 +482,9 @@ def message_types() -> dict[int, Type[Message]]:
 def encode_payload(msg: Message) -> bytes:
     """Payload bytes of ``msg``; raises :class:`FieldError` naming a bad field."""
     cls = type(msg)
-    raws = [f.to_raw(getattr(msg, f.name), cls.__name__) for f in cls.FIELDS]
-    return cls._STRUCT.pack(*raws)
+    name = cls.__name__
+    return cls._STRUCT.pack(*[enc(value, name)
+                              for enc, value in zip(cls._ENCODERS, cls._VALUES(msg))])
 
 
 def decode_payload(msg_id: int, data: bytes) -> Message:
@@ -428,6 +497,6 @@ def decode_payload(msg_id: int, data: bytes) -> Message:
     if len(data) != cls._STRUCT.size:
         raise LengthError(f"{cls.__name__} needs {cls._STRUCT.size} payload bytes, got "
                           f"{len(data)}", msg_id=msg_id, seq=seq)
-    raws = cls._STRUCT.unpack(data)
-    values = [f.from_raw(r, cls.__name__, msg_id, seq) for f, r in zip(cls.FIELDS, raws)]
-    return cls(*values)
+    name = cls.__name__
+    return cls(*[dec(raw, name, msg_id, seq)
+                 for dec, raw in zip(cls._DECODERS, cls._STRUCT.unpack(data))])

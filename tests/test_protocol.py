@@ -142,6 +142,37 @@ def test_encoding_validates_and_names_the_field(msg, field):
     assert exc.value.field == field
 
 
+_ALL_FIELDS = sorted({f for cls in p.message_types().values() for f in cls.FIELDS},
+                     key=lambda f: (f.name, f.kind, f.scale))
+_ANY_VALUE = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(),
+                       st.booleans(), st.text(max_size=3), st.none(),
+                       st.sampled_from([m for e in (p.State, p.Fault, p.NackReason)
+                                        for m in e]))
+
+
+def _outcome(call, *args):
+    try:
+        return ("ok", call(*args))
+    except p.FieldError as exc:
+        return ("error", str(exc), exc.field)
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.sampled_from(_ALL_FIELDS), _ANY_VALUE)
+def test_fast_field_encoder_agrees_with_the_checked_path(field, value):
+    """The per-field fast paths give what ``to_raw`` gives, value and named error alike."""
+    assert _outcome(field.encoder, value, "M") == _outcome(field.to_raw, value, "M")
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.sampled_from(_ALL_FIELDS), st.one_of(st.integers(-2**33, 2**33),
+                                               st.floats(allow_nan=True, width=32)))
+def test_fast_field_decoder_agrees_with_the_checked_path(field, raw):
+    fast = _outcome(field.decoder, raw, "M", 7, None)
+    slow = _outcome(field.from_raw, raw, "M", 7, None)
+    assert fast == slow or (math.isnan(fast[1]) and math.isnan(slow[1]))
+
+
 def test_fuzz_1e5_random_and_mutated_frames():
     rng = random.Random(1234)
     seeds = _frames()

@@ -152,3 +152,43 @@ def test_concurrent_calls_from_several_threads():
             with ThreadPoolExecutor(4) as pool:
                 assert all(pool.map(worker, names))
             assert spoon.status().faults == hd.Fault.NONE
+
+
+def test_buffered_port_reads_what_waits_in_one_call_and_loses_nothing():
+    """``buffered://`` (python-can's SLCAN reader reads a byte a call): bytes come out in
+    order across writes that split a line, the count includes the buffer, and an empty port
+    still times out."""
+    import tty
+
+    import serial
+
+    from host_driver.transports import can_link  # noqa: F401  (registers buffered://)
+    from host_driver.transports.protocol_buffered import BufferedSerial
+
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    tty.setraw(master)
+    try:
+        port = serial.serial_for_url("buffered://" + os.ttyname(slave), timeout=0.01)
+        assert isinstance(port, BufferedSerial)
+        os.write(master, b"t0418001122")
+        assert port.read(1) == b"t" and port.in_waiting == 10  # the rest is buffered
+        os.write(master, b"3344556677\r")
+        line = b"t" + b"".join(port.read(1) for _ in range(21))
+        assert line == b"t04180011223344556677\r"
+        assert port.read(1) == b""  # nothing left: the timeout, not a hang
+        os.write(master, b"junk")
+        port.read(1)
+        port.reset_input_buffer()
+        assert port.in_waiting == 0
+        port.close()
+    finally:
+        os.close(master)
+        os.close(slave)
+
+
+def test_the_driver_reads_slcan_through_the_buffered_port():
+    with sim_process("--slcan") as (target, _):
+        with hd.connect(target, reply_timeout=0.2) as spoon:
+            assert type(spoon.link.bus.serialPortOrig).__name__ == "BufferedSerial"
+            assert spoon.wait_ready().state is p.State.READY and spoon.status().homed

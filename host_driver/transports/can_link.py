@@ -2,11 +2,16 @@
 from __future__ import annotations
 
 import can
+import serial
 
 import protocol as p
 
 from ..errors import LinkLost, NoDevice
 from .base import ThreadedLink
+from .protocol_buffered import SCHEME as BUFFERED
+
+if __package__ not in serial.protocol_handler_packages:  # makes buffered:// known to pyserial
+    serial.protocol_handler_packages.append(__package__)
 
 
 class CanLink(ThreadedLink):
@@ -22,6 +27,8 @@ class CanLink(ThreadedLink):
         options = dict(bus_options)
         if interface != "virtual":
             options.setdefault("bitrate", bitrate)
+        if interface == "slcan" and "://" not in channel:
+            channel = BUFFERED + channel  # python-can reads SLCAN a byte a call: buffer it
         try:
             self.bus = can.Bus(interface=interface, channel=channel, **options)
         except (can.CanError, OSError, ValueError, ImportError) as exc:
