@@ -103,6 +103,7 @@ class Firmware:
         self._new_faults = Fault.NONE
         self._decim = c.pwm_rate // c.depth_rate
         self._duty = 0.0
+        self._depths: dict[float, float] = {}  # depth_at's memo, for the current sheet
         self.boot()
 
     # --- parameters -----------------------------------------------------------------
@@ -123,6 +124,7 @@ class Firmware:
                       self.p("sheet_kx"), self.p("sheet_ky"))
         if sheet != self.sheet:
             self.sheet = self.feedforward.sheet = sheet
+            self._depths.clear()
         self.store.values[regmap.BY_NAME["stroke_limit"].id] = self.stroke_limit
         self.store.values[regmap.BY_NAME["depth_limit"].id] = self.depth_limit
 
@@ -538,10 +540,22 @@ class Firmware:
             return self._stretch_tension()
         return self.tension_est
 
+    def depth_at(self, dx: float) -> float:
+        """The sheet's depth (m) at pull ``dx`` (m), clamped into the model's domain.
+
+        Remembered per pull (64 at most): a status reports the same target, and while holding
+        the same pull, many times over; a catenary solve costs ~3 us."""
+        depth = self._depths.get(dx)
+        if depth is None:
+            if len(self._depths) >= 64:
+                self._depths.clear()
+            depth = self._depths[dx] = float(self.sheet.depth(
+                min(max(dx, 0.0), math.nextafter(self.sheet.dx_max, 0.0))))
+        return depth
+
     @property
     def depth_est(self) -> float:
-        dx = min(max(self.dx_meas, 0.0), math.nextafter(self.sheet.dx_max, 0.0))
-        return self.sheet.depth(dx)
+        return self.depth_at(self.dx_meas)
 
     @property
     def grip_force_est(self) -> float:

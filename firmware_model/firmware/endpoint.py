@@ -199,8 +199,7 @@ class Endpoint:
     def status_group(self) -> list[p.Message]:
         fw = self.fw
         cycle = fw.cycle & 0xFFFFFFFF
-        target = fw.sheet.depth(min(max(fw.depth_loop.trajectory.target, 0.0),
-                                    fw.stroke_limit))
+        target = fw.depth_at(min(fw.depth_loop.trajectory.target, fw.stroke_limit))
         return [
             p.StatusState(fw.state, fw.faults.latched, fw.active_limit, fw.flags,
                           min(fw.grip_force_est, 6.5), min(round(fw.current_loop.thermal.rise),
