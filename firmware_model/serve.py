@@ -159,8 +159,10 @@ class Server:
             if behind > rate / 4:  # fell a quarter second behind: re-anchor, don't race
                 t0, c0 = now, sim.cycle
                 behind = 0
-            if behind > 0:
-                sim.step(min(behind, decim * 5))
+            hot = now - self._last_rx < self._poll_window
+            if behind > 0:  # catch up, a tick at a time while a host talks: a frame that
+                # arrives meanwhile waits for one tick's computation (~40 us), not five
+                sim.step(min(behind, decim if hot else decim * 5))
                 self._scene_tick()
                 self._flush()
                 continue
@@ -171,7 +173,6 @@ class Server:
             # after a frame the wait polls instead of sleeping: a host in a control loop sends
             # again soon, and a process woken from sleep runs its first tens of microseconds
             # of Python several times slower (most of a 0.5 ms round trip)
-            hot = now - self._last_rx < self._poll_window
             if wait_readable(self.port, 0.0 if hot else min(wait, decim / rate)) and \
                     self._pump():
                 self._last_rx = time.perf_counter()
