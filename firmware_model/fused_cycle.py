@@ -166,26 +166,38 @@ def run(sim: "Simulator", cycles: int,
     active, off_or_brake, brake, mom_on, homed, model_t, i_ref, tr_v, tr_a = _fw_references(fw)
     (limit, kp, k_int, zero_code, rare_rise, k_pos, k_vel, k_lp, gain, r_th, tau_th,
      rare_fw) = _fw_settings(fw)
+    accel_on = active and homed
     fw_supply, fw_i_meas, limit_set = fw.supply, fw.i_meas, None
     sim_cycle = first = sim.cycle
-    tick_every = decim if on_tick is not None else 1 << 62
+    end = first + cycles
     raw, code, supply = sample(angle, current)
-    for k in range(cycles + 1):
+    overcurrent = False
+    while True:
+        # --- between segments: the state after ``sim_cycle`` cycles ----------------------
+        at_tick = on_tick is not None and sim_cycle % decim == 0 and sim_cycle != first
         i_meas = (code - zero_code) * k_adc
-        # (comparisons for abs() and copysign() below: fewer calls, the same numbers)
-        rare = to_board or rare_fw or i_meas > oc_trip or i_meas < -oc_trip or \
-            rise > rare_rise or frozen > 0.004
-        if rare or sim_cycle % tick_every == 0 or k == cycles:
-            # write the state back: to end, to show it, or to hand this cycle to the parts
+        # a segment runs up to the next cycle that is a tick of the link or of the firmware
+        seg = min(end, (sim_cycle // decim + 1) * decim,
+                  sim_cycle + decim - fw_cycle % decim) - sim_cycle
+        # rare: what only the parts' own methods do (the thermal and frozen-count margins
+        # hold for the whole segment, or it is one cycle long and checked exactly)
+        if seg > 1 and (frozen + seg * dt > 0.004 or rise + seg * dt * (
+                c_res * oc_trip * oc_trip * r_th + abs(rise)) / tau_th > rare_rise):
+            seg = 1
+        rare = overcurrent or to_board or rare_fw or i_meas > oc_trip or \
+            i_meas < -oc_trip or rise > rare_rise or frozen > 0.004
+        if at_tick or rare or sim_cycle == end:
+            # write the state back: to show it, to end, or to hand this cycle to the parts
+            if not mom_on:  # (the observer tracks the rotor's momentum: set it now)
+                mom, res = rm * (vel * c2p), 0.0
             _set_fw_state(fw, fw_cycle, duty_prev, count, last_raw, pos, vel, frozen, lp,
                           mom, res, integ, rise, clamped, fw_supply, fw_i_meas, limit_set)
             _set_plant_state(plant, current, speed, angle, dx, tension, squeeze, p,
                              last_raw)
             sim.cycle = sim_cycle
-            if on_tick is not None and sim_cycle % decim == 0 and sim_cycle != first and \
-                    on_tick(sim):  # the cycle before ended a depth-loop period
+            if at_tick and on_tick(sim):  # the cycle before ended a depth-loop period
                 return  # asked to stop there
-            if k == cycles:
+            if sim_cycle == end:
                 return
         if rare:  # not routine: this cycle goes through the parts' own methods
             sim.cycle_once()
@@ -197,146 +209,175 @@ def run(sim: "Simulator", cycles: int,
                 _fw_references(fw)
             (limit, kp, k_int, zero_code, rare_rise, k_pos, k_vel, k_lp, gain, r_th, tau_th,
              rare_fw) = _fw_settings(fw)
+            accel_on = active and homed
             fw_supply, fw_i_meas, limit_set = fw.supply, fw.i_meas, None
             raw, code, supply = sample(angle, current)
+            overcurrent = False
             continue
-        sim_cycle += 1
-        fw_cycle += 1
-        # --- Firmware.measure: PLL with the model's acceleration, observers -------------
-        v_pull = vel * c2p
-        net = fpa * i_meas - model_t
-        if v_pull > 1e-3 or v_pull < -1e-3:
-            net -= (ff if v_pull > 0.0 else -ff) + vfs * v_pull
-        elif -ff <= net <= ff:
-            net = 0.0
-        else:
-            net -= ff if net > 0.0 else -ff
-        accel = net / rm if active and homed else 0.0
-        delta = (raw - last_raw + 0x8000) % 0x10000 - 0x8000
-        last_raw = raw
-        count += delta
-        pos += dt * vel
-        vel += dt * accel / c2p
-        err = count - pos
-        pos += k_pos * err
-        vel += k_vel * err
-        if delta == 0 and active and \
-                abs((duty_prev * supply - c_res * i_meas) / c_ke) * cpr_fw / _TWO_PI > 500.0:
-            frozen += dt  # counts still while the back-EMF says the shaft turns
-        else:
-            frozen = 0.0
-        v_pull = vel * c2p
-        v = tr_v if tr_v > 1e-4 or tr_v < -1e-4 else v_pull
-        fric = (ff if v > 0.0 else -ff) + vfs * v if v > 1e-3 or v < -1e-3 else 0.0
-        lp += k_lp * (fpa * i_meas - fric - rm * tr_a - lp)
-        if mom_on and (v_pull > 1e-3 or v_pull < -1e-3):
-            fric = (ff if v_pull > 0.0 else -ff) + vfs * v_pull
-            mom += (fpa * i_meas - fric - model_t + res) / pwm_rate
-            res = gain * (rm * v_pull - mom)
-        else:
-            mom = rm * v_pull
-            res = 0.0
-        fw_supply, fw_i_meas = supply, i_meas
-        # --- every 10th cycle: broadcasts, then the depth task ----------------------------
-        if sim_cycle % decim == 0 or fw_cycle % decim == 0:
-            _set_fw_state(fw, fw_cycle, duty_prev, count, last_raw, pos, vel, frozen, lp,
-                          mom, res, integ, rise, clamped, fw_supply, fw_i_meas, limit_set)
-            sim.cycle = sim_cycle
-            if sim_cycle % decim == 0:
-                sim._service_link(True)
-            fw.depth_task_if_due()
-            # the task reads the state and changes only its references (and, raising a
-            # fault, the current loop's integrator)
-            active, off_or_brake, brake, mom_on, homed, model_t, i_ref, tr_v, tr_a = \
-                _fw_references(fw)
-            integ = fw.current_loop.integrator
-        # --- Firmware.drive: the current loop ---------------------------------------------
-        if off_or_brake:
-            duty_prev = duty = 0.0
-            enabled = brake
-        else:
-            limit_set = limit
-            rise += dt * (c_res * i_meas * i_meas * r_th - rise) / tau_th
-            clamped = i_ref > limit or i_ref < -limit
-            i_cmd = limit if i_ref > limit else (-limit if i_ref < -limit else i_ref)
-            err = i_cmd - i_meas
-            volts = kp * err + integ + c_ke * (vel * 2.0 * pi / cpr_fw) + c_res * i_cmd
-            duty = volts / (supply if supply > 0.1 else 0.1)
-            if -1.0 < duty < 1.0 or (duty >= 1.0) != (err > 0.0):
-                integ += k_int * err
-            duty_prev = duty = 1.0 if duty > 1.0 else (-1.0 if duty < -1.0 else duty)
-            enabled = True
-        # --- Plant.step: kick, drift (R-L step meanwhile), string, kick; per substep ---
-        for sub in range(substeps):
-            if sub:  # the bridge's supply under the current the substep starts with
-                supply = v_nom - sag - r_src * (current if current > 0.0 else -current)
-                supply = supply if supply > 0.0 else 0.0
-            if not enabled:
-                current = 0.0
-            w = speed
-            torque = m_kt * current - tension * to_motor
-            w_half = m.kick(w, torque, half_h) if w == 0.0 else \
-                w + half_h * (torque - ((coulomb if w > 0.0 else -coulomb) + viscous * w)) \
-                / inertia
-            if w != 0.0 and (w_half > 0.0) != (w > 0.0):  # DCMotor.kick, moving: inline
-                w_half = m.through_zero(w, torque, half_h)
-            angle += h * w_half
-            if enabled:
-                i_inf = (duty * supply - m_ke * w_half) / m_r
-                current = i_inf + (current - i_inf) * decay
-            p_old = p
-            p = radius * (angle / ratio)
-            # the load at the old pull: Sheet.load_terms (or the stops), plus the food
-            if dx <= lim_x:
-                x = dx if dx > 0.0 else 0.0
-                half_lx = (lx0 + x) * 0.5
-                ly = 2.0 * sqrt((gap0 - x * 0.5) * (link + half_lx))
-                dy = x * (two_lx0 + x) / (ly0 + ly)
-                r = 2.0 * half_lx / ly
-                g = kx * x + ky * dy * r
-                gk = kx + ky * (r * r + dy / ly + dy * r * r / ly)
-            else:
-                g, gk, ly = load.static_force(dx)
-            touching = has_food and food_w - ly > 0.0
-            if touching:
-                gap = food_w - ly
-                r = (lx0 + dx) / ly
-                g = g + food_k * gap * r
-                gk = gk + food_k * (r * r + gap * (1.0 / ly + r * r / ly))
-            s_pred = p - dx + off
-            delta = (ks * s_pred + cs * (p - p_old) / h - g) / (gk + k_taut + ks)
-            stretch = s_pred - delta
-            tension = ks * stretch + cs * ((p - p_old) - delta) / h
-            dx_old = dx
-            taut = stretch > 0.0 and tension > 0.0 and dx + delta >= 0.0
-            if taut:
-                dx += delta
-            else:
-                new = dx - g / (gk + k_slack)
-                new = new if new > 0.0 else 0.0
-                if p - new + off > 0.0 and p_old - dx + off <= 0.0:  # drawn taut in the step
-                    new, tension = plant._taut_onset(dx, g, gk, p_old, p, h)
+        # the segment's last cycle is a tick: the broadcasts and the depth task run there
+        hook_at = seg - 1 if (sim_cycle + seg) % decim == 0 or (fw_cycle + seg) % decim == 0 \
+            else -1
+        for j in range(seg):
+            if j:
+                i_meas = (code - zero_code) * k_adc
+                # (comparisons for abs() and copysign() below: fewer calls, the same numbers)
+                if i_meas > oc_trip or i_meas < -oc_trip:
+                    overcurrent = True  # this cycle is the parts' (the trip acts)
+                    sim_cycle += j
+                    fw_cycle += j
+                    break
+            # --- Firmware.measure: PLL with the model's acceleration, observers ---------
+            if accel_on:
+                v_pull = vel * c2p
+                net = fpa * i_meas - model_t
+                if v_pull > 1e-3 or v_pull < -1e-3:
+                    net -= (ff if v_pull > 0.0 else -ff) + vfs * v_pull
+                elif -ff <= net <= ff:
+                    net = 0.0
                 else:
-                    tension = 0.0
-                dx = new
-            if has_food:  # the squeeze at the new pull
+                    net -= ff if net > 0.0 else -ff
+                pos += dt * vel
+                vel += dt * (net / rm) / c2p
+            else:
+                pos += dt * vel
+            delta = (raw - last_raw + 0x8000) % 0x10000 - 0x8000
+            last_raw = raw
+            count += delta
+            err = count - pos
+            pos += k_pos * err
+            vel += k_vel * err
+            if delta == 0 and active and \
+                    abs((duty_prev * supply - c_res * i_meas) / c_ke) * cpr_fw / _TWO_PI > 500.0:
+                frozen += dt  # counts still while the back-EMF says the shaft turns
+            else:
+                frozen = 0.0
+            v_pull = vel * c2p
+            v = tr_v if tr_v > 1e-4 or tr_v < -1e-4 else v_pull
+            fric = (ff if v > 0.0 else -ff) + vfs * v if v > 1e-3 or v < -1e-3 else 0.0
+            lp += k_lp * (fpa * i_meas - fric - rm * tr_a - lp)
+            if mom_on:
+                if v_pull > 1e-3 or v_pull < -1e-3:
+                    fric = (ff if v_pull > 0.0 else -ff) + vfs * v_pull
+                    mom += (fpa * i_meas - fric - model_t + res) / pwm_rate
+                    res = gain * (rm * v_pull - mom)
+                else:
+                    mom = rm * v_pull
+                    res = 0.0
+            fw_supply, fw_i_meas = supply, i_meas
+            # --- the segment's last cycle, a tick: broadcasts, then the depth task ---------
+            if j == hook_at:
+                if not mom_on:
+                    mom, res = rm * v_pull, 0.0
+                _set_fw_state(fw, fw_cycle + seg, duty_prev, count, last_raw, pos, vel,
+                              frozen, lp, mom, res, integ, rise, clamped, fw_supply,
+                              fw_i_meas, limit_set)
+                sim.cycle = sim_cycle + seg
+                if sim.cycle % decim == 0:
+                    sim._service_link(True)
+                fw.depth_task_if_due()
+                # the task reads the state and changes only its references (and, raising a
+                # fault, the current loop's integrator)
+                active, off_or_brake, brake, mom_on, homed, model_t, i_ref, tr_v, tr_a = \
+                    _fw_references(fw)
+                accel_on = active and homed
+                integ = fw.current_loop.integrator
+            # --- Firmware.drive: the current loop -----------------------------------------
+            if off_or_brake:
+                duty_prev = duty = 0.0
+                enabled = brake
+            else:
+                limit_set = limit
+                rise += dt * (c_res * i_meas * i_meas * r_th - rise) / tau_th
+                clamped = i_ref > limit or i_ref < -limit
+                i_cmd = limit if i_ref > limit else (-limit if i_ref < -limit else i_ref)
+                err = i_cmd - i_meas
+                volts = kp * err + integ + c_ke * (vel * 2.0 * pi / cpr_fw) + c_res * i_cmd
+                duty = volts / (supply if supply > 0.1 else 0.1)
+                if -1.0 < duty < 1.0 or (duty >= 1.0) != (err > 0.0):
+                    integ += k_int * err
+                duty_prev = duty = 1.0 if duty > 1.0 else (-1.0 if duty < -1.0 else duty)
+                enabled = True
+            # --- Plant.step: kick, drift (R-L step meanwhile), string, kick; per substep -
+            for sub in range(substeps):
+                if sub:  # the bridge's supply under the current the substep starts with
+                    supply = v_nom - sag - r_src * (current if current > 0.0 else -current)
+                    supply = supply if supply > 0.0 else 0.0
+                if not enabled:
+                    current = 0.0
+                w = speed
+                torque = m_kt * current - tension * to_motor
+                if w == 0.0:  # DCMotor.kick from rest: stuck while static friction holds
+                    w_half = 0.0 if -coulomb <= torque <= coulomb else \
+                        m.through_zero(w, torque, half_h)
+                else:
+                    w_half = w + half_h * (torque - ((coulomb if w > 0.0 else -coulomb)
+                                                     + viscous * w)) / inertia
+                    if (w_half > 0.0) != (w > 0.0):
+                        w_half = m.through_zero(w, torque, half_h)
+                angle += h * w_half
+                if enabled:
+                    i_inf = (duty * supply - m_ke * w_half) / m_r
+                    current = i_inf + (current - i_inf) * decay
+                p_old = p
+                p = radius * (angle / ratio)
+                # the load at the old pull: Sheet.load_terms (or the stops), plus the food
                 if dx <= lim_x:
                     x = dx if dx > 0.0 else 0.0
-                    ly = 2.0 * sqrt((gap0 - x * 0.5) * (link + (lx0 + x) * 0.5))
+                    half_lx = (lx0 + x) * 0.5
+                    ly = 2.0 * sqrt((gap0 - x * 0.5) * (link + half_lx))
+                    dy = x * (two_lx0 + x) / (ly0 + ly)
+                    r = 2.0 * half_lx / ly
+                    g = kx * x + ky * dy * r
+                    gk = kx + ky * (r * r + dy / ly + dy * r * r / ly)
                 else:
-                    ly = load.static_force(dx)[2]
-                squeeze = food_k * (food_w - ly) if food_w - ly > 0.0 else 0.0
-                if taut and (squeeze > 0.0) != touching:  # food touched or let go meanwhile
-                    dx, tension, squeeze = plant._contact_step(dx_old, delta, tension, p_old, p, h)
-            torque = m_kt * current - tension * to_motor
-            speed = m.kick(w_half, torque, half_h) if w_half == 0.0 else \
-                w_half + half_h * (torque - ((coulomb if w_half > 0.0 else -coulomb)
-                                             + viscous * w_half)) / inertia
-            if w_half != 0.0 and (speed > 0.0) != (w_half > 0.0):
-                speed = m.through_zero(w_half, torque, half_h)
-        # --- the next cycle's samples: plant.sense() -----------------------------------
-        code = int(current / lsb + mid + 0.5)
-        code = 0 if code < 0 else (top_code if code > top_code else code)
-        supply = v_nom - sag - r_src * (current if current > 0.0 else -current)
-        supply = supply if supply > 0.0 else 0.0
-        raw = floor(angle * cpr / _TWO_PI) & wrap
+                    g, gk, ly = load.static_force(dx)
+                touching = has_food and food_w - ly > 0.0
+                if touching:
+                    gap = food_w - ly
+                    r = (lx0 + dx) / ly
+                    g = g + food_k * gap * r
+                    gk = gk + food_k * (r * r + gap * (1.0 / ly + r * r / ly))
+                s_pred = p - dx + off
+                delta = (ks * s_pred + cs * (p - p_old) / h - g) / (gk + k_taut + ks)
+                stretch = s_pred - delta
+                tension = ks * stretch + cs * ((p - p_old) - delta) / h
+                dx_old = dx
+                taut = stretch > 0.0 and tension > 0.0 and dx + delta >= 0.0
+                if taut:
+                    dx += delta
+                else:
+                    new = dx - g / (gk + k_slack)
+                    new = new if new > 0.0 else 0.0
+                    if p - new + off > 0.0 and p_old - dx + off <= 0.0:  # drawn taut in the step
+                        new, tension = plant._taut_onset(dx, g, gk, p_old, p, h)
+                    else:
+                        tension = 0.0
+                    dx = new
+                if has_food:  # the squeeze at the new pull
+                    if dx <= lim_x:
+                        x = dx if dx > 0.0 else 0.0
+                        ly = 2.0 * sqrt((gap0 - x * 0.5) * (link + (lx0 + x) * 0.5))
+                    else:
+                        ly = load.static_force(dx)[2]
+                    squeeze = food_k * (food_w - ly) if food_w - ly > 0.0 else 0.0
+                    if taut and (squeeze > 0.0) != touching:  # food touched or let go meanwhile
+                        dx, tension, squeeze = plant._contact_step(dx_old, delta, tension,
+                                                                   p_old, p, h)
+                torque = m_kt * current - tension * to_motor
+                if w_half == 0.0:
+                    speed = 0.0 if -coulomb <= torque <= coulomb else \
+                        m.through_zero(w_half, torque, half_h)
+                else:
+                    speed = w_half + half_h * (torque - ((coulomb if w_half > 0.0 else -coulomb)
+                                                         + viscous * w_half)) / inertia
+                    if (speed > 0.0) != (w_half > 0.0):
+                        speed = m.through_zero(w_half, torque, half_h)
+            # --- the next cycle's samples: plant.sense() -------------------------------
+            code = int(current / lsb + mid + 0.5)
+            code = 0 if code < 0 else (top_code if code > top_code else code)
+            supply = v_nom - sag - r_src * (current if current > 0.0 else -current)
+            supply = supply if supply > 0.0 else 0.0
+            raw = floor(angle * cpr / _TWO_PI) & wrap
+        else:
+            sim_cycle += seg
+            fw_cycle += seg

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, example, given, settings, strategies as st
 
 import protocol as p
 from firmware_model import fused_cycle
@@ -53,6 +53,9 @@ _COMMANDS = st.sampled_from([
                                  st.sampled_from(["none", "sag", "hot", "jam"])),
                        min_size=1, max_size=8),
        food=st.sampled_from([None, "grape", "almond"]))
+@example(script=[(lambda seq: p.SetDepth(seq, 6e-3, 0.0), 799, "none"),  # homing into a jam:
+                 (lambda seq: p.SetDepth(seq, 11e-3, 0.05), 375, "none"),  # a sample past the
+                 (p.Home, 306, "jam")], food=None)  # stroke once crashed the calibration
 def test_random_scripts_are_bit_identical_both_ways(script, food):
     """Commands, odd step sizes, a sagging supply, a hot winding (thermal foldback and
     OVERTEMP run through the parts' methods) and a jam, on both paths side by side."""

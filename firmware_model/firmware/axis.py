@@ -125,13 +125,23 @@ class Firmware:
         if sheet != self.sheet:
             self.sheet = self.feedforward.sheet = sheet
             self._depths.clear()
+        # the limits in force, read every depth tick: kept here, where every parameter
+        # change passes (a set_param, a restore, load_defaults, boot)
+        self._stroke_limit = self.p("stroke_hard_fraction") * self.sheet.dx_max
+        self._current_limit = min(self.p("current_limit"), self.p("current_hard_limit"))
+        cap = self.p("tension_limit")
+        self._tension_limit = min(cap, self.p("tension_hard_limit"))
+        self._hold_tension_limit = min(min(cap, self.p("hold_tension_limit")),
+                                       self.p("tension_hard_limit"))
+        self._contact_threshold = self.p("contact_threshold")
+        self._grip_force = self.p("grip_force")
         self.store.values[regmap.BY_NAME["stroke_limit"].id] = self.stroke_limit
         self.store.values[regmap.BY_NAME["depth_limit"].id] = self.depth_limit
 
     @property
     def stroke_limit(self) -> float:
         """Largest pull (m) any command may reach: the hard fraction of ``dx_max``."""
-        return self.p("stroke_hard_fraction") * self.sheet.dx_max
+        return self._stroke_limit
 
     @property
     def depth_limit(self) -> float:
@@ -140,14 +150,13 @@ class Firmware:
 
     def current_limit(self) -> float:
         """The current clamp in force (A): never above the hard limit."""
-        return min(self.p("current_limit"), self.p("current_hard_limit"))
+        return self._current_limit
 
     def tension_limit(self) -> float:
-        """The tension cap in force (N): never above the hard limit."""
-        cap = self.p("tension_limit")
-        if self.faults.action is Action.HOLD_CAPPED:
-            cap = min(cap, self.p("hold_tension_limit"))
-        return min(cap, self.p("tension_hard_limit"))
+        """The tension cap in force (N): never above the hard limit; after a watchdog trip,
+        never above the hold cap either."""
+        return self._hold_tension_limit if self.faults.action is Action.HOLD_CAPPED \
+            else self._tension_limit
 
     # --- lifecycle ------------------------------------------------------------------
     def reboot(self) -> None:
@@ -397,7 +406,7 @@ class Firmware:
         # the limit and latches JAM. Set_depth into food therefore grips too, like close.
         pull_back = -self.momentum.residual
         if self.mode in (Mode.CLOSING, Mode.POSITION) and moving and tr.v > 0.0 and \
-                pull_back > self.p("contact_threshold") and self.encoder.frozen_time < 2e-3 \
+                pull_back > self._contact_threshold and self.encoder.frozen_time < 2e-3 \
                 and (settled or pull_back > 0.4):
             self._persist += 1
             if self._persist >= 2:
@@ -446,7 +455,7 @@ class Firmware:
         """Force control: tension = sheet force + grip force through the linkage, damped."""
         c = self.config
         dx = min(max(self.dx_meas, 0.0), self.sheet.dx_max * 0.999)
-        want = min(self.feedforward.sheet_force(dx) + self.p("grip_force") * self._lever(dx),
+        want = min(self.feedforward.sheet_force(dx) + self._grip_force * self._lever(dx),
                    self.tension_limit())
         self._grip_tension = want
         i = (want + c.friction_force) / c.force_per_amp - 60.0 * v_meas  # brake the rotor
@@ -504,7 +513,9 @@ class Firmware:
         t = np.array([s[0] for s in self._home_samples])
         wound = np.array([s[1] for s in self._home_samples])
         lag = c.homing_speed * self.observer.tau
-        dx_true = self.sheet.dx_for_force(t) + lag  # vectorised: one call for all samples
+        # vectorised: one call for all samples; a jolt (homing into a jam) can put a sample
+        # past the stroke, where the model has no force: the median takes it as it is
+        dx_true = np.minimum(self.sheet.dx_for_force(t) + lag, self.sheet.dx_max * 0.999)
         offset = float(np.median(dx_true + self.sheet.force(dx_true) / c.string_stiffness
                                  - wound))
         self.encoder.home_offset = offset
