@@ -22,6 +22,8 @@ class Feedforward:
     config: BoardConfig
     sheet: Sheet
     enabled: bool = True
+    #: the sheet's force at the last reference pull: a held reference asks it every tick
+    _at_reference: tuple = field(default=(None, math.nan, 0.0), init=False, repr=False)
 
     def sheet_force(self, dx: float) -> float:
         """The sheet's own force (N) at pull ``dx``, clamped into the model's domain."""
@@ -34,7 +36,11 @@ class Feedforward:
         c = self.config
         fric = math.copysign(c.friction_force, v) + c.viscous_force_per_speed * v \
             if v != 0.0 else 0.0
-        force = self.sheet_force(x) + c.sheet_viscosity * v + c.reflected_mass * a + fric
+        sheet, x_seen, sheet_force = self._at_reference
+        if x != x_seen or sheet is not self.sheet:
+            sheet_force = self.sheet_force(x)
+            self._at_reference = (self.sheet, x, sheet_force)
+        force = sheet_force + c.sheet_viscosity * v + c.reflected_mass * a + fric
         return force / c.force_per_amp
 
 
