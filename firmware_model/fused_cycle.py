@@ -138,7 +138,7 @@ def run(sim: "Simulator", cycles: int,
                                                   m.viscous, m.inertia)
     decay, to_motor, h = plant._decay, plant._to_motor, plant._h
     half_h = h * 0.5
-    substeps = plant.fidelity.substeps
+    substeps = tuple(range(plant.fidelity.substeps))  # (a tuple: no range made per cycle)
     ratio, radius = plant.gearbox.ratio, plant.pulley.radius
     lim_x = load.limit()
     ks, cs = plant.string.stiffness, plant.string.damping
@@ -298,7 +298,7 @@ def run(sim: "Simulator", cycles: int,
                 duty_prev = duty = 1.0 if duty > 1.0 else (-1.0 if duty < -1.0 else duty)
                 enabled = True
             # --- Plant.step: kick, drift (R-L step meanwhile), string, kick; per substep -
-            for sub in range(substeps):
+            for sub in substeps:
                 if sub:  # the bridge's supply under the current the substep starts with
                     supply = v_nom - sag - r_src * (current if current > 0.0 else -current)
                     supply = supply if supply > 0.0 else 0.0
