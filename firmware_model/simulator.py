@@ -124,7 +124,7 @@ class Simulator:
         returns something true, the stepping stops there.
 
         Where the plant's fidelity allows, :mod:`firmware_model.fused_cycle` runs them (the
-        same arithmetic, bit for bit, ~2.7x faster); :meth:`cycle_once` is the per-part
+        same arithmetic, bit for bit, ~2.6x faster); :meth:`cycle_once` is the per-part
         reference it is checked against, and runs everything else."""
         if self.fused and fused_cycle.eligible(self):
             fused_cycle.run(self, cycles, on_tick)
