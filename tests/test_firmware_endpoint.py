@@ -178,3 +178,27 @@ def test_corrupt_image_means_defaults_plus_params_corrupt():
     assert s.firmware.p("grip_force") == regmap.lookup("grip_force").default
     s.run_until(lambda x: x.firmware.homed, 3.0)
     assert s.firmware.state is not p.State.FAULT  # a warning: it still homes and moves
+
+
+def test_a_hold_reports_the_strings_tension_not_the_braking_current():
+    """Opening fast from a grip into a shallow hold: the rotor still settles when HOLDING is
+    declared, and the current then is braking, not tension. The status reads the model."""
+    from firmware_model.plant import FOODS, Plant
+
+    s = Simulator(plant=Plant(food=FOODS["grape"]))
+    s.run_until(lambda x: x.firmware.state is p.State.READY, 3.0)
+    host = Host(s)
+    assert isinstance(host.request(p.Open), p.Ack)
+    s.run_for(0.1)
+    assert isinstance(host.request(p.Close), p.Ack)
+    for _ in range(15):  # closing at close_speed until the grip takes hold
+        if s.run_until(lambda x: x.firmware.contact, 0.1):
+            break
+        s.host_send(p.encode(p.Heartbeat(0)))  # keep the watchdog fed
+    assert s.firmware.contact
+    s.run_for(0.1)
+    assert isinstance(host.request(p.SetDepth, 2e-3, 0.0), p.Ack)
+    assert s.run_until(lambda x: x.firmware.state is p.State.HOLDING, 0.5)
+    fw, truth = s.firmware, s.plant.state.tension
+    assert abs(fw.encoder.pulley_speed) > 1e-3  # still settling: the case in question
+    assert fw.reported_tension == pytest.approx(truth, abs=0.03)

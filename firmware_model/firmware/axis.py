@@ -542,12 +542,14 @@ class Firmware:
 
     @property
     def reported_tension(self) -> float:
-        """Tension for the status (N): the current-based estimate while moving; while still,
-        the model's, since static friction then hides the truth; while gripping, the grip
-        controller's tension command."""
+        """Tension for the status (N): the current-based estimate while moving; while still
+        or holding, the model's, since static friction then hides the truth (and a rotor
+        settling into a hold draws braking current that is no tension); while gripping, the
+        grip controller's tension command."""
         if self.mode in (Mode.OFF, Mode.BRAKE):
             return self._stretch_tension() if self.homed else 0.0
-        if self.mode is Mode.GRIP or abs(self.encoder.pulley_speed) < 1e-3:
+        if self.mode is Mode.GRIP or self.state is State.HOLDING or \
+                abs(self.encoder.pulley_speed) < 1e-3:
             return self._stretch_tension()
         return self.tension_est
 
