@@ -32,7 +32,8 @@ def _run(args) -> int:
 
 
 def speed_report(quick: bool) -> dict:
-    from . import bench_catenary, bench_link, bench_protocol, bench_simulation, bench_sweep
+    from . import (bench_catenary, bench_cycle_budget, bench_link, bench_protocol,
+                   bench_simulation, bench_sweep)
     rows = []
     for r in bench_catenary.measure(n_vector=200_000 if quick else 1_000_000,
                                     n_scalar=5_000 if quick else 20_000,
@@ -99,6 +100,7 @@ def speed_report(quick: bool) -> dict:
                          "vs_solve_ivp": user["ratio_to_ours"] if user else None},
             "vs_solve_ivp_setting": f"{user['method']} rtol {user['rtol']:g}" if user else None,
             "rows": rows, "flags": flags, "sweep": sweep,
+            "budget": bench_cycle_budget.measure(repeats=1 if quick else 3),
             "targets": {"realtime_factor": 50.0, "depth_error_m": 1e-6,
                         "vs_solve_ivp": 20.0, "sweep_ratio": 1.8}}
 
@@ -172,6 +174,8 @@ def _print(report: dict) -> None:
               f"faster than solve_ivp ({report['vs_solve_ivp_setting']}) at no worse error "
               f"(target {t['vs_solve_ivp']:.0f}x); sweep {report['sweep']['ratio']:.2f}x on "
               f"{report['sweep']['workers']} workers (target {t['sweep_ratio']}x)")
+        from .bench_cycle_budget import print_table
+        print_table(report["budget"])
         for flag in report["flags"]:
             print(f"FLAG: a scene's default fidelity is outside tolerance: {flag}")
     else:

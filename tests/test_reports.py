@@ -5,6 +5,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 
 def _report(which: str) -> dict:
     out = subprocess.run([sys.executable, "-m", "host_driver.cli", "report", which, "--quick",
@@ -35,6 +37,12 @@ def test_speed_report_rows_and_headline():
     # a default outside 1 um / 1 mN is flagged, and only then
     assert bool(r["flags"]) == (not sim["default"]["within_tolerance"])
     assert r["sweep"]["same_results"] and r["sweep"]["workers"] >= 1
+    # where a simulated ms goes: the parts add up to the run, and the 10 kHz ceiling is there
+    b = r["budget"]
+    assert sum(row["share"] for row in b["rows"]) == pytest.approx(1.0)
+    assert sum(row["us_per_ms"] for row in b["rows"]) == pytest.approx(b["us_per_ms"])
+    assert all(row["us_per_ms"] > 0 for row in b["rows"])
+    assert b["ten_khz_alone_realtime_factor"] == pytest.approx(1e3 / b["ten_khz_alone_us_per_ms"])
 
 
 def test_reliability_report_counts():

@@ -1,0 +1,94 @@
+"""Where a simulated millisecond goes, at default fidelity: the bound on the real-time factor.
+
+A run of ``step-depth`` (homing, then a step and a hold) with the wall time of the 1 kHz parts
+taken as they run: the firmware's depth-loop task and the link's service (broadcasts, frames).
+The rest is the 10 kHz fused cycle and its hand-overs. A second run holds still with the depth
+task and the link switched off, which leaves the 10 kHz arithmetic alone: its real-time factor
+is the ceiling no tuning of the 1 kHz parts can pass. 50x real time is 20 us per simulated ms.
+
+``python -m benchmarks.bench_cycle_budget``.
+"""
+from __future__ import annotations
+
+import time
+from unittest import mock
+
+from firmware_model.firmware.axis import Firmware
+from firmware_model.scene_runner import run_scene
+from firmware_model.simulator import Simulator
+
+#: wall microseconds per simulated millisecond at 50x real time
+BUDGET_50X_US = 20.0
+
+
+def _timed_method(cls, name: str, totals: dict):
+    """Patch ``cls.name`` to add its wall time to ``totals[name]``."""
+    original = getattr(cls, name)
+
+    def timed(self, *args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return original(self, *args, **kwargs)
+        finally:
+            totals[name] += time.perf_counter() - t0
+    return mock.patch.object(cls, name, timed)
+
+
+def _ten_khz_alone(cycles: int = 20_000) -> float:
+    """Wall us per simulated ms of the fused cycle holding still, with nothing at 1 kHz."""
+    sim = Simulator()
+    sim.run_until(lambda s: s.firmware.homed and s.firmware.state.name == "READY", 5.0)
+    sim.firmware.move_to(3e-3, 0.015)
+    sim.run_for(0.3)
+    with mock.patch.object(Firmware, "depth_task", lambda self: None), \
+            mock.patch.object(Simulator, "_service_link", lambda self, periodic=True: None):
+        best = float("inf")
+        for _ in range(3):
+            t0 = time.perf_counter()
+            sim.step(cycles)
+            best = min(best, time.perf_counter() - t0)
+    return best / (cycles / 10) * 1e6
+
+
+def measure(scene: str = "step-depth", repeats: int = 3) -> dict:
+    """The best of ``repeats`` runs of ``scene``, split by part; and the 10 kHz ceiling."""
+    best = None
+    for _ in range(repeats):
+        totals = {"depth_task_if_due": 0.0, "_service_link": 0.0}
+        with _timed_method(Firmware, "depth_task_if_due", totals), \
+                _timed_method(Simulator, "_service_link", totals):
+            t0 = time.perf_counter()
+            result = run_scene(scene)
+            wall = time.perf_counter() - t0
+        if best is None or wall < best[0]:
+            best = (wall, totals, result.cycles)
+    wall, totals, cycles = best
+    ms = cycles / 10
+    parts = {"depth task (1 kHz)": totals["depth_task_if_due"],
+             "link: frames, broadcasts (1 kHz)": totals["_service_link"]}
+    parts["10 kHz cycle, hand-overs, recorder"] = wall - sum(parts.values())
+    rows = [{"part": name, "us_per_ms": t / ms * 1e6, "share": t / wall}
+            for name, t in parts.items()]
+    alone = _ten_khz_alone()
+    return {"scene": scene, "us_per_ms": wall / ms * 1e6, "realtime_factor": ms / 1e3 / wall,
+            "rows": rows, "ten_khz_alone_us_per_ms": alone,
+            "ten_khz_alone_realtime_factor": 1e3 / alone, "budget_50x_us_per_ms": BUDGET_50X_US}
+
+
+def print_table(out: dict) -> None:
+    print(f"{out['scene']}: {out['us_per_ms']:.1f} us per simulated ms = "
+          f"{out['realtime_factor']:.1f}x real time (50x: {out['budget_50x_us_per_ms']:.0f} us)")
+    print(f"  {'part':36s} {'us/ms':>7s} {'share':>6s}")
+    for r in out["rows"]:
+        print(f"  {r['part']:36s} {r['us_per_ms']:7.1f} {r['share'] * 100:5.0f}%")
+    print(f"  the 10 kHz cycle alone, holding, nothing at 1 kHz: "
+          f"{out['ten_khz_alone_us_per_ms']:.1f} us/ms = "
+          f"{out['ten_khz_alone_realtime_factor']:.1f}x (the ceiling)")
+
+
+def main() -> None:
+    print_table(measure())
+
+
+if __name__ == "__main__":
+    main()
