@@ -202,3 +202,22 @@ def test_a_hold_reports_the_strings_tension_not_the_braking_current():
     fw, truth = s.firmware, s.plant.state.tension
     assert abs(fw.encoder.pulley_speed) > 1e-3  # still settling: the case in question
     assert fw.reported_tension == pytest.approx(truth, abs=0.03)
+
+
+def test_moving_tension_follows_the_string_through_starts_and_stops():
+    """While moving, the status tension is the model less the momentum observer's residual:
+    it sees the rotor's real acceleration (the planned one, through a low-pass, was off by
+    0.4 N at the median and 1.1 N at p90 over these moves)."""
+    import numpy as np
+
+    s = Simulator()
+    s.run_until(lambda x: x.firmware.state is p.State.READY, 3.0)
+    fw, errors = s.firmware, []
+    for seq, depth in enumerate((8e-3, 2e-3, 6e-3, 10e-3, 3e-3), start=1):
+        s.host_send(p.encode(p.SetDepth(seq, depth, 0.0)))
+        for _ in range(200):
+            s.run_for(1e-3)
+            if fw.state is p.State.MOVING:
+                errors.append(abs(fw.reported_tension - s.plant.state.tension))
+    assert len(errors) > 300
+    assert np.median(errors) < 0.12 and np.percentile(errors, 90) < 0.4

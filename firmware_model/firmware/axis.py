@@ -542,15 +542,20 @@ class Firmware:
 
     @property
     def reported_tension(self) -> float:
-        """Tension for the status (N): the current-based estimate while moving; while still
-        or holding, the model's, since static friction then hides the truth (and a rotor
-        settling into a hold draws braking current that is no tension); while gripping, the
-        grip controller's tension command."""
+        """Tension for the status (N). Moving under position control: the sheet model's
+        force less the momentum observer's residual (what pulls back beyond the model);
+        homing: the current-based low-pass estimate; still or holding: the model's, since
+        static friction then hides the truth (and a rotor settling into a hold draws braking
+        current that is no tension); gripping: the grip controller's tension command."""
         if self.mode in (Mode.OFF, Mode.BRAKE):
             return self._stretch_tension() if self.homed else 0.0
         if self.mode is Mode.GRIP or self.state is State.HOLDING or \
                 abs(self.encoder.pulley_speed) < 1e-3:
             return self._stretch_tension()
+        if self.homed and (self.mode is Mode.POSITION or self.mode is Mode.CLOSING):
+            # the momentum observer sees the rotor's real acceleration, where the low-pass
+            # estimate subtracts the planned one: 0.07 N median error moving, not 0.4 N
+            return max(0.0, self._model_tension - self.momentum.residual)
         return self.tension_est
 
     def depth_at(self, dx: float) -> float:
