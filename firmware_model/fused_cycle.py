@@ -2,11 +2,13 @@
 
 :meth:`Simulator.cycle_once` steps every part through its own methods: readable, general
 (every fidelity), and ~40 Python calls a cycle. This module runs the same cycle for the
-plant the scenes choose by default (dynamic electrical, elastic string, ideal sensors, no
-backlash; any number of plant substeps) as straight-line arithmetic on locals. It performs the
-per-part path's floating-point operations in the same order, so the two agree bit for bit
-(``tests/test_fused_cycle.py`` runs every scene both ways); the per-part path is its
-reference, and ``kirispoon report speed`` prints both speeds.
+plant the scenes choose by default (dynamic electrical, elastic string, no backlash; any
+number of plant substeps; ideal sensors, or noisy ones read through their own seeded methods)
+as straight-line arithmetic on locals, in segments that end at the next depth-loop tick. It
+performs the per-part path's floating-point operations in the same order, so the two agree bit
+for bit (``tests/test_fused_cycle.py`` runs every scene both ways); the per-part path is its
+reference, and ``kirispoon report speed`` prints both speeds. Each cycle takes its sensor
+readings at its start, once: a cycle handed to the parts takes its reading with it.
 
 Whatever is not routine runs through :meth:`Simulator.cycle_once` for that cycle, after the
 locals are written back: a frame waiting on the link, BOOT, a latched part error, and any
@@ -23,6 +25,7 @@ from typing import TYPE_CHECKING, Callable
 from protocol.enums import State
 
 from .firmware.axis import Firmware, Mode
+from .plant import SensorReadings
 
 if TYPE_CHECKING:  # pragma: no cover
     from .simulator import Simulator
@@ -37,8 +40,7 @@ def eligible(sim: "Simulator") -> bool:
     return (sim.powered and fid.electrical == "dynamic" and fid.string == "elastic"
             and not plant.gearbox.backlash and not plant.string.broken
             and plant.input_log is None
-            and not plant.encoder.lost and plant.encoder.noise_counts == 0.0
-            and plant.current_sense.noise == 0.0 and plant.current_sense.offset == 0.0)
+            and not plant.encoder.lost)
 
 
 def _fw_state(fw: Firmware) -> tuple:
@@ -103,8 +105,17 @@ def _set_plant_state(plant, current: float, speed: float, angle: float, dx: floa
         current, speed, angle, dx, tension, squeeze
     s.output_angle = angle / plant.gearbox.ratio
     plant._p = p
-    if raw is not None:  # the counter value the firmware last read (none yet in BOOT)
+    if raw is not None:  # the counter value last sensed (none read yet in BOOT)
         plant.encoder._frozen = raw
+
+
+def _write_back(sim: "Simulator", fw: Firmware, fw_state: tuple, plant, plant_state: tuple,
+                cycle: int) -> None:
+    """The locals into the parts: ``fw_state`` as :func:`_set_fw_state` takes it (after
+    ``fw``), ``plant_state`` as :func:`_set_plant_state` does (after ``plant``)."""
+    _set_fw_state(fw, *fw_state)
+    _set_plant_state(plant, *plant_state)
+    sim.cycle = cycle
 
 
 def run(sim: "Simulator", cycles: int,
@@ -151,13 +162,21 @@ def run(sim: "Simulator", cycles: int,
     has_food = food is not None
     food_w, food_k = (food.width, food.stiffness) if has_food else (0.0, 0.0)
 
+    # noisy sensors draw from their seeded generators: they are asked through their own
+    # methods, once a cycle, in the cycle that uses the reading (as plant.sense() is)
+    noisy = plant.encoder.noise_counts != 0.0 or plant.current_sense.noise != 0.0 or \
+        plant.current_sense.offset != 0.0
+    enc_counts, adc_read = plant.encoder.counts, plant.current_sense.read
+
     def sample(angle: float, current: float) -> tuple[int, int, float]:
         """``plant.sense()``: encoder counter, current ADC code, supply (V)."""
-        code = int(current / lsb + mid + 0.5)
         supply = v_nom - sag - r_src * abs(current)
+        supply = supply if supply > 0.0 else 0.0
+        if noisy:
+            return enc_counts(angle), adc_read(current), supply
+        code = int(current / lsb + mid + 0.5)
         return (math.floor(angle * cpr / _TWO_PI) & wrap,
-                0 if code < 0 else (top_code if code > top_code else code),
-                supply if supply > 0.0 else 0.0)
+                0 if code < 0 else (top_code if code > top_code else code), supply)
 
     # --- state -------------------------------------------------------------------------
     current, speed, angle, dx, tension, squeeze, p = _plant_state(plant)
@@ -170,11 +189,26 @@ def run(sim: "Simulator", cycles: int,
     fw_supply, fw_i_meas, limit_set = fw.supply, fw.i_meas, None
     sim_cycle = first = sim.cycle
     end = first + cycles
-    raw, code, supply = sample(angle, current)
+    pending = False  # a reading taken for a cycle that has not run yet
     overcurrent = False
     while True:
         # --- between segments: the state after ``sim_cycle`` cycles ----------------------
+        if not mom_on:  # (the observer tracks the rotor's momentum: set it for the parts)
+            mom, res = rm * (vel * c2p), 0.0
         at_tick = on_tick is not None and sim_cycle % decim == 0 and sim_cycle != first
+        if at_tick or sim_cycle == end:  # write the state back: to show it, or to end
+            _write_back(sim, fw, (fw_cycle, duty_prev, count, last_raw, pos, vel, frozen, lp,
+                                  mom, res, integ, rise, clamped, fw_supply, fw_i_meas,
+                                  limit_set),
+                        plant, (current, speed, angle, dx, tension, squeeze, p, last_raw),
+                        sim_cycle)
+            if at_tick and on_tick(sim):  # the cycle before ended a depth-loop period
+                return  # asked to stop there
+            if sim_cycle == end:
+                return
+        if not pending:  # the next cycle's reading (none is taken that no cycle uses)
+            raw, code, supply = sample(angle, current)
+        pending = False
         i_meas = (code - zero_code) * k_adc
         # a segment runs up to the next cycle that is a tick of the link or of the firmware
         seg = min(end, (sim_cycle // decim + 1) * decim,
@@ -184,23 +218,16 @@ def run(sim: "Simulator", cycles: int,
         if seg > 1 and (frozen + seg * dt > 0.004 or rise + seg * dt * (
                 c_res * oc_trip * oc_trip * r_th + abs(rise)) / tau_th > rare_rise):
             seg = 1
-        rare = overcurrent or to_board or rare_fw or i_meas > oc_trip or \
-            i_meas < -oc_trip or rise > rare_rise or frozen > 0.004
-        if at_tick or rare or sim_cycle == end:
-            # write the state back: to show it, to end, or to hand this cycle to the parts
-            if not mom_on:  # (the observer tracks the rotor's momentum: set it now)
-                mom, res = rm * (vel * c2p), 0.0
-            _set_fw_state(fw, fw_cycle, duty_prev, count, last_raw, pos, vel, frozen, lp,
-                          mom, res, integ, rise, clamped, fw_supply, fw_i_meas, limit_set)
-            _set_plant_state(plant, current, speed, angle, dx, tension, squeeze, p,
-                             last_raw)
-            sim.cycle = sim_cycle
-            if at_tick and on_tick(sim):  # the cycle before ended a depth-loop period
-                return  # asked to stop there
-            if sim_cycle == end:
-                return
-        if rare:  # not routine: this cycle goes through the parts' own methods
-            sim.cycle_once()
+        if overcurrent or to_board or rare_fw or i_meas > oc_trip or i_meas < -oc_trip or \
+                rise > rare_rise or frozen > 0.004:
+            # not routine: this cycle goes through the parts' own methods, on its reading
+            # (the counter holds the value just sensed, as plant.sense() leaves it)
+            _write_back(sim, fw, (fw_cycle, duty_prev, count, last_raw, pos, vel, frozen, lp,
+                                  mom, res, integ, rise, clamped, fw_supply, fw_i_meas,
+                                  limit_set),
+                        plant, (current, speed, angle, dx, tension, squeeze, p, raw),
+                        sim_cycle)
+            sim.cycle_once(SensorReadings(raw, code, supply))
             sim_cycle, fw = sim.cycle, sim.firmware
             current, speed, angle, dx, tension, squeeze, p = _plant_state(plant)
             (fw_cycle, duty_prev, count, last_raw, pos, vel, frozen, lp, mom, res, integ,
@@ -211,18 +238,25 @@ def run(sim: "Simulator", cycles: int,
              rare_fw) = _fw_settings(fw)
             accel_on = active and homed
             fw_supply, fw_i_meas, limit_set = fw.supply, fw.i_meas, None
-            raw, code, supply = sample(angle, current)
             overcurrent = False
             continue
         # the segment's last cycle is a tick: the broadcasts and the depth task run there
         hook_at = seg - 1 if (sim_cycle + seg) % decim == 0 or (fw_cycle + seg) % decim == 0 \
             else -1
         for j in range(seg):
-            if j:
+            if j:  # --- this cycle's samples: plant.sense() ---------------------------------
+                if noisy:
+                    raw, code = enc_counts(angle), adc_read(current)
+                else:
+                    code = int(current / lsb + mid + 0.5)
+                    code = 0 if code < 0 else (top_code if code > top_code else code)
+                    raw = floor(angle * cpr / _TWO_PI) & wrap
+                supply = v_nom - sag - r_src * (current if current > 0.0 else -current)
+                supply = supply if supply > 0.0 else 0.0
                 i_meas = (code - zero_code) * k_adc
                 # (comparisons for abs() and copysign() below: fewer calls, the same numbers)
                 if i_meas > oc_trip or i_meas < -oc_trip:
-                    overcurrent = True  # this cycle is the parts' (the trip acts)
+                    overcurrent = pending = True  # this cycle is the parts' (the trip acts)
                     sim_cycle += j
                     fw_cycle += j
                     break
@@ -372,12 +406,6 @@ def run(sim: "Simulator", cycles: int,
                                                          + viscous * w_half)) / inertia
                     if (speed > 0.0) != (w_half > 0.0):
                         speed = m.through_zero(w_half, torque, half_h)
-            # --- the next cycle's samples: plant.sense() -------------------------------
-            code = int(current / lsb + mid + 0.5)
-            code = 0 if code < 0 else (top_code if code > top_code else code)
-            supply = v_nom - sag - r_src * (current if current > 0.0 else -current)
-            supply = supply if supply > 0.0 else 0.0
-            raw = floor(angle * cpr / _TWO_PI) & wrap
         else:
             sim_cycle += seg
             fw_cycle += seg

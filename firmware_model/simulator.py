@@ -25,7 +25,7 @@ from .firmware.config import BoardConfig
 from .firmware.endpoint import Endpoint
 from .firmware.param_store import Flash, ParamStore
 from .kirigami import DEFAULT_SHEET, Sheet
-from .plant import Plant
+from .plant import Plant, SensorReadings
 
 
 class SerialBoardPort:
@@ -135,19 +135,20 @@ class Simulator:
             if on_tick is not None and self.cycle % decim == 0 and on_tick(self):
                 return
 
-    def cycle_once(self) -> None:
+    def cycle_once(self, readings: SensorReadings | None = None) -> None:
         """One cycle through the parts' own methods: link, firmware, plant.
 
         Frames are parsed the cycle they arrive (the UART DMA's idle-line interrupt), before
         the PWM interrupt; broadcasts go out at the depth-loop rate, between the interrupt's
-        measurements and the depth task."""
+        measurements and the depth task. ``readings``: this cycle's sensor readings, when the
+        fused cycle has taken them already (a noisy sensor is read once a cycle)."""
         self.cycle += 1
         plant = self.plant
         if not self.powered:
             plant.step(0.0, False)
             return
         self.serve_link()
-        s = plant.sense()
+        s = readings if readings is not None else plant.sense()
         fw = self.firmware
         measured = fw.measure(s.encoder, s.current_adc, s.supply_voltage)
         if self.cycle % fw._decim == 0:

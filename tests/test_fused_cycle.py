@@ -52,14 +52,20 @@ _COMMANDS = st.sampled_from([
 @given(script=st.lists(st.tuples(_COMMANDS, st.integers(1, 900),
                                  st.sampled_from(["none", "sag", "hot", "jam"])),
                        min_size=1, max_size=8),
-       food=st.sampled_from([None, "grape", "almond"]))
+       food=st.sampled_from([None, "grape", "almond"]), noisy=st.booleans())
 @example(script=[(lambda seq: p.SetDepth(seq, 6e-3, 0.0), 799, "none"),  # homing into a jam:
                  (lambda seq: p.SetDepth(seq, 11e-3, 0.05), 375, "none"),  # a sample past the
-                 (p.Home, 306, "jam")], food=None)  # stroke once crashed the calibration
-def test_random_scripts_are_bit_identical_both_ways(script, food):
+                 (p.Home, 306, "jam")], food=None, noisy=False)  # stroke crashed homing once
+@example(script=[(p.Reboot, 10, "none")], food=None, noisy=False)  # BOOT cycles read sensors
+def test_random_scripts_are_bit_identical_both_ways(script, food, noisy):
     """Commands, odd step sizes, a sagging supply, a hot winding (thermal foldback and
-    OVERTEMP run through the parts' methods) and a jam, on both paths side by side."""
-    sims = [Simulator(plant=Plant(food=FOODS[food] if food else None), fused=fused)
+    OVERTEMP run through the parts' methods) and a jam, on both paths side by side, with
+    ideal or noisy sensors."""
+    sims = [Simulator(plant=Plant(food=FOODS[food] if food else None,
+                                  fidelity=Fidelity(sensor_noise=noisy),
+                                  encoder=Encoder(noise_counts=0.05, seed=3),
+                                  current_sense=CurrentSense(noise=3e-3, offset=2e-3, seed=4)),
+                      fused=fused)
             for fused in (True, False)]
     for sim in sims:
         sim.run_until(lambda s: s.firmware.state is p.State.READY, 5.0)
@@ -77,10 +83,15 @@ def test_random_scripts_are_bit_identical_both_ways(script, food):
         assert _snapshot(sims[0]) == _snapshot(sims[1])
 
 
-@pytest.mark.parametrize("name", ["step-depth", "grasp-almond"])
-def test_substeps_are_bit_identical_both_ways(name):
-    """The fused cycle also runs the plant in substeps (the report's reference uses 10)."""
-    fid = Fidelity(substeps=3)
+@pytest.mark.parametrize("name, fid", [("step-depth", Fidelity(substeps=3)),
+                                       ("grasp-almond", Fidelity(substeps=3)),
+                                       ("step-depth", Fidelity(sensor_noise=True)),
+                                       ("grasp-grape", Fidelity(sensor_noise=True)),
+                                       ("boot-slack", Fidelity(sensor_noise=True))])
+def test_substeps_and_noisy_sensors_are_bit_identical_both_ways(name, fid):
+    """The fused cycle also runs the plant in substeps (the report's reference uses 10), and
+    reads noisy sensors once a cycle, as the parts do: the same seeded draws in the same
+    order (an overcurrent or BOOT cycle handed to the parts takes the reading with it)."""
     a, b = run_scene(name, fidelity=fid), run_scene(name, fidelity=fid, fused=False)
     assert a.metrics == b.metrics
     for key, values in a.trace.arrays().items():
@@ -88,7 +99,7 @@ def test_substeps_are_bit_identical_both_ways(name):
 
 
 @pytest.mark.parametrize("fidelity", [Fidelity(electrical="quasi_static"),
-                                      Fidelity(string="rigid"), Fidelity(sensor_noise=True)])
+                                      Fidelity(string="rigid")])
 def test_other_fidelities_take_the_per_part_path(fidelity):
     plant = Plant(fidelity=fidelity, encoder=Encoder(noise_counts=0.05),
                   current_sense=CurrentSense(noise=3e-3))

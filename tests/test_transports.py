@@ -126,9 +126,9 @@ def test_third_party_python_can_and_cantools_only():
             wait_for("Ack", pred=lambda d: d["seq"] == 2)
             send("SetDepth", seq=3, depth=0.004, speed_limit=0.0)
             wait_for("Ack", pred=lambda d: d["seq"] == 3)
+            wait_for("StatusState", pred=lambda d: str(d["state"]) == "HOLDING")
             # holding 4 mm: the sheet's own force (~0.4 N), decoded by the DBC alone
-            t = wait_for("Telemetry", pred=lambda d: abs(d["depth"] - 0.004) < 1e-4 and
-                         0.3 < d["tension"] < 1.0)
+            t = wait_for("Telemetry", pred=lambda d: abs(d["depth"] - 0.004) < 1e-4)
             from firmware_model.kirigami import DEFAULT_SHEET as E  # the expectation only
             assert t["tension"] == pytest.approx(E.force(E.dx_for_depth(0.004)), abs=0.05)
             send("SetDepth", seq=4, depth=0.5, speed_limit=0.0)  # beyond the DBC's range

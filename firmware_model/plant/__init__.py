@@ -9,7 +9,7 @@ from .food import FOODS, FoodItem
 from .gearbox import Gearbox
 from .hbridge import HBridge
 from .motor import DCMotor
-from .plant import Fidelity, Plant, PlantState
+from .plant import Fidelity, Plant, PlantState, SensorReadings
 from .pulley import Pulley
 from .sheet_load import SheetLoad
 from .string import String
