@@ -221,3 +221,16 @@ def test_moving_tension_follows_the_string_through_starts_and_stops():
                 errors.append(abs(fw.reported_tension - s.plant.state.tension))
     assert len(errors) > 300
     assert np.median(errors) < 0.12 and np.percentile(errors, 90) < 0.4
+
+
+def test_the_motor_never_pulls_more_than_static_friction_leaves_room_for(sim):
+    """Standing still, the same motor pull leaves the string anywhere in pull +- friction
+    (0.6 N): after an overshoot backdrives the rotor, friction turns round and adds to the
+    tension. So the pull stops at hard limit - friction, whatever tension is asked for."""
+    fw = sim.firmware
+    hard, ff = regmap.lookup("tension_hard_limit").default, fw.config.friction_force
+    assert fw._static_pull(1.0) == pytest.approx(1.0 + ff)  # far from the limit: as asked
+    assert fw._static_pull(hard) + ff <= hard  # at the limit: room for reversed friction
+    fw.store.values[regmap.BY_NAME["tension_limit"].id] = hard
+    fw.apply_params()
+    assert fw._tension_current_cap() * fw.config.force_per_amp + ff <= hard + 1e-12

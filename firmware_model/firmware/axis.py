@@ -130,7 +130,8 @@ class Firmware:
         self._stroke_limit = self.p("stroke_hard_fraction") * self.sheet.dx_max
         self._current_limit = min(self.p("current_limit"), self.p("current_hard_limit"))
         cap = self.p("tension_limit")
-        self._tension_limit = min(cap, self.p("tension_hard_limit"))
+        self._hard_tension = self.p("tension_hard_limit")
+        self._tension_limit = min(cap, self._hard_tension)
         self._hold_tension_limit = min(min(cap, self.p("hold_tension_limit")),
                                        self.p("tension_hard_limit"))
         self._contact_threshold = self.p("contact_threshold")
@@ -379,11 +380,22 @@ class Firmware:
             return self._grip_tension
         return self.feedforward.sheet_force(self.encoder.pull(0.0)) if self.homed else 0.0
 
+    def _static_pull(self, tension: float) -> float:
+        """The motor's pull on the string (N) that holds ``tension`` (N) against the gear
+        friction, never more than the hard limit allows with the friction reversed.
+
+        Standing still, static friction takes anything within +-``friction_force``: the same
+        pull leaves the string anywhere in ``pull +- friction``. A pull of ``tension +
+        friction`` reaches ``tension`` moving in; the hard limit must hold when the friction
+        turns round (food pushing back), so the pull stops at ``hard - friction``."""
+        ff = self.config.friction_force
+        return min(tension + ff, self._hard_tension - ff)
+
     def _tension_current_cap(self) -> float:
         """Current (A) at which the static string tension reaches the tension limit."""
         c = self.config
         tr = self.depth_loop.trajectory
-        return (self.tension_limit() + c.friction_force
+        return (self._static_pull(self.tension_limit())
                 + c.reflected_mass * max(tr.a, 0.0)) / c.force_per_amp
 
     def _position_step(self, v_meas: float) -> None:
@@ -458,7 +470,7 @@ class Firmware:
         want = min(self.feedforward.sheet_force(dx) + self._grip_force * self._lever(dx),
                    self.tension_limit())
         self._grip_tension = want
-        i = (want + c.friction_force) / c.force_per_amp - 60.0 * v_meas  # brake the rotor
+        i = self._static_pull(want) / c.force_per_amp - 60.0 * v_meas  # brake the rotor
         self.i_ref = max(-self.current_limit(), min(i, self.current_limit()))
         self.active_limit = ActiveLimit.GRIP
         self.depth_loop.trajectory.reset(self.dx_meas)
