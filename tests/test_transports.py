@@ -192,3 +192,4 @@ def test_the_driver_reads_slcan_through_the_buffered_port():
         with hd.connect(target, reply_timeout=0.2) as spoon:
             assert type(spoon.link.bus.serialPortOrig).__name__ == "BufferedSerial"
             assert spoon.wait_ready().state is p.State.READY and spoon.status().homed
+

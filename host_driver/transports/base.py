@@ -26,6 +26,9 @@ class Link(ABC):
     def __init__(self) -> None:
         self._deliver: Callable[[p.Message | Exception], None] | None = None
         self._cond = threading.Condition()
+        #: one frame on the wire at a time: the heartbeat thread sends beside the caller's,
+        #: and a write the port takes in parts would interleave two frames
+        self._tx_lock = threading.Lock()
         self.rx_errors = 0
         self.closed = False
 

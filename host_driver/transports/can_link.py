@@ -38,8 +38,10 @@ class CanLink(ThreadedLink):
         if self.closed:
             raise LinkLost(f"{self.url} is closed")
         can_id, data = p.encode_can(msg, self.node_id)
+        frame = can.Message(arbitration_id=can_id, data=data, is_extended_id=False)
         try:
-            self.bus.send(can.Message(arbitration_id=can_id, data=data, is_extended_id=False))
+            with self._tx_lock:  # (python-can's slcan writes its ASCII line unlocked)
+                self.bus.send(frame)
         except (can.CanError, OSError, ValueError) as exc:
             raise LinkLost(f"{self.url}: {exc}") from None
 

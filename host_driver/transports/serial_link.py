@@ -28,8 +28,10 @@ class SerialLink(ThreadedLink):
     def send(self, msg: p.Message) -> None:
         if self.closed:
             raise LinkLost(f"{self.url} is closed")
+        frame = p.encode(msg)
         try:
-            self.port.write(p.encode(msg))
+            with self._tx_lock:
+                self.port.write(frame)
         except (serial.SerialException, OSError, ValueError, TypeError, AttributeError) as exc:
             # pyserial raises TypeError/AttributeError when another thread closes the port
             # under a write (the heartbeat racing a disconnect): the link is gone all the same
