@@ -281,8 +281,14 @@ class KiriSpoon:
     def set_depth(self, depth: float, wait: bool = True, timeout: float | None = None,
                   speed: float | None = None) -> Status | None:
         """Move to a bowl depth (m), ``0 <= depth <= depth_limit`` (the board's, read at
-        connect). ``speed`` (m/s) caps the pull speed. With ``wait`` it returns the status
-        once the spoon holds the depth, raising :class:`DeviceFault` on a fault."""
+        connect). ``speed`` (m/s) caps the pull speed (default: the ``speed_limit`` parameter,
+        0.12 m/s). With ``wait`` it returns the status once the spoon holds the depth, raising
+        :class:`DeviceFault` on a fault.
+
+        With food in the spoon, grasp with :meth:`close` (it closes at ``close_speed``,
+        0.015 m/s). A ``set_depth`` that meets food grips it too, but what the rotor carries at
+        contact goes into the food first: at 0.12 m/s a grape sees ~2.5 N of squeeze for tens of
+        ms, a stiff food a tension spike past the 5 N limit (``protocol/SPEC.md``)."""
         z = _real(depth, "depth")
         if not 0.0 <= z <= self.depth_limit:
             raise InvalidArgument(f"depth = {z!r} m is outside [0, {self.depth_limit:.6g}] m")
@@ -318,7 +324,9 @@ class KiriSpoon:
         return self._wait_state((State.HOLDING,), t, "open") if wait else None
 
     def close(self, wait: bool = True, timeout: float | None = None) -> Status | None:
-        """Close toward ``close_depth``; on food contact hold at the grip force."""
+        """Close toward ``close_depth`` at ``close_speed`` (0.015 m/s, slow enough that no
+        study food is squeezed past the grip force by the contact itself); on food contact hold
+        at the grip force."""
         t = self._motion_timeout(timeout)
         self._command(p.Close, "close")
         return self._wait_state((State.HOLDING,), t, "close") if wait else None
