@@ -324,9 +324,9 @@ class KiriSpoon:
         return self._wait_state((State.HOLDING,), t, "open") if wait else None
 
     def close(self, wait: bool = True, timeout: float | None = None) -> Status | None:
-        """Close toward ``close_depth`` at ``close_speed`` (0.015 m/s, slow enough that no
-        study food is squeezed past the grip force by the contact itself); on food contact hold
-        at the grip force."""
+        """Close toward ``close_depth`` at ``close_speed`` (0.015 m/s: the contact itself adds
+        little, the study foods settle at 0.35-0.77 N for the 0.6 N default grip); on food
+        contact hold at the grip force."""
         t = self._motion_timeout(timeout)
         self._command(p.Close, "close")
         return self._wait_state((State.HOLDING,), t, "close") if wait else None
