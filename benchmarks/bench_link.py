@@ -67,7 +67,9 @@ def measure(requests: int = 500, telemetry_s: float = 60.0) -> dict:
             target = proc.stdout.readline().strip()
             rt = round_trips(target, requests)
             out[kind] = {"median_ms": statistics.median(rt) * 1e3,
-                         "p99_ms": _pct(rt, 0.99) * 1e3, "requests": requests}
+                         "p90_ms": _pct(rt, 0.90) * 1e3, "p99_ms": _pct(rt, 0.99) * 1e3,
+                         "max_ms": max(rt) * 1e3, "over_2ms": sum(t > 2e-3 for t in rt),
+                         "requests": requests}
             if kind == "pty" and telemetry_s > 0:
                 out["telemetry"] = telemetry_gaps(target, telemetry_s)
         finally:
@@ -83,11 +85,12 @@ def main(argv=None) -> None:
     ap.add_argument("--telemetry-s", type=float, default=60.0)
     args = ap.parse_args(argv)
     r = measure(args.requests, args.telemetry_s)
-    print(f"{'link':6s} {'median ms':>10s} {'p99 ms':>8s}  target")
-    print(f"{'pty':6s} {r['pty']['median_ms']:10.3f} {r['pty']['p99_ms']:8.3f}  median <= 0.5, "
-          f"p99 <= 2")
-    print(f"{'slcan':6s} {r['slcan']['median_ms']:10.3f} {r['slcan']['p99_ms']:8.3f}  "
-          f"median <= 1")
+    print(f"{'link':6s} {'median ms':>10s} {'p90 ms':>8s} {'p99 ms':>8s} {'max ms':>8s} "
+          f"{'> 2 ms':>7s}  target")
+    for kind, target in (("pty", "median <= 0.5, p99 <= 2"), ("slcan", "median <= 1")):
+        k = r[kind]
+        print(f"{kind:6s} {k['median_ms']:10.3f} {k['p90_ms']:8.3f} {k['p99_ms']:8.3f} "
+              f"{k['max_ms']:8.3f} {k['over_2ms']:4d}/{k['requests']:<4d} {target}")
     if "telemetry" in r:
         t = r["telemetry"]
         print(f"telemetry: {t['frames']} frames in {t['seconds']:.0f} s "
