@@ -109,15 +109,6 @@ def _set_plant_state(plant, current: float, speed: float, angle: float, dx: floa
         plant.encoder._frozen = raw
 
 
-def _write_back(sim: "Simulator", fw: Firmware, fw_state: tuple, plant, plant_state: tuple,
-                cycle: int) -> None:
-    """The locals into the parts: ``fw_state`` as :func:`_set_fw_state` takes it (after
-    ``fw``), ``plant_state`` as :func:`_set_plant_state` does (after ``plant``)."""
-    _set_fw_state(fw, *fw_state)
-    _set_plant_state(plant, *plant_state)
-    sim.cycle = cycle
-
-
 def run(sim: "Simulator", cycles: int,
         on_tick: Callable[["Simulator"], object] | None = None) -> None:  # noqa: C901
     """Advance ``sim`` by ``cycles`` cycles (its plant must be :func:`eligible`), calling
@@ -178,56 +169,15 @@ def run(sim: "Simulator", cycles: int,
         return (math.floor(angle * cpr / _TWO_PI) & wrap,
                 0 if code < 0 else (top_code if code > top_code else code), supply)
 
-    # --- state -------------------------------------------------------------------------
-    current, speed, angle, dx, tension, squeeze, p = _plant_state(plant)
-    (fw_cycle, duty_prev, count, last_raw, pos, vel, frozen, lp, mom, res, integ, rise,
-     clamped) = _fw_state(fw)
-    active, off_or_brake, brake, mom_on, homed, model_t, i_ref, tr_v, tr_a = _fw_references(fw)
-    (limit, kp, k_int, zero_code, rare_rise, k_pos, k_vel, k_lp, gain, r_th, tau_th,
-     rare_fw) = _fw_settings(fw)
-    accel_on = active and homed
-    fw_supply, fw_i_meas, limit_set = fw.supply, fw.i_meas, None
-    sim_cycle = first = sim.cycle
+    # --- state: loaded from the parts at the start and after each cycle they run ------
+    sim_cycle = first = shown = sim.cycle
     end = first + cycles
+    reload = True
     pending = False  # a reading taken for a cycle that has not run yet
     overcurrent = False
     while True:
-        # --- between segments: the state after ``sim_cycle`` cycles ----------------------
-        if not mom_on:  # (the observer tracks the rotor's momentum: set it for the parts)
-            mom, res = rm * (vel * c2p), 0.0
-        at_tick = on_tick is not None and sim_cycle % decim == 0 and sim_cycle != first
-        if at_tick or sim_cycle == end:  # write the state back: to show it, or to end
-            _write_back(sim, fw, (fw_cycle, duty_prev, count, last_raw, pos, vel, frozen, lp,
-                                  mom, res, integ, rise, clamped, fw_supply, fw_i_meas,
-                                  limit_set),
-                        plant, (current, speed, angle, dx, tension, squeeze, p, last_raw),
-                        sim_cycle)
-            if at_tick and on_tick(sim):  # the cycle before ended a depth-loop period
-                return  # asked to stop there
-            if sim_cycle == end:
-                return
-        if not pending:  # the next cycle's reading (none is taken that no cycle uses)
-            raw, code, supply = sample(angle, current)
-        pending = False
-        i_meas = (code - zero_code) * k_adc
-        # a segment runs up to the next cycle that is a tick of the link or of the firmware
-        seg = min(end, (sim_cycle // decim + 1) * decim,
-                  sim_cycle + decim - fw_cycle % decim) - sim_cycle
-        # rare: what only the parts' own methods do (the thermal and frozen-count margins
-        # hold for the whole segment, or it is one cycle long and checked exactly)
-        if seg > 1 and (frozen + seg * dt > 0.004 or rise + seg * dt * (
-                c_res * oc_trip * oc_trip * r_th + abs(rise)) / tau_th > rare_rise):
-            seg = 1
-        if overcurrent or to_board or rare_fw or i_meas > oc_trip or i_meas < -oc_trip or \
-                rise > rare_rise or frozen > 0.004:
-            # not routine: this cycle goes through the parts' own methods, on its reading
-            # (the counter holds the value just sensed, as plant.sense() leaves it)
-            _write_back(sim, fw, (fw_cycle, duty_prev, count, last_raw, pos, vel, frozen, lp,
-                                  mom, res, integ, rise, clamped, fw_supply, fw_i_meas,
-                                  limit_set),
-                        plant, (current, speed, angle, dx, tension, squeeze, p, raw),
-                        sim_cycle)
-            sim.cycle_once(SensorReadings(raw, code, supply))
+        if reload:
+            reload = False
             sim_cycle, fw = sim.cycle, sim.firmware
             current, speed, angle, dx, tension, squeeze, p = _plant_state(plant)
             (fw_cycle, duty_prev, count, last_raw, pos, vel, frozen, lp, mom, res, integ,
@@ -238,7 +188,45 @@ def run(sim: "Simulator", cycles: int,
              rare_fw) = _fw_settings(fw)
             accel_on = active and homed
             fw_supply, fw_i_meas, limit_set = fw.supply, fw.i_meas, None
-            overcurrent = False
+        # --- between segments: the state after ``sim_cycle`` cycles ----------------------
+        if not mom_on:  # (the observer tracks the rotor's momentum: set it for the parts)
+            mom, res = rm * (vel * c2p), 0.0
+        at_tick = on_tick is not None and sim_cycle % decim == 0 and sim_cycle != shown
+        rare = False
+        if not (at_tick or sim_cycle == end):  # (no reading is taken that no cycle uses)
+            if not pending:
+                raw, code, supply = sample(angle, current)
+            pending = False
+            i_meas = (code - zero_code) * k_adc
+            # a segment runs up to the next cycle that is a tick of the link or the firmware
+            seg = min(end, (sim_cycle // decim + 1) * decim,
+                      sim_cycle + decim - fw_cycle % decim) - sim_cycle
+            # rare: what only the parts' own methods do (the thermal and frozen-count
+            # margins hold for the whole segment, or it is one cycle long, checked exactly)
+            if seg > 1 and (frozen + seg * dt > 0.004 or rise + seg * dt * (
+                    c_res * oc_trip * oc_trip * r_th + abs(rise)) / tau_th > rare_rise):
+                seg = 1
+            rare = overcurrent or to_board or rare_fw or i_meas > oc_trip or \
+                i_meas < -oc_trip or rise > rare_rise or frozen > 0.004
+        if at_tick or sim_cycle == end or rare:
+            # write the state back: to show it, to end, or to hand the next cycle to the
+            # parts with its reading (the counter then holds the value just sensed, as
+            # plant.sense() leaves it)
+            _set_fw_state(fw, fw_cycle, duty_prev, count, last_raw, pos, vel, frozen, lp,
+                          mom, res, integ, rise, clamped, fw_supply, fw_i_meas, limit_set)
+            _set_plant_state(plant, current, speed, angle, dx, tension, squeeze, p,
+                             raw if rare else last_raw)
+            sim.cycle = sim_cycle
+            if rare:  # not routine: this cycle goes through the parts' own methods
+                sim.cycle_once(SensorReadings(raw, code, supply))
+                reload, overcurrent = True, False
+                continue
+            if at_tick:  # the cycle before ended a depth-loop period
+                shown = sim_cycle
+                if on_tick(sim):
+                    return  # asked to stop there
+            if sim_cycle == end:
+                return
             continue
         # the segment's last cycle is a tick: the broadcasts and the depth task run there
         hook_at = seg - 1 if (sim_cycle + seg) % decim == 0 or (fw_cycle + seg) % decim == 0 \

@@ -132,8 +132,7 @@ class Firmware:
         cap = self.p("tension_limit")
         self._hard_tension = self.p("tension_hard_limit")
         self._tension_limit = min(cap, self._hard_tension)
-        self._hold_tension_limit = min(min(cap, self.p("hold_tension_limit")),
-                                       self.p("tension_hard_limit"))
+        self._hold_tension_limit = min(cap, self.p("hold_tension_limit"), self._hard_tension)
         self._contact_threshold = self.p("contact_threshold")
         self._grip_force = self.p("grip_force")
         self.store.values[regmap.BY_NAME["stroke_limit"].id] = self.stroke_limit
