@@ -29,9 +29,11 @@ from protocol.enums import ActiveLimit, Fault, State, StatusFlag
 from ..kirigami import DEFAULT_SHEET, Sheet
 from .config import BoardConfig
 from .current_loop import CurrentLoop
+from .detectors import Detectors
 from .depth_loop import DepthLoop, Feedforward
 from .encoder_decoder import EncoderDecoder
 from .faults import UNHOMING, Action, FaultManager
+from .homing import HomeFailed, HomeFound, Homing
 from .param_store import ParamStore
 from .tension_observer import MomentumObserver, TensionObserver
 from .watchdog import Watchdog
@@ -77,6 +79,7 @@ class Firmware:
         self._model_tension = 0.0
         self.feedforward = Feedforward(c, self.sheet)
         self.depth_loop = DepthLoop(c, self.feedforward)
+        self.homing = Homing(c, c.homing)
         self.faults = FaultManager()
         self.watchdog = Watchdog()
         self.state = State.BOOT
@@ -92,14 +95,9 @@ class Firmware:
         self.dx_meas = 0.0
         self.active_limit = ActiveLimit.NONE
         self.contact = False
-        self._persist = 0  # consecutive depth ticks a detector condition has held
+        self.detectors = Detectors(c.detectors)
         self._grip_tension = 0.0
-        self._quiet = 0
-        self._jam_persist = 0
-        self._home_samples: list[tuple[float, float]] = []
-        self._slack_persist = 0
-        self._uv_persist = 0
-        self._home_start = 0.0
+        self._quiet = 0  # depth ticks since the trajectory last planned an acceleration
         self._new_faults = Fault.NONE
         self._decim = c.pwm_rate // c.depth_rate
         self._duty = 0.0
@@ -187,6 +185,10 @@ class Firmware:
         if self.faults.action in (Action.COAST, Action.BRAKE):
             self.mode = Mode.OFF if self.faults.action is Action.COAST else Mode.BRAKE
             self.current_loop.reset()
+        elif self.faults.action is Action.HOLD_CAPPED and not self.homed:
+            # no shape to hold before the home is known: brake, and let the sheet relax
+            self.mode = Mode.BRAKE
+            self.current_loop.reset()
         elif self.faults.action is Action.HOLD_CAPPED and self.mode is not Mode.OFF:
             self.mode = Mode.POSITION
             self.depth_loop.trajectory.target = self.depth_loop.trajectory.x
@@ -200,15 +202,17 @@ class Firmware:
 
     # --- commands (called by the endpoint after validation) ------------------------------
     def start_homing(self) -> None:
+        """Find the home again, from whatever state the sheet and string are in
+        (:mod:`.homing`)."""
         self.homed = False
         self.contact = False
         self._set_state(State.HOMING)
         self.mode = Mode.HOMING
-        self.depth_loop.reset(self.encoder.pull(0.0))
-        self._home_start = self.encoder.pulley_position
-        self._home_samples = []
+        wound = self.encoder.pulley_position
+        self.depth_loop.reset(wound)
+        self.homing.start(self.depth_loop.trajectory, wound, self.sheet, self.observer.tau)
         self._quiet = 0
-        self._persist = 0
+        self.detectors.reset_motion()
 
     def move_to(self, dx: float, speed: float, closing: bool = False) -> None:
         """Start a move to pull ``dx`` (m) at up to ``speed`` (m/s); validated by the caller."""
@@ -219,7 +223,7 @@ class Firmware:
         tr.v_max = speed
         self.contact = False
         self.mode = Mode.CLOSING if closing else Mode.POSITION
-        self._persist = 0
+        self.detectors.reset_motion()
         self._set_state(State.MOVING)
 
     def stop(self) -> None:
@@ -361,7 +365,7 @@ class Firmware:
             return
         v_meas = self.encoder.pulley_speed
         if self.mode is Mode.HOMING:
-            self._homing_step(dt, v_meas)
+            self._homing_step(v_meas)
             return
         if self.mode is Mode.GRIP:
             self._grip_step(v_meas)
@@ -409,53 +413,42 @@ class Firmware:
         model = self._model_tension  # the sheet's force at dx_meas, and its viscous term
         moving = self.state is State.MOVING
         tr = dl.trajectory
+        det = self.detectors
         self._quiet = self._quiet + 1 if tr.a == 0.0 else 0  # ms since the last planned accel
-        settled = self._quiet >= 15  # 3 filter time constants: the estimate is clean again
         # Something pulls back beyond the sheet while pulling in: the momentum observer's
-        # residual goes negative (2 ms of it). That is contact (food, anything in the way): hold it
-        # at the grip force. If what was met is rigid, the grip step sees the tension pass
-        # the limit and latches JAM. Set_depth into food therefore grips too, like close.
-        pull_back = -self.momentum.residual
-        if self.mode in (Mode.CLOSING, Mode.POSITION) and moving and tr.v > 0.0 and \
-                pull_back > self._contact_threshold and self.encoder.frozen_time < 2e-3 \
-                and (settled or pull_back > 0.4):
-            self._persist += 1
-            if self._persist >= 2:
-                self.contact = True
-                self.mode = Mode.GRIP
-                self._jam_persist = 0
-                self._set_state(State.HOLDING)
-                self._grip_step(v_meas)  # the grip takes over in this very tick
-                return
-        else:
-            self._persist = 0
-        # String gone. In a settled cruise the momentum observer finds the sheet's model
-        # force missing. Holding still, the observer is blind (static friction), but the
-        # current tells: an intact string needs the model force within the +-0.6 N friction
-        # band, a broken one at most the band, so a hold of more than 1 N shows it.
-        r = self.momentum.residual
-        if tr.v == 0.0:  # 25 ms still: the 5 ms filter has forgotten the braking current
-            broken = self._quiet >= 25 and model > 1.0 and (
-                # still by the encoder too: a rotor still settling (back from an overshoot,
-                # braking) draws anything
-                (abs(v_meas) < 2e-3
-                 and self.tension_est < model - self.config.friction_force - 0.2)
-                or r > max(0.7 * model, 0.8))  # the unloaded rotor lurches: the observer wakes
-        else:
-            broken = settled and model > 0.5 and r > max(0.7 * model, 0.4)
-        if broken:
-            self._slack_persist += 1
-            if self._slack_persist >= 2:
-                self._raise(Fault.STRING_BREAK)
-                return
-        else:
-            self._slack_persist = 0
-        if self.dx_meas > self.stroke_limit + 0.5e-3:
+        # residual goes negative. That is contact (food, anything in the way): hold it at the
+        # grip force. If what was met is rigid, the grip step sees the tension pass the limit
+        # and latches JAM. Set_depth into food therefore grips too, like close.
+        if det.contact(-self.momentum.residual, self._contact_threshold,
+                       self.mode in (Mode.CLOSING, Mode.POSITION) and moving and tr.v > 0.0,
+                       self._quiet >= det.config.settle_ticks, self.encoder.frozen_time):
+            self.contact = True
+            self.mode = Mode.GRIP
+            det.reset_motion()
+            self._set_state(State.HOLDING)
+            self._grip_step(v_meas)  # the grip takes over in this very tick
+            return
+        if det.string_broken(model, self.momentum.residual, self.tension_est, v_meas, tr.v,
+                             self._quiet, self.config.friction_force):
+            self._raise(Fault.STRING_BREAK)
+            return
+        if self.dx_meas > self.stroke_limit + det.config.stroke_margin:
             self._raise(Fault.STROKE_LIMIT)
             return
-        if moving and dl.trajectory.done and abs(self.dx_meas - dl.trajectory.x) < 50e-6 \
-                and abs(v_meas) < 2e-3:  # arrived and at rest: holding
+        if moving and tr.done and self._arrived(tr.target, v_meas):
             self._set_state(State.HOLDING)
+
+    def _arrived(self, target: float, v_meas: float) -> bool:
+        """At rest within the arrival window of pull ``target`` (m): ``arrival_depth`` of
+        depth, or one encoder count of pull where a count is more depth than that (below
+        ~1 mm of depth, where depth grows as the square root of the pull)."""
+        cfg = self.detectors.config
+        if abs(v_meas) >= cfg.arrival_speed:
+            return False
+        if abs(self.dx_meas - target) <= self.config.counts_to_pulley:
+            return True
+        return self.dx_meas > 0.0 and \
+            abs(self.depth_at(self.dx_meas) - self.depth_at(target)) <= cfg.arrival_depth
 
     def _lever(self, dx: float) -> float:
         """Pull per unit of squeeze, ``lx/ly`` (virtual work through the linkage)."""
@@ -475,75 +468,41 @@ class Firmware:
         self.depth_loop.trajectory.reset(self.dx_meas)
         if self.dx_meas > self.stroke_limit:
             self._raise(Fault.STROKE_LIMIT)
-        # a rigid obstruction: the impact drives the tension far past the limit (a stiff
-        # food such as an almond hit at close_speed peaks near it; a jam at speed, 4x over)
-        self._jam_persist = self._jam_persist + 1 \
-            if self.tension_est > 1.5 * self.tension_limit() else 0
-        if self._jam_persist >= 2:
+        if self.detectors.jammed(self.tension_est, self.tension_limit()):
             self._raise(Fault.JAM)
 
-    def _homing_step(self, dt: float, v_meas: float) -> None:
-        """Reel in at constant speed; once the string pulls, calibrate, then return to 0.
-
-        The first threshold crossing is not trusted alone (the string taking up its slack
-        jolts the estimate). Past it the reel-in goes on at the same speed until the estimate
-        reaches 4x the threshold, and every sample on the way gives one estimate of the home
-        offset, ``dx_for_force(T) + v tau - wound``; their median is the home. Then the axis
-        moves back to ``dx = 0`` and stops.
-        """
+    def _homing_step(self, v_meas: float) -> None:
+        """Homing (:mod:`.homing`) on the wound coordinate, at its current cap; once the home
+        is found, back to ``dx = 0`` under position control, then READY."""
         c = self.config
         dl = self.depth_loop
         tr = dl.trajectory
         if self.homed:  # returning to dx = 0 after calibration
             self._position_step(v_meas)
-            still = abs(v_meas) < 1e-3
-            if tr.done and still and (abs(self.dx_meas) < 50e-6 or self._quiet > 200):
+            if tr.done and abs(v_meas) < self.detectors.config.rest_speed:
                 self.mode = Mode.OFF
                 self.i_ref = 0.0
                 self._set_state(State.READY)
             return
-        tr.v_max = c.homing_speed
-        tr.target = tr.x + c.homing_speed * dt * 2.0
-        saved = self.feedforward.enabled
-        self.feedforward.enabled = False
-        i_cap = (c.homing_tension * 6.0 + c.friction_force) / c.force_per_amp
-        self.i_ref = dl.update(self.encoder.pull(0.0), v_meas, i_cap, -i_cap)
-        self.feedforward.enabled = saved
-        self._quiet = self._quiet + 1 if tr.a == 0.0 else 0
-        if self.tension_est >= c.homing_tension and self._quiet > 20:
-            wound = self.encoder.pull(0.0)
-            self._home_samples.append((self.tension_est, wound))
-            if self.tension_est >= 4.0 * c.homing_tension and len(self._home_samples) >= 10:
-                self._finish_homing()
-                return
-        if self.encoder.pulley_position - self._home_start > c.homing_max_travel:
-            self._raise(Fault.STRING_SLACK)
-
-    def _finish_homing(self) -> None:
-        c = self.config
-        t = np.array([s[0] for s in self._home_samples])
-        wound = np.array([s[1] for s in self._home_samples])
-        lag = c.homing_speed * self.observer.tau
-        # vectorised: one call for all samples; a jolt (homing into a jam) can put a sample
-        # past the stroke, where the model has no force: the median takes it as it is
-        dx_true = np.minimum(self.sheet.dx_for_force(t) + lag, self.sheet.dx_max * 0.999)
-        offset = float(np.median(dx_true + self.sheet.force(dx_true) / c.string_stiffness
-                                 - wound))
-        self.encoder.home_offset = offset
-        self._home_samples.clear()
-        self.homed = True
-        self.dx_meas = self.encoder.pull(self._stretch_tension())
-        self.depth_loop.reset(self.dx_meas)
-        self.depth_loop.trajectory.target = 0.0
-        self.depth_loop.trajectory.v_max = 2.0 * c.homing_speed
+        wound = self.encoder.pulley_position
+        cap = self.homing.current_cap
+        # no sheet model before the home: the feedforward gives friction and inertia only
+        self.i_ref = dl.update(wound, v_meas, cap, -cap, with_sheet=False)
+        outcome = self.homing.step(tr, wound, v_meas, self.observer.unclamped)
+        if isinstance(outcome, HomeFailed):
+            self._raise(outcome.fault)
+        elif isinstance(outcome, HomeFound):
+            self.encoder.home_offset = outcome.home_offset
+            self.homed = True
+            self.dx_meas = self.encoder.pull(self._stretch_tension())
+            dl.reset(self.dx_meas)
+            tr.target = 0.0
+            tr.v_max = 2.0 * self.homing.config.reel_speed
+            tr.a_max = self.p("accel_limit")
 
     def _check_supply(self) -> None:
-        if self.supply < self.config.undervoltage:
-            self._uv_persist += 1
-            if self._uv_persist >= 5:
-                self._raise(Fault.UNDERVOLTAGE)
-        else:
-            self._uv_persist = 0
+        if self.detectors.undervoltage(self.supply, self.config.undervoltage):
+            self._raise(Fault.UNDERVOLTAGE)
 
     # --- what the status messages report -----------------------------------------------
     @property

@@ -8,6 +8,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from .detectors import DetectorConfig
+from .homing import HomingConfig
+
 
 @dataclass(frozen=True)
 class BoardConfig:
@@ -32,9 +35,8 @@ class BoardConfig:
     adc_bits: int = 12
     overcurrent_trip: float = 1.8    #: A, 1.5x the current hard limit: a hardware comparator
     undervoltage: float = 4.5        #: V
-    homing_speed: float = 4e-3       #: m/s, reel-in speed while homing
-    homing_tension: float = 0.08     #: N, tension that marks the string taut
-    homing_max_travel: float = 30e-3  #: m of string reeled without tension -> STRING_SLACK
+    homing: HomingConfig = field(default_factory=HomingConfig)
+    detectors: DetectorConfig = field(default_factory=DetectorConfig)
 
     # derived constants, computed once (the control loops read them every cycle)
     counts_to_pulley: float = field(init=False)        #: m of string per count (~6.5 um)

@@ -30,16 +30,21 @@ class Feedforward:
         top = self.sheet.dx_max * 0.999
         return self.sheet.load_terms(0.0 if dx < 0.0 else (top if dx > top else dx))[0]
 
-    def current(self, x: float, v: float, a: float) -> float:
+    def current(self, x: float, v: float, a: float, with_sheet: bool = True) -> float:
+        """The feedforward current (A) at reference pull ``x`` (m), speed ``v`` (m/s) and
+        acceleration ``a`` (m/s^2); ``with_sheet`` False leaves the sheet's force out (homing:
+        before the home, ``x`` is no pull the model knows)."""
         if not self.enabled:
             return 0.0
         c = self.config
         fric = math.copysign(c.friction_force, v) + c.viscous_force_per_speed * v \
             if v != 0.0 else 0.0
-        sheet, x_seen, sheet_force = self._at_reference
-        if x != x_seen or sheet is not self.sheet:
-            sheet_force = self.sheet_force(x)
-            self._at_reference = (self.sheet, x, sheet_force)
+        sheet_force = 0.0
+        if with_sheet:
+            sheet, x_seen, sheet_force = self._at_reference
+            if x != x_seen or sheet is not self.sheet:
+                sheet_force = self.sheet_force(x)
+                self._at_reference = (self.sheet, x, sheet_force)
         force = sheet_force + c.sheet_viscosity * v + c.reflected_mass * a + fric
         return force / c.force_per_amp
 
@@ -65,15 +70,24 @@ class DepthLoop:
         self.trajectory.reset(x)
         self.integrator = 0.0
 
-    def update(self, dx_meas: float, v_meas: float, i_max: float, i_min: float) -> float:
-        """One depth-loop period: advance the trajectory, return the current command (A)."""
+    def update(self, dx_meas: float, v_meas: float, i_max: float, i_min: float,
+               with_sheet: bool = True) -> float:
+        """One depth-loop period: advance the trajectory, return the current command (A),
+        within ``[i_min, i_max]``. ``with_sheet``: the feedforward includes the sheet's force
+        (False while homing, on the wound coordinate)."""
         dt = 1.0 / self.config.depth_rate
         tr = self.trajectory
         tr.step(dt)
         e = tr.x - dx_meas
-        ff = self.feedforward.current(tr.x, tr.v, tr.a)
+        ff = self.feedforward.current(tr.x, tr.v, tr.a, with_sheet)
+        counts = self.config.counts_to_pulley
+        if tr.v == 0.0 and abs(e) > counts and self.feedforward.enabled:
+            # stopped short (or past) by more than a count: static friction holds the rotor
+            # where the P term (0.6 mA per um) cannot move it, so feed the friction forward
+            # toward the reference; within a count it drops again, and friction holds there
+            ff += math.copysign(self.config.friction_force, e) / self.config.force_per_amp
         out = ff + self.kp * e + self.integrator + self.kd * (tr.v - v_meas)
-        if tr.v == 0.0 and abs(e) < self.config.counts_to_pulley and ff != 0.0:
+        if tr.v == 0.0 and abs(e) < counts and ff != 0.0:
             # holding within one count: friction holds, so let the integrator bleed away
             # (50 ms) and the current settle on the model's force instead of anywhere in the
             # +-0.6 N stiction band; the estimate, and a broken string, then read true.

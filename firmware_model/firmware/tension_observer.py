@@ -31,6 +31,12 @@ class TensionObserver:
     def reset(self) -> None:
         self._lp = self.tension = 0.0
 
+    @property
+    def unclamped(self) -> float:
+        """The estimate before it is clamped at 0 (N): its mean over a slack string is the
+        estimate's own zero (homing measures it)."""
+        return self._lp
+
     def update(self, current: float, speed: float, speed_ref: float, accel_ref: float) -> float:
         """One PWM period: measured ``current`` (A), pulley ``speed`` and ``speed_ref`` (m/s),
         ``accel_ref`` (m/s^2). Returns the estimate (N, never negative)."""

@@ -1,0 +1,140 @@
+"""Fault and event detectors of the depth task: contact, string break, jam, undervoltage.
+
+Each detector reads only what the board measures or models (the tension estimates, the
+momentum observer's residual, the encoder's speed, the supply divider) and answers whether
+its physical cause is there. A condition must hold for a number of consecutive depth ticks
+(:class:`Debounce`) before it counts, so one noisy sample never latches a fault. Every
+threshold is named in :class:`DetectorConfig` with the reason for its value; the tests hold
+each detector to its cause in the plant (``tests/test_firmware_truth.py``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class DetectorConfig:
+    """Detector thresholds, SI units, each with its reason."""
+
+    #: depth ticks (ms) without a planned acceleration before the current-based estimates
+    #: are clean again: 3 time constants of the 5 ms observers
+    settle_ticks: int = 15
+    #: ms of pull-back beyond the sheet model before contact is declared: the momentum
+    #: observer's noise while tracking never stays above the threshold for two ticks
+    contact_ticks: int = 2
+    #: N of pull-back that counts as contact even while the trajectory accelerates (its
+    #: residual then carries the planned acceleration's error, up to ~0.3 N at 4 m/s^2)
+    contact_unsettled: float = 0.4
+    #: s. Contact needs counts that move: frozen counts are the encoder's fault, not food's
+    contact_frozen: float = 2e-3
+    #: depth ticks still before a hold can tell a broken string: the 5 ms filter has forgotten
+    #: the braking current of arriving (5 time constants)
+    break_still_ticks: int = 25
+    #: m/s. Still by the encoder: a rotor still settling into a hold draws any current
+    break_still_speed: float = 2e-3
+    #: N. Holding, an intact string needs the model's force within the +-0.6 N stiction band;
+    #: a broken one at most the band. Only a hold whose model force exceeds this shows it
+    break_hold_force: float = 1.0
+    #: N below the model force less friction that the held estimate must fall to mean "gone"
+    break_hold_margin: float = 0.2
+    #: Moving, the momentum observer's residual approaches the model force once nothing pulls
+    #: back; this fraction of it (and at least ``break_residual_floor``) means broken
+    break_residual_fraction: float = 0.7
+    #: N. The floor of that residual test while moving (the residual's noise is ~0.1 N)
+    break_residual_floor: float = 0.4
+    #: N. The floor while holding, where an unloaded rotor lurches: the observer wakes
+    break_residual_hold_floor: float = 0.8
+    #: N. Moving, only a model force above this can show a missing string
+    break_move_force: float = 0.5
+    #: ticks the string-break condition must hold
+    break_ticks: int = 2
+    #: A rigid obstruction drives the tension far past the limit in an impact (a stiff food
+    #: met at the safe speed peaks near it); this multiple of the tension limit means JAM
+    jam_factor: float = 1.5
+    #: ticks the jam condition must hold (one tick is an impact's first sample)
+    jam_ticks: int = 2
+    #: ms the supply must stay below the undervoltage level: a 5 ms sag of a loaded supply
+    #: is not brown-out
+    undervoltage_ticks: int = 5
+    #: m of depth from the target within which a move has arrived (HOLDING)
+    arrival_depth: float = 20e-6
+    #: m/s. Arrived means at rest too: below one count per 3 ms
+    arrival_speed: float = 2e-3
+    #: m/s. At rest: what the encoder's PLL reads of a rotor that has stopped (it decays to 0
+    #: within ~5 ms of the last count); homing ends there, so the motor is switched off on
+    #: a rotor that does not coast on
+    rest_speed: float = 5e-4
+    #: m past the stroke limit before STROKE_LIMIT: the string's stretch at the hard limit
+    #: (0.2 mm) and the encoder's count with margin
+    stroke_margin: float = 0.5e-3
+
+
+@dataclass
+class Debounce:
+    """Counts consecutive ticks a condition holds; true from the ``ticks``-th on."""
+
+    ticks: int
+    count: int = 0
+
+    def update(self, condition: bool) -> bool:
+        self.count = self.count + 1 if condition else 0
+        return self.count >= self.ticks
+
+    def reset(self) -> None:
+        self.count = 0
+
+
+@dataclass
+class Detectors:
+    """The detectors' state: one :class:`Debounce` each."""
+
+    config: DetectorConfig = field(default_factory=DetectorConfig)
+
+    def __post_init__(self) -> None:
+        c = self.config
+        self.contact_debounce = Debounce(c.contact_ticks)
+        self.break_debounce = Debounce(c.break_ticks)
+        self.jam_debounce = Debounce(c.jam_ticks)
+        self.undervoltage_debounce = Debounce(c.undervoltage_ticks)
+
+    def reset_motion(self) -> None:
+        """A new move or grip: the motion detectors start over."""
+        self.contact_debounce.reset()
+        self.jam_debounce.reset()
+
+    def contact(self, pull_back: float, threshold: float, pulling: bool, settled: bool,
+                frozen_time: float) -> bool:
+        """Something pulls back beyond the sheet while pulling in: ``pull_back`` (N) is the
+        momentum observer's negated residual, ``threshold`` (N) the contact threshold,
+        ``frozen_time`` (s) how long the counts have not moved."""
+        c = self.config
+        return self.contact_debounce.update(
+            pulling and pull_back > threshold and frozen_time < c.contact_frozen
+            and (settled or pull_back > c.contact_unsettled))
+
+    def string_broken(self, model: float, residual: float, estimate: float, speed: float,
+                      planned_speed: float, quiet_ticks: int, friction: float) -> bool:
+        """The string no longer pulls the sheet: ``model`` (N) the sheet's force at the
+        believed pull, ``residual`` (N) the momentum observer's, ``estimate`` (N) the
+        low-pass tension estimate, ``speed``/``planned_speed`` (m/s) measured and planned,
+        ``quiet_ticks`` the ticks since the last planned acceleration, ``friction`` (N) the
+        gear friction at the string."""
+        c = self.config
+        if planned_speed == 0.0:  # holding: the observer is blind (static friction)
+            broken = quiet_ticks >= c.break_still_ticks and model > c.break_hold_force and (
+                (abs(speed) < c.break_still_speed
+                 and estimate < model - friction - c.break_hold_margin)
+                or residual > max(c.break_residual_fraction * model,
+                                  c.break_residual_hold_floor))
+        else:
+            broken = quiet_ticks >= c.settle_ticks and model > c.break_move_force and \
+                residual > max(c.break_residual_fraction * model, c.break_residual_floor)
+        return self.break_debounce.update(broken)
+
+    def jammed(self, estimate: float, tension_limit: float) -> bool:
+        """A rigid obstruction: the tension ``estimate`` (N) far past ``tension_limit``."""
+        return self.jam_debounce.update(estimate > self.config.jam_factor * tension_limit)
+
+    def undervoltage(self, supply: float, level: float) -> bool:
+        """The ``supply`` (V) below the brown-out ``level`` (V)."""
+        return self.undervoltage_debounce.update(supply < level)

@@ -1,0 +1,223 @@
+"""Homing: find the pulley position at which the sheet's pull is zero, from any state.
+
+Everything the firmware believes about the pull rests on this home (the encoder counts only
+relative motion). The board may start homing in any state: the sheet held deformed by gear
+friction (after a reboot, a power loss or a coast), the string taut mid-hold (``home()`` from
+HOLDING or MOVING), the string slack (the pulley paid out past the sheet), food in the spoon.
+So homing never trusts where it starts. It works in the raw wound coordinate (string wound
+since boot, m) and runs three phases:
+
+1. **RELEASE**: pay the string out at ``release_speed`` until the tension estimate reads slack
+   for ``slack_ticks`` in a row. Paying out lets the sheet relax, whatever held it, down to
+   its rest (``dx = 0``), where the string goes slack. Releasing is fast: the massless sheet
+   follows within ``c / Ft'`` (~1 ms).
+2. **SLACKEN**: pay out ``slack_margin`` more, so that the reel-in starts with the sheet at
+   rest and the string surely slack.
+3. **REEL**: reel in at ``reel_speed``. Once the estimate passes ``taut_tension``, every
+   depth tick gives one estimate of the home from the sheet model, ``dx_for_force(T) + v tau
+   + T/k - wound`` (the estimate lags the truth by the observer's ``tau``); their median is
+   the home. The spread of those estimates tells the sheet from something rigid: the sheet's
+   gentle force curve gives estimates that agree, a jam gives a tension that rises far faster
+   than the model allows, and estimates that do not.
+
+It ends in a named fault when the home cannot be found: JAM when the tension does not fall
+while paying out more than the stroke (something holds the sheet closed) or the reel-in meets
+something stiffer than the sheet; STRING_SLACK when no tension rises within ``max_travel`` of
+reel-in (a broken string, or one slacker than that).
+"""
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from protocol.enums import Fault
+
+from typing import TYPE_CHECKING
+
+from ..kirigami import Sheet
+from .trajectory import Trajectory
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .config import BoardConfig
+
+
+@dataclass(frozen=True)
+class HomingConfig:
+    """Homing's settings, SI units, each with the reason for its value."""
+
+    #: m/s. Releasing is not limited by the impact envelope (nothing is hit paying out), and the
+    #: sheet relaxes in ~1 ms, so at 20 mm/s it trails the string end by ~20 um
+    release_speed: float = 20e-3
+    #: m. More than the whole stroke (14.3 mm for sheet E) plus the string's stretch at the hard
+    #: limit (0.2 mm): paying out this far without the tension falling means something holds
+    #: the sheet closed
+    release_travel: float = 16e-3
+    #: N. Slack: below the sheet's force at 0.17 mm of pull, and 10x the tension estimate's
+    #: noise at a steady pay-out (~3 mN with the ADC's noise)
+    slack_tension: float = 0.03
+    #: depth ticks (ms) the estimate must stay below ``slack_tension``: 5 ms, the estimate's
+    #: time constant, so one quiet sample cannot end the release
+    slack_ticks: int = 5
+    #: m of extra pay-out once slack: the reel-in then starts with at least 0.8 mm of slack
+    #: (more after the release's braking overshoot), and the taut onset is crossed at the reel
+    #: speed, never at rest
+    slack_margin: float = 1.0e-3
+    #: m. The reel-in's first 0.8 mm is surely slack (the release stopped with the sheet at
+    #: most 0.17 mm in, then paid out ``slack_margin``): there the estimate's mean is its own
+    #: zero at the reel speed, which takes out the current sense's offset left by the boot
+    #: calibration and any error in the friction the board believes (a 7 mN bias is 40 um of
+    #: home)
+    baseline_travel: float = 0.8e-3
+    #: m/s. Slow enough that the estimate's 5 ms lag is 20 um (and corrected), and that the
+    #: impact on a jam met while reeling stays at v*sqrt(k*m) ~ 0.9 N
+    reel_speed: float = 4e-3
+    #: N. The string is taut and pulling the sheet: ~0.45 mm into the sheet's force curve,
+    #: past the jolt of the slack being taken up
+    taut_tension: float = 0.08
+    #: samples ``taut_tension``..``4 taut_tension`` span ~1.4 mm of the force curve; at least
+    #: this many before the home is taken (a median of 10 ms of estimates)
+    min_samples: int = 10
+    #: A rigid jam met while reeling makes the tension rise over a fraction of the travel the
+    #: sheet's force curve needs between the same tensions; below this fraction it is JAM.
+    #: The estimate's noise (+-0.03 N at the ends, averaged over 5 samples) moves the ratio by
+    #: ~0.1; a jam at 1 mm of pull gives 0.4
+    jam_travel: float = 0.5
+    #: m of reel-in without tension: more than the release margin and the stroke together with
+    #: 13 mm of spare slack; beyond it the string is broken or hopelessly slack
+    max_travel: float = 30e-3
+    #: depth ticks without a planned acceleration before the estimate is trusted: 4 time
+    #: constants of the 5 ms estimate
+    quiet_ticks: int = 20
+    #: m/s^2. What the homing current cap leaves the rotor against the gear friction, with
+    #: margin: (1.08 - 0.6) N / 1.9 kg = 0.25 m/s^2. A reference the rotor can follow keeps
+    #: the estimate's acceleration term (the planned one) true
+    accel: float = 0.2
+    #: the estimate is read only while the measured speed is within this fraction of the
+    #: reference's (plus 1 mm/s, the encoder's count-rate ripple at the reel speed): a rotor
+    #: that lags or overtakes it accelerates unplanned
+    tracking: float = 0.15
+
+
+class HomingPhase(enum.Enum):
+    RELEASE = "paying out until the string is slack"
+    SLACKEN = "paying out the slack margin"
+    REEL = "reeling in until the string pulls the sheet"
+
+
+@dataclass(frozen=True)
+class HomeFound:
+    """Homing's result: ``home_offset`` (m) such that ``dx = wound - T/k + home_offset``."""
+
+    home_offset: float
+
+
+@dataclass(frozen=True)
+class HomeFailed:
+    """Homing could not find the home; ``fault`` names why."""
+
+    fault: Fault
+    reason: str
+
+
+@dataclass
+class Homing:
+    """The homing sequence, stepped at the depth-loop rate. It plans the trajectory on the
+    wound coordinate; the axis runs the depth loop on it with ``current_cap`` (A)."""
+
+    board: "BoardConfig"
+    config: HomingConfig = field(default_factory=HomingConfig)
+    phase: HomingPhase = HomingPhase.RELEASE
+    samples: list[tuple[float, float]] = field(default_factory=list)
+    _sheet: Sheet | None = None
+    _lag: float = 0.0
+    _start: float = 0.0
+    _quiet: int = 0
+    _slack: int = 0
+    _baseline: list[float] = field(default_factory=list)
+
+    @property
+    def current_cap(self) -> float:
+        """Current (A) the homing drive never exceeds: the motor's pull at 6x the taut
+        tension plus the gear friction (~1.1 N at the string), far inside the hard limit."""
+        c = self.board
+        return (self.config.taut_tension * 6.0 + c.friction_force) / c.force_per_amp
+
+    def start(self, trajectory: Trajectory, wound: float, sheet: Sheet, lag: float) -> None:
+        """Begin at ``wound`` (m, string wound since boot), whatever the sheet is doing.
+        ``sheet`` is the model the home is read against; ``lag`` (s) the tension estimate's
+        time constant."""
+        cfg = self.config
+        trajectory.reset(wound)
+        trajectory.a_max = cfg.accel
+        trajectory.v_max = cfg.release_speed
+        trajectory.target = wound - cfg.release_travel
+        self.phase = HomingPhase.RELEASE
+        self.samples = []
+        self._sheet, self._lag = sheet, lag
+        self._start = wound
+        self._quiet = self._slack = 0
+        self._baseline = []
+
+    def step(self, trajectory: Trajectory, wound: float, speed: float,
+             tension: float) -> HomeFound | HomeFailed | None:
+        """One depth tick, after the trajectory moved: ``wound`` (m) and ``speed`` (m/s) now,
+        ``tension`` (N) the current-based estimate, unclamped (its zero may be off). Plans the
+        next reference; returns the outcome once there is one."""
+        cfg = self.config
+        tr = trajectory
+        tracking = abs(speed - tr.v) < cfg.tracking * abs(tr.v) + 1e-3
+        self._quiet = self._quiet + 1 if tr.a == 0.0 and tracking else 0
+        quiet = self._quiet > cfg.quiet_ticks
+        if self.phase is HomingPhase.RELEASE:
+            self._slack = self._slack + 1 if quiet and tension < cfg.slack_tension else 0
+            if self._slack >= cfg.slack_ticks:
+                self.phase = HomingPhase.SLACKEN
+                tr.target = tr.x - cfg.slack_margin
+            elif tr.done:
+                return HomeFailed(Fault.JAM, "the tension did not fall while paying out "
+                                  f"{cfg.release_travel * 1e3:.0f} mm")
+            return None
+        if self.phase is HomingPhase.SLACKEN:
+            if tr.done:
+                self.phase = HomingPhase.REEL
+                self._start = wound
+                tr.v_max = cfg.reel_speed
+                tr.target = tr.x + cfg.max_travel  # cruise; the home is found long before
+            return None
+        if not quiet:
+            return None
+        if wound - self._start < cfg.baseline_travel:
+            self._baseline.append(tension)
+            return None
+        tension -= sum(self._baseline) / len(self._baseline) if self._baseline else 0.0
+        if tension >= cfg.taut_tension:
+            self.samples.append((tension, wound))
+            if tension >= 4.0 * cfg.taut_tension and len(self.samples) >= cfg.min_samples:
+                return self._home()
+        if wound - self._start > cfg.max_travel:
+            return HomeFailed(Fault.STRING_SLACK, "no tension within "
+                              f"{cfg.max_travel * 1e3:.0f} mm of reel-in")
+        return None
+
+    def _home(self) -> HomeFound | HomeFailed:
+        """The home from the samples, or JAM if the tension rose over far less travel than
+        the sheet needs for it (something stiffer than the sheet)."""
+        cfg = self.config
+        sheet = self._sheet
+        t = np.array([s[0] for s in self.samples])
+        wound = np.array([s[1] for s in self.samples])
+        top = sheet.dx_max * 0.999
+        # a jolt (a jam met while reeling) can put a sample past the stroke, where the model
+        # has no force: clamp it there, and let the travel test tell
+        dx_true = np.minimum(sheet.dx_for_force(np.minimum(t, float(sheet.force(top))))
+                             + cfg.reel_speed * self._lag, top)
+        stretched = dx_true + sheet.force(dx_true) / self.board.string_stiffness
+        ends = min(cfg.min_samples // 2, len(t) // 2)
+        travel = float(wound[-ends:].mean() - wound[:ends].mean())
+        needed = float(stretched[-ends:].mean() - stretched[:ends].mean())
+        if travel < cfg.jam_travel * needed:
+            return HomeFailed(Fault.JAM, f"the tension rose over {travel * 1e3:.2f} mm of "
+                              f"reel-in where the sheet needs {needed * 1e3:.2f} mm")
+        return HomeFound(float(np.median(stretched - wound)))
