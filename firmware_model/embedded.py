@@ -1,6 +1,8 @@
 """The in-process board behind the ``kirispoon.embedded`` entry point (``connect("sim:")``)."""
 from __future__ import annotations
 
+from typing import Callable
+
 from .kirigami import SHEETS
 from .plant import FOODS, Plant, SheetLoad
 from .simulator import Simulator
@@ -11,6 +13,9 @@ class EmbeddedBoard:
 
     def __init__(self, simulator: Simulator):
         self.simulator = simulator
+        #: called with the simulator after every depth-loop tick while the board steps (a
+        #: test's monitor reads the plant's truth there); it must not change the state
+        self.on_tick: Callable[[Simulator], None] | None = None
 
     @property
     def time(self) -> float:
@@ -23,7 +28,8 @@ class EmbeddedBoard:
         return self.simulator.host_receive()
 
     def step(self, seconds: float) -> None:
-        self.simulator.run_for(seconds)
+        sim = self.simulator
+        sim.step(round(seconds * sim.config.pwm_rate), on_tick=self.on_tick)
 
 
 def open_board(sheet: str = "E", food: str | None = None, board: EmbeddedBoard | None = None,

@@ -7,3 +7,8 @@ class FirmwareModelError(Exception):
 
 class DomainError(FirmwareModelError, ValueError):
     """An input lies outside the model's valid domain; the message names the range."""
+
+
+class IllegalTransition(FirmwareModelError):
+    """The firmware tried a state change outside ``LEGAL_TRANSITIONS``: a firmware defect
+    (the board asserts, as flashed code would; nothing from the wire can cause it)."""

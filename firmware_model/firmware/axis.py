@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from protocol import params as regmap
 from protocol.enums import ActiveLimit, Fault, State, StatusFlag
 
+from ..errors import IllegalTransition
 from ..kirigami import DEFAULT_SHEET, Sheet
 from .config import BoardConfig
 from .current_loop import CurrentLoop
@@ -173,7 +174,10 @@ class Firmware:
         self._adc_samples: list[int] = []  # BOOT calibrates the current sense's zero first
 
     def _set_state(self, new: State) -> None:
+        """The one place the state changes; it enforces :data:`LEGAL_TRANSITIONS`."""
         if new is not self.state:
+            if (self.state, new) not in LEGAL_TRANSITIONS:
+                raise IllegalTransition(f"{self.state} -> {new} is not a legal transition")
             self.transitions.append((self.state, new))
             self.state = new
 
@@ -191,6 +195,7 @@ class Firmware:
             self.current_loop.reset()
         elif self.faults.action is Action.HOLD_CAPPED and self.mode is not Mode.OFF:
             self.mode = Mode.POSITION
+            self._quiet = 0
             self.depth_loop.trajectory.target = self.depth_loop.trajectory.x
         if self.faults.blocking:
             self._set_state(State.FAULT)
@@ -224,6 +229,7 @@ class Firmware:
         self.contact = False
         self.mode = Mode.CLOSING if closing else Mode.POSITION
         self.detectors.reset_motion()
+        self._quiet = 0
         self._set_state(State.MOVING)
 
     def stop(self) -> None:
@@ -233,6 +239,7 @@ class Firmware:
         else:  # brake along the limiter: the stopping point at full deceleration
             tr.target = tr.x + math.copysign(tr.v * tr.v / (2.0 * tr.a_max), tr.v)
         self.mode = Mode.POSITION
+        self._quiet = 0  # the estimates settle anew from whatever the last mode drew
         self._set_state(State.HOLDING)
 
     def disable(self) -> None:
@@ -263,7 +270,10 @@ class Firmware:
     def clear_faults(self) -> None:
         """Clear every latched fault (the caller checked :meth:`causes_present`)."""
         latched = self.faults.latched
-        was_holding = self.faults.action is Action.HOLD_CAPPED and self.mode is not Mode.OFF
+        # a watchdog hold keeps its shape (HOLDING); anything else, or a hold before the home
+        # was known (braked), clears to READY
+        was_holding = self.faults.action is Action.HOLD_CAPPED and \
+            self.mode not in (Mode.OFF, Mode.BRAKE)
         self.faults.latched = Fault.NONE
         if latched & UNHOMING:
             self.homed = False
@@ -435,7 +445,7 @@ class Firmware:
         if self.dx_meas > self.stroke_limit + det.config.stroke_margin:
             self._raise(Fault.STROKE_LIMIT)
             return
-        if moving and tr.done and self._arrived(tr.target, v_meas):
+        if det.arrival.update(moving and tr.done and self._arrived(tr.target, v_meas)):
             self._set_state(State.HOLDING)
 
     def _arrived(self, target: float, v_meas: float) -> bool:
@@ -443,7 +453,7 @@ class Firmware:
         depth, or one encoder count of pull where a count is more depth than that (below
         ~1 mm of depth, where depth grows as the square root of the pull)."""
         cfg = self.detectors.config
-        if abs(v_meas) >= cfg.arrival_speed:
+        if abs(v_meas) >= cfg.rest_speed:
             return False
         if abs(self.dx_meas - target) <= self.config.counts_to_pulley:
             return True
@@ -466,6 +476,7 @@ class Firmware:
         self.i_ref = max(-self.current_limit(), min(i, self.current_limit()))
         self.active_limit = ActiveLimit.GRIP
         self.depth_loop.trajectory.reset(self.dx_meas)
+        self._quiet = 0  # braking the rotor is no planned acceleration: nothing is settled
         if self.dx_meas > self.stroke_limit:
             self._raise(Fault.STROKE_LIMIT)
         if self.detectors.jammed(self.tension_est, self.tension_limit()):

@@ -1,4 +1,4 @@
-"""Fault and event detectors of the depth task: contact, string break, jam, undervoltage.
+"""Detectors of the depth task: contact, string break, jam, undervoltage, arrival.
 
 Each detector reads only what the board measures or models (the tension estimates, the
 momentum observer's residual, the encoder's speed, the supply divider) and answers whether
@@ -58,11 +58,13 @@ class DetectorConfig:
     undervoltage_ticks: int = 5
     #: m of depth from the target within which a move has arrived (HOLDING)
     arrival_depth: float = 20e-6
-    #: m/s. Arrived means at rest too: below one count per 3 ms
-    arrival_speed: float = 2e-3
+    #: ms the arrival window and rest must hold: a rotor bouncing back off an overshoot
+    #: reads still for a tick or two at its turning point
+    arrival_ticks: int = 5
     #: m/s. At rest: what the encoder's PLL reads of a rotor that has stopped (it decays to 0
-    #: within ~5 ms of the last count); homing ends there, so the motor is switched off on
-    #: a rotor that does not coast on
+    #: within ~5 ms of the last count). A move has arrived only at rest (a rotor coming back
+    #: from an overshoot at 1.6 mm/s passes through the window), and homing ends there, so
+    #: the motor is switched off on a rotor that does not coast on
     rest_speed: float = 5e-4
     #: m past the stroke limit before STROKE_LIMIT: the string's stretch at the hard limit
     #: (0.2 mm) and the encoder's count with margin
@@ -96,11 +98,13 @@ class Detectors:
         self.break_debounce = Debounce(c.break_ticks)
         self.jam_debounce = Debounce(c.jam_ticks)
         self.undervoltage_debounce = Debounce(c.undervoltage_ticks)
+        self.arrival = Debounce(c.arrival_ticks)
 
     def reset_motion(self) -> None:
         """A new move or grip: the motion detectors start over."""
         self.contact_debounce.reset()
         self.jam_debounce.reset()
+        self.arrival.reset()
 
     def contact(self, pull_back: float, threshold: float, pulling: bool, settled: bool,
                 frozen_time: float) -> bool:

@@ -94,7 +94,7 @@ class Endpoint:
         fw = self.fw
         if fw.faults.blocking:
             return NackReason.FAULTED
-        if not fw.homed:
+        if not fw.homed or fw.state is State.HOMING:  # (homing's return to 0 included)
             return NackReason.NOT_HOMED
         return None
 

@@ -84,6 +84,9 @@ class HomingConfig:
     #: The estimate's noise (+-0.03 N at the ends, averaged over 5 samples) moves the ratio by
     #: ~0.1; a jam at 1 mm of pull gives 0.4
     jam_travel: float = 0.5
+    #: m the reel-in's reference may run ahead of the rotor: free, the PID trails it by
+    #: ~10 um; a rotor held by something at the homing current cap falls behind for good
+    stall_lag: float = 0.3e-3
     #: m of reel-in without tension: more than the release margin and the stroke together with
     #: 13 mm of spare slack; beyond it the string is broken or hopelessly slack
     max_travel: float = 30e-3
@@ -184,8 +187,11 @@ class Homing:
                 self.phase = HomingPhase.REEL
                 self._start = wound
                 tr.v_max = cfg.reel_speed
-                tr.target = tr.x + cfg.max_travel  # cruise; the home is found long before
+                tr.target = tr.x + 2.0 * cfg.max_travel  # cruise: the home comes long before
             return None
+        if tr.x - wound > cfg.stall_lag:  # the rotor stopped, the reference went on
+            # (the sheet alone cannot stall it: the cap pulls past 4x the taut tension)
+            return HomeFailed(Fault.JAM, "the reel-in stalled against something")
         if not quiet:
             return None
         if wound - self._start < cfg.baseline_travel:
