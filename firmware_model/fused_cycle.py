@@ -301,6 +301,7 @@ def run(sim: "Simulator", cycles: int,
                 # fault, the current loop's integrator)
                 active, off_or_brake, brake, mom_on, homed, model_t, i_ref, tr_v, tr_a = \
                     _fw_references(fw)
+                limit = fw.current_limit()  # (homing drives at its own cap)
                 accel_on = active and homed
                 integ = fw.current_loop.integrator
             # --- Firmware.drive: the current loop -----------------------------------------

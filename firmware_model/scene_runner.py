@@ -14,6 +14,7 @@ from .plant.current_sense import CurrentSense
 from .plant.encoder import Encoder
 from .scenes import SCENES, Scene
 from .simulator import Simulator
+from .truth import RestBelief
 
 RECORD_EVERY = 10  #: cycles between trace samples (1 kHz at the default 10 kHz)
 HEARTBEAT_PERIOD = 0.1  #: s, what the host driver sends
@@ -129,6 +130,8 @@ def run_scene(name_or_scene: str | Scene, *, sheet: Sheet = DEFAULT_SHEET,
     trace = recorder.trace(sheet)
     metrics = compute_metrics(scene, trace, recorder.event_times, sheet)
     metrics["homing_time_s"] = recorder.t0 if homed else None
+    if "belief_error_m" in scene.metrics:
+        metrics["belief_error_m"] = recorder.rest_belief.worst
     return SceneResult(scene.name, metrics, trace, sim.cycle, recorder.event_times)
 
 
@@ -147,8 +150,17 @@ def _apply(ev, sim: Simulator, host: _Host) -> None:
         host.send(p.Stop)
     elif kind == "clear":
         host.send(p.ClearFaults)
+    elif kind == "home":
+        host.send(p.Home)
+    elif kind == "disable":
+        host.send(p.Disable)
+    elif kind == "reboot":
+        host.send(p.Reboot)
     elif kind == "link_drop":
         host.silent = True
+    elif kind == "link_restore":
+        host.silent = False
+        host.next_heartbeat = sim.time
     elif kind == "string_break":
         plant.string.broken = True
     elif kind == "encoder_lost":
@@ -159,6 +171,10 @@ def _apply(ev, sim: Simulator, host: _Host) -> None:
         plant.hbridge.sag = ev.value
     elif kind == "power_cycle":
         sim.power_off()
+        sim.power_on()
+    elif kind == "power_off":
+        sim.power_off()
+    elif kind == "power_on":
         sim.power_on()
     else:
         raise ValueError(f"unknown scene event {kind!r}")
@@ -173,8 +189,10 @@ class _Recorder:
         self.event_times: dict[str, float] = {}
         self.jam_at: float | None = None
         self.rows: list[tuple] = []
+        self.rest_belief = RestBelief()  # the belief error at rest, against the plant
 
     def __call__(self, sim: Simulator) -> None:
+        self.rest_belief.update(sim)
         s = sim.plant.state
         fw = sim.firmware
         t = sim.time - self.t0

@@ -16,10 +16,11 @@ class Event:
     """Something that happens at ``at`` seconds.
 
     ``kind`` is one of: ``"depth"`` (host set_depth, ``value`` m), ``"displacement"`` (host
-    set_displacement, m), ``"open"``, ``"close"``, ``"stop"``, ``"clear"`` (host commands);
-    ``"link_drop"`` (the host falls silent), ``"string_break"``, ``"encoder_lost"``,
-    ``"jam"`` (``value``: pull in m where the sheet jams), ``"supply_sag"`` (``value`` V),
-    ``"power_cycle"``.
+    set_displacement, m), ``"open"``, ``"close"``, ``"stop"``, ``"clear"``, ``"home"``,
+    ``"disable"``, ``"reboot"`` (host commands); ``"link_drop"`` (the host falls silent),
+    ``"link_restore"`` (it talks again), ``"string_break"``, ``"encoder_lost"``, ``"jam"``
+    (``value``: pull in m where the sheet jams), ``"supply_sag"`` (``value`` V),
+    ``"power_cycle"``, ``"power_off"``, ``"power_on"``.
     """
 
     at: float
@@ -47,6 +48,16 @@ class Scene:
 _STEP_METRICS = ("settle_time_s", "overshoot_m", "steady_error_m", "peak_tension_N")
 _GRASP_METRICS = ("squeeze_N", "contact_latency_s", "peak_tension_N")
 _FAULT_METRICS = ("fault", "fault_latency_s", "peak_tension_N")
+#: homing from a state the board did not choose, then a step to 6 mm: the belief at rest
+_REHOME_METRICS = ("belief_error_m", "fault", "steady_error_m", "settle_time_s",
+                   "peak_tension_N")
+
+
+def _rehome(name: str, description: str, events: tuple[Event, ...]) -> Scene:
+    """Hold at 8 mm, then ``events``; at 4.0 s set_depth 6 mm, held to the end."""
+    return Scene(name, description, 5.0,
+                 (Event(0.2, "depth", 8e-3), *events, Event(4.0, "depth", 6e-3)),
+                 _REHOME_METRICS, target_depth=6e-3, step_at=4.0)
 
 
 def _grasp(food: str) -> Scene:
@@ -77,6 +88,18 @@ SCENES: dict[str, Scene] = {s.name: s for s in (
     Scene("encoder-loss", "move toward 10 mm; the encoder cable drops mid-move", 0.8,
           (Event(0.2, "depth", 10e-3), Event(0.25, "encoder_lost")), _FAULT_METRICS,
           fault_event="encoder_lost"),
+    _rehome("rehome-from-hold", "hold at 8 mm, home (the string taut mid-hold), then 6 mm",
+            (Event(0.8, "home"),)),
+    _rehome("reboot-in-hold", "hold at 8 mm, reboot (gear friction holds the sheet "
+            "deformed), boot homing, then 6 mm", (Event(0.8, "reboot"),)),
+    _rehome("power-cycle-in-hold", "hold at 8 mm, 0.3 s without power, boot homing, then "
+            "6 mm", (Event(0.8, "power_off"), Event(1.1, "power_on"))),
+    _rehome("coast-then-home", "hold at 8 mm, disable (the sheet relaxes until friction "
+            "holds it), home, then 6 mm", (Event(0.8, "disable"), Event(1.1, "home"))),
+    _rehome("watchdog-in-homing", "the host falls silent while homing: WATCHDOG; it "
+            "returns, clears, homes, then 6 mm",
+            (Event(0.8, "home"), Event(0.9, "link_drop"), Event(1.8, "link_restore"),
+             Event(1.9, "clear"), Event(2.0, "home"))),
     Scene("boot-slack", "power on with 3 mm of slack string, home, then step to 6 mm", 0.6,
           (Event(0.2, "depth", 6e-3),), _STEP_METRICS + ("homing_time_s",),
           string_offset=-3e-3, target_depth=6e-3, step_at=0.2),

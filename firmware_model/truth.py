@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from protocol.enums import Fault
+from protocol.enums import Fault, State
 
 if TYPE_CHECKING:  # pragma: no cover
     from .plant import Plant
@@ -61,3 +61,29 @@ def fault_causes(sim: "Simulator", host_silent_for: float = 0.0) -> Fault:
     if fw.store.active_slot is None:
         causes |= Fault.PARAMS_CORRUPT
     return causes
+
+
+#: depth ticks the rotor must have been still before the board counts as at rest
+REST_TICKS = 10
+
+
+class RestBelief:
+    """The belief error at rest, tick by tick: ``|believed - true|`` pull (m) while the board
+    is homed, READY or HOLDING, and the rotor has been still for :data:`REST_TICKS` (with an
+    intact string and encoder: otherwise the board cannot know, and says so with a fault)."""
+
+    def __init__(self) -> None:
+        self.still = 0
+        self.worst = 0.0
+
+    def update(self, sim: "Simulator") -> float | None:
+        """Call once a depth tick; returns the error now when at rest, else None."""
+        plant, fw = sim.plant, sim.firmware
+        self.still = self.still + 1 if plant.state.speed == 0.0 else 0
+        if not (sim.powered and fw.homed and fw.state in (State.READY, State.HOLDING)
+                and self.still >= REST_TICKS and not plant.string.broken
+                and not plant.encoder.lost and not fw.faults.latched & Fault.ENCODER):
+            return None
+        err = abs(pull_belief_error(sim))
+        self.worst = max(self.worst, err)
+        return err

@@ -181,8 +181,9 @@ def test_corrupt_image_means_defaults_plus_params_corrupt():
 
 
 def test_a_hold_reports_the_strings_tension_not_the_braking_current():
-    """Opening fast from a grip into a shallow hold: the rotor still settles when HOLDING is
-    declared, and the current then is braking, not tension. The status reads the model."""
+    """Opening fast from a grip into a shallow hold: the rotor brakes into it, and the
+    current then is braking, not tension. HOLDING comes once it is at rest, and the status
+    reads the string's tension there (the plant's, to 30 mN)."""
     from firmware_model.plant import FOODS, Plant
 
     s = Simulator(plant=Plant(food=FOODS["grape"]))
@@ -200,7 +201,7 @@ def test_a_hold_reports_the_strings_tension_not_the_braking_current():
     assert isinstance(host.request(p.SetDepth, 2e-3, 0.0), p.Ack)
     assert s.run_until(lambda x: x.firmware.state is p.State.HOLDING, 0.5)
     fw, truth = s.firmware, s.plant.state.tension
-    assert abs(fw.encoder.pulley_speed) > 1e-3  # still settling: the case in question
+    assert abs(fw.encoder.pulley_speed) < fw.detectors.config.rest_speed  # arrived at rest
     assert fw.reported_tension == pytest.approx(truth, abs=0.03)
 
 

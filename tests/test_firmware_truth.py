@@ -35,8 +35,10 @@ def _assert_holding_at(spoon: hd.KiriSpoon, board, depth: float) -> None:
     fw = sim.firmware
     st_ = spoon.status()
     assert st_.state is State.HOLDING and st_.faults == Fault.NONE, st_
-    window = max(fw.detectors.config.arrival_depth,
-                 fw.depth_at(fw.dx_meas + fw.config.counts_to_pulley) - fw.depth_at(fw.dx_meas))
+    target, count = fw.sheet.dx_for_depth(depth), fw.config.counts_to_pulley
+    window = max(fw.detectors.config.arrival_depth,  # or one count of pull either side
+                 fw.depth_at(target + count) - fw.depth_at(target),
+                 fw.depth_at(target) - fw.depth_at(target - count))
     assert abs(st_.depth - depth) <= window + 1e-9, (st_.depth, depth)
     assert abs(pull_belief_error(sim)) <= BELIEF_AT_REST, pull_belief_error(sim)
 
@@ -268,6 +270,7 @@ class TruthMachine(RuleBasedStateMachine):
         plant.food = None
         self.spoon.link.step(0.05)  # (the board reads its sensors again)
         self.spoon.clear_faults()
+        self._call(self.spoon.stop)  # (a slow move may still run; not homed: refused)
         self.spoon.load_defaults()  # (a written limit may make any move slow)
         self.spoon.home(timeout=6.0)
         self.spoon.set_depth(depth, speed=SAFE_SPEED, timeout=2.0)

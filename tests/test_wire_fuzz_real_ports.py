@@ -14,7 +14,9 @@ def test_1e5_random_and_mutated_frames_over_a_pty():
 def test_random_lines_and_frames_over_slcan():
     r = slcan_fuzz(100_000)
     assert r["board_alive"] and r["answers_after"] and r["tension_hard_limit_N"] == 5.0
-    assert r["faults_after"] == "NONE"
+    # a random frame that happens to be valid arms the watchdog, and the fuzzer then falls
+    # silent: WATCHDOG is the documented answer; nothing else may latch
+    assert r["faults_after"] in ("NONE", "WATCHDOG")
 
 
 def test_soak_telemetry_and_commands_on_simulated_time():

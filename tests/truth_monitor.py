@@ -15,7 +15,7 @@ from collections import deque
 
 from firmware_model.embedded import EmbeddedBoard
 from firmware_model.simulator import Simulator
-from firmware_model.truth import fault_causes, pull_belief_error
+from firmware_model.truth import RestBelief, fault_causes, pull_belief_error
 from protocol import params as regmap
 from protocol.enums import Fault, State
 
@@ -25,7 +25,6 @@ BELIEF_AT_REST = 50e-6  #: m, issue #14
 #: with the model's force can be off by at most the tension, 5 N / 2.6e4 N/m = 0.19 mm)
 BELIEF_MOVING = BELIEF_AT_REST + 1.05 * HARD_TENSION / 2.6e4
 CAUSE_MEMORY = 20  #: ticks a cause is remembered: detectors debounce for a few ms
-REST_TICKS = 10  #: ticks the rotor must have been still before "at rest" holds
 
 
 class TruthMonitor:
@@ -36,9 +35,8 @@ class TruthMonitor:
         self.sim: Simulator = board.simulator
         self.last_frame = board.time
         self.ticks = 0
-        self.still = 0
+        self.rest = RestBelief()
         self.peak_tension = 0.0
-        self.worst_rest_error = 0.0
         #: the plant was changed behind the board's back (a new string fitted): the home is
         #: void until the board homes again, and the belief is not checked till then
         self.home_void = False
@@ -70,22 +68,25 @@ class TruthMonitor:
             assert not new & ~recent, (f"{Fault(new & ~recent)} latched without its cause "
                                        f"(plant: dx={s.dx:.6f} T={s.tension:.3f} "
                                        f"squeeze={s.squeeze:.3f} broken={plant.string.broken})")
-        self.still = self.still + 1 if s.speed == 0.0 else 0
         self.peak_tension = max(self.peak_tension, s.tension)
         assert s.tension <= 1.05 * HARD_TENSION, f"tension {s.tension:.2f} N"
         assert abs(s.current) <= fw.config.overcurrent_trip + 1e-6, f"current {s.current:.2f}"
         if fw.state is State.HOMING:
             self.home_void = False
+        rest_error = self.rest.update(sim)
         if self.home_void or not fw.homed or fw.state is State.FAULT or plant.string.broken \
                 or plant.encoder.lost or latched & Fault.ENCODER:
             return
-        err = abs(pull_belief_error(sim))
-        if fw.state in (State.READY, State.HOLDING) and self.still >= REST_TICKS:
-            self.worst_rest_error = max(self.worst_rest_error, err)
-            assert err <= BELIEF_AT_REST, (f"at rest in {fw.state} the board believes "
-                                           f"{fw.dx_meas * 1e3:.4f} mm, true error "
-                                           f"{err * 1e6:.1f} um")
-        else:
+        if rest_error is not None:
+            assert rest_error <= BELIEF_AT_REST, (f"at rest in {fw.state} the board believes "
+                                                  f"{fw.dx_meas * 1e3:.4f} mm, true error "
+                                                  f"{rest_error * 1e6:.1f} um")
+        elif fw.state is not State.HOMING:
+            err = abs(pull_belief_error(sim))
             assert err <= BELIEF_MOVING, (f"moving in {fw.state} the board believes "
                                           f"{fw.dx_meas * 1e3:.4f} mm, true error "
                                           f"{err * 1e6:.1f} um")
+
+    @property
+    def worst_rest_error(self) -> float:
+        return self.rest.worst

@@ -98,6 +98,11 @@ class Firmware:
         self.contact = False
         self.detectors = Detectors(c.detectors)
         self._grip_tension = 0.0
+        #: +1 or -1: which way the rotor last slipped while gripping. A rotor that stopped
+        #: moving in was held back by the gear friction: the string pulls its motor's pull
+        #: less the friction, and static friction keeps it there (the sheet is massless, the
+        #: food a spring: nothing else changes the tension while it is still)
+        self._slip_direction = 1.0
         self._quiet = 0  # depth ticks since the trajectory last planned an acceleration
         self._new_faults = Fault.NONE
         self._decim = c.pwm_rate // c.depth_rate
@@ -148,7 +153,11 @@ class Firmware:
         return self.sheet.depth(self.stroke_limit)
 
     def current_limit(self) -> float:
-        """The current clamp in force (A): never above the hard limit."""
+        """The current clamp in force (A): never above the hard limit. Homing drives at its
+        own cap (60 mA, ~1.1 N at the string) whatever ``current_limit`` says: a limit written
+        to 0 must not leave the board unable to find its home."""
+        if self.mode is Mode.HOMING and not self.homed:
+            return self.homing.current_cap
         return self._current_limit
 
     def tension_limit(self) -> float:
@@ -361,10 +370,14 @@ class Firmware:
         self.tension_est = self.observer.tension if self.mode not in (Mode.OFF, Mode.BRAKE) \
             else 0.0
         self.dx_meas = self.encoder.pull(self._stretch_tension())
-        # (unhomed, the pull means nothing yet, and neither the PLL's acceleration nor the
-        # momentum observer use the model)
-        self._model_tension = self.feedforward.sheet_force(self.dx_meas) + \
-            c.sheet_viscosity * self.encoder.pulley_speed if self.homed else 0.0
+        # The load the PLL's acceleration and the momentum observer expect (unhomed, the pull
+        # means nothing yet, and neither uses it). Gripping, the food pulls back too: the
+        # grip's tension is the load (with the sheet's alone the PLL would read a rotor held
+        # still by friction as creeping at ~1.4 mm/s, and the grip would brake against it)
+        load = self._grip_tension if self.mode is Mode.GRIP else \
+            self.feedforward.sheet_force(self.dx_meas)
+        self._model_tension = load + c.sheet_viscosity * self.encoder.pulley_speed \
+            if self.homed else 0.0
         self._check_supply()
         if self.watchdog.expired(self.now) and Fault.WATCHDOG not in self.faults.latched:
             self._raise(Fault.WATCHDOG)
@@ -434,9 +447,10 @@ class Firmware:
                        self._quiet >= det.config.settle_ticks, self.encoder.frozen_time):
             self.contact = True
             self.mode = Mode.GRIP
+            self._slip_direction = 1.0  # met while pulling in
             det.reset_motion()
-            self._set_state(State.HOLDING)
-            self._grip_step(v_meas)  # the grip takes over in this very tick
+            self._grip_step(v_meas)  # the grip takes over in this very tick (HOLDING once
+            return                   # the rotor has come to rest on the food)
             return
         if det.string_broken(model, self.momentum.residual, self.tension_est, v_meas, tr.v,
                              self._quiet, self.config.friction_force):
@@ -472,7 +486,17 @@ class Firmware:
         want = min(self.feedforward.sheet_force(dx) + self._grip_force * self._lever(dx),
                    self.tension_limit())
         self._grip_tension = want
-        i = self._static_pull(want) / c.force_per_amp - 60.0 * v_meas  # brake the rotor
+        if abs(v_meas) > 1e-3:
+            self._slip_direction = 1.0 if v_meas > 0.0 else -1.0
+        if self.detectors.grip_settled.update(self.state is State.MOVING and
+                                              abs(v_meas) < self.detectors.config.rest_speed):
+            self._set_state(State.HOLDING)  # settled on the food: the grip holds
+        # brake the rotor's impact, not its creep: below 1.5 mm/s (a count every 4 ms) the
+        # PLL's speed is one count's blip, and braking on it makes the grip stick and slip
+        # for half a second short of its force
+        creep = self.detectors.config.grip_creep_speed
+        excess = v_meas - (creep if v_meas > creep else (-creep if v_meas < -creep else v_meas))
+        i = self._static_pull(want) / c.force_per_amp - 60.0 * excess
         self.i_ref = max(-self.current_limit(), min(i, self.current_limit()))
         self.active_limit = ActiveLimit.GRIP
         self.depth_loop.trajectory.reset(self.dx_meas)
@@ -523,15 +547,22 @@ class Firmware:
 
     @property
     def reported_tension(self) -> float:
-        """Tension for the status (N). Moving under position control: the sheet model's
-        force less the momentum observer's residual (what pulls back beyond the model);
-        homing: the current-based low-pass estimate; still or holding: the model's, since
-        static friction then hides the truth (and a rotor settling into a hold draws braking
-        current that is no tension); gripping: the grip controller's tension command."""
+        """Tension for the status (N), an estimate (``protocol/SPEC.md`` gives each error).
+        Moving under position control: the sheet model's force less the momentum observer's
+        residual (what pulls back beyond the model); homing: the current-based low-pass
+        estimate; still or holding without food: the model's, since static friction then
+        hides the truth (and a rotor settling into a hold draws braking current that is no
+        tension); gripping food: the current-based estimate, and held still the motor's pull
+        less the friction the way the rotor last slipped (the model knows nothing of the
+        food)."""
         if self.mode in (Mode.OFF, Mode.BRAKE):
             return self._stretch_tension() if self.homed else 0.0
-        if self.mode is Mode.GRIP or self.state is State.HOLDING or \
-                abs(self.encoder.pulley_speed) < 1e-3:
+        if self.mode is Mode.GRIP:
+            if abs(self.encoder.pulley_speed) > 1e-3:
+                return self.tension_est
+            return max(0.0, self.tension_est
+                       - self._slip_direction * self.config.friction_force)
+        if self.state is State.HOLDING or abs(self.encoder.pulley_speed) < 1e-3:
             return self._stretch_tension()
         if self.homed and (self.mode is Mode.POSITION or self.mode is Mode.CLOSING):
             # the momentum observer sees the rotor's real acceleration, where the low-pass
@@ -558,7 +589,8 @@ class Firmware:
 
     @property
     def grip_force_est(self) -> float:
-        """Squeeze on food (N): tension residual over the model, through the linkage."""
+        """Squeeze on food (N), an estimate: the reported tension less the sheet model's
+        force, through the linkage (``lx/ly``); 0 without contact."""
         if not self.contact:
             return 0.0
         dx = min(max(self.dx_meas, 0.0), self.sheet.dx_max * 0.999)

@@ -61,6 +61,11 @@ class DetectorConfig:
     #: ms the arrival window and rest must hold: a rotor bouncing back off an overshoot
     #: reads still for a tick or two at its turning point
     arrival_ticks: int = 5
+    #: ms a grip's rotor must rest before the grip has settled (HOLDING): it creeps on the
+    #: food a count every ~10 ms for a while after the impact
+    grip_settle_ticks: int = 30
+    #: m/s. A gripping rotor slower than this creeps onto its force, unbraked
+    grip_creep_speed: float = 1.5e-3
     #: m/s. At rest: what the encoder's PLL reads of a rotor that has stopped (it decays to 0
     #: within ~5 ms of the last count). A move has arrived only at rest (a rotor coming back
     #: from an overshoot at 1.6 mm/s passes through the window), and homing ends there, so
@@ -99,12 +104,14 @@ class Detectors:
         self.jam_debounce = Debounce(c.jam_ticks)
         self.undervoltage_debounce = Debounce(c.undervoltage_ticks)
         self.arrival = Debounce(c.arrival_ticks)
+        self.grip_settled = Debounce(c.grip_settle_ticks)
 
     def reset_motion(self) -> None:
         """A new move or grip: the motion detectors start over."""
         self.contact_debounce.reset()
         self.jam_debounce.reset()
         self.arrival.reset()
+        self.grip_settled.reset()
 
     def contact(self, pull_back: float, threshold: float, pulling: bool, settled: bool,
                 frozen_time: float) -> bool:
