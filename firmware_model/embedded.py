@@ -27,9 +27,26 @@ class EmbeddedBoard:
     def read(self) -> list[bytes]:
         return self.simulator.host_receive()
 
-    def step(self, seconds: float) -> None:
+    @property
+    def pending(self) -> bool:
+        """Whether the board has sent something not read yet."""
+        return bool(self.simulator.from_board)
+
+    def step(self, seconds: float, until: Callable[[], bool] | None = None) -> None:
+        """Advance ``seconds`` of simulated time, or less: up to the first depth tick at which
+        ``until()`` holds (a link stops at the board's first reply)."""
         sim = self.simulator
-        sim.step(round(seconds * sim.config.pwm_rate), on_tick=self.on_tick)
+        tick = self.on_tick
+        if until is None:
+            on_tick = tick
+        elif tick is None:
+            def on_tick(s: Simulator) -> bool:
+                return until()
+        else:
+            def on_tick(s: Simulator) -> bool:
+                tick(s)
+                return until()
+        sim.step(round(seconds * sim.config.pwm_rate), on_tick=on_tick)
 
 
 def open_board(sheet: str = "E", food: str | None = None, board: EmbeddedBoard | None = None,

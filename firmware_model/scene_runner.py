@@ -118,6 +118,8 @@ def run_scene(name_or_scene: str | Scene, *, sheet: Sheet = DEFAULT_SHEET,
                 recorder.event_times["link_drop"] = host.last_sent - recorder.t0
             if ev.kind == "jam":
                 recorder.jam_at = ev.value
+                if ev.value is not None:
+                    recorder.jams.append(now)
         host.tick()
         # on to the next event or heartbeat, in whole trace samples
         until = min(pending[0].at + recorder.t0 if pending else math.inf,
@@ -128,7 +130,7 @@ def run_scene(name_or_scene: str | Scene, *, sheet: Sheet = DEFAULT_SHEET,
                 (until - sim.time) * sim.config.pwm_rate / RECORD_EVERY - 1e-6)))
         sim.step(cycles, on_tick=recorder)
     trace = recorder.trace(sheet)
-    metrics = compute_metrics(scene, trace, recorder.event_times, sheet)
+    metrics = compute_metrics(scene, trace, recorder.event_times, sheet, recorder.jams)
     metrics["homing_time_s"] = recorder.t0 if homed else None
     if "belief_error_m" in scene.metrics:
         metrics["belief_error_m"] = recorder.rest_belief.worst
@@ -188,6 +190,7 @@ class _Recorder:
         self.t0 = t0
         self.event_times: dict[str, float] = {}
         self.jam_at: float | None = None
+        self.jams: list[float] = []  # times a jam was placed
         self.rows: list[tuple] = []
         self.rest_belief = RestBelief()  # the belief error at rest, against the plant
 
@@ -212,13 +215,21 @@ class _Recorder:
         return tr
 
 
-def compute_metrics(scene: Scene, trace: Trace, event_times: dict, sheet: Sheet) -> dict:
-    """The scene's metrics (names in ``scene.metrics``), in SI units."""
+def compute_metrics(scene: Scene, trace: Trace, event_times: dict, sheet: Sheet,
+                    jams: list[float] = ()) -> dict:
+    """The scene's metrics (names in ``scene.metrics``), in SI units; ``jams``: the times
+    jams were placed (each opens a window for ``jam_peaks_N``)."""
     a = trace.arrays()
     t = a["t"]
     out: dict = {}
     if "peak_tension_N" in scene.metrics:
         out["peak_tension_N"] = float(a["tension"].max())
+    if "jam_peaks_N" in scene.metrics:
+        edges = [*jams, math.inf]
+        out["jam_peaks_N"] = [float(a["tension"][(t >= lo) & (t < hi)].max())
+                              for lo, hi in zip(edges, edges[1:])]
+    if "settled_squeeze_N" in scene.metrics:  # the squeeze over the last 0.1 s
+        out["settled_squeeze_N"] = float(a["squeeze"][t >= t[-1] - 0.1].mean())
     if scene.target_depth is not None and "settle_time_s" in scene.metrics:
         after = t >= scene.step_at
         z, tt = a["depth"][after], t[after]

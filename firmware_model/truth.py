@@ -3,14 +3,31 @@
 The firmware knows the plant only through encoder counts, an ADC code and a supply reading;
 the plant knows where the sheet really is. These functions put the two side by side, so a
 test (or a scene metric) asks "is the board right?" of the plant, never of the firmware.
+
+:class:`TruthMonitor` rides on :attr:`firmware_model.embedded.EmbeddedBoard.on_tick` and
+checks, every 1 ms tick, against the plant (never against the firmware's own state):
+
+* the believed pull: within :data:`BELIEF_AT_REST` of the true pull while homed, not in
+  FAULT and at rest; within :data:`BELIEF_MOVING` while moving (protocol/SPEC.md derives it);
+* every fault that latches has its physical cause in the plant (:func:`fault_causes`), now
+  or within the last :data:`CAUSE_MEMORY` ticks;
+* the plant's tension and current stay within the hard limits.
+
+A failed check raises :class:`TruthViolation`, out of the simulator's step.
 """
 from __future__ import annotations
 
+from collections import deque
 from typing import TYPE_CHECKING
 
+from protocol import params as regmap
 from protocol.enums import Fault, State
 
+from .errors import FirmwareModelError
+from .firmware.config import BoardConfig
+
 if TYPE_CHECKING:  # pragma: no cover
+    from .embedded import EmbeddedBoard
     from .plant import Plant
     from .simulator import Simulator
 
@@ -37,7 +54,9 @@ def fault_causes(sim: "Simulator", host_silent_for: float = 0.0) -> Fault:
     plant, fw = sim.plant, sim.firmware
     s = plant.state
     causes = Fault.NONE
-    if plant.string.broken:
+    # the string does not pull the sheet: broken, or slack (a string refitted short of it),
+    # which the board cannot tell from broken
+    if plant.string.broken or (s.tension == 0.0 and true_pull(plant) < s.dx - 50e-6):
         causes |= Fault.STRING_BREAK | Fault.STRING_SLACK
     homing = fw.homing.config
     if plant.string_offset < -(homing.max_travel - homing.slack_margin):
@@ -87,3 +106,90 @@ class RestBelief:
         err = abs(pull_belief_error(sim))
         self.worst = max(self.worst, err)
         return err
+
+
+# --- the monitor: the board held to the plant at every tick ----------------------------------
+HARD_TENSION = regmap.lookup("tension_hard_limit").default  #: N
+BELIEF_AT_REST = 50e-6  #: m: the believed pull at rest, against the true one
+#: m, while moving: at rest plus the string's stretch at the hard limit. The board takes the
+#: stretch out with the model's force; the true tension differs from it by at most the
+#: tension itself (5.25 N / 2.6e4 N/m = 0.2 mm)
+BELIEF_MOVING = BELIEF_AT_REST + 1.05 * HARD_TENSION / BoardConfig().string_stiffness
+#: ticks a cause is remembered: the slowest detector, a broken string in a hold, waits 25 ms
+#: for its estimate to settle, and a cause may be gone by the time it latches
+CAUSE_MEMORY = 100
+
+
+class TruthViolation(FirmwareModelError):
+    """The board believed, reported or did something the plant's truth contradicts."""
+
+
+class TruthMonitor:
+    """Checks the invariants at every depth tick of ``board``; a failed one raises
+    :class:`TruthViolation`. It stamps the host's frames (for the watchdog's cause), counts
+    ticks and keeps the peak tension and the worst belief error at rest."""
+
+    def __init__(self, board: "EmbeddedBoard"):
+        self.board = board
+        self.sim = board.simulator
+        self.last_frame = board.time
+        self.ticks = 0
+        self.rest = RestBelief()
+        self.peak_tension = 0.0
+        #: the plant was changed behind the board's back (a new string fitted): the home is
+        #: void until the board homes again, and the belief is not checked till then
+        self.home_void = False
+        self._seen = self.sim.firmware.faults.latched
+        self._causes: deque[Fault] = deque(maxlen=CAUSE_MEMORY)
+        write = board.write
+
+        def write_and_stamp(data: bytes) -> None:
+            self.last_frame = board.time
+            write(data)
+        board.write = write_and_stamp
+        board.on_tick = self
+
+    @property
+    def worst_rest_error(self) -> float:
+        """The largest belief error at rest seen so far (m)."""
+        return self.rest.worst
+
+    def __call__(self, sim: "Simulator") -> None:
+        self.ticks += 1
+        plant, fw = sim.plant, sim.firmware
+        s = plant.state
+        if not sim.powered:
+            self._seen = Fault.NONE
+            return
+        self._causes.append(fault_causes(sim, sim.time - self.last_frame))
+        latched = fw.faults.latched
+        new = Fault(latched & ~self._seen)
+        self._seen = latched
+        if new:
+            recent = Fault.NONE
+            for cause in self._causes:
+                recent |= cause
+            if new & ~recent:
+                raise TruthViolation(
+                    f"{Fault(new & ~recent)} latched without its cause (plant: dx={s.dx:.6f} m "
+                    f"T={s.tension:.3f} N squeeze={s.squeeze:.3f} N)")
+        self.peak_tension = max(self.peak_tension, s.tension)
+        if s.tension > 1.05 * HARD_TENSION:
+            raise TruthViolation(f"tension {s.tension:.2f} N past the hard limit")
+        if abs(s.current) > fw.config.overcurrent_trip + 1e-6:
+            raise TruthViolation(f"current {s.current:.2f} A past the overcurrent trip")
+        if fw.state is State.HOMING:
+            self.home_void = False
+        rest_error = self.rest.update(sim)
+        if self.home_void or not fw.homed or fw.state is State.FAULT or plant.string.broken \
+                or plant.encoder.lost or latched & Fault.ENCODER:
+            return  # (the board cannot know, and says so with a fault, or has no home yet)
+        if rest_error is not None:
+            if rest_error > BELIEF_AT_REST:
+                raise TruthViolation(f"at rest in {fw.state} the board believes a pull of "
+                                     f"{fw.dx_meas * 1e3:.4f} mm, {rest_error * 1e6:.1f} um off")
+        elif fw.state is not State.HOMING:
+            err = abs(pull_belief_error(sim))
+            if err > BELIEF_MOVING:
+                raise TruthViolation(f"moving in {fw.state} the board believes a pull of "
+                                     f"{fw.dx_meas * 1e3:.4f} mm, {err * 1e6:.1f} um off")

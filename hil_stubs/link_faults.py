@@ -95,8 +95,12 @@ class FaultyBoard:
             out += self.from_board.apply(chunk)
         return out
 
-    def step(self, seconds: float) -> None:
-        self.board.step(seconds)
+    @property
+    def pending(self) -> bool:
+        return self.board.pending
+
+    def step(self, seconds: float, until=None) -> None:
+        self.board.step(seconds, until)
 
 
 class FaultyCanBus:

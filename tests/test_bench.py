@@ -84,7 +84,6 @@ def test_hx711_driver_against_a_fake_board():
 
 def test_the_same_bench_code_on_fake_real_instruments():
     sheet = SHEETS["E"]
-    bench = SimulatedBench(BenchSheet(sheet))
     grbl = FakeGrbl().start()
     hx = FakeHx711(lambda: sheet.force(min(grbl.pos * 1e-3, sheet.dx_max * 0.99)),
                    noise_grams=2.0).start()
@@ -98,4 +97,3 @@ def test_the_same_bench_code_on_fake_real_instruments():
     finally:
         grbl.close()
         hx.close()
-    assert bench.position == 0.0

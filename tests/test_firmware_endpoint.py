@@ -105,6 +105,9 @@ def test_garbage_and_corrupt_frames_change_nothing(sim):
     sim.host_send(b"\x01\x02garbage\x00" + bytes(good) + bytes(range(1, 200)) + b"\x00")
     sim.run_for(0.01)
     assert sim.firmware.state is state[0]
+    counters = {regmap.BY_NAME[n].id for n in ("rx_frames", "rx_errors", "uptime")}
+    assert {k: v for k, v in sim.firmware.store.values.items() if k not in counters} == \
+        {k: v for k, v in state[1].items() if k not in counters}  # no parameter moved
     assert sim.endpoint.rx_errors >= 3
     assert h.request(p.Identify, p.PROTOCOL_VERSION).node_id == 1  # still answers
 

@@ -1,46 +1,20 @@
 """The board's belief held to the plant's truth: named sequences, and random ones.
 
-Every sequence here runs the host driver over ``sim:`` with :class:`TruthMonitor` checking
-the plant at every 1 ms tick (belief within 50 um at rest, faults only with their cause,
+Every sequence here runs the host driver over ``sim:`` with
+:class:`firmware_model.truth.TruthMonitor` checking the plant at every 1 ms tick (belief within 50 um at rest, faults only with their cause,
 tension within the hard limit). The sequences of issue #14 each end HOLDING at the asked depth
 with the belief within 50 um and no fault.
 """
 from __future__ import annotations
 
-import math
-
 import pytest
-from hypothesis import HealthCheck, settings, strategies as st
-from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, precondition, rule
+from hypothesis import HealthCheck, settings
 
 import host_driver as hd
-from firmware_model.embedded import open_board
-from firmware_model.plant import FOODS
-from firmware_model.truth import pull_belief_error, true_pull
+from benchmarks.truth_sequences import (SAFE_SPEED, STEPS, TruthMachine, assert_holding_at,
+                                        board_with_monitor)
+from firmware_model.truth import BELIEF_AT_REST, pull_belief_error
 from protocol.enums import Fault, State
-
-from truth_monitor import BELIEF_AT_REST, TruthMonitor
-
-SAFE_SPEED = 0.015  #: m/s: approach speed whose impact stays inside the hard limit
-
-
-def _board(food: str | None = None):
-    board = open_board(food=food)
-    return board, TruthMonitor(board)
-
-
-def _assert_holding_at(spoon: hd.KiriSpoon, board, depth: float) -> None:
-    """HOLDING at ``depth`` (m) by the board's arrival rule, and truly there."""
-    sim = board.simulator
-    fw = sim.firmware
-    st_ = spoon.status()
-    assert st_.state is State.HOLDING and st_.faults == Fault.NONE, st_
-    target, count = fw.sheet.dx_for_depth(depth), fw.config.counts_to_pulley
-    window = max(fw.detectors.config.arrival_depth,  # or one count of pull either side
-                 fw.depth_at(target + count) - fw.depth_at(target),
-                 fw.depth_at(target) - fw.depth_at(target - count))
-    assert abs(st_.depth - depth) <= window + 1e-9, (st_.depth, depth)
-    assert abs(pull_belief_error(sim)) <= BELIEF_AT_REST, pull_belief_error(sim)
 
 
 def _hold_then(action):
@@ -80,18 +54,18 @@ SEQUENCES = {
 
 @pytest.mark.parametrize("name", sorted(SEQUENCES))
 def test_named_sequences_end_holding_with_the_belief_true(name):
-    board, monitor = _board(food="grape" if "food" in name else None)
+    board, monitor = board_with_monitor(food="grape" if "food" in name else None)
     with hd.connect("sim:", board=board) as spoon:
         spoon.wait_ready()
         SEQUENCES[name](spoon, board)
         spoon.home()  # wherever the sequence left it (a reboot homes by itself)
         spoon.set_depth(6e-3, speed=SAFE_SPEED)
-        _assert_holding_at(spoon, board, 6e-3)
+        assert_holding_at(spoon, board, 6e-3)
     assert monitor.ticks > 1000 and monitor.worst_rest_error <= BELIEF_AT_REST
 
 
 def test_homing_from_a_slack_string_finds_the_sheet():
-    board, monitor = _board()
+    board, monitor = board_with_monitor()
     sim = board.simulator
     with hd.connect("sim:", board=board) as spoon:
         spoon.wait_ready()
@@ -101,12 +75,12 @@ def test_homing_from_a_slack_string_finds_the_sheet():
         spoon.home()
         assert abs(pull_belief_error(sim)) <= BELIEF_AT_REST
         spoon.set_depth(6e-3, speed=SAFE_SPEED)
-        _assert_holding_at(spoon, board, 6e-3)
+        assert_holding_at(spoon, board, 6e-3)
 
 
 @pytest.mark.parametrize("jam_at", [0.5e-3, 1.0e-3])
 def test_homing_into_a_jam_ends_in_jam_never_ready(jam_at):
-    board, monitor = _board()
+    board, monitor = board_with_monitor()
     sim = board.simulator
     sim.plant.load.jam_at = jam_at
     with hd.connect("sim:", board=board) as spoon:
@@ -117,7 +91,7 @@ def test_homing_into_a_jam_ends_in_jam_never_ready(jam_at):
 
 
 def test_homing_with_a_broken_string_ends_in_string_slack():
-    board, monitor = _board()
+    board, monitor = board_with_monitor()
     board.simulator.plant.string.broken = True
     with hd.connect("sim:", board=board) as spoon:
         with pytest.raises(hd.DeviceFault) as err:
@@ -136,7 +110,7 @@ def test_recovery_after_a_fault_reaches_the_asked_depth(name):
         "undervoltage": (lambda p: setattr(p.hbridge, "sag", 2.0),
                          lambda p: setattr(p.hbridge, "sag", 0.0)),
     }[name]
-    board, monitor = _board()
+    board, monitor = board_with_monitor()
     plant = board.simulator.plant
     with hd.connect("sim:", board=board) as spoon:
         spoon.wait_ready()
@@ -153,11 +127,11 @@ def test_recovery_after_a_fault_reaches_the_asked_depth(name):
         spoon.clear_faults()
         spoon.home()
         spoon.set_depth(7e-3, speed=SAFE_SPEED)
-        _assert_holding_at(spoon, board, 7e-3)
+        assert_holding_at(spoon, board, 7e-3)
 
 
 def test_a_jam_is_gripped_and_the_next_move_is_true_once_it_is_gone():
-    board, monitor = _board()
+    board, monitor = board_with_monitor()
     plant = board.simulator.plant
     with hd.connect("sim:", board=board) as spoon:
         spoon.wait_ready()
@@ -168,119 +142,11 @@ def test_a_jam_is_gripped_and_the_next_move_is_true_once_it_is_gone():
         assert abs(plant.state.dx - plant.load.jam_at) < 0.1e-3  # held against it
         plant.load.jam_at = None
         spoon.set_depth(7e-3, speed=SAFE_SPEED)
-        _assert_holding_at(spoon, board, 7e-3)
-
-
-class TruthMachine(RuleBasedStateMachine):
-    """Random host commands and plant events; :class:`TruthMonitor` checks every tick."""
-
-    @initialize(food=st.sampled_from([None, *sorted(FOODS)]))
-    def start(self, food):
-        self.board, self.monitor = _board(food=food)
-        self.sim = self.board.simulator
-        self.spoon = hd.connect("sim:", board=self.board, reply_timeout=0.05)
-        self.spoon.wait_ready()
-
-    def teardown(self):
-        self.spoon.disconnect()
-
-    def _call(self, fn, *args):
-        """A command returns, or raises a named driver error: anything else fails."""
-        try:
-            return fn(*args)
-        except hd.KiriSpoonError as exc:
-            assert type(exc).__name__ and str(exc)
-            return None
-
-    # --- host commands ------------------------------------------------------------------
-    @rule(depth=st.floats(0.0, 11.5e-3), speed=st.floats(1e-3, SAFE_SPEED))
-    def set_depth(self, depth, speed):
-        self._call(lambda: self.spoon.set_depth(depth, speed=speed, timeout=1.5))
-
-    @rule(dx=st.floats(0.0, 13e-3), speed=st.floats(1e-3, SAFE_SPEED))
-    def set_displacement(self, dx, speed):
-        self._call(lambda: self.spoon.set_displacement(dx, speed=speed, timeout=1.5))
-
-    @rule(cmd=st.sampled_from(["open", "close", "stop", "disable", "clear_faults", "status"]))
-    def command(self, cmd):
-        self._call(getattr(self.spoon, cmd))
-
-    @rule()
-    def home(self):
-        self._call(lambda: self.spoon.home(timeout=6.0))
-
-    @rule()
-    def reboot(self):
-        self._call(self.spoon.reboot)
-
-    @rule(name=st.sampled_from(["grip_force", "tension_limit", "hold_tension_limit",
-                                "current_limit", "accel_limit", "watchdog_timeout"]),
-          fraction=st.floats(0.0, 1.0))
-    def write_limit(self, name, fraction):
-        from protocol import params as regmap
-        par = regmap.lookup(name)
-        self._call(self.spoon.set_param, name,
-                   par.minimum + fraction * (par.maximum - par.minimum))
-
-    # --- plant and link events ----------------------------------------------------------
-    @rule(off=st.floats(0.001, 1.0))
-    def power_cycle(self, off):
-        self.sim.power_off()
-        self.board.step(off)
-        self.sim.power_on()
-
-    @rule(silence=st.floats(0.6, 1.5))
-    def host_silent(self, silence):
-        self.board.step(silence)  # stepped beside the link: no heartbeat goes out
-
-    @rule()
-    def string_break(self):
-        self.sim.plant.string.broken = True
-
-    @rule()
-    def encoder_lost(self):
-        self.sim.plant.encoder.lost = True
-
-    @rule(beyond=st.floats(0.2e-3, 8e-3))
-    def jam(self, beyond):
-        plant = self.sim.plant
-        plant.load.jam_at = min(true_pull(plant), plant.state.dx) + beyond
-
-    @rule(food=st.sampled_from([None, *sorted(FOODS)]))
-    def food(self, food):
-        plant = self.sim.plant
-        item = FOODS[food] if food else None
-        if item is None or plant.load.sheet.width(max(plant.state.dx, 0.0)) > item.width:
-            plant.food = item  # (nothing is pushed into a spoon already closed on it)
-
-    @rule(sag=st.floats(0.0, 2.5))
-    def supply_sag(self, sag):
-        self.sim.plant.hbridge.sag = sag
-
-    @rule(depth=st.floats(0.5e-3, 10e-3))
-    def recover(self, depth):
-        """Take every cause away; then clear, home and a move reach the asked depth."""
-        plant = self.sim.plant
-        if plant.string.broken:  # a new string, fitted 1 mm slack where the pulley is now
-            plant.string_offset = -plant.pulley_position - 1e-3
-            self.monitor.home_void = True
-        plant.string.broken = plant.encoder.lost = False
-        plant.load.jam_at = None
-        plant.hbridge.sag = 0.0
-        plant.food = None
-        self.spoon.link.step(0.05)  # (the board reads its sensors again)
-        self.spoon.clear_faults()
-        self._call(self.spoon.stop)  # (a slow move may still run; not homed: refused)
-        self.spoon.load_defaults()  # (a written limit may make any move slow)
-        self.spoon.home(timeout=6.0)
-        self.spoon.set_depth(depth, speed=SAFE_SPEED, timeout=2.0)
-        _assert_holding_at(self.spoon, self.board, depth)
-
-    @invariant()
-    def link_alive(self):
-        assert not self.spoon.link.closed
+        assert_holding_at(spoon, board, 7e-3)
 
 
 TestTruthMachine = TruthMachine.TestCase
-TestTruthMachine.settings = settings(max_examples=200, stateful_step_count=30, deadline=None,
+# derandomized: the suite runs the same 200 sequences every time (the report draws new ones)
+TestTruthMachine.settings = settings(max_examples=200, stateful_step_count=STEPS,
+                                     deadline=None, derandomize=True, database=None,
                                      suppress_health_check=[HealthCheck.too_slow])

@@ -11,7 +11,23 @@ from firmware_model.plant import (FOODS, CurrentSense, DCMotor, Encoder, Fidelit
                                   SheetLoad, String)
 
 
-def _drive(plant: Plant, duty_fn, cycles: int) -> list[float]:
+def _energy_bound(plant: Plant) -> tuple[float, float]:
+    """What a 6 V supply can put into the plant, from its own parameters: ``(J, N)``.
+
+    The rotor at the ideal no-load speed ``V/ke`` (friction only lowers it), the inductor at
+    the stall current ``V/R``, and the string holding twice the stall pull (a step's
+    overshoot) add up to the energy; all of it in the string is the largest tension."""
+    m, g, r = plant.motor, plant.gearbox, plant.pulley.radius
+    v = plant.hbridge.supply_voltage
+    w_nl, i_stall = v / m.ke, v / m.resistance
+    f_stall = m.kt * i_stall * g.ratio * g.efficiency / r
+    k = plant.string.stiffness
+    energy = 0.5 * m.inertia * w_nl ** 2 + 0.5 * m.inductance * i_stall ** 2 + \
+        (2.0 * f_stall) ** 2 / (2.0 * k)
+    return energy, math.sqrt(2.0 * k * energy)
+
+
+def _drive(plant: Plant, duty_fn, cycles: int, tensions: list | None = None) -> list[float]:
     energies = []
     for k in range(cycles):
         d, on = duty_fn(k)
@@ -21,6 +37,8 @@ def _drive(plant: Plant, duty_fn, cycles: int) -> list[float]:
             assert math.isfinite(v)
         assert s.tension >= 0.0 and s.dx >= 0.0
         energies.append(plant.energy())
+        if tensions is not None:
+            tensions.append(s.tension)
     return energies
 
 
@@ -69,12 +87,17 @@ def test_food_squeezes_only_below_its_width():
 
 
 def test_electrical_step_is_exact_for_constant_speed():
+    """The zero-order-hold R-L step against an independent integration of L di/dt = v - R i
+    - ke w (scipy's Radau at rtol 1e-12), for steps short and long against L/R."""
+    from scipy.integrate import solve_ivp
     m = DCMotor()
-    dt = 1e-4
-    i0, v = 0.0, 3.0
-    i_inf = v / m.resistance
-    i1 = i_inf + (i0 - i_inf) * m.current_decay(dt)
-    assert i1 == i_inf * (1 - math.exp(-dt * m.resistance / m.inductance))
+    v, w, i0 = 3.0, 500.0, 0.2
+    for dt in (1e-5, 1e-4, 1e-3):
+        i_inf = (v - m.ke * w) / m.resistance
+        stepped = i_inf + (i0 - i_inf) * m.current_decay(dt)
+        ref = solve_ivp(lambda t, i: (v - m.resistance * i - m.ke * w) / m.inductance,
+                        (0.0, dt), [i0], method="Radau", rtol=1e-12, atol=1e-15).y[0, -1]
+        assert stepped == pytest.approx(ref, rel=1e-9, abs=1e-12)
 
 
 @settings(max_examples=25, deadline=None)
@@ -84,9 +107,12 @@ def test_stable_on_stiff_strings_small_inductance_and_slack_impacts(k, inductanc
     plant = Plant(string=String(stiffness=k), motor=DCMotor(inductance=inductance),
                   string_offset=offset)
     # reel in hard through the slack (an impact when it goes taut), then reverse, then coast
-    e = _drive(plant, lambda c: (abs(duty) if c < 1500 else -abs(duty), c < 2500), 3000)
-    assert max(e) < 1.0  # joules: bounded, no blow-up
-    assert plant.state.tension < 200.0
+    tensions = []
+    e = _drive(plant, lambda c: (abs(duty) if c < 1500 else -abs(duty), c < 2500), 3000,
+               tensions)
+    energy, tension = _energy_bound(plant)
+    assert max(e) <= energy  # no more than the supply can put in: no blow-up
+    assert max(tensions) <= tension
 
 
 @settings(max_examples=10, deadline=None)
@@ -95,7 +121,7 @@ def test_jammed_sheet_at_full_duty_is_stable(jam):
     plant = Plant(load=SheetLoad(jam_at=jam))
     e = _drive(plant, lambda c: (1.0, True), 3000)
     assert plant.state.dx < jam + 1e-3
-    assert max(e) < 1.0
+    assert max(e) <= _energy_bound(plant)[0]
 
 
 def test_an_hour_of_simulated_time_stays_bounded():
@@ -105,7 +131,7 @@ def test_an_hour_of_simulated_time_stays_bounded():
     rng = np.random.default_rng(0)
     duties = rng.uniform(-0.3, 0.5, 3600)
     e = _drive(plant, lambda c: (float(duties[c // 100]), True), 360_000)
-    assert max(e) < 1.0 and plant.state.dx < plant.load.stop + 1e-3
+    assert max(e) <= _energy_bound(plant)[0] and plant.state.dx < plant.load.stop + 1e-3
 
 
 def test_fidelity_choices_are_validated():

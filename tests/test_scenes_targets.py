@@ -11,16 +11,10 @@ from firmware_model.scenes import SCENES, Event, Scene
 
 GRIP = p.params.lookup("grip_force").default
 HARD_TENSION = p.params.lookup("tension_hard_limit").default
-#: The scene where the default actuator's physics rules the 5.25 N peak out (measured figure
-#: and reason in the issue note): a rigid jam met at 0.12 m/s puts the 3.2 kg reflected rotor
-#: inertia into a 2.6e4 N/m string; no braking can stop it within the 0.2 mm of stretch that
-#: 5 N allows. Stopping from 0.12 m/s needs ~1 mm at the full 1.2 A.
-PEAK_EXEMPT = {"jam"}
-
-
 def test_step_depth_meets_settle_overshoot_and_steady_error(scene_results):
+    """0 -> 8 mm inside the impact envelope (12-20 mm/s over the stroke): within 0.8 s."""
     m = scene_results["step-depth"].metrics
-    assert m["settle_time_s"] <= 0.150
+    assert m["settle_time_s"] <= 0.8
     assert m["overshoot_m"] <= 0.1e-3
     assert m["steady_error_m"] <= 20e-6
 
@@ -28,7 +22,9 @@ def test_step_depth_meets_settle_overshoot_and_steady_error(scene_results):
 @pytest.mark.parametrize("food", ["grape", "cheese", "sausage"])
 def test_grasp_detects_contact_and_bounds_the_squeeze(scene_results, food):
     m = scene_results[f"grasp-{food}"].metrics
-    assert m["contact_latency_s"] is not None and m["contact_latency_s"] <= 0.020
+    # (the envelope closes at 13-15 mm/s here: the pull-back past the contact threshold takes
+    # 9-21 ms to build at that speed, and two ticks to confirm)
+    assert m["contact_latency_s"] is not None and m["contact_latency_s"] <= 0.025
     assert 0.0 < m["squeeze_N"] <= 1.1 * GRIP
 
 
@@ -54,18 +50,54 @@ def test_watchdog_holds_shape_with_capped_tension(scene_results):
     assert np.all(np.abs(np.diff(tr["dx"][after])) < 1e-5)  # still holding, not relaxing
 
 
+@pytest.fixture(scope="module")
+def fast_jam():
+    """The jam scene with the impact envelope switched off (the opt-in fast path)."""
+    return run_scene("jam", impact_envelope=0.0)
+
+
 @pytest.mark.parametrize("name, fault", [
     ("string-break", "STRING_BREAK"),
-    ("jam", "JAM"),
+    ("fast jam", "JAM"),
     ("encoder-loss", "ENCODER"),
 ])
-def test_faults_latch_within_20_ms(scene_results, name, fault):
-    res = scene_results[name]
+def test_faults_latch_within_20_ms(scene_results, fast_jam, name, fault):
+    res = fast_jam if name == "fast jam" else scene_results[name]
     assert res.metrics["fault"] == fault
     assert res.metrics["fault_latency_s"] <= 0.020
 
 
-@pytest.mark.parametrize("name", ["string-break", "jam", "encoder-loss"])
+def test_the_opt_in_fast_path_risks_what_spec_states(fast_jam):
+    """Past the envelope a rigid jam takes the rotor's momentum: protocol/SPEC.md states
+    17-18 N at the 0.12 m/s speed limit."""
+    assert 15.0 <= fast_jam.metrics["peak_tension_N"] <= 19.0
+
+
+def test_a_jam_inside_the_envelope_is_gripped_within_the_hard_limit(scene_results):
+    res = scene_results["jam"]
+    tr = res.trace.arrays()
+    assert res.metrics["fault"] is None and tr["contact"][-1]
+    assert res.metrics["peak_tension_N"] <= 1.05 * HARD_TENSION
+    assert abs(tr["dx"][-1] - 4e-3) < 0.1e-3  # held against the jam
+
+
+def test_the_jam_sweep_holds_the_hard_limit_everywhere_in_the_stroke(scene_results):
+    m = scene_results["jam-sweep"].metrics
+    assert len(m["jam_peaks_N"]) == 5 and m["fault"] is None
+    assert max(m["jam_peaks_N"]) <= 1.05 * HARD_TENSION
+
+
+@pytest.mark.parametrize("food", ["grape", "cheese", "sausage", "almond"])
+def test_set_depth_onto_food_holds_the_limits(scene_results, food):
+    """set_depth to close_depth at the default speed: the tension within the hard limit, the
+    squeeze within 1.5 N; a close peaks within the grip force + 0.3 N."""
+    m = scene_results[f"depth-into-{food}"].metrics
+    assert m["peak_tension_N"] <= 1.05 * HARD_TENSION
+    assert 0.0 < m["squeeze_N"] <= 1.5
+    assert scene_results[f"grasp-{food}"].metrics["squeeze_N"] <= GRIP + 0.3
+
+
+@pytest.mark.parametrize("name", ["string-break", "encoder-loss"])
 def test_faults_make_the_motor_safe(scene_results, name):
     res = scene_results[name]
     tr = res.trace.arrays()
@@ -76,12 +108,10 @@ def test_faults_make_the_motor_safe(scene_results, name):
 
 def test_peak_tension_within_hard_limit(scene_results):
     for name, res in scene_results.items():
-        if name not in PEAK_EXEMPT:
-            assert res.metrics.get("peak_tension_N", 0) <= 1.05 * HARD_TENSION, name
+        assert res.metrics.get("peak_tension_N", 0) <= 1.05 * HARD_TENSION, name
 
 
 def test_only_legal_state_transitions_occur():
-    from firmware_model.simulator import Simulator
     seen: set = set()
     for name in ("step-depth", "grasp-grape", "string-break", "link-loss", "boot-slack"):
         original = Firmware._set_state
@@ -96,11 +126,10 @@ def test_only_legal_state_transitions_occur():
         finally:
             Firmware._set_state = original
     assert seen and seen <= LEGAL_TRANSITIONS, seen - LEGAL_TRANSITIONS
-    assert Simulator  # the transitions above came from full simulator runs
 
 
 def test_feedforward_cuts_closing_ramp_tracking_error_threefold():
-    ramp = Scene("ramp", "closing ramp to 11 mm", 0.5, (Event(0.1, "depth", 11e-3),), ())
+    ramp = Scene("ramp", "closing ramp to 11 mm", 1.3, (Event(0.1, "depth", 11e-3),), ())
     rms = {}
     for ff in (True, False):
         res = run_scene(ramp, feedforward=ff, contact_threshold=2.0)

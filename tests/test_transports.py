@@ -131,9 +131,9 @@ def test_third_party_python_can_and_cantools_only():
             t = wait_for("Telemetry", pred=lambda d: abs(d["depth"] - 0.004) < 1e-4)
             from firmware_model.kirigami import DEFAULT_SHEET as E  # the expectation only
             assert t["tension"] == pytest.approx(E.force(E.dx_for_depth(0.004)), abs=0.05)
-            send("SetDepth", seq=4, depth=0.5, speed_limit=0.0)  # beyond the DBC's range
-        except cantools.database.EncodeError:
-            pass  # cantools itself refuses out-of-range values: the DBC carries the ranges
+            # cantools itself refuses out-of-range values: the DBC carries the ranges
+            with pytest.raises(cantools.database.EncodeError):
+                send("SetDepth", seq=4, depth=0.5, speed_limit=0.0)
         finally:
             bus.shutdown()
 

@@ -20,7 +20,6 @@ import enum
 import math
 from collections import deque
 
-import numpy as np
 from dataclasses import dataclass, field
 
 from protocol import params as regmap
@@ -98,6 +97,7 @@ class Firmware:
         self.contact = False
         self.detectors = Detectors(c.detectors)
         self._grip_tension = 0.0
+        self._move_speed = 0.0  # m/s, the speed the move in progress was asked for
         #: +1 or -1: which way the rotor last slipped while gripping. A rotor that stopped
         #: moving in was held back by the gear friction: the string pulls its motor's pull
         #: less the friction, and static friction keeps it there (the sheet is massless, the
@@ -132,6 +132,8 @@ class Firmware:
         # the limits in force, read every depth tick: kept here, where every parameter
         # change passes (a set_param, a restore, load_defaults, boot)
         self._stroke_limit = self.p("stroke_hard_fraction") * self.sheet.dx_max
+        c = self.config
+        self._impact_impedance = math.sqrt(c.string_stiffness * c.reflected_mass)  # N s/m
         self._current_limit = min(self.p("current_limit"), self.p("current_hard_limit"))
         cap = self.p("tension_limit")
         self._hard_tension = self.p("tension_hard_limit")
@@ -139,6 +141,7 @@ class Firmware:
         self._hold_tension_limit = min(cap, self.p("hold_tension_limit"), self._hard_tension)
         self._contact_threshold = self.p("contact_threshold")
         self._grip_force = self.p("grip_force")
+        self._envelope_on = bool(self.p("impact_envelope"))
         self.store.values[regmap.BY_NAME["stroke_limit"].id] = self.stroke_limit
         self.store.values[regmap.BY_NAME["depth_limit"].id] = self.depth_limit
 
@@ -234,7 +237,7 @@ class Firmware:
         if self.mode not in (Mode.POSITION, Mode.CLOSING, Mode.GRIP):
             self.depth_loop.reset(self.dx_meas)
         tr.target = dx
-        tr.v_max = speed
+        tr.v_max = self._move_speed = speed
         self.contact = False
         self.mode = Mode.CLOSING if closing else Mode.POSITION
         self.detectors.reset_motion()
@@ -366,7 +369,6 @@ class Firmware:
     # --- the depth-loop task ----------------------------------------------------------
     def depth_task(self) -> None:
         c = self.config
-        dt = 1.0 / c.depth_rate
         self.tension_est = self.observer.tension if self.mode not in (Mode.OFF, Mode.BRAKE) \
             else 0.0
         self.dx_meas = self.encoder.pull(self._stretch_tension())
@@ -424,8 +426,26 @@ class Firmware:
         return (self._static_pull(self.tension_limit())
                 + c.reflected_mass * max(tr.a, 0.0)) / c.force_per_amp
 
+    def pull_speed_envelope(self, dx: float) -> float:
+        """The fastest pulling speed (m/s) at pull ``dx`` (m) whose impact on anything rigid
+        stays inside the hard tension limit.
+
+        A pulling rotor that meets an obstruction brings its momentum into the string before
+        any controller can act: about ``v sqrt(k m)`` of tension on top of what the motor
+        pulls already (the sheet's force and the gear friction), with ``k`` the string's
+        stiffness (a rigid obstacle behind it is the stiffest series) and ``m`` the rotor's
+        reflected mass. So ``v <= (F_hard - F_sheet(dx) - F_friction) / sqrt(k m)``, from the
+        board's own sheet, string and gear: 19.7 mm/s at rest, 11 mm/s at 10 mm of pull for
+        sheet E. Never below 1 mm/s (an impact of 0.2 N), so a move always ends."""
+        margin = self._hard_tension - self.feedforward.sheet_force(dx) - \
+            self.config.friction_force
+        return max(margin / self._impact_impedance, 1e-3)
+
     def _position_step(self, v_meas: float) -> None:
         dl = self.depth_loop
+        tr = dl.trajectory
+        if self._envelope_on and tr.target > tr.x:  # pulling in: inside the impact envelope
+            tr.v_max = min(self._move_speed, self.pull_speed_envelope(tr.x))
         i_limit = self.current_limit()
         i_cap = min(i_limit, self._tension_current_cap())
         self.i_ref = dl.update(self.dx_meas, v_meas, i_cap, -i_limit)
@@ -509,7 +529,6 @@ class Firmware:
     def _homing_step(self, v_meas: float) -> None:
         """Homing (:mod:`.homing`) on the wound coordinate, at its current cap; once the home
         is found, back to ``dx = 0`` under position control, then READY."""
-        c = self.config
         dl = self.depth_loop
         tr = dl.trajectory
         if self.homed:  # returning to dx = 0 after calibration

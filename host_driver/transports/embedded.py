@@ -4,8 +4,9 @@ The simulator is found through the ``kirispoon.embedded`` entry point (``firmwar
 registers one), so the driver never imports the firmware model. Bytes still pass through
 the real serial framing. Waiting steps the simulator instead of sleeping: a call that waits
 0.3 s of board time returns as soon as the CPU has simulated it, and every timeout is on
-simulated time. While it steps, the link calls ``tick_hook`` each millisecond (the client's
-heartbeat), so the board's watchdog is fed exactly as over a real port.
+simulated time. It steps the board in chunks of up to 10 ms that end at the board's first
+reply, and calls ``tick_hook`` after each (the client's heartbeat, due every 100 ms), so the
+board's watchdog is fed as over a real port.
 """
 from __future__ import annotations
 
@@ -16,6 +17,10 @@ import protocol as p
 
 from ..errors import LinkLost, NoDevice
 from .base import Link
+
+#: s: the longest step between the client's looks (its heartbeat is then sent within 10 ms
+#: of due); a step ends early at the board's first reply or broadcast
+CHUNK = 0.01
 
 
 def load_embedded_factory() -> Callable:
@@ -48,13 +53,16 @@ class EmbeddedLink(Link):
         return self.board.time
 
     def step(self, seconds: float) -> None:
-        """Advance the board by ``seconds`` (1 ms at a time), delivering what it sends."""
+        """Advance the board by ``seconds``, delivering what it sends as it sends it."""
         end = self.board.time + seconds
         while self.board.time < end - 1e-12:
-            self._step_ms()
+            self._advance(end)
 
-    def _step_ms(self) -> None:
-        self.board.step(1e-3)
+    def _advance(self, end: float) -> None:
+        """Step the board toward ``end`` (s): at most :data:`CHUNK`, and only up to the
+        first depth tick at which it has sent something; then deliver that."""
+        self.board.step(min(CHUNK, end - self.board.time),
+                        until=lambda: self.board.pending)
         for chunk in self.board.read():
             for item in self.deframer.feed(chunk):
                 if isinstance(item, p.ProtocolError):
@@ -69,5 +77,5 @@ class EmbeddedLink(Link):
         while not ready():
             if self.closed or self.board.time >= end - 1e-12:
                 return ready()
-            self._step_ms()
+            self._advance(end)
         return True

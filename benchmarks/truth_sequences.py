@@ -1,0 +1,222 @@
+"""Random sequences against the plant's truth: a hypothesis state machine on the embedded
+simulator, driven through the host driver, with :class:`firmware_model.truth.TruthMonitor`
+checking every 1 ms tick.
+
+Rules are host commands (set_depth, set_displacement, open, close, home, stop, disable,
+clear_faults, reboot, live writes of the writable limits) and plant or link events (power
+off for a while, the host falling silent past the watchdog, a string break, encoder loss, a
+jam, food placed or removed, supply sag), and ``recover``: every cause taken away, then
+clear, home and a move must reach the asked depth with the belief true. The suite runs 200
+sequences (``tests/test_firmware_truth.py``); ``kirispoon report reliability`` runs 10 000
+on every core, with any failure's shrunk reproduction.
+"""
+from __future__ import annotations
+
+import io
+import multiprocessing
+import os
+
+from hypothesis import HealthCheck, reporting, seed as hypothesis_seed, settings
+from hypothesis import strategies as st
+from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, rule
+
+import host_driver as hd
+from firmware_model.embedded import open_board
+from firmware_model.plant import FOODS
+from firmware_model.truth import BELIEF_AT_REST, TruthMonitor, pull_belief_error, true_pull
+from hil_stubs.progress import Progress
+from protocol import params as regmap
+from protocol.enums import Fault, State
+
+SAFE_SPEED = 0.015  #: m/s: approach speed whose impact stays inside the hard limit
+STEPS = 30  #: rules per sequence
+
+def board_with_monitor(food: str | None = None):
+    board = open_board(food=food)
+    return board, TruthMonitor(board)
+
+
+def assert_holding_at(spoon: hd.KiriSpoon, board, depth: float) -> None:
+    """HOLDING at ``depth`` (m) by the board's arrival rule, and truly there."""
+    sim = board.simulator
+    fw = sim.firmware
+    st_ = spoon.status()
+    assert st_.state is State.HOLDING and st_.faults == Fault.NONE, st_
+    target, count = fw.sheet.dx_for_depth(depth), fw.config.counts_to_pulley
+    window = max(fw.detectors.config.arrival_depth,  # or one count of pull either side
+                 fw.depth_at(target + count) - fw.depth_at(target),
+                 fw.depth_at(target) - fw.depth_at(target - count))
+    assert abs(st_.depth - depth) <= window + 1e-9, (st_.depth, depth)
+    assert abs(pull_belief_error(sim)) <= BELIEF_AT_REST, pull_belief_error(sim)
+
+
+
+
+class Counts:
+    """Sequences and rules run in this process; ``shortest``: the fewest rules a sequence
+    ran."""
+
+    sequences = 0
+    steps = 0
+    shortest = STEPS
+    _this = 0
+
+
+class TruthMachine(RuleBasedStateMachine):
+    """Random host commands and plant events; :class:`TruthMonitor` checks every tick."""
+
+    @initialize(food=st.sampled_from([None, *sorted(FOODS)]))
+    def start(self, food):
+        Counts.sequences += 1
+        Counts.steps -= 1  # (and once after initialising)
+        Counts._this = -1
+        self.board, self.monitor = board_with_monitor(food=food)
+        self.sim = self.board.simulator
+        self.spoon = hd.connect("sim:", board=self.board, reply_timeout=0.05)
+        self.spoon.wait_ready()
+
+    def teardown(self):
+        Counts.shortest = min(Counts.shortest, Counts._this)
+        self.spoon.disconnect()
+
+    def _call(self, fn, *args):
+        """A command returns, or raises a named driver error: anything else fails."""
+        try:
+            return fn(*args)
+        except hd.KiriSpoonError as exc:
+            assert type(exc).__name__ and str(exc)
+            return None
+
+    # --- host commands ------------------------------------------------------------------
+    @rule(depth=st.floats(0.0, 11.5e-3), speed=st.floats(1e-3, SAFE_SPEED))
+    def set_depth(self, depth, speed):
+        self._call(lambda: self.spoon.set_depth(depth, speed=speed, timeout=1.5))
+
+    @rule(dx=st.floats(0.0, 13e-3), speed=st.floats(1e-3, SAFE_SPEED))
+    def set_displacement(self, dx, speed):
+        self._call(lambda: self.spoon.set_displacement(dx, speed=speed, timeout=1.5))
+
+    @rule(cmd=st.sampled_from(["open", "close", "stop", "disable", "clear_faults", "status"]))
+    def command(self, cmd):
+        self._call(getattr(self.spoon, cmd))
+
+    @rule()
+    def home(self):
+        self._call(lambda: self.spoon.home(timeout=6.0))
+
+    @rule()
+    def reboot(self):
+        self._call(self.spoon.reboot)
+
+    @rule(name=st.sampled_from(["grip_force", "tension_limit", "hold_tension_limit",
+                                "current_limit", "accel_limit", "watchdog_timeout"]),
+          fraction=st.floats(0.0, 1.0))
+    def write_limit(self, name, fraction):
+        par = regmap.lookup(name)
+        self._call(self.spoon.set_param, name,
+                   par.minimum + fraction * (par.maximum - par.minimum))
+
+    # --- plant and link events ----------------------------------------------------------
+    @rule(off=st.floats(0.001, 1.0))
+    def power_cycle(self, off):
+        self.sim.power_off()
+        self.board.step(off)
+        self.sim.power_on()
+
+    @rule(silence=st.floats(0.6, 1.5))
+    def host_silent(self, silence):
+        self.board.step(silence)  # stepped beside the link: no heartbeat goes out
+
+    @rule()
+    def string_break(self):
+        self.sim.plant.string.broken = True
+
+    @rule()
+    def encoder_lost(self):
+        self.sim.plant.encoder.lost = True
+
+    @rule(beyond=st.floats(0.2e-3, 8e-3))
+    def jam(self, beyond):
+        plant = self.sim.plant
+        plant.load.jam_at = min(true_pull(plant), plant.state.dx) + beyond
+
+    @rule(food=st.sampled_from([None, *sorted(FOODS)]))
+    def food(self, food):
+        plant = self.sim.plant
+        item = FOODS[food] if food else None
+        if item is None or plant.load.sheet.width(max(plant.state.dx, 0.0)) > item.width:
+            plant.food = item  # (nothing is pushed into a spoon already closed on it)
+
+    @rule(sag=st.floats(0.0, 2.5))
+    def supply_sag(self, sag):
+        self.sim.plant.hbridge.sag = sag
+
+    @rule(depth=st.floats(0.5e-3, 10e-3))
+    def recover(self, depth):
+        """Take every cause away; then clear, home and a move reach the asked depth."""
+        plant = self.sim.plant
+        if plant.string.broken:  # a new string, fitted 1 mm slack where the pulley is now
+            plant.string_offset = -plant.pulley_position - 1e-3
+            self.monitor.home_void = True
+        plant.string.broken = plant.encoder.lost = False
+        plant.load.jam_at = None
+        plant.hbridge.sag = 0.0
+        plant.food = None
+        self.spoon.link.step(0.05)  # (the board reads its sensors again)
+        self.spoon.clear_faults()
+        self._call(self.spoon.stop)  # (a slow move may still run; not homed: refused)
+        self.spoon.load_defaults()  # (a written limit may make any move slow)
+        self.spoon.home(timeout=6.0)
+        self.spoon.set_depth(depth, speed=SAFE_SPEED, timeout=2.0)
+        assert_holding_at(self.spoon, self.board, depth)
+
+    @invariant()
+    def link_alive(self):
+        Counts.steps += 1  # (invariants run after every rule)
+        Counts._this += 1
+        assert not self.spoon.link.closed
+
+
+def _settings(examples: int) -> settings:
+    return settings(max_examples=examples, stateful_step_count=STEPS, deadline=None,
+                    database=None, suppress_health_check=list(HealthCheck))
+
+
+def run_batch(args: tuple[int, int]) -> dict:
+    """``examples`` sequences from hypothesis seed ``seed``, in this process: counts, and
+    the first failure's shrunk reproduction (hypothesis's own report)."""
+    examples, seed_value = args
+    Counts.sequences = Counts.steps = 0
+    Counts.shortest = STEPS
+    out = io.StringIO()
+    case = hypothesis_seed(seed_value)(TruthMachine.TestCase)
+    case.settings = _settings(examples)
+    failure = None
+    with reporting.with_reporter(lambda text: out.write(f"{text}\n")):
+        try:
+            case().runTest()
+        except Exception as exc:  # a violation, shrunk: reported, not raised
+            notes = "\n".join(getattr(exc, "__notes__", ()))  # the falsifying steps
+            failure = f"{type(exc).__name__}: {exc}\n{notes}\n{out.getvalue()}".strip()
+    return {"sequences": Counts.sequences, "steps": Counts.steps, "failure": failure,
+            "seed": seed_value, "shortest": Counts.shortest}
+
+
+def run_sequences(total: int, batch: int = 50, workers: int | None = None,
+                  seed: int = 0) -> dict:
+    """``total`` random sequences in batches on every core, with progress; the summary
+    counts sequences and steps run and lists each failing batch's shrunk reproduction."""
+    jobs = [(min(batch, total - k), seed + i) for i, k in enumerate(range(0, total, batch))]
+    workers = workers or os.cpu_count() or 1
+    results = []
+    with Progress("truth sequences", len(jobs)) as prog, \
+            multiprocessing.get_context("spawn").Pool(workers) as pool:
+        for r in pool.imap_unordered(run_batch, jobs):
+            results.append(r)
+            prog.step(f"{sum(x['sequences'] for x in results)} sequences")
+    failures = [r for r in results if r["failure"]]
+    return {"sequences": sum(r["sequences"] for r in results),
+            "steps": sum(r["steps"] for r in results), "batches": len(jobs),
+            "shortest_sequence": min(r["shortest"] for r in results),
+            "failures": [{"seed": r["seed"], "reproduction": r["failure"]} for r in failures],
+            "clean": not failures}
