@@ -8,10 +8,12 @@ import numpy as np
 
 import protocol as p
 
+from .firmware.config import BoardConfig
 from .kirigami import DEFAULT_SHEET, Sheet
 from .plant import FOODS, Fidelity, Plant, SheetLoad
 from .plant.current_sense import CurrentSense
 from .plant.encoder import Encoder
+from .plant.string import String
 from .scenes import SCENES, Scene
 from .simulator import Simulator
 from .truth import RestBelief
@@ -50,10 +52,12 @@ class SceneResult:
 
 
 def build_plant(scene: Scene, sheet: Sheet, fidelity: Fidelity, seed: int,
-                input_log: list | None = None) -> Plant:
-    """The plant with only what ``scene`` needs: food if it names one, noise if asked."""
+                input_log: list | None = None, string_stiffness: float | None = None) -> Plant:
+    """The plant with only what ``scene`` needs: food if it names one, noise if asked;
+    ``string_stiffness`` (N/m) another string (a series spring) than the default."""
+    string = String() if string_stiffness is None else String(stiffness=string_stiffness)
     return Plant(load=SheetLoad(sheet), food=FOODS[scene.food] if scene.food else None,
-                 fidelity=fidelity, string_offset=scene.string_offset,
+                 fidelity=fidelity, string_offset=scene.string_offset, string=string,
                  encoder=Encoder(noise_counts=0.05, seed=seed),
                  current_sense=CurrentSense(noise=3e-3, offset=2e-3, seed=seed + 1),
                  input_log=input_log)
@@ -86,15 +90,20 @@ class _Host:
 def run_scene(name_or_scene: str | Scene, *, sheet: Sheet = DEFAULT_SHEET,
               fidelity: Fidelity | None = None, seed: int = 0, feedforward: bool = True,
               duration: float | None = None, fused: bool = True,
-              input_log: list | None = None, **params: float) -> SceneResult:
+              input_log: list | None = None, string_stiffness: float | None = None,
+              **params: float) -> SceneResult:
     """Run a scene on simulated time; ``fidelity`` overrides the scene's choice, and
     ``params`` set firmware parameters by name before the scene starts. ``fused`` False runs
     every cycle through the parts' own methods (the reference of the fused cycle);
-    ``input_log``, a list, collects the plant's inputs (:attr:`Plant.input_log`)."""
+    ``input_log``, a list, collects the plant's inputs (:attr:`Plant.input_log`);
+    ``string_stiffness`` (N/m) builds the board with another string (plant and firmware)."""
     scene = SCENES[name_or_scene] if isinstance(name_or_scene, str) else name_or_scene
     fid = fidelity or scene.fidelity
-    sim = Simulator(plant=build_plant(scene, sheet, fid, seed, input_log), sheet=sheet,
-                    fused=fused)
+    # another string is hardware the board is built for: its firmware knows the stiffness
+    config = BoardConfig() if string_stiffness is None else \
+        BoardConfig(string_stiffness=string_stiffness)
+    sim = Simulator(plant=build_plant(scene, sheet, fid, seed, input_log, string_stiffness),
+                    sheet=sheet, fused=fused, config=config)
     if not feedforward:
         params["feedforward"] = 0.0
     for name, value in params.items():

@@ -88,12 +88,12 @@ PARAMS: tuple[Param, ...] = HARD_LIMITS + (
     _p(0x18, "close_speed", "float", "m/s", 1e-4, 0.25, 0.015, "rw",
        "pull speed while closing (gentle near food: contact is seen 5-10 ms after the "
        "touch, so the squeeze a firm food takes in that time scales with this)"),
+    _p(0x19, "contact_threshold", "float", "N", 0.02, 2.0, 0.12, "rw",
+       "tension residual over the sheet model that means food contact"),
     _p(0x1A, "impact_envelope", "bool", "1", 0, 1, 1, "rw",
        "pulling speed bounded so an impact on anything rigid stays inside the hard tension "
        "limit (v <= (F_hard - F_sheet - friction) / sqrt(k_string m_rotor)); 0 opts out: "
        "17-18 N into a rigid jam at the 0.12 m/s speed limit"),
-    _p(0x19, "contact_threshold", "float", "N", 0.02, 2.0, 0.12, "rw",
-       "tension residual over the sheet model that means food contact"),
     _p(0x20, "depth_kp", "float", "A/m", 0.0, 1e4, 600.0, "rw", "pull loop proportional gain"),
     _p(0x21, "depth_ki", "float", "A/(m*s)", 0.0, 1e6, 6000.0, "rw", "pull loop integral gain"),
     _p(0x22, "depth_kd", "float", "A*s/m", 0.0, 1e3, 8.0, "rw", "pull loop derivative gain"),
