@@ -287,7 +287,7 @@ def bad_input_table() -> list[dict]:
         sim = spoon.link.board.simulator
         sim.plant.string.broken = True
         spoon.set_depth(8e-3, wait=False)
-        spoon.link.step(0.2)
+        spoon.link.step(0.8)  # (the break shows once the sheet's model force passes 0.5 N)
         try:
             spoon.set_depth(4e-3)
             err = "none"

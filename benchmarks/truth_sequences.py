@@ -18,7 +18,8 @@ import os
 
 from hypothesis import HealthCheck, reporting, seed as hypothesis_seed, settings
 from hypothesis import strategies as st
-from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, rule
+from hypothesis.stateful import (RuleBasedStateMachine, initialize, invariant, rule,
+                                 run_state_machine_as_test)
 
 import host_driver as hd
 from firmware_model.embedded import open_board
@@ -189,12 +190,12 @@ def run_batch(args: tuple[int, int]) -> dict:
     Counts.sequences = Counts.steps = 0
     Counts.shortest = STEPS
     out = io.StringIO()
-    case = hypothesis_seed(seed_value)(TruthMachine.TestCase)
-    case.settings = _settings(examples)
+    # (hypothesis reads the seed off the machine class it runs, not off its TestCase)
+    machine = hypothesis_seed(seed_value)(type(f"TruthMachine{seed_value}", (TruthMachine,), {}))
     failure = None
     with reporting.with_reporter(lambda text: out.write(f"{text}\n")):
         try:
-            case().runTest()
+            run_state_machine_as_test(machine, settings=_settings(examples))
         except Exception as exc:  # a violation, shrunk: reported, not raised
             notes = "\n".join(getattr(exc, "__notes__", ()))  # the falsifying steps
             failure = f"{type(exc).__name__}: {exc}\n{notes}\n{out.getvalue()}".strip()
@@ -203,13 +204,14 @@ def run_batch(args: tuple[int, int]) -> dict:
 
 
 def run_sequences(total: int, batch: int = 50, workers: int | None = None,
-                  seed: int = 0) -> dict:
-    """``total`` random sequences in batches on every core, with progress; the summary
-    counts sequences and steps run and lists each failing batch's shrunk reproduction."""
+                  seed: int = 0, progress: bool = True) -> dict:
+    """``total`` random sequences in batches on every core (hypothesis seeds ``seed``,
+    ``seed + 1``, ...: repeatable), with progress; the summary counts sequences and steps run
+    and lists each failing batch's shrunk reproduction."""
     jobs = [(min(batch, total - k), seed + i) for i, k in enumerate(range(0, total, batch))]
     workers = workers or os.cpu_count() or 1
     results = []
-    with Progress("truth sequences", len(jobs)) as prog, \
+    with Progress("truth sequences", len(jobs), enabled=progress) as prog, \
             multiprocessing.get_context("spawn").Pool(workers) as pool:
         for r in pool.imap_unordered(run_batch, jobs):
             results.append(r)

@@ -67,8 +67,8 @@ def fault_causes(sim: "Simulator", host_silent_for: float = 0.0) -> Fault:
     if (load.jam_at is not None and s.dx >= load.jam_at - 50e-6) or s.dx >= load.stop \
             or s.squeeze > 0.0:
         causes |= Fault.JAM  # against an obstruction: a jam, the end stop, or food
-    if host_silent_for > fw.watchdog.timeout:
-        causes |= Fault.WATCHDOG
+    if host_silent_for > fw.watchdog.timeout - 2e-4:  # (the board takes a frame at its next
+        causes |= Fault.WATCHDOG                      # cycle, 0.1 ms after it was sent)
     if plant.hbridge.supply(s.current) < fw.config.undervoltage:
         causes |= Fault.UNDERVOLTAGE
     if abs(s.current) > fw.config.overcurrent_trip:

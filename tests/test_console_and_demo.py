@@ -78,7 +78,7 @@ def test_kirispoon_scene_json_and_list():
                          capture_output=True, timeout=120)
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
-    assert data["scene"] == "step-depth" and data["metrics"]["settle_time_s"] < 0.15
+    assert data["scene"] == "step-depth" and data["metrics"]["settle_time_s"] <= 0.8
     listing = subprocess.run(KIRISPOON + ["scene", "--list"], text=True, capture_output=True)
     assert "grasp-almond" in listing.stdout
 

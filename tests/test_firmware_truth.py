@@ -8,11 +8,9 @@ with the belief within 50 um and no fault.
 from __future__ import annotations
 
 import pytest
-from hypothesis import HealthCheck, settings
-
 import host_driver as hd
-from benchmarks.truth_sequences import (SAFE_SPEED, STEPS, TruthMachine, assert_holding_at,
-                                        board_with_monitor)
+from benchmarks.truth_sequences import (SAFE_SPEED, STEPS, assert_holding_at,
+                                        board_with_monitor, run_sequences)
 from firmware_model.truth import BELIEF_AT_REST, pull_belief_error
 from protocol.enums import Fault, State
 
@@ -145,8 +143,10 @@ def test_a_jam_is_gripped_and_the_next_move_is_true_once_it_is_gone():
         assert_holding_at(spoon, board, 7e-3)
 
 
-TestTruthMachine = TruthMachine.TestCase
-# derandomized: the suite runs the same 200 sequences every time (the report draws new ones)
-TestTruthMachine.settings = settings(max_examples=200, stateful_step_count=STEPS,
-                                     deadline=None, derandomize=True, database=None,
-                                     suppress_health_check=[HealthCheck.too_slow])
+def test_200_random_sequences_hold_to_the_truth():
+    """200 random sequences of up to 30 commands and events (benchmarks.truth_sequences),
+    the plant's truth checked every tick, on both cores; seeded, so the suite runs the same
+    ones every time (``kirispoon report reliability`` draws 10 000 new ones)."""
+    r = run_sequences(200, batch=25, workers=2, seed=1000, progress=False)
+    assert r["clean"], r["failures"][0]["reproduction"]
+    assert r["sequences"] >= 200 and r["steps"] >= 200 * STEPS * 0.6, r

@@ -98,6 +98,8 @@ class Firmware:
         self.detectors = Detectors(c.detectors)
         self._grip_tension = 0.0
         self._move_speed = 0.0  # m/s, the speed the move in progress was asked for
+        self._last_count = 0  # the encoder count at the last depth tick
+        self._emf_travel = 0.0  # m the back-EMF says was wound since the count last moved
         #: +1 or -1: which way the rotor last slipped while gripping. A rotor that stopped
         #: moving in was held back by the gear friction: the string pulls its motor's pull
         #: less the friction, and static friction keeps it there (the sheet is massless, the
@@ -381,6 +383,7 @@ class Firmware:
         self._model_tension = load + c.sheet_viscosity * self.encoder.pulley_speed \
             if self.homed else 0.0
         self._check_supply()
+        self._track_emf_travel()
         if self.watchdog.expired(self.now) and Fault.WATCHDOG not in self.faults.latched:
             self._raise(Fault.WATCHDOG)
         self.active_limit = ActiveLimit.HOLD_CAP if \
@@ -474,7 +477,12 @@ class Firmware:
             return
         if det.string_broken(model, self.momentum.residual, self.tension_est, v_meas, tr.v,
                              self._quiet, self.config.friction_force):
-            self._raise(Fault.STRING_BREAK)
+            # Less pull than the sheet needs, and the counts still: either nothing pulls back
+            # (the string is gone) or the sheet back-drives a shaft whose counts have frozen.
+            # The back-EMF tells them apart: a shaft that turned counts' worth while the
+            # counter did not move is the encoder's fault.
+            self._raise(Fault.ENCODER if self._emf_travel > det.config.emf_disagree_travel
+                        else Fault.STRING_BREAK)
             return
         if self.dx_meas > self.stroke_limit + det.config.stroke_margin:
             self._raise(Fault.STROKE_LIMIT)
@@ -553,6 +561,17 @@ class Firmware:
             tr.target = 0.0
             tr.v_max = 2.0 * self.homing.config.reel_speed
             tr.a_max = self.p("accel_limit")
+
+    def _track_emf_travel(self) -> None:
+        """The string the back-EMF says the shaft has wound (m, either way) since the
+        counter last moved: counts' worth of it with a still counter is a frozen encoder."""
+        c = self.config
+        count = self.encoder.count
+        if count != self._last_count:
+            self._last_count, self._emf_travel = count, 0.0
+            return
+        emf = (self._duty * self.supply - c.resistance * self.i_meas) / c.ke  # rad/s
+        self._emf_travel += abs(emf) * c.pulley_radius / c.gear_ratio / c.depth_rate
 
     def _check_supply(self) -> None:
         if self.detectors.undervoltage(self.supply, self.config.undervoltage):

@@ -48,6 +48,11 @@ class DetectorConfig:
     break_move_force: float = 0.5
     #: ticks the string-break condition must hold
     break_ticks: int = 2
+    #: m of string. When that condition holds and the back-EMF says the shaft has wound more
+    #: than three counts' worth since the counter last moved, the counts have frozen
+    #: (ENCODER), not the string. One ADC code of current is 0.16 mm/s of back-EMF: 4 um
+    #: over the 25 ms a hold waits, a fifth of this
+    emf_disagree_travel: float = 19.5e-6
     #: A rigid obstruction drives the tension far past the limit in an impact (a stiff food
     #: met at the safe speed peaks near it); this multiple of the tension limit means JAM
     jam_factor: float = 1.5
