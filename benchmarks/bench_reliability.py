@@ -4,7 +4,10 @@
   the embedded simulator's serial stream (simulated time): executed once, timed out, or lost;
 * wire fuzz over a real pty to ``kirispoon sim --serial``: random and mutated frames, then the
   board must still answer and its state must be unchanged;
-* persistence: a power loss at every byte offset of a parameter save.
+* persistence: a power loss at every byte offset of a parameter save;
+* truth sequences: random command and event sequences on the embedded simulator, the board
+  held to the plant's truth every tick (:mod:`benchmarks.truth_sequences`), with each
+  failure's shrunk reproduction.
 """
 from __future__ import annotations
 
@@ -323,7 +326,9 @@ def persistence() -> dict:
 
 
 def run_all(quick: bool) -> dict:
-    return {"lossy_link": lossy_link(1000 if quick else 10_000),
+    from .truth_sequences import run_sequences
+    return {"truth_sequences": run_sequences(20 if quick else 10_000, batch=10 if quick else 50),
+            "lossy_link": lossy_link(1000 if quick else 10_000),
             "lossy_can_link": lossy_can_link(300 if quick else 10_000),
             "wire_fuzz_pty": wire_fuzz(10_000 if quick else 1_000_000),
             "wire_fuzz_slcan": slcan_fuzz(3_000 if quick else 1_000_000),

@@ -179,5 +179,12 @@ def _print(report: dict) -> None:
         for flag in report["flags"]:
             print(f"FLAG: a scene's default fidelity is outside tolerance: {flag}")
     else:
+        truth = report.get("truth_sequences")
+        if truth:
+            print(f"truth sequences: {truth['sequences']} sequences, {truth['steps']} steps, "
+                  f"{'clean' if truth['clean'] else str(len(truth['failures'])) + ' failing'}")
+            for failure in truth["failures"]:
+                print(f"--- failing batch (hypothesis seed {failure['seed']}):\n"
+                      f"{failure['reproduction']}")
         json.dump(report, sys.stdout, indent=2)
         print()
