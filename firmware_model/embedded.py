@@ -50,7 +50,7 @@ class EmbeddedBoard:
 
 
 def open_board(sheet: str = "E", food: str | None = None, board: EmbeddedBoard | None = None,
-               **_ignored) -> EmbeddedBoard:
+               ) -> EmbeddedBoard:
     """A fresh board (sheet letter, optional food preset), or ``board`` itself."""
     if board is not None:
         return board

@@ -63,12 +63,23 @@ def _run_bench(args) -> int:
     if args.json:
         print(json.dumps(out[0] if len(out) == 1 else out))
     else:
-        print(f"{'sheet':5s} {'kx N/m':>9s} {'(table)':>8s} {'ky N/m':>8s} {'(table)':>8s} "
-              f"{'LOOCV N':>8s} {'width MAE mm':>12s} {'R2':>6s} {'depth MAE mm':>12s} {'R2':>6s}")
-        for r in out:
-            print(f"{r['sheet']:5s} {r['kx']:9.2f} {r['table_kx']:8.2f} {r['ky']:8.2f} "
-                  f"{r['table_ky']:8.2f} {r['loocv_mae']:8.3f} {r['width_mae'] * 1e3:12.2f} "
-                  f"{r['width_r2']:6.3f} {r['depth_mae'] * 1e3:12.2f} {r['depth_r2']:6.3f}")
-        worst = max(r["loocv_mae"] for r in out)
-        print(f"worst LOOCV MAE {worst:.3f} N (paper: at most 0.86 N)")
+        _print_results(out)
     return 0
+
+
+def _print_results(out: list[dict]) -> None:
+    """The fit's table, one row per sheet (``analyse(...).as_json()`` rows)."""
+    print(f"{'sheet':5s} {'kx N/m':>9s} {'(table)':>8s} {'ky N/m':>8s} {'(table)':>8s} "
+          f"{'LOOCV N':>8s} {'width MAE mm':>12s} {'R2':>6s} {'depth MAE mm':>12s} {'R2':>6s}")
+
+    def cell(value, width: int, scale: float = 1.0, digits: int = 2) -> str:
+        # real instruments measure no width or depth (no gauge): those cells say so
+        return f"{'-':>{width}s}" if value is None else f"{value * scale:{width}.{digits}f}"
+
+    for r in out:
+        print(f"{r['sheet']:5s} {r['kx']:9.2f} {r['table_kx']:8.2f} {r['ky']:8.2f} "
+              f"{r['table_ky']:8.2f} {r['loocv_mae']:8.3f} {cell(r['width_mae'], 12, 1e3)} "
+              f"{cell(r['width_r2'], 6, 1, 3)} {cell(r['depth_mae'], 12, 1e3)} "
+              f"{cell(r['depth_r2'], 6, 1, 3)}")
+    worst = max(r["loocv_mae"] for r in out)
+    print(f"worst LOOCV MAE {worst:.3f} N (paper: at most 0.86 N)")

@@ -28,6 +28,8 @@ from .errors import (CommandRejected, DeviceFault, InvalidArgument, KiriSpoonErr
 from .transports.base import Link
 
 _REPLIES = (p.Ack, p.Nack, p.ParamValue, p.IdentifyReply)
+#: s a motion command waits for a homing in progress (the boot homing takes 1.5-2.5 s)
+HOMING_WAIT = 10.0
 
 
 @dataclass(frozen=True)
@@ -108,7 +110,8 @@ class KiriSpoon:
         self._lock = threading.RLock()
         self._seq = 0
         self._replies: dict[int, p.Message] = {}
-        self._status: dict[type, p.Message] = {}
+        #: the status group of the request in flight (None between requests)
+        self._status: dict[type, p.Message] | None = None
         self._lost: KiriSpoonError | None = None
         # the newest 5 s at 1 kHz; older samples are dropped when nobody iterates
         self._telemetry: "queue.Queue[TelemetrySample]" = queue.Queue(maxsize=5_000)
@@ -117,7 +120,8 @@ class KiriSpoon:
         self.telemetry_gaps = 0
         self.fault_events: list[p.FaultEvent] = []
         self.info: DeviceInfo | None = None
-        self.depth_limit = 0.05
+        self.depth_limit = 0.05   #: m, read from the board at connect
+        self.stroke_limit = 0.05  #: m, read from the board at connect
         self._hb_stop = threading.Event()
         self._hb_thread: threading.Thread | None = None
         self._next_hb = 0.0
@@ -144,7 +148,10 @@ class KiriSpoon:
         if isinstance(item, _REPLIES):
             self._replies[item.seq] = item
         elif isinstance(item, p.STATUS_GROUP):
-            self._status[type(item)] = item
+            if self._status is not None:  # a status request is in flight: its reply
+                if isinstance(item, p.StatusState):
+                    self._status.clear()  # (a group starts: keep no part of an older one)
+                self._status[type(item)] = item
         elif isinstance(item, p.Telemetry):
             self._on_telemetry(item)
         elif isinstance(item, p.FaultEvent):
@@ -230,6 +237,7 @@ class KiriSpoon:
                                (reply.fw_major, reply.fw_minor, reply.fw_patch),
                                chr(reply.sheet), reply.node_id)
         self.depth_limit = self.get_param("depth_limit")
+        self.stroke_limit = self.get_param("stroke_limit")
         return self.info
 
     def _handshake(self) -> None:
@@ -241,14 +249,24 @@ class KiriSpoon:
 
     # --- status -------------------------------------------------------------------------
     def status(self) -> Status:
-        """A fresh snapshot (the board sends the status group, then acks)."""
-        self._command(p.RequestStatus, "status")
-        s = self._status
-        try:
-            st, mo, ef, co = (s[p.StatusState], s[p.StatusMotion], s[p.StatusEffort],
-                              s[p.StatusCounts])
-        except KeyError:
-            raise LinkTimeout("status: the status group did not arrive with its ack") from None
+        """One snapshot: the four status messages the board sends with this request's ack
+        (it sends them together, just before the ack); if one of them is lost, the request
+        is retried, and :class:`LinkTimeout` raised when none arrives whole."""
+        with self._lock:
+            for _ in range(self.retries):
+                self._status = {}
+                try:
+                    self._command(p.RequestStatus, "status")
+                    s = self._status
+                finally:
+                    self._status = None
+                if len(s) == len(p.STATUS_GROUP):
+                    break
+            else:
+                raise LinkTimeout("status: the status group did not arrive whole with its "
+                                  f"ack in {self.retries} tries")
+        st, mo, ef, co = (s[p.StatusState], s[p.StatusMotion], s[p.StatusEffort],
+                          s[p.StatusCounts])
         return Status(st.state, st.faults, st.active_limit, st.flags, mo.depth, mo.dx,
                       ef.tension, ef.current, st.grip_force, co.encoder, co.cycle,
                       co.target_depth, st.temperature_rise)
@@ -260,7 +278,12 @@ class KiriSpoon:
     def _wait_state(self, states, timeout: float, what: str) -> Status:
         end = self._link.now() + timeout
         while True:
-            st = self.status()
+            try:
+                st = self.status()
+            except LinkTimeout:  # a lossy link lost a group: poll on until the deadline
+                if self._link.now() >= end:
+                    raise
+                continue
             if st.state is State.FAULT:
                 raise DeviceFault(st.faults, what)
             if st.state in states:
@@ -278,34 +301,51 @@ class KiriSpoon:
             raise InvalidArgument(f"timeout must be > 0 s, got {t!r}")
         return t
 
+    def _motion(self, cls, what: str, *args) -> None:
+        """Send a motion command. Sent while the board is still homing (BOOT or HOMING: at
+        power-up, after a reboot), it waits for the homing to end (up to
+        :data:`HOMING_WAIT` s), then runs; a fault during homing raises
+        :class:`DeviceFault`. NOT_HOMED on a board that is not homing (``home()`` first)
+        raises as it comes."""
+        try:
+            self._command(cls, what, *args)
+        except CommandRejected as exc:
+            if exc.reason is not NackReason.NOT_HOMED or \
+                    self.status().state not in (State.BOOT, State.HOMING):
+                raise
+            self._wait_state((State.READY, State.HOLDING), HOMING_WAIT, what)
+            self._command(cls, what, *args)
+
     def set_depth(self, depth: float, wait: bool = True, timeout: float | None = None,
                   speed: float | None = None) -> Status | None:
         """Move to a bowl depth (m), ``0 <= depth <= depth_limit`` (the board's, read at
         connect). ``speed`` (m/s) caps the pull speed (default: the ``speed_limit`` parameter,
-        0.12 m/s). With ``wait`` it returns the status once the spoon holds the depth, raising
-        :class:`DeviceFault` on a fault.
+        0.12 m/s); pulling in, the board keeps inside its impact envelope whatever is asked
+        (10-20 mm/s, so a rigid jam or any study food meets at most the 5 N hard limit;
+        ``protocol/SPEC.md``; the ``impact_envelope`` parameter opts out). With ``wait`` it
+        returns the status once the spoon holds the depth, raising :class:`DeviceFault` on a
+        fault. Sent while the board homes (power-up, reboot) it waits for the homing first.
 
-        With food in the spoon, grasp with :meth:`close` (it closes at ``close_speed``,
-        0.015 m/s). A ``set_depth`` that meets food grips it too, but what the rotor carries at
-        contact goes into the food first: at 0.12 m/s a grape sees ~2.5 N of squeeze for tens of
-        ms, a stiff food a tension spike past the 5 N limit (``protocol/SPEC.md``)."""
+        A ``set_depth`` that meets food grips it at the grip force, as :meth:`close` does
+        (squeeze 0.61-0.77 N on the study foods at the defaults)."""
         z = _real(depth, "depth")
         if not 0.0 <= z <= self.depth_limit:
             raise InvalidArgument(f"depth = {z!r} m is outside [0, {self.depth_limit:.6g}] m")
         v = self._speed(speed)
         t = self._motion_timeout(timeout)
-        self._command(p.SetDepth, "set_depth", z, v)
+        self._motion(p.SetDepth, "set_depth", z, v)
         return self._wait_state((State.HOLDING,), t, "set_depth") if wait else None
 
     def set_displacement(self, dx: float, wait: bool = True, timeout: float | None = None,
                          speed: float | None = None) -> Status | None:
-        """Move to a raw pull ``dx`` (m), ``0 <= dx <= stroke_limit``."""
+        """Move to a raw pull ``dx`` (m), ``0 <= dx <= stroke_limit`` (the board's, read at
+        connect)."""
         x = _real(dx, "dx")
-        if not 0.0 <= x <= 0.1:
-            raise InvalidArgument(f"dx = {x!r} m is outside [0, 0.1] m")
+        if not 0.0 <= x <= self.stroke_limit:
+            raise InvalidArgument(f"dx = {x!r} m is outside [0, {self.stroke_limit:.6g}] m")
         v = self._speed(speed)
         t = self._motion_timeout(timeout)
-        self._command(p.SetDisplacement, "set_displacement", x, v)
+        self._motion(p.SetDisplacement, "set_displacement", x, v)
         return self._wait_state((State.HOLDING,), t, "set_displacement") if wait else None
 
     @staticmethod
@@ -313,22 +353,23 @@ class KiriSpoon:
         if speed is None:
             return 0.0
         v = _real(speed, "speed")
-        if not 0.0 < v <= 0.25:
-            raise InvalidArgument(f"speed = {v!r} m/s is outside (0, 0.25] m/s")
+        top = regmap.lookup("speed_limit").maximum  # the register map's bound on any speed
+        if not 0.0 < v <= top:
+            raise InvalidArgument(f"speed = {v!r} m/s is outside (0, {top:g}] m/s")
         return v
 
     def open(self, wait: bool = True, timeout: float | None = None) -> Status | None:
         """Go to the spoon shape (``open_depth``)."""
         t = self._motion_timeout(timeout)
-        self._command(p.Open, "open")
+        self._motion(p.Open, "open")
         return self._wait_state((State.HOLDING,), t, "open") if wait else None
 
     def close(self, wait: bool = True, timeout: float | None = None) -> Status | None:
-        """Close toward ``close_depth`` at ``close_speed`` (0.015 m/s: the contact itself adds
-        little, the study foods settle at 0.35-0.77 N for the 0.6 N default grip); on food
-        contact hold at the grip force."""
+        """Close toward ``close_depth`` at ``close_speed`` (0.015 m/s, inside the impact
+        envelope); on food contact hold at the grip force (the study foods settle at
+        0.61-0.77 N of squeeze for the 0.6 N default; the estimate in ``grip_force``)."""
         t = self._motion_timeout(timeout)
-        self._command(p.Close, "close")
+        self._motion(p.Close, "close")
         return self._wait_state((State.HOLDING,), t, "close") if wait else None
 
     def home(self, wait: bool = True, timeout: float = 5.0) -> Status | None:

@@ -11,6 +11,12 @@ import protocol as p
 from ..errors import LinkLost
 
 
+#: What a port or bus raises when it is gone: pyserial's SerialException is an OSError, and
+#: pyserial raises TypeError/AttributeError when another thread closes the port under a
+#: read or write (the heartbeat racing a disconnect); each becomes :class:`LinkLost`
+LINK_ERRORS: tuple[type[BaseException], ...] = (OSError, ValueError, TypeError, AttributeError)
+
+
 class Link(ABC):
     """A connection to one board. Subclasses move bytes or frames; the client owns meaning.
 

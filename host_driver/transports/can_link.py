@@ -7,11 +7,14 @@ import serial
 import protocol as p
 
 from ..errors import LinkLost, NoDevice
-from .base import ThreadedLink
+from .base import LINK_ERRORS, ThreadedLink
 from .protocol_buffered import SCHEME as BUFFERED
 
 if __package__ not in serial.protocol_handler_packages:  # makes buffered:// known to pyserial
     serial.protocol_handler_packages.append(__package__)
+
+
+_BUS_ERRORS = (can.CanError, *LINK_ERRORS)  #: python-can's own, and the port's underneath
 
 
 class CanLink(ThreadedLink):
@@ -42,14 +45,14 @@ class CanLink(ThreadedLink):
         try:
             with self._tx_lock:  # (python-can's slcan writes its ASCII line unlocked)
                 self.bus.send(frame)
-        except (can.CanError, OSError, ValueError) as exc:
-            raise LinkLost(f"{self.url}: {exc}") from None
+        except _BUS_ERRORS as exc:
+            raise LinkLost(f"{self.url}: {exc}") from exc
 
     def _read_once(self):
         try:
             frame = self.bus.recv(0.02)
-        except (can.CanError, OSError, ValueError, TypeError, AttributeError) as exc:
-            raise LinkLost(f"{self.url}: {exc}") from None
+        except _BUS_ERRORS as exc:
+            raise LinkLost(f"{self.url}: {exc}") from exc
         if frame is None or frame.is_extended_id or frame.is_remote_frame:
             return ()
         try:

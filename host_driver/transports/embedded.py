@@ -15,7 +15,7 @@ from typing import Callable
 
 import protocol as p
 
-from ..errors import LinkLost, NoDevice
+from ..errors import InvalidArgument, LinkLost, NoDevice
 from .base import Link
 
 #: s: the longest step between the client's looks (its heartbeat is then sent within 10 ms
@@ -39,7 +39,16 @@ class EmbeddedLink(Link):
 
     def __init__(self, board=None, **options):
         super().__init__()
-        self.board = board if board is not None else load_embedded_factory()(**options)
+        if board is not None and options:
+            raise InvalidArgument(f"sim: with a board takes no other options, not "
+                                  f"{', '.join(sorted(options))}")
+        if board is None:
+            factory = load_embedded_factory()
+            try:
+                board = factory(**options)
+            except TypeError as exc:  # an option the simulator does not take
+                raise InvalidArgument(f"sim: takes sheet, food and board, not {exc}") from exc
+        self.board = board
         self.url = "sim:"
         self.deframer = p.Deframer()
         self.tick_hook: Callable[[], None] | None = None

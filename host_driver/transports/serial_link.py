@@ -6,7 +6,7 @@ import serial
 import protocol as p
 
 from ..errors import LinkLost, NoDevice
-from .base import ThreadedLink
+from .base import LINK_ERRORS, ThreadedLink
 
 
 class SerialLink(ThreadedLink):
@@ -32,19 +32,17 @@ class SerialLink(ThreadedLink):
         try:
             with self._tx_lock:
                 self.port.write(frame)
-        except (serial.SerialException, OSError, ValueError, TypeError, AttributeError) as exc:
-            # pyserial raises TypeError/AttributeError when another thread closes the port
-            # under a write (the heartbeat racing a disconnect): the link is gone all the same
-            raise LinkLost(f"{self.url}: {exc}") from None
+        except LINK_ERRORS as exc:
+            raise LinkLost(f"{self.url}: {exc}") from exc
 
     def _read_once(self):
         try:
             data = self.port.read(max(1, self.port.in_waiting))
             if data and self.port.in_waiting:  # the rest of a reply group, in this batch
                 data += self.port.read(self.port.in_waiting)
-        except (serial.SerialException, OSError, ValueError, TypeError, AttributeError) as exc:
+        except LINK_ERRORS as exc:
             self._release()  # the peer is gone: free the descriptor now, not at GC time
-            raise LinkLost(f"{self.url}: {exc}") from None
+            raise LinkLost(f"{self.url}: {exc}") from exc
         if not data:
             return ()
         out = []

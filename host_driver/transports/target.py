@@ -42,17 +42,25 @@ def parse_target(target: str) -> Target:
 
 
 def open_link(target: str, **options) -> Link:
-    """Open the link a target names; ``options`` override the target's query options."""
+    """Open the link a target names; ``options`` override the target's query options.
+
+    Serial takes ``baudrate`` only; CAN takes ``node`` (or ``node_id``) and ``bitrate``, and
+    hands anything else to ``python-can``'s ``Bus`` (its own error names a bad one); ``sim:``
+    takes the embedded simulator's ``sheet``, ``food`` and ``board``. Anything a transport
+    does not take raises :class:`InvalidArgument` naming what it does."""
     t = parse_target(target)
     opts = {**t.options, **options}
     if t.kind == "serial":
         from .serial_link import SerialLink
-        return SerialLink(t.address, **{k: int(v) for k, v in opts.items()
-                                        if k == "baudrate"})
+        unknown = set(opts) - {"baudrate"}
+        if unknown:
+            raise InvalidArgument(f"a serial target takes baudrate only, not "
+                                  f"{', '.join(sorted(unknown))}")
+        return SerialLink(t.address, **{k: int(v) for k, v in opts.items()})
     if t.kind == "can":
         from .can_link import CanLink
         node = int(opts.pop("node", opts.pop("node_id", 1)))
         bitrate = int(opts.pop("bitrate", 500_000))
-        return CanLink(t.interface, t.address, node_id=node, bitrate=bitrate)
+        return CanLink(t.interface, t.address, node_id=node, bitrate=bitrate, **opts)
     from .embedded import EmbeddedLink
     return EmbeddedLink(**opts)
