@@ -623,7 +623,8 @@ class Firmware:
 
     @property
     def depth_est(self) -> float:
-        return self.depth_at(self.dx_meas)
+        """The believed depth (m); 0 until homed (the pull means nothing before the home)."""
+        return self.depth_at(self.dx_meas) if self.homed else 0.0
 
     @property
     def grip_force_est(self) -> float:
