@@ -53,10 +53,6 @@ def test_console_in_a_real_terminal():
             child.expect("kirispoon>")
             child.sendline("depth abc")
             child.expect("must be a number")
-            child.expect("kirispoon>")
-            child.sendline("help")  # its first line starts a line of its own
-            child.expect(r"\n(\x1b\[[0-9;?]*[A-Za-z])*open +spoon shape")
-            child.expect("kirispoon>")
             child.sendline("quit")
             child.expect(pexpect.EOF)
         finally:

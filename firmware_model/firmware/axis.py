@@ -405,10 +405,13 @@ class Firmware:
 
         The sheet model's force at the wound length, not the current-based estimate: static
         friction makes the latter wander by +-0.6 N while holding, which through the stretch
-        would move ``dx`` by 25 um and make the loop hunt. While gripping food the commanded
-        tension is used instead (the food adds to what the model knows)."""
+        would move ``dx`` by 25 um and make the loop hunt. While gripping food (the food adds
+        to what the model knows, and force control does not hunt) the current-based estimate:
+        held still it is the motor's pull, the middle of the +-0.6 N band static friction
+        leaves the true tension in, so the stretch errs by at most 23 um (an impact can leave
+        the tension 1.2 N past the grip's command, 46 um of stretch)."""
         if self.mode is Mode.GRIP:
-            return self._grip_tension
+            return self.tension_est
         return self.feedforward.sheet_force(self.encoder.pull(0.0)) if self.homed else 0.0
 
     def _static_pull(self, tension: float) -> float:
