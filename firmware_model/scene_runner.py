@@ -146,6 +146,11 @@ def run_scene(name_or_scene: str | Scene, *, sheet: Sheet = DEFAULT_SHEET,
     return SceneResult(scene.name, metrics, trace, sim.cycle, recorder.event_times)
 
 
+#: scene events that are a host command without arguments
+_HOST_COMMANDS = {"open": p.Open, "close": p.Close, "stop": p.Stop, "clear": p.ClearFaults,
+                  "home": p.Home, "disable": p.Disable, "reboot": p.Reboot}
+
+
 def _apply(ev, sim: Simulator, host: _Host) -> None:
     plant = sim.plant
     kind = ev.kind
@@ -153,20 +158,8 @@ def _apply(ev, sim: Simulator, host: _Host) -> None:
         host.send(p.SetDepth, ev.value, 0.0)
     elif kind == "displacement":
         host.send(p.SetDisplacement, ev.value, 0.0)
-    elif kind == "open":
-        host.send(p.Open)
-    elif kind == "close":
-        host.send(p.Close)
-    elif kind == "stop":
-        host.send(p.Stop)
-    elif kind == "clear":
-        host.send(p.ClearFaults)
-    elif kind == "home":
-        host.send(p.Home)
-    elif kind == "disable":
-        host.send(p.Disable)
-    elif kind == "reboot":
-        host.send(p.Reboot)
+    elif kind in _HOST_COMMANDS:
+        host.send(_HOST_COMMANDS[kind])
     elif kind == "link_drop":
         host.silent = True
     elif kind == "link_restore":
