@@ -181,7 +181,8 @@ def _print(report: dict) -> None:
     else:
         truth = report.get("truth_sequences")
         if truth:
-            print(f"truth sequences: {truth['sequences']} sequences, {truth['steps']} steps, "
+            print(f"truth sequences: {truth['complete']} complete sequences of "
+                  f"{truth['sequences']} started, {truth['steps']} steps, "
                   f"{'clean' if truth['clean'] else str(len(truth['failures'])) + ' failing'}")
             for failure in truth["failures"]:
                 print(f"--- failing batch (hypothesis seed {failure['seed']}):\n"

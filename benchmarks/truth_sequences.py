@@ -30,7 +30,7 @@ from protocol import params as regmap
 from protocol.enums import Fault, State
 
 SAFE_SPEED = 0.015  #: m/s: approach speed whose impact stays inside the hard limit
-STEPS = 30  #: rules per sequence
+STEPS = 30  #: rules per sequence: every sequence runs exactly this many
 
 def board_with_monitor(food: str | None = None):
     board = open_board(food=food)
@@ -54,12 +54,13 @@ def assert_holding_at(spoon: hd.KiriSpoon, board, depth: float) -> None:
 
 
 class Counts:
-    """Sequences and rules run in this process; ``shortest``: the fewest rules a sequence
-    ran."""
+    """In this process: ``sequences`` started, ``complete`` (ran all ``STEPS`` rules: the
+    rest are the draws hypothesis abandons when its buffer overruns, or a failure's
+    shrinking), and ``steps``, the rules run in all of them."""
 
     sequences = 0
+    complete = 0
     steps = 0
-    shortest = STEPS
     _this = 0
 
 
@@ -77,7 +78,7 @@ class TruthMachine(RuleBasedStateMachine):
         self.spoon.wait_ready()
 
     def teardown(self):
-        Counts.shortest = min(Counts.shortest, Counts._this)
+        Counts.complete += Counts._this >= STEPS
         self.spoon.disconnect()
 
     def _call(self, fn, *args):
@@ -179,7 +180,8 @@ class TruthMachine(RuleBasedStateMachine):
 
 
 def _settings(examples: int) -> settings:
-    return settings(max_examples=examples, stateful_step_count=STEPS, deadline=None,
+    # (hypothesis counts the initialize rule as a step: STEPS + 1 makes STEPS rules)
+    return settings(max_examples=examples, stateful_step_count=STEPS + 1, deadline=None,
                     database=None, suppress_health_check=list(HealthCheck))
 
 
@@ -187,27 +189,29 @@ def run_batch(args: tuple[int, int]) -> dict:
     """``examples`` sequences from hypothesis seed ``seed``, in this process: counts, and
     the first failure's shrunk reproduction (hypothesis's own report)."""
     examples, seed_value = args
-    Counts.sequences = Counts.steps = 0
-    Counts.shortest = STEPS
+    Counts.sequences = Counts.complete = Counts.steps = 0
     out = io.StringIO()
     # (hypothesis reads the seed off the machine class it runs, not off its TestCase)
     machine = hypothesis_seed(seed_value)(type(f"TruthMachine{seed_value}", (TruthMachine,), {}))
     failure = None
     with reporting.with_reporter(lambda text: out.write(f"{text}\n")):
         try:
-            run_state_machine_as_test(machine, settings=_settings(examples))
+            # (``_min_steps``: hypothesis's own floor on the rules a sequence runs, private;
+            # hypothesis is pinned in pyproject.toml, and the suite's test checks the floor)
+            run_state_machine_as_test(machine, settings=_settings(examples), _min_steps=STEPS + 1)
         except Exception as exc:  # a violation, shrunk: reported, not raised
             notes = "\n".join(getattr(exc, "__notes__", ()))  # the falsifying steps
             failure = f"{type(exc).__name__}: {exc}\n{notes}\n{out.getvalue()}".strip()
-    return {"sequences": Counts.sequences, "steps": Counts.steps, "failure": failure,
-            "seed": seed_value, "shortest": Counts.shortest}
+    return {"sequences": Counts.sequences, "complete": Counts.complete, "steps": Counts.steps,
+            "failure": failure, "seed": seed_value}
 
 
 def run_sequences(total: int, batch: int = 50, workers: int | None = None,
                   seed: int = 0, progress: bool = True) -> dict:
     """``total`` random sequences in batches on every core (hypothesis seeds ``seed``,
-    ``seed + 1``, ...: repeatable), with progress; the summary counts sequences and steps run
-    and lists each failing batch's shrunk reproduction."""
+    ``seed + 1``, ...: repeatable), with progress; the summary counts sequences started and
+    complete (all ``STEPS`` rules) and the rules run, and lists each failing batch's shrunk
+    reproduction."""
     jobs = [(min(batch, total - k), seed + i) for i, k in enumerate(range(0, total, batch))]
     workers = workers or os.cpu_count() or 1
     results = []
@@ -219,6 +223,6 @@ def run_sequences(total: int, batch: int = 50, workers: int | None = None,
     failures = [r for r in results if r["failure"]]
     return {"sequences": sum(r["sequences"] for r in results),
             "steps": sum(r["steps"] for r in results), "batches": len(jobs),
-            "shortest_sequence": min(r["shortest"] for r in results),
+            "complete": sum(r["complete"] for r in results),
             "failures": [{"seed": r["seed"], "reproduction": r["failure"]} for r in failures],
             "clean": not failures}

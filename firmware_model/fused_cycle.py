@@ -38,8 +38,7 @@ def eligible(sim: "Simulator") -> bool:
     plant = sim.plant
     fid = plant.fidelity
     return (sim.powered and fid.electrical == "dynamic" and fid.string == "elastic"
-            and not plant.gearbox.backlash and not plant.string.broken
-            and plant.input_log is None
+            and not plant.gearbox.backlash and plant.input_log is None
             and not plant.encoder.lost)
 
 
@@ -145,6 +144,7 @@ def run(sim: "Simulator", cycles: int,
     lim_x = load.limit()
     ks, cs = plant.string.stiffness, plant.string.damping
     off = plant.string_offset
+    intact = not plant.string.broken  # (a broken string is slack at any stretch)
     k_taut, k_slack = (load.viscosity + cs) / h, load.viscosity / h
     lx0, ly0, kx, ky, gap0, link = (sheet.lx0, sheet.ly0, sheet.kx, sheet.ky, sheet._gap0,
                                     sheet._link)
@@ -365,13 +365,13 @@ def run(sim: "Simulator", cycles: int,
                 stretch = s_pred - delta
                 tension = ks * stretch + cs * ((p - p_old) - delta) / h
                 dx_old = dx
-                taut = stretch > 0.0 and tension > 0.0 and dx + delta >= 0.0
+                taut = intact and stretch > 0.0 and tension > 0.0 and dx + delta >= 0.0
                 if taut:
                     dx += delta
                 else:
                     new = dx - g / (gk + k_slack)
                     new = new if new > 0.0 else 0.0
-                    if p - new + off > 0.0 and p_old - dx + off <= 0.0:  # drawn taut in the step
+                    if intact and p - new + off > 0.0 and p_old - dx + off <= 0.0:  # drawn taut
                         new, tension = plant._taut_onset(dx, g, gk, p_old, p, h)
                     else:
                         tension = 0.0

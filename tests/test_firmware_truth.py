@@ -144,9 +144,9 @@ def test_a_jam_is_gripped_and_the_next_move_is_true_once_it_is_gone():
 
 
 def test_200_random_sequences_hold_to_the_truth():
-    """200 random sequences of up to 30 commands and events (benchmarks.truth_sequences),
+    """200 random sequences of 30 commands and events each (benchmarks.truth_sequences),
     the plant's truth checked every tick, on both cores; seeded, so the suite runs the same
     ones every time (``kirispoon report reliability`` draws 10 000 new ones)."""
     r = run_sequences(200, batch=25, workers=2, seed=1000, progress=False)
     assert r["clean"], r["failures"][0]["reproduction"]
-    assert r["sequences"] >= 200 and r["steps"] >= 200 * STEPS * 0.6, r
+    assert r["complete"] >= 200 and r["steps"] >= 200 * STEPS, r

@@ -50,7 +50,7 @@ _COMMANDS = st.sampled_from([
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(script=st.lists(st.tuples(_COMMANDS, st.integers(1, 900),
-                                 st.sampled_from(["none", "sag", "hot", "jam"])),
+                                 st.sampled_from(["none", "sag", "hot", "jam", "break"])),
                        min_size=1, max_size=8),
        food=st.sampled_from([None, "grape", "almond"]), noisy=st.booleans())
 @example(script=[(lambda seq: p.SetDepth(seq, 6e-3, 0.0), 799, "none"),  # homing into a jam:
@@ -59,7 +59,7 @@ _COMMANDS = st.sampled_from([
 @example(script=[(p.Reboot, 10, "none")], food=None, noisy=False)  # BOOT cycles read sensors
 def test_random_scripts_are_bit_identical_both_ways(script, food, noisy):
     """Commands, odd step sizes, a sagging supply, a hot winding (thermal foldback and
-    OVERTEMP run through the parts' methods) and a jam, on both paths side by side, with
+    OVERTEMP run through the parts' methods), a jam and a string break, on both paths side by side, with
     ideal or noisy sensors."""
     sims = [Simulator(plant=Plant(food=FOODS[food] if food else None,
                                   fidelity=Fidelity(sensor_noise=noisy),
@@ -79,6 +79,8 @@ def test_random_scripts_are_bit_identical_both_ways(script, food, noisy):
                 sim.firmware.current_loop.thermal.rise = 74.99
             elif event == "jam":
                 sim.plant.load.jam_at = 3e-3
+            elif event == "break":
+                sim.plant.string.broken = True
             sim.step(cycles)
         assert _snapshot(sims[0]) == _snapshot(sims[1])
 
@@ -106,11 +108,14 @@ def test_other_fidelities_take_the_per_part_path(fidelity):
     assert not fused_cycle.eligible(Simulator(plant=plant))
 
 
-def test_a_broken_string_or_a_lost_encoder_hands_over_to_the_parts():
+def test_a_lost_encoder_hands_over_to_the_parts_a_broken_string_does_not():
+    """A broken string is the slack string's arithmetic (the fused cycle runs it: the
+    truth sequences spent 60 % of their time there); a lost encoder freezes the counter,
+    which only the part models."""
     sim = Simulator(plant=Plant(load=SheetLoad()))
     assert fused_cycle.eligible(sim)
     sim.plant.string.broken = True
-    assert not fused_cycle.eligible(sim)
+    assert fused_cycle.eligible(sim)
     sim.plant.string.broken = False
     sim.plant.encoder.lost = True
     assert not fused_cycle.eligible(sim)

@@ -46,6 +46,10 @@ class DetectorConfig:
     break_residual_hold_floor: float = 0.8
     #: N. Moving, only a model force above this can show a missing string
     break_move_force: float = 0.5
+    #: N below the model force that the 5 ms tension estimate must also fall to while
+    #: moving: a rotor creeping below ~2.5 mm/s sticks and slips, and its residual then
+    #: swings past 0.5 N at an intact string, while the estimate stays within ~0.05 N
+    break_move_margin: float = 0.2
     #: ticks the string-break condition must hold
     break_ticks: int = 2
     #: m of string. When that condition holds and the back-EMF says the shaft has wound more
@@ -144,7 +148,8 @@ class Detectors:
                                   c.break_residual_hold_floor))
         else:
             broken = quiet_ticks >= c.settle_ticks and model > c.break_move_force and \
-                residual > max(c.break_residual_fraction * model, c.break_residual_floor)
+                residual > max(c.break_residual_fraction * model, c.break_residual_floor) \
+                and estimate < model - c.break_move_margin
         return self.break_debounce.update(broken)
 
     def jammed(self, estimate: float, tension_limit: float) -> bool:
