@@ -1,8 +1,10 @@
 """``kirispoon console TARGET``: a person's console on prompt_toolkit.
 
 Millimetres and newtons at this edge: ``depth 8`` is 8 mm; parameters in metres show and take
-millimetres (m/s as mm/s). With a terminal it has completion, history and a live ``watch``
-that prints above the prompt (``patch_stdout``) instead of through it. With a pipe on stdin it
+millimetres (m/s as mm/s). With a terminal it has completion, history and a live ``watch``.
+Nothing prints while the prompt is up (``watch`` runs between prompts), so every line is
+printed straight away, never through ``patch_stdout``'s thread: that thread could flush a
+command's first line after the next prompt had been drawn, onto it. With a pipe on stdin it
 runs the lines as a script, prints each result, and exits non-zero at the first error.
 """
 from __future__ import annotations
@@ -169,7 +171,6 @@ def _interactive(console: Console) -> int:
     from prompt_toolkit import PromptSession
     from prompt_toolkit.completion import NestedCompleter
     from prompt_toolkit.history import InMemoryHistory
-    from prompt_toolkit.patch_stdout import patch_stdout
 
     names = {name: None for name in regmap.BY_NAME}
     completer = NestedCompleter.from_nested_dict({
@@ -177,17 +178,16 @@ def _interactive(console: Console) -> int:
         "param": {"get": names, "set": names, "save": None, "list": None}})
     session = PromptSession(history=InMemoryHistory(), completer=completer)
     print("Kiri-Spoon console. Lengths in mm, forces in N. Type help.")
-    with patch_stdout():
-        while True:
-            try:
-                line = session.prompt("kirispoon> ")
-            except (EOFError, KeyboardInterrupt):
+    while True:
+        try:
+            line = session.prompt("kirispoon> ")
+        except (EOFError, KeyboardInterrupt):
+            return 0
+        try:
+            if not console.run_line(line, interactive=True):
                 return 0
-            try:
-                if not console.run_line(line, interactive=True):
-                    return 0
-            except KiriSpoonError as exc:
-                print(f"error: {type(exc).__name__}: {exc}")
+        except KiriSpoonError as exc:
+            print(f"error: {type(exc).__name__}: {exc}")
 
 
 def run_console(target: str) -> int:

@@ -53,6 +53,11 @@ def test_console_in_a_real_terminal():
             child.expect("kirispoon>")
             child.sendline("depth abc")
             child.expect("must be a number")
+            child.expect("kirispoon>")
+            child.sendline("help")  # its first line on a line of its own, not the prompt's
+            child.expect(r"\n(?:\x1b\[[0-9;?]*[A-Za-z]|\r)*open +spoon shape")
+            child.expect("help \\| quit")
+            child.expect("kirispoon>")
             child.sendline("quit")
             child.expect(pexpect.EOF)
         finally:

@@ -62,6 +62,25 @@ def test_named_sequences_end_holding_with_the_belief_true(name):
     assert monitor.ticks > 1000 and monitor.worst_rest_error <= BELIEF_AT_REST
 
 
+def test_parameter_writes_during_the_boot_homing_leave_it_alone():
+    """A host that writes its settings while the board homes (found on a loaded CI machine:
+    the write reset the trajectory's acceleration to the moves' 4 m/s^2 mid-homing, and the
+    reel-in's reversal outran the rotor: JAM)."""
+    board, monitor = board_with_monitor(food="grape")
+    fw = board.simulator.firmware
+    with hd.connect("sim:", board=board) as spoon:
+        writes = 0
+        while fw.state in (State.BOOT, State.HOMING) and not fw.homed:
+            spoon.set_param("watchdog_timeout", 1.0 + 0.01 * writes)
+            writes += 1
+            spoon.link.step(0.005)
+        assert writes > 50
+        spoon.wait_ready()
+        assert abs(pull_belief_error(board.simulator)) <= BELIEF_AT_REST
+        spoon.set_depth(6e-3, speed=SAFE_SPEED)
+        assert_holding_at(spoon, board, 6e-3)
+
+
 def test_homing_from_a_slack_string_finds_the_sheet():
     board, monitor = board_with_monitor()
     sim = board.simulator

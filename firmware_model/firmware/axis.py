@@ -124,7 +124,9 @@ class Firmware:
         dl.kp, dl.ki, dl.kd = self.p("depth_kp"), self.p("depth_ki"), self.p("depth_kd")
         self.feedforward.enabled = bool(self.p("feedforward"))
         self.watchdog.timeout = self.p("watchdog_timeout")
-        dl.trajectory.a_max = self.p("accel_limit")
+        if not (self.state is State.HOMING and not self.homed):  # homing plans its own
+            dl.trajectory.a_max = self.p("accel_limit")  # (a write mid-homing made it 4 m/s^2
+            # from 0.2: the reel reversed faster than the rotor, which read as a stall: JAM)
         sheet = Sheet(self.sheet.name, self.sheet.material, self.sheet.thickness,
                       self.sheet.ribbon_width, self.p("sheet_lx0"), self.p("sheet_ly0"),
                       self.p("sheet_kx"), self.p("sheet_ky"))
@@ -240,6 +242,7 @@ class Firmware:
             self.depth_loop.reset(self.dx_meas)
         tr.target = dx
         tr.v_max = self._move_speed = speed
+        tr.a_max = self.p("accel_limit")  # (a homing that failed left its own 0.2 m/s^2)
         self.contact = False
         self.mode = Mode.CLOSING if closing else Mode.POSITION
         self.detectors.reset_motion()
