@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from firmware_model import catenary
+from firmware_model.sheet import catenary
 from firmware_model.kirigami import DEFAULT_SHEET, Sheet
 
 

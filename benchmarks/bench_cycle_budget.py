@@ -15,7 +15,7 @@ from unittest import mock
 
 from firmware_model.firmware.axis import Firmware
 from firmware_model.scene_runner import run_scene
-from firmware_model.simulator import Simulator
+from firmware_model.sim.simulator import Simulator
 
 #: wall microseconds per simulated millisecond at 50x real time
 BUDGET_50X_US = 20.0
@@ -41,7 +41,7 @@ def _ten_khz_alone(cycles: int = 20_000) -> float:
     sim.firmware.move_to(3e-3, 0.015)
     sim.run_for(0.3)
     with mock.patch.object(Firmware, "depth_task", lambda self: None), \
-            mock.patch.object(Simulator, "_service_link", lambda self, periodic=True: None):
+            mock.patch.object(Simulator, "link_task", lambda self, periodic=True: None):
         best = float("inf")
         for _ in range(3):
             t0 = time.perf_counter()
@@ -54,9 +54,9 @@ def measure(scene: str = "step-depth", repeats: int = 3) -> dict:
     """The best of ``repeats`` runs of ``scene``, split by part; and the 10 kHz ceiling."""
     best = None
     for _ in range(repeats):
-        totals = {"depth_task_if_due": 0.0, "_service_link": 0.0}
+        totals = {"depth_task_if_due": 0.0, "link_task": 0.0}
         with _timed_method(Firmware, "depth_task_if_due", totals), \
-                _timed_method(Simulator, "_service_link", totals):
+                _timed_method(Simulator, "link_task", totals):
             t0 = time.perf_counter()
             result = run_scene(scene)
             wall = time.perf_counter() - t0
@@ -65,7 +65,7 @@ def measure(scene: str = "step-depth", repeats: int = 3) -> dict:
     wall, totals, cycles = best
     ms = cycles / 10
     parts = {"depth task (1 kHz)": totals["depth_task_if_due"],
-             "link: frames, broadcasts (1 kHz)": totals["_service_link"]}
+             "link: frames, broadcasts (1 kHz)": totals["link_task"]}
     parts["10 kHz cycle, hand-overs, recorder"] = wall - sum(parts.values())
     rows = [{"part": name, "us_per_ms": t / ms * 1e6, "share": t / wall}
             for name, t in parts.items()]

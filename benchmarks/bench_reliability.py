@@ -87,8 +87,8 @@ def lossy_can_link(n: int = 10_000, seed: int = 1) -> dict:
 
     import can
 
-    from firmware_model.board_ports import CanBusPort
-    from firmware_model.serve import Server, ServerOptions
+    from firmware_model.serve.os_ports import CanBusPort
+    from firmware_model.serve.server import Server, ServerOptions
     from hil_stubs.link_faults import FaultyCanBus
     from host_driver.client import KiriSpoon
     from host_driver.transports.can_link import CanLink

@@ -11,7 +11,7 @@ import numpy as np
 import protocol as p
 from firmware_model import scene_runner
 from firmware_model.scene_runner import run_scene
-from firmware_model.truth import true_pull
+from firmware_model.sim.truth import true_pull
 from hil_stubs.progress import Progress
 
 #: scenes and what each shows: moves and holds without food, grips on every study food

@@ -1,4 +1,4 @@
-"""Sweep throughput on one core against all: ``firmware_model.sweep`` on this machine.
+"""Sweep throughput on one core against all: ``firmware_model.scenes.sweep`` on this machine.
 
 Runs the same parameter sets (``grip_force`` and ``seed`` varied) on 1 worker and on every
 core, with each pool started and warmed first (the interpreter start-up is paid once per
@@ -11,7 +11,7 @@ import argparse
 import os
 import time
 
-from firmware_model.sweep import Sweeper
+from firmware_model.scenes.sweep import Sweeper
 
 SCENE = "step-depth"
 

@@ -1,5 +1,5 @@
 """Random sequences against the plant's truth: a hypothesis state machine on the embedded
-simulator, driven through the host driver, with :class:`firmware_model.truth.TruthMonitor`
+simulator, driven through the host driver, with :class:`firmware_model.sim.truth.TruthMonitor`
 checking every 1 ms tick.
 
 Rules are host commands (set_depth, set_displacement, open, close, home, stop, disable,
@@ -24,7 +24,7 @@ from hypothesis.stateful import (RuleBasedStateMachine, initialize, invariant, r
 import host_driver as hd
 from firmware_model.embedded import open_board
 from firmware_model.plant import FOODS
-from firmware_model.truth import BELIEF_AT_REST, TruthMonitor, pull_belief_error, true_pull
+from firmware_model.sim.truth import BELIEF_AT_REST, TruthMonitor, pull_belief_error, true_pull
 from hil_stubs.progress import Progress
 from protocol import params as regmap
 from protocol.enums import Fault, State

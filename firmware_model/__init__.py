@@ -1,1 +1,21 @@
-"""Cycle-stepped model of the Kiri-Spoon board firmware and the plant it drives."""
+"""Cycle-stepped model of the Kiri-Spoon board firmware and the plant it drives.
+
+By role: ``firmware/`` (what would be flashed), ``plant/`` (the physics), ``sheet/`` (the
+paper's force model), ``sim/`` (the runner), ``scenes/`` (what a run does) and ``serve/``
+(the board behind a port).
+
+The names ``../shared/DESIGN.md`` fixes stay importable where tools expect them:
+``firmware_model.kirigami`` (is :mod:`firmware_model.sheet.kirigami`),
+``firmware_model.scene_runner`` (:mod:`firmware_model.scenes.runner`),
+``firmware_model.embedded`` (:mod:`firmware_model.serve.embedded_board`) and
+``firmware_model.scenes``.
+"""
+import sys as _sys
+
+from .scenes import runner as scene_runner
+from .serve import embedded_board as embedded
+from .sheet import kirigami
+
+for _name, _module in (("kirigami", kirigami), ("scene_runner", scene_runner),
+                       ("embedded", embedded)):
+    _sys.modules[f"{__name__}.{_name}"] = _module

@@ -32,7 +32,7 @@ def add_sim_command(sub: argparse._SubParsersAction) -> None:
 
 
 def _run_sim(args) -> int:
-    from .serve import ServerOptions, serve_forever
+    from .serve.server import ServerOptions, serve_forever
     port, host, tcp_port = "serial", "127.0.0.1", 0
     if args.tcp:
         port = "tcp"
@@ -61,9 +61,9 @@ def add_scene_command(sub: argparse._SubParsersAction) -> None:
 
 
 def _run_scene(args) -> int:
-    from .kirigami import SHEETS
-    from .scene_runner import run_scene
-    from .scenes import SCENES
+    from .sheet.kirigami import SHEETS
+    from .scenes.runner import run_scene
+    from .scenes.catalog import SCENES
     if args.list or not args.name:
         for s in SCENES.values():
             print(f"{s.name:14s} {s.description}")
@@ -74,7 +74,7 @@ def _run_scene(args) -> int:
     result = run_scene(args.name, sheet=SHEETS[args.sheet.upper()], seed=args.seed,
                        feedforward=not args.no_feedforward)
     if args.plot:
-        from .plots import plot_trace
+        from .scenes.plots import plot_trace
         plot_trace(result.trace.arrays(), args.plot, title=f"scene {args.name}")
     if args.json:
         print(json.dumps({"scene": result.scene, "metrics": result.metrics}))
@@ -93,8 +93,8 @@ def add_sheet_plot_command(sub: argparse._SubParsersAction) -> None:
 
 
 def _run_sheet_plot(args) -> int:
-    from .kirigami import SHEETS
-    from .plots import plot_sheet
+    from .sheet.kirigami import SHEETS
+    from .scenes.plots import plot_sheet
     plot_sheet(SHEETS[args.sheet.upper()], args.out)
     print(f"wrote {args.out}")
     return 0

@@ -12,3 +12,7 @@ class DomainError(FirmwareModelError, ValueError):
 class IllegalTransition(FirmwareModelError):
     """The firmware tried a state change outside ``LEGAL_TRANSITIONS``: a firmware defect
     (the board asserts, as flashed code would; nothing from the wire can cause it)."""
+
+
+class ConfigError(FirmwareModelError, ValueError):
+    """A configuration that cannot be built: the message names the setting and its range."""

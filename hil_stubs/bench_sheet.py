@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from firmware_model import catenary
+from firmware_model.sheet import catenary
 from firmware_model.kirigami import Sheet
 
 

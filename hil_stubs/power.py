@@ -26,7 +26,7 @@ class ProcessPowerSwitch(PowerSwitch):
 
 
 class SimulatorPowerSwitch(PowerSwitch):
-    """Switches an in-process :class:`~firmware_model.simulator.Simulator`."""
+    """Switches an in-process :class:`~firmware_model.sim.simulator.Simulator`."""
 
     def __init__(self, simulator):
         self.sim = simulator

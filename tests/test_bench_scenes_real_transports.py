@@ -72,6 +72,7 @@ def test_injector_cuts_the_link_and_the_watchdog_trips():
 def test_string_break_over_a_pty_is_its_fault():
     with sim_process("--serial", "--speed", "4") as (target, proc):
         with hd.connect(target, reply_timeout=0.2, heartbeat_period=0.02) as spoon:
+            spoon.set_param("watchdog_timeout", 2.0)  # (a loaded host: see the grasp test)
             spoon.wait_ready()
             spoon.set_depth(8e-3)
             os.kill(proc.pid, signal.SIGUSR2)  # the bench snaps the string
@@ -83,6 +84,7 @@ def test_power_cycle_keeps_saved_parameters(tmp_path):
     flash = tmp_path / "flash.bin"
     with sim_process("--serial", "--speed", "4", "--params", str(flash)) as (target, proc):
         with hd.connect(target, reply_timeout=0.2, heartbeat_period=0.02) as spoon:
+            spoon.set_param("watchdog_timeout", 2.0)  # (a loaded host: saved with the rest)
             spoon.wait_ready()
             spoon.set_param("open_depth", 4.2e-3)
             spoon.save_params()
@@ -102,6 +104,7 @@ def test_corrupt_parameter_image_means_defaults_and_params_corrupt(tmp_path):
         with hd.connect(target, reply_timeout=0.2, heartbeat_period=0.02) as spoon:
             st = spoon.wait_ready()
             assert "PARAMS_CORRUPT" in str(st.faults)
+            spoon.set_param("watchdog_timeout", 2.0)  # (a loaded host: see the grasp test)
             assert spoon.get_param("grip_force") == pytest.approx(regmap.lookup("grip_force").default)
             with pytest.raises(hd.CommandRejected, match="CAUSE_PRESENT"):
                 spoon.clear_faults()

@@ -7,7 +7,7 @@ import pytest
 
 import protocol as p
 from firmware_model.firmware.param_store import SLOT_SIZE, Flash, ParamStore, encode_image
-from firmware_model.simulator import Simulator
+from firmware_model.sim.simulator import Simulator
 from protocol import params as regmap
 
 

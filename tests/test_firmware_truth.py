@@ -1,7 +1,7 @@
 """The board's belief held to the plant's truth: named sequences, and random ones.
 
 Every sequence here runs the host driver over ``sim:`` with
-:class:`firmware_model.truth.TruthMonitor` checking the plant at every 1 ms tick (belief within 50 um at rest, faults only with their cause,
+:class:`firmware_model.sim.truth.TruthMonitor` checking the plant at every 1 ms tick (belief within 50 um at rest, faults only with their cause,
 tension within the hard limit). The sequences of issue #14 each end HOLDING at the asked depth
 with the belief within 50 um and no fault.
 """
@@ -11,7 +11,7 @@ import pytest
 import host_driver as hd
 from benchmarks.truth_sequences import (SAFE_SPEED, STEPS, assert_holding_at,
                                         board_with_monitor, run_sequences)
-from firmware_model.truth import BELIEF_AT_REST, pull_belief_error
+from firmware_model.sim.truth import BELIEF_AT_REST, pull_belief_error
 from protocol.enums import Fault, State
 
 

@@ -6,12 +6,12 @@ import pytest
 from hypothesis import HealthCheck, example, given, settings, strategies as st
 
 import protocol as p
-from firmware_model import fused_cycle
+from firmware_model.sim import fused_cycle
 from firmware_model.plant import (FOODS, CurrentSense, Encoder, Fidelity, Plant,
                                   SheetLoad)
 from firmware_model.scene_runner import run_scene
 from firmware_model.scenes import SCENES
-from firmware_model.simulator import Simulator
+from firmware_model.sim.simulator import Simulator
 
 
 def _snapshot(sim: Simulator) -> tuple:
@@ -19,11 +19,11 @@ def _snapshot(sim: Simulator) -> tuple:
     fw, s = sim.firmware, sim.plant.state
     enc, cl, tr = fw.encoder, fw.current_loop, fw.depth_loop.trajectory
     return (sim.cycle, s.current, s.speed, s.angle, s.output_angle, s.dx, s.tension,
-            s.squeeze, sim.plant._p, sim.plant.encoder._frozen,
-            fw.cycle, fw.state, fw.mode, fw.i_ref, fw.i_meas, fw.supply, fw._duty,
+            s.squeeze, sim.plant.last_pulley_position, sim.plant.encoder.counter,
+            fw.cycle, fw.state, fw.mode, fw.i_ref, fw.i_meas, fw.supply, fw.duty,
             fw.dx_meas, fw.tension_est, fw.contact, fw.faults.latched,
-            enc.count, enc._last_raw, enc.pos_est, enc.vel_est, enc.frozen_time,
-            enc.home_offset, fw.observer._lp, fw.observer.tension, fw.momentum.momentum,
+            enc.count, enc.last_raw, enc.pos_est, enc.vel_est, enc.frozen_time,
+            enc.home_offset, fw.observer.filtered, fw.observer.tension, fw.momentum.momentum,
             fw.momentum.residual, cl.integrator, cl.thermal.rise, cl.limit, cl.clamped,
             tr.x, tr.v, tr.a, tr.target, fw.depth_loop.integrator, tuple(sim.from_board))
 

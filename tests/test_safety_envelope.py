@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, example, given, settings, strategies as st
 
 import protocol as p
 from firmware_model.plant import FOODS, Plant
-from firmware_model.simulator import Simulator
+from firmware_model.sim.simulator import Simulator
 from protocol import params as regmap
 
 HARD_TENSION = regmap.lookup("tension_hard_limit").default

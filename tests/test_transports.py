@@ -14,8 +14,8 @@ import pytest
 
 import host_driver as hd
 import protocol as p
-from firmware_model.board_ports import CanBusPort
-from firmware_model.serve import Server, ServerOptions
+from firmware_model.serve.os_ports import CanBusPort
+from firmware_model.serve.server import Server, ServerOptions
 from sim_process import sim_process
 
 

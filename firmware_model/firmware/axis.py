@@ -21,12 +21,13 @@ import math
 from collections import deque
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 from protocol import params as regmap
 from protocol.enums import ActiveLimit, Fault, State, StatusFlag
 
 from ..errors import IllegalTransition
-from ..kirigami import DEFAULT_SHEET, Sheet
+from ..sheet.kirigami import DEFAULT_SHEET, Sheet
 from .config import BoardConfig
 from .current_loop import CurrentLoop
 from .detectors import Detectors
@@ -35,7 +36,7 @@ from .encoder_decoder import EncoderDecoder
 from .faults import UNHOMING, Action, FaultManager
 from .homing import HomeFailed, HomeFound, Homing
 from .param_store import ParamStore
-from .tension_observer import MomentumObserver, TensionObserver
+from .tension_observer import STILL_SPEED, MomentumObserver, TensionObserver
 from .watchdog import Watchdog
 
 LEGAL_TRANSITIONS: frozenset[tuple[State, State]] = frozenset({
@@ -62,6 +63,16 @@ class Mode(enum.Enum):
     GRIP = "holding food at the grip force"
 
 
+class FirmwareHot(NamedTuple):
+    """:class:`Firmware`'s own hot state (its parts have theirs): the cycle counter, the
+    last duty (V/V), and the last supply (V) and current (A) measured."""
+
+    cycle: int
+    duty: float
+    supply: float
+    i_meas: float
+
+
 @dataclass
 class Firmware:
     """The flashed image: one object per part, each with its own config and error enum."""
@@ -76,7 +87,7 @@ class Firmware:
         self.current_loop = CurrentLoop(c)
         self.observer = TensionObserver(c)
         self.momentum = MomentumObserver(c)
-        self._model_tension = 0.0
+        self.model_tension = 0.0
         self.feedforward = Feedforward(c, self.sheet)
         self.depth_loop = DepthLoop(c, self.feedforward)
         self.homing = Homing(c, c.homing)
@@ -97,6 +108,7 @@ class Firmware:
         self.contact = False
         self.detectors = Detectors(c.detectors)
         self._grip_tension = 0.0
+        self._grip_until = 0.0  # m: the pull a grip may not pass (the target it met food on)
         self._move_speed = 0.0  # m/s, the speed the move in progress was asked for
         self._last_count = 0  # the encoder count at the last depth tick
         self._emf_travel = 0.0  # m the back-EMF says was wound since the count last moved
@@ -107,10 +119,17 @@ class Firmware:
         self._slip_direction = 1.0
         self._quiet = 0  # depth ticks since the trajectory last planned an acceleration
         self._new_faults = Fault.NONE
-        self._decim = c.pwm_rate // c.depth_rate
-        self._duty = 0.0
+        self._decim = c.decimation  # (read every cycle: kept at hand)
+        self.duty = 0.0
         self._depths: dict[float, float] = {}  # depth_at's memo, for the current sheet
         self.boot()
+
+    def hot(self) -> FirmwareHot:
+        return FirmwareHot(self.cycle, self.duty, self.supply, self.i_meas)
+
+    def load_hot(self, *, cycle: int, duty: float, supply: float, i_meas: float) -> None:
+        """Load the fields of a :class:`FirmwareHot`."""
+        self.cycle, self.duty, self.supply, self.i_meas = cycle, duty, supply, i_meas
 
     # --- parameters -----------------------------------------------------------------
     def p(self, name: str) -> float:
@@ -311,14 +330,14 @@ class Firmware:
             self._calibrate_adc(current_adc)
             return False
         self.i_meas = self.current_loop.adc_to_amps(current_adc)
-        emf_speed = (self._duty * supply - c.resistance * self.i_meas) / c.ke
+        emf_speed = (self.duty * supply - c.resistance * self.i_meas) / c.ke
         tr = self.depth_loop.trajectory
         active = self.mode not in (Mode.OFF, Mode.BRAKE)
         speed = self.encoder.pulley_speed
         # the PLL predicts the acceleration the measured current should give against the
         # model's load, so its speed estimate does not lag a speed change
-        net = c.force_per_amp * self.i_meas - self._model_tension
-        if abs(speed) > 1e-3:
+        net = c.force_per_amp * self.i_meas - self.model_tension
+        if abs(speed) > STILL_SPEED:
             net -= math.copysign(c.friction_force, speed) + c.viscous_force_per_speed * speed
         elif abs(net) <= c.friction_force:
             net = 0.0  # at rest and inside the stiction band: nothing accelerates
@@ -329,7 +348,7 @@ class Firmware:
         speed = self.encoder.pulley_speed
         self.observer.update(self.i_meas, speed, tr.v, tr.a)
         if self.homed and self.mode in (Mode.POSITION, Mode.CLOSING):
-            self.momentum.update(self.i_meas, speed, self._model_tension)
+            self.momentum.update(self.i_meas, speed, self.model_tension)
         else:
             self.momentum.reset(speed)
         return True
@@ -345,7 +364,7 @@ class Firmware:
         Returns ``(duty, bridge_enabled)``."""
         self._collect_part_errors()
         if self.mode is Mode.OFF or self.mode is Mode.BRAKE:
-            self._duty = 0.0
+            self.duty = 0.0
             return 0.0, self.mode is Mode.BRAKE
         cl = self.current_loop
         cl.limit = self.current_limit()
@@ -353,7 +372,7 @@ class Firmware:
         self._collect_part_errors()
         if self.mode is Mode.OFF or self.mode is Mode.BRAKE:
             duty = 0.0
-        self._duty = duty
+        self.duty = duty
         return duty, self.mode is not Mode.OFF
 
     def _calibrate_adc(self, code: int) -> None:
@@ -383,7 +402,7 @@ class Firmware:
         # still by friction as creeping at ~1.4 mm/s, and the grip would brake against it)
         load = self._grip_tension if self.mode is Mode.GRIP else \
             self.feedforward.sheet_force(self.dx_meas)
-        self._model_tension = load + c.sheet_viscosity * self.encoder.pulley_speed \
+        self.model_tension = load + c.sheet_viscosity * self.encoder.pulley_speed \
             if self.homed else 0.0
         self._check_supply()
         self._track_emf_travel()
@@ -462,7 +481,7 @@ class Firmware:
             self.active_limit = ActiveLimit.TENSION if i_cap < i_limit else ActiveLimit.CURRENT
         elif abs(dl.trajectory.v) >= dl.trajectory.v_max > 0:
             self.active_limit = ActiveLimit.SPEED
-        model = self._model_tension  # the sheet's force at dx_meas, and its viscous term
+        model = self.model_tension  # the sheet's force at dx_meas, and its viscous term
         moving = self.state is State.MOVING
         tr = dl.trajectory
         det = self.detectors
@@ -476,11 +495,11 @@ class Firmware:
                        self._quiet >= det.config.settle_ticks, self.encoder.frozen_time):
             self.contact = True
             self.mode = Mode.GRIP
+            self._grip_until = tr.target  # a grip never pulls past the move's own target
             self._slip_direction = 1.0  # met while pulling in
             det.reset_motion()
             self._grip_step(v_meas)  # the grip takes over in this very tick (HOLDING once
             return                   # the rotor has come to rest on the food)
-            return
         if det.string_broken(model, self.momentum.residual, self.tension_est, v_meas, tr.v,
                              self._quiet, self.config.friction_force):
             # Less pull than the sheet needs, and the counts still: either nothing pulls back
@@ -516,6 +535,13 @@ class Firmware:
     def _grip_step(self, v_meas: float) -> None:
         """Force control: tension = sheet force + grip force through the linkage, damped."""
         c = self.config
+        if self.dx_meas >= self._grip_until:
+            # it crept to the move's target: nothing held it short (no food, or a contact
+            # the residual misread near the stiff end of the stroke, where an ungripped grip
+            # used to creep on into STROKE_LIMIT): the move ends at its target
+            self.move_to(self._grip_until, self._move_speed)
+            self._position_step(v_meas)
+            return
         dx = min(max(self.dx_meas, 0.0), self.sheet.dx_max * 0.999)
         want = min(self.feedforward.sheet_force(dx) + self._grip_force * self._lever(dx),
                    self.tension_limit())
@@ -576,7 +602,7 @@ class Firmware:
         if count != self._last_count:
             self._last_count, self._emf_travel = count, 0.0
             return
-        emf = (self._duty * self.supply - c.resistance * self.i_meas) / c.ke  # rad/s
+        emf = (self.duty * self.supply - c.resistance * self.i_meas) / c.ke  # rad/s
         self._emf_travel += abs(emf) * c.pulley_radius / c.gear_ratio / c.depth_rate
 
     def _check_supply(self) -> None:
@@ -611,7 +637,7 @@ class Firmware:
         if self.homed and (self.mode is Mode.POSITION or self.mode is Mode.CLOSING):
             # the momentum observer sees the rotor's real acceleration, where the low-pass
             # estimate subtracts the planned one: 0.07 N median error moving, not 0.4 N
-            return max(0.0, self._model_tension - self.momentum.residual)
+            return max(0.0, self.model_tension - self.momentum.residual)
         return self.tension_est
 
     def depth_at(self, dx: float) -> float:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from ..errors import ConfigError
 from .detectors import DetectorConfig
 from .homing import HomingConfig
 
@@ -39,6 +40,7 @@ class BoardConfig:
     detectors: DetectorConfig = field(default_factory=DetectorConfig)
 
     # derived constants, computed once (the control loops read them every cycle)
+    decimation: int = field(init=False)               #: PWM cycles per depth tick (10)
     counts_to_pulley: float = field(init=False)        #: m of string per count (~6.5 um)
     force_per_amp: float = field(init=False)           #: N of tension per A: kt N eta / r
     reflected_mass: float = field(init=False)          #: kg at the string: J N^2 eta / r^2
@@ -47,7 +49,11 @@ class BoardConfig:
 
     def __post_init__(self) -> None:
         n, r, eta = self.gear_ratio, self.pulley_radius, self.gear_efficiency
+        if self.pwm_rate % self.depth_rate:
+            raise ConfigError(f"pwm_rate {self.pwm_rate} Hz must be a multiple of depth_rate "
+                              f"{self.depth_rate} Hz")
         derived = {
+            "decimation": self.pwm_rate // self.depth_rate,
             "counts_to_pulley": 2.0 * math.pi * r / (self.counts_per_motor_rev * n),
             "force_per_amp": self.kt * n * eta / r,
             "reflected_mass": self.rotor_inertia * n * n * eta / (r * r),

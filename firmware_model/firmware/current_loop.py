@@ -2,11 +2,17 @@
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import NamedTuple
 
 from protocol.enums import Fault
 
+from .. import hot_state as role
 from .config import BoardConfig
+
+#: V. The duty is the voltage over the supply, and the supply reads at least this: a dead
+#: supply (0 V) would divide by zero
+MIN_SUPPLY = 0.1
 
 
 class CurrentLoopError(enum.IntFlag):
@@ -15,6 +21,20 @@ class CurrentLoopError(enum.IntFlag):
     NONE = 0
     OVERCURRENT = int(Fault.OVERCURRENT)  #: |i| above the comparator trip: bridge off at once
     OVERTEMP = int(Fault.OVERTEMP)        #: I2t estimate above its fault level
+
+
+class ThermalHot(NamedTuple):
+    """:class:`ThermalModel`'s hot state."""
+
+    rise: float
+
+
+class CurrentLoopHot(NamedTuple):
+    """:class:`CurrentLoop`'s hot state."""
+
+    limit: float
+    integrator: float
+    clamped: bool
 
 
 @dataclass
@@ -26,12 +46,19 @@ class ThermalModel:
     to 0 at ``foldback_end`` (K); ``fault_level`` latches OVERTEMP.
     """
 
-    resistance_thermal: float = 60.0
-    time_constant: float = 15.0
-    foldback_start: float = 60.0
-    foldback_end: float = 80.0
-    fault_level: float = 75.0
-    rise: float = 0.0
+    resistance_thermal: float = role.config(60.0)
+    time_constant: float = role.config(15.0)
+    foldback_start: float = role.config(60.0)
+    foldback_end: float = role.config(80.0)
+    fault_level: float = role.config(75.0)
+    rise: float = role.hot(0.0)  #: K over ambient
+
+    def hot(self) -> ThermalHot:
+        return ThermalHot(self.rise)
+
+    def load_hot(self, *, rise: float) -> None:
+        """Load the fields of a :class:`ThermalHot`."""
+        self.rise = rise
 
     def update(self, power: float, dt: float) -> float:
         """Advance by ``dt`` with ``power`` (W) in the winding; return the rise (K)."""
@@ -56,15 +83,22 @@ class CurrentLoop:
     the lesser of the current limit, the hard limit and the thermal foldback).
     """
 
-    config: BoardConfig
-    kp: float = 3.0
-    ki: float = 2.4e4
-    limit: float = 1.0
-    thermal: ThermalModel = field(default_factory=ThermalModel)
-    integrator: float = 0.0
-    zero_code: float = float(1 << 11)  #: ADC code at zero current, calibrated at boot
-    clamped: bool = False
-    errors: CurrentLoopError = CurrentLoopError.NONE
+    config: BoardConfig = role.config()
+    kp: float = role.config(3.0)
+    ki: float = role.config(2.4e4)
+    limit: float = role.hot(1.0)            #: A, set by the firmware every depth tick
+    thermal: ThermalModel = role.config(default_factory=ThermalModel)  #: (its own record)
+    integrator: float = role.hot(0.0)       #: V
+    zero_code: float = role.config(float(1 << 11))  #: ADC code at zero current, calibrated at boot
+    clamped: bool = role.hot(False)         #: the last command was past the limit
+    errors: CurrentLoopError = role.config(CurrentLoopError.NONE)
+
+    def hot(self) -> CurrentLoopHot:
+        return CurrentLoopHot(self.limit, self.integrator, self.clamped)
+
+    def load_hot(self, *, limit: float, integrator: float, clamped: bool) -> None:
+        """Load the fields of a :class:`CurrentLoopHot`."""
+        self.limit, self.integrator, self.clamped = limit, integrator, clamped
 
     def reset(self) -> None:
         self.integrator = 0.0
@@ -93,7 +127,7 @@ class CurrentLoop:
         i_ref = lim if i_ref > lim else (-lim if i_ref < -lim else i_ref)
         err = i_ref - i_meas
         v = self.kp * err + self.integrator + c.ke * speed_est + c.resistance * i_ref
-        vmax = supply if supply > 0.1 else 0.1
+        vmax = supply if supply > MIN_SUPPLY else MIN_SUPPLY
         duty = v / vmax
         if -1.0 < duty < 1.0 or (duty >= 1.0) != (err > 0.0):
             self.integrator += self.ki * dt * err  # integrate only when not winding up

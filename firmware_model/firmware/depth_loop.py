@@ -4,14 +4,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from ..kirigami import Sheet
+from ..sheet.kirigami import Sheet
 from .config import BoardConfig
 from .trajectory import Trajectory
 
 
 @dataclass
 class Feedforward:
-    """The current the motion needs by the model, from :mod:`firmware_model.kirigami`.
+    """The current the motion needs by the model, from :mod:`firmware_model.sheet.kirigami`.
 
     ``i_ff = [Ft(x_ref) + c v_ref + m a_ref + F_fric sign(v_ref)] / (force per amp)``: the
     sheet's force at the reference pull (the paper's model in the loop), the sheet's viscous

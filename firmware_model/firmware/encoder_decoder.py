@@ -4,15 +4,32 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from protocol.enums import Fault
 
+from .. import hot_state as role
 from .config import BoardConfig
+
+#: counts/s of shaft speed, by the back-EMF, above which still counts mean a frozen encoder
+FROZEN_EMF_RATE = 500.0
+#: s of still counts at that speed before ENCODER latches
+FROZEN_TRIP = 5e-3
 
 
 class EncoderError(enum.IntFlag):
     NONE = 0
     FROZEN = int(Fault.ENCODER)  #: counts frozen while the back-EMF says the shaft turns
+
+
+class EncoderHot(NamedTuple):
+    """:class:`EncoderDecoder`'s hot state."""
+
+    count: int
+    last_raw: int | None
+    pos_est: float
+    vel_est: float
+    frozen_time: float
 
 
 @dataclass
@@ -24,15 +41,25 @@ class EncoderDecoder:
     ``home_offset`` (m) is set by homing: ``dx = string wound - stretch + home_offset``.
     """
 
-    config: BoardConfig
-    pll_bandwidth: float = 800.0
-    count: int = 0               #: extended (unwrapped) count
-    _last_raw: int | None = None
-    pos_est: float = 0.0         #: counts, PLL estimate
-    vel_est: float = 0.0         #: counts/s, PLL estimate
-    home_offset: float = 0.0
-    frozen_time: float = 0.0
-    errors: EncoderError = EncoderError.NONE
+    config: BoardConfig = role.config()
+    pll_bandwidth: float = role.config(800.0)
+    count: int = role.hot(0)                   #: extended (unwrapped) count
+    last_raw: int | None = role.hot(None)      #: the counter's last read (None before the first)
+    pos_est: float = role.hot(0.0)             #: counts, PLL estimate
+    vel_est: float = role.hot(0.0)             #: counts/s, PLL estimate
+    home_offset: float = role.config(0.0)      #: m, set by homing
+    frozen_time: float = role.hot(0.0)         #: s the counts have been still at speed
+    errors: EncoderError = role.config(EncoderError.NONE)
+
+    def hot(self) -> EncoderHot:
+        return EncoderHot(self.count, self.last_raw, self.pos_est, self.vel_est,
+                          self.frozen_time)
+
+    def load_hot(self, *, count: int, last_raw: int | None, pos_est: float, vel_est: float,
+                 frozen_time: float) -> None:
+        """Load the fields of an :class:`EncoderHot` (``load_hot(**record._asdict())``)."""
+        self.count, self.last_raw, self.pos_est, self.vel_est, self.frozen_time = \
+            count, last_raw, pos_est, vel_est, frozen_time
 
     def update(self, raw: int, emf_speed: float, accel_ref: float = 0.0) -> None:
         """Take one counter read (0..65535), the back-EMF speed estimate (rad/s) and the
@@ -41,11 +68,11 @@ class EncoderDecoder:
         4 m/s^2 ramp by ~6 mm/s)."""
         c = self.config
         dt = 1.0 / c.pwm_rate
-        if self._last_raw is None:
-            self._last_raw = raw
+        if self.last_raw is None:
+            self.last_raw = raw
             self.pos_est = float(self.count)
-        delta = (raw - self._last_raw + 0x8000) % 0x10000 - 0x8000
-        self._last_raw = raw
+        delta = (raw - self.last_raw + 0x8000) % 0x10000 - 0x8000
+        self.last_raw = raw
         self.count += delta
         self.pos_est += dt * self.vel_est
         self.vel_est += dt * accel_ref / c.counts_to_pulley
@@ -54,9 +81,9 @@ class EncoderDecoder:
         self.vel_est += self.pll_bandwidth ** 2 * dt * err
         # frozen counts for 5 ms while the motor's EMF implies more than 500 counts/s
         emf_counts = abs(emf_speed) * c.counts_per_motor_rev / (2.0 * math.pi)
-        if delta == 0 and emf_counts > 500.0:
+        if delta == 0 and emf_counts > FROZEN_EMF_RATE:
             self.frozen_time += dt
-            if self.frozen_time > 0.005:
+            if self.frozen_time > FROZEN_TRIP:
                 self.errors |= EncoderError.FROZEN
         else:
             self.frozen_time = 0.0

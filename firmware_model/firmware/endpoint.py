@@ -206,7 +206,7 @@ class Endpoint:
                                                            255)),
             p.StatusMotion(fw.depth_est, fw.dx_meas),
             p.StatusEffort(fw.reported_tension, fw.i_meas),
-            p.StatusCounts(fw.encoder._last_raw or 0, cycle, min(target, 0.065)),
+            p.StatusCounts(fw.encoder.last_raw or 0, cycle, min(target, 0.065)),
         ]
 
     def periodic(self) -> None:

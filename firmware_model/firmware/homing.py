@@ -36,7 +36,7 @@ from protocol.enums import Fault
 
 from typing import TYPE_CHECKING
 
-from ..kirigami import Sheet
+from ..sheet.kirigami import Sheet
 from .trajectory import Trajectory
 
 if TYPE_CHECKING:  # pragma: no cover

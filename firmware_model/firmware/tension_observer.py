@@ -3,8 +3,31 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
+from .. import hot_state as role
 from .config import BoardConfig
+
+#: m/s of pull within which the rotor counts as still: kinetic friction is not modelled
+#: there (static friction takes any force), and the momentum observer restarts
+STILL_SPEED = 1e-3
+#: m/s of planned speed below which the plan counts as still: friction then opposes the
+#: measured speed instead
+PLANNED_STILL_SPEED = 1e-4
+
+
+class ObserverHot(NamedTuple):
+    """:class:`TensionObserver`'s hot state."""
+
+    tension: float
+    filtered: float
+
+
+class MomentumHot(NamedTuple):
+    """:class:`MomentumObserver`'s hot state."""
+
+    momentum: float
+    residual: float
 
 
 @dataclass
@@ -23,30 +46,37 @@ class TensionObserver:
     estimate uncertain by +-0.6 N. ``tau`` 5 ms.
     """
 
-    config: BoardConfig
-    tau: float = 5e-3
-    tension: float = 0.0
-    _lp: float = 0.0
+    config: BoardConfig = role.config()
+    tau: float = role.config(5e-3)
+    tension: float = role.hot(0.0)    #: N, the estimate (never negative)
+    filtered: float = role.hot(0.0)   #: N, the low-pass state before the clamp at 0
+
+    def hot(self) -> ObserverHot:
+        return ObserverHot(self.tension, self.filtered)
+
+    def load_hot(self, *, tension: float, filtered: float) -> None:
+        """Load the fields of an :class:`ObserverHot`."""
+        self.tension, self.filtered = tension, filtered
 
     def reset(self) -> None:
-        self._lp = self.tension = 0.0
+        self.filtered = self.tension = 0.0
 
     @property
     def unclamped(self) -> float:
         """The estimate before it is clamped at 0 (N): its mean over a slack string is the
         estimate's own zero (homing measures it)."""
-        return self._lp
+        return self.filtered
 
     def update(self, current: float, speed: float, speed_ref: float, accel_ref: float) -> float:
         """One PWM period: measured ``current`` (A), pulley ``speed`` and ``speed_ref`` (m/s),
         ``accel_ref`` (m/s^2). Returns the estimate (N, never negative)."""
         c = self.config
-        v = speed_ref if abs(speed_ref) > 1e-4 else speed
+        v = speed_ref if abs(speed_ref) > PLANNED_STILL_SPEED else speed
         fric = math.copysign(c.friction_force, v) + c.viscous_force_per_speed * v \
-            if abs(v) > 1e-3 else 0.0
+            if abs(v) > STILL_SPEED else 0.0
         raw = c.force_per_amp * current - fric - c.reflected_mass * accel_ref
-        self._lp += ((1.0 / c.pwm_rate) / self.tau) * (raw - self._lp)
-        self.tension = self._lp if self._lp > 0.0 else 0.0
+        self.filtered += ((1.0 / c.pwm_rate) / self.tau) * (raw - self.filtered)
+        self.tension = self.filtered if self.filtered > 0.0 else 0.0
         return self.tension
 
 
@@ -64,10 +94,17 @@ class MomentumObserver:
     while tracking with the feedforward its noise stays under the 0.12 N contact threshold.
     """
 
-    config: BoardConfig
-    gain: float = 200.0
-    momentum: float = 0.0
-    residual: float = 0.0
+    config: BoardConfig = role.config()
+    gain: float = role.config(200.0)
+    momentum: float = role.hot(0.0)   #: kg m/s, the observer's estimate of the pull's momentum
+    residual: float = role.hot(0.0)   #: N, the unexplained force
+
+    def hot(self) -> MomentumHot:
+        return MomentumHot(self.momentum, self.residual)
+
+    def load_hot(self, *, momentum: float, residual: float) -> None:
+        """Load the fields of a :class:`MomentumHot`."""
+        self.momentum, self.residual = momentum, residual
 
     def reset(self, speed: float) -> None:
         self.momentum = self.config.reflected_mass * speed
@@ -76,7 +113,7 @@ class MomentumObserver:
     def update(self, current: float, speed: float, model_tension: float) -> float:
         """One PWM period; returns ``r`` (N): model tension minus actual, roughly."""
         c = self.config
-        if abs(speed) <= 1e-3:  # stuck: static friction takes any force, nothing to learn
+        if abs(speed) <= STILL_SPEED:  # stuck: static friction takes any force, nothing to learn
             self.reset(speed)
             return self.residual
         fric = math.copysign(c.friction_force, speed) + c.viscous_force_per_speed * speed

@@ -13,7 +13,7 @@ over each cycle (zero-order hold), as the bridge holds a PWM duty.
   torque exceeds it (both found by solve_ivp's events, so no chattering).
 * The massless sheet: ``T = ks s + cs (p' - dx') = g(dx) + c dx'`` with stretch
   ``s = p - dx + offset`` while taut, ``T = 0`` and ``dx' = -g/c`` while slack; ``g`` is
-  the sheet, its stops and the food (:meth:`Plant._load_force`).
+  the sheet, its stops and the food (:meth:`Plant.load_force`).
 """
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ class ContinuousPlant:
     def _sheet(self, w: float, theta: float, dx: float) -> tuple[float, float]:
         """``(tension, dx')`` for the massless sheet at this state."""
         pl = self.plant
-        g = pl._load_force(dx if dx > 0.0 else 0.0)[0]
+        g = pl.load_force(dx if dx > 0.0 else 0.0)[0]
         c = pl.load.viscosity
         if pl.string.broken:
             return 0.0, -g / c
@@ -54,7 +54,7 @@ class ContinuousPlant:
         return 0.0, -g / c
 
     def _torque(self, i: float, tension: float) -> float:
-        return self.plant.motor.kt * i - tension * self.plant._to_motor
+        return self.plant.motor.kt * i - tension * self.plant.tension_to_torque
 
     def _rhs(self, duty: float, enabled: bool, direction: float):
         """The right-hand side in one mode: ``direction`` +-1 slipping, 0 stuck."""

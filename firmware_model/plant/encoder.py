@@ -3,7 +3,16 @@ from __future__ import annotations
 
 import math
 import random
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import NamedTuple
+
+from .. import hot_state as role
+
+
+class EncoderCounterHot(NamedTuple):
+    """:class:`Encoder`'s hot state: the counter's value at its last read."""
+
+    counter: int
 
 
 @dataclass
@@ -16,14 +25,22 @@ class Encoder:
     counter, as a disconnected cable does.
     """
 
-    cpr: int = 12
-    quadrature: int = 4
-    bits: int = 16
-    noise_counts: float = 0.0
-    lost: bool = False
-    seed: int = 0
-    _frozen: int = field(default=0, init=False, repr=False)
-    _rng: random.Random = field(default=None, init=False, repr=False)
+    cpr: int = role.config(12)
+    quadrature: int = role.config(4)
+    bits: int = role.config(16)
+    noise_counts: float = role.config(0.0)
+    lost: bool = role.config(False)
+    seed: int = role.config(0)
+    #: the counter's value at the last read (a lost encoder keeps showing it)
+    counter: int = role.hot(0, init=False, repr=False)
+    _rng: random.Random = role.config(None, init=False, repr=False)
+
+    def hot(self) -> EncoderCounterHot:
+        return EncoderCounterHot(self.counter)
+
+    def load_hot(self, *, counter: int) -> None:
+        """Load the fields of an :class:`EncoderCounterHot`."""
+        self.counter = counter
 
     def __post_init__(self) -> None:
         self._rng = random.Random(self.seed)
@@ -35,9 +52,9 @@ class Encoder:
     def counts(self, motor_angle: float) -> int:
         """The raw counter (0 .. 2**bits - 1) for ``motor_angle`` (rad)."""
         if self.lost:
-            return self._frozen
+            return self.counter
         c = math.floor(motor_angle * self.counts_per_rev / (2.0 * math.pi))
         if self.noise_counts and self._rng.random() < self.noise_counts:
             c += 1 if self._rng.random() < 0.5 else -1
-        self._frozen = c & ((1 << self.bits) - 1)
-        return self._frozen
+        self.counter = c & ((1 << self.bits) - 1)
+        return self.counter

@@ -16,7 +16,7 @@ Integrators, chosen per part (the hard cases are in ``tests/test_plant.py``):
   the sheet's ~20 us relaxation against the string would need substeps explicitly. The
   unilateral string is handled by solving the taut case and falling back to slack (T = 0)
   when the taut solution would pull with negative tension; a slack string drawn taut within
-  the step is split at the moment it goes taut (:meth:`Plant._taut_onset`).
+  the step is split at the moment it goes taut (:meth:`Plant.taut_onset`).
 
 Against the same plant at 10 substeps, replaying a scene's inputs, the pull errs by 0.4 um
 and the tension by 0.1 mN at most (``kirispoon report speed``); that reference is within
@@ -27,7 +27,10 @@ and the tension by 0.1 mN at most (``kirispoon report speed``); that reference i
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
+from .. import hot_state as role
+from ..errors import ConfigError
 from .current_sense import CurrentSense
 from .encoder import Encoder
 from .food import FoodItem
@@ -57,27 +60,40 @@ class Fidelity:
 
     def __post_init__(self) -> None:
         if self.electrical not in ("dynamic", "quasi_static"):
-            raise ValueError(f"electrical must be 'dynamic' or 'quasi_static', got "
+            raise ConfigError(f"electrical must be 'dynamic' or 'quasi_static', got "
                              f"{self.electrical!r}")
         if self.string not in ("elastic", "rigid"):
-            raise ValueError(f"string must be 'elastic' or 'rigid', got {self.string!r}")
+            raise ConfigError(f"string must be 'elastic' or 'rigid', got {self.string!r}")
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
-            raise ValueError(f"substeps must be an integer >= 1, got {self.substeps!r}")
+            raise ConfigError(f"substeps must be an integer >= 1, got {self.substeps!r}")
+
+
+class PlantHot(NamedTuple):
+    """:class:`Plant`'s hot state: its :class:`PlantState` and the pulley's position."""
+
+    current: float
+    speed: float
+    angle: float
+    output_angle: float
+    dx: float
+    tension: float
+    squeeze: float
+    last_pulley_position: float
 
 
 @dataclass
 class PlantState:
     """The physical state, SI: ``current`` A, ``speed`` rad/s and ``angle`` rad at the motor
     shaft, ``output_angle`` rad at the pulley, ``dx`` m sheet pull, ``tension`` N,
-    ``squeeze`` N on the food."""
+    ``squeeze`` N on the food. Every field is hot (:class:`PlantHot` carries them)."""
 
-    current: float = 0.0
-    speed: float = 0.0
-    angle: float = 0.0
-    output_angle: float = 0.0
-    dx: float = 0.0
-    tension: float = 0.0
-    squeeze: float = 0.0
+    current: float = role.hot(0.0)
+    speed: float = role.hot(0.0)
+    angle: float = role.hot(0.0)
+    output_angle: float = role.hot(0.0)
+    dx: float = role.hot(0.0)
+    tension: float = role.hot(0.0)
+    squeeze: float = role.hot(0.0)
 
 
 @dataclass
@@ -98,22 +114,44 @@ class Plant:
     taut, negative is slack (the boot-slack scene), positive a preload.
     """
 
-    dt: float = 1e-4
-    hbridge: HBridge = field(default_factory=HBridge)
-    motor: DCMotor = field(default_factory=DCMotor)
-    gearbox: Gearbox = field(default_factory=Gearbox)
-    pulley: Pulley = field(default_factory=Pulley)
-    string: String = field(default_factory=String)
-    load: SheetLoad = field(default_factory=SheetLoad)
-    encoder: Encoder = field(default_factory=Encoder)
-    current_sense: CurrentSense = field(default_factory=CurrentSense)
-    food: FoodItem | None = None
-    fidelity: Fidelity = field(default_factory=Fidelity)
-    string_offset: float = 0.0
-    state: PlantState = field(default_factory=PlantState)
+    dt: float = role.config(1e-4)
+    hbridge: HBridge = role.config(default_factory=HBridge)
+    motor: DCMotor = role.config(default_factory=DCMotor)
+    gearbox: Gearbox = role.config(default_factory=Gearbox)
+    pulley: Pulley = role.config(default_factory=Pulley)
+    string: String = role.config(default_factory=String)
+    load: SheetLoad = role.config(default_factory=SheetLoad)
+    encoder: Encoder = role.config(default_factory=Encoder)  #: (its own record)
+    current_sense: CurrentSense = role.config(default_factory=CurrentSense)
+    food: FoodItem | None = role.config(None)
+    fidelity: Fidelity = role.config(default_factory=Fidelity)
+    string_offset: float = role.config(0.0)
+    #: (hot, all of it: :class:`PlantHot` carries it with the pulley's position)
+    state: PlantState = role.hot(default_factory=PlantState)
     #: when a list, every step appends its ``(duty, enabled)``: the firmware's zero-order-hold
     #: outputs, which replayed through another plant show that plant's error
-    input_log: list[tuple[float, bool]] | None = None
+    input_log: list[tuple[float, bool]] | None = role.config(None)
+    # derived constants, computed once
+    substep_dt: float = role.config(0.0, init=False)            #: s, one plant substep
+    current_decay_factor: float = role.config(0.0, init=False)  #: R-L decay over a substep
+    tension_to_torque: float = role.config(0.0, init=False)     #: N*m at the motor per N
+    #: m, the pulley's position at the end of the last substep (the string's step starts
+    #: from it)
+    last_pulley_position: float = role.hot(0.0, init=False)
+
+    def hot(self) -> PlantHot:
+        s = self.state
+        return PlantHot(s.current, s.speed, s.angle, s.output_angle, s.dx, s.tension,
+                        s.squeeze, self.last_pulley_position)
+
+    def load_hot(self, *, current: float, speed: float, angle: float, output_angle: float,
+                 dx: float, tension: float, squeeze: float,
+                 last_pulley_position: float) -> None:
+        """Load the fields of a :class:`PlantHot`."""
+        s = self.state
+        s.current, s.speed, s.angle, s.output_angle, s.dx, s.tension, s.squeeze = \
+            current, speed, angle, output_angle, dx, tension, squeeze
+        self.last_pulley_position = last_pulley_position
 
     def __post_init__(self) -> None:
         if not self.fidelity.sensor_noise:  # an ideal sensor set: no jitter, noise or offset
@@ -123,13 +161,13 @@ class Plant:
         if not self.fidelity.friction:
             self.motor.coulomb = 0.0
             self.motor.viscous = 0.0
-        self._h = self.dt / self.fidelity.substeps
-        self._decay = self.motor.current_decay(self._h)
-        self._to_motor = self.pulley.radius / (self.gearbox.ratio * self.gearbox.efficiency)
-        self._p = self.pulley_position
+        self.substep_dt = self.dt / self.fidelity.substeps
+        self.current_decay_factor = self.motor.current_decay(self.substep_dt)
+        self.tension_to_torque = self.pulley.radius / (self.gearbox.ratio * self.gearbox.efficiency)
+        self.last_pulley_position = self.pulley_position
 
     # --- the load seen through the string -----------------------------------------------
-    def _load_force(self, dx: float) -> tuple[float, float, float]:
+    def load_force(self, dx: float) -> tuple[float, float, float]:
         """``(force, slope, squeeze)``: sheet (with stops) plus food, at pull ``dx``."""
         f, k, ly = self.load.static_force(dx)
         food = self.food
@@ -147,7 +185,7 @@ class Plant:
 
     def _string_step(self, s: PlantState, p_old: float, p: float, h: float) -> None:
         """Advance ``dx``, ``tension`` and ``squeeze`` implicitly to pulley position ``p``."""
-        g, gk, squeeze0 = self._load_force(s.dx)
+        g, gk, squeeze0 = self.load_force(s.dx)
         c = self.load.viscosity
         string = self.string
         off = self.string_offset
@@ -156,16 +194,16 @@ class Plant:
             relax = -g / (gk + c / h)
             if target >= s.dx + relax and target >= 0.0:
                 new = target
-                g2, _, squeeze = self._load_force(new)
+                g2, _, squeeze = self.load_force(new)
                 s.tension = max(0.0, g2 + c * (new - s.dx) / h)
                 s.dx, s.squeeze = new, squeeze
                 return
         elif not string.broken:
             delta, stretch, tension = self._taut(s.dx, g, gk, p_old, p, h)
             if stretch > 0.0 and tension > 0.0 and s.dx + delta >= 0.0:
-                squeeze = self._load_force(s.dx + delta)[2]
+                squeeze = self.load_force(s.dx + delta)[2]
                 if (squeeze > 0.0) != (squeeze0 > 0.0):  # food touched or let go meanwhile
-                    s.dx, s.tension, s.squeeze = self._contact_step(s.dx, delta, tension,
+                    s.dx, s.tension, s.squeeze = self.contact_step(s.dx, delta, tension,
                                                                     p_old, p, h)
                 else:
                     s.dx, s.tension, s.squeeze = s.dx + delta, tension, squeeze
@@ -176,10 +214,10 @@ class Plant:
         tension = 0.0
         if not string.broken and self.fidelity.string == "elastic" and \
                 p - new + off > 0.0 and p_old - s.dx + off <= 0.0:
-            new, tension = self._taut_onset(s.dx, g, gk, p_old, p, h)
+            new, tension = self.taut_onset(s.dx, g, gk, p_old, p, h)
         s.dx = new
         s.tension = tension
-        s.squeeze = self._load_force(s.dx)[2]
+        s.squeeze = self.load_force(s.dx)[2]
 
     def _taut(self, dx: float, g: float, gk: float, p_from: float, p: float,
               h: float) -> tuple[float, float, float]:
@@ -191,14 +229,14 @@ class Plant:
         stretch = s_pred - delta
         return delta, stretch, ks * stretch + cs * ((p - p_from) - delta) / h
 
-    def _contact_step(self, dx: float, delta: float, tension: float, p_old: float, p: float,
+    def contact_step(self, dx: float, delta: float, tension: float, p_old: float, p: float,
                       h: float) -> tuple[float, float, float]:
         """The taut step again, linearised where the first one ended: the food's contact
         is a kink in the load, and a step linearised on one side of it misses the other
         side's stiffness (a few mN at the touch). One Newton step on the backward-Euler
         balance. Returns ``(dx, tension, squeeze)``."""
         ks, cs, c = self.string.stiffness, self.string.damping, self.load.viscosity
-        g1, gk1, _ = self._load_force(dx + delta)
+        g1, gk1, _ = self.load_force(dx + delta)
         s_pred = p - dx + self.string_offset
         residual = ks * (s_pred - delta) + cs * ((p - p_old) - delta) / h - c * delta / h - g1
         new = delta + residual / (ks + (c + cs) / h + gk1)
@@ -206,9 +244,9 @@ class Plant:
         new_tension = ks * stretch + cs * ((p - p_old) - new) / h
         if stretch > 0.0 and new_tension > 0.0 and dx + new >= 0.0:
             delta, tension = new, new_tension
-        return dx + delta, tension, self._load_force(dx + delta)[2]
+        return dx + delta, tension, self.load_force(dx + delta)[2]
 
-    def _taut_onset(self, dx: float, g: float, gk: float, p_old: float, p: float,
+    def taut_onset(self, dx: float, g: float, gk: float, p_old: float, p: float,
                     h: float) -> tuple[float, float]:
         """A slack string drawn taut within the step: slack up to the moment its stretch
         crosses zero (linear in the step), taut after it. Returns ``(dx, tension)``.
@@ -223,7 +261,7 @@ class Plant:
         mid = dx - g / (gk + c / (theta * h)) if theta > 0.0 else dx
         mid = mid if mid > 0.0 else 0.0
         p_mid = p_old + theta * (p - p_old)
-        g2, gk2, _ = self._load_force(mid)
+        g2, gk2, _ = self.load_force(mid)
         delta, stretch, tension = self._taut(mid, g2, gk2, p_mid, p, (1.0 - theta) * h)
         if stretch > 0.0 and tension > 0.0 and mid + delta >= 0.0:
             return mid + delta, tension
@@ -237,20 +275,20 @@ class Plant:
             self.input_log.append((duty, enabled))
         s = self.state
         m = self.motor
-        h = self._h
+        h = self.substep_dt
         ratio, radius = self.gearbox.ratio, self.pulley.radius
         backlash = self.gearbox.backlash
         for _ in range(self.fidelity.substeps):
             if not enabled:
                 s.current = 0.0  # the bridge opened at the step's start
             # Stormer-Verlet, kick-drift-kick: half a step of the torque at the start ...
-            w_half = m.kick(s.speed, m.kt * s.current - s.tension * self._to_motor, h * 0.5)
+            w_half = m.kick(s.speed, m.kt * s.current - s.tension * self.tension_to_torque, h * 0.5)
             s.angle += h * w_half
             if enabled:  # ... the electrical step over the drift, at the mid-step speed ...
                 v = self.hbridge.terminal_voltage(duty, s.current)
                 i_inf = (v - m.ke * w_half) / m.resistance
                 s.current = i_inf if self.fidelity.electrical == "quasi_static" else \
-                    i_inf + (s.current - i_inf) * self._decay
+                    i_inf + (s.current - i_inf) * self.current_decay_factor
             shaft_out = s.angle / ratio
             if backlash:
                 half = backlash / 2.0
@@ -261,12 +299,12 @@ class Plant:
                 out = s.output_angle
             else:
                 out = s.output_angle = shaft_out
-            p_old = self._p
+            p_old = self.last_pulley_position
             p = radius * out
-            self._p = p
+            self.last_pulley_position = p
             self._string_step(s, p_old, p, h)
             # ... and half a step of the torque at the end
-            s.speed = m.kick(w_half, m.kt * s.current - s.tension * self._to_motor, h * 0.5)
+            s.speed = m.kick(w_half, m.kt * s.current - s.tension * self.tension_to_torque, h * 0.5)
 
     def sense(self) -> SensorReadings:
         """The sensor readings the firmware gets this cycle."""

@@ -3,12 +3,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ..kirigami import DEFAULT_SHEET, Sheet
+from ..sheet.kirigami import DEFAULT_SHEET, Sheet
 
 
 @dataclass
 class SheetLoad:
-    """Quasi-static ``Ft(dx)`` of :mod:`firmware_model.kirigami` plus ``viscosity*dx'``.
+    """Quasi-static ``Ft(dx)`` of :mod:`firmware_model.sheet.kirigami` plus ``viscosity*dx'``.
 
     ``viscosity`` 0.2 N*s/m: small (0.02 N at 0.1 m/s) but it sets how fast a released sheet
     springs back (``c / Ft'`` ~ 1 ms), since the sheet's own mass is negligible (MODEL.md).

@@ -62,5 +62,5 @@ def open_link(target: str, **options) -> Link:
         node = int(opts.pop("node", opts.pop("node_id", 1)))
         bitrate = int(opts.pop("bitrate", 500_000))
         return CanLink(t.interface, t.address, node_id=node, bitrate=bitrate, **opts)
-    from .embedded import EmbeddedLink
+    from .sim_link import EmbeddedLink
     return EmbeddedLink(**opts)

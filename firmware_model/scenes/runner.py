@@ -8,15 +8,15 @@ import numpy as np
 
 import protocol as p
 
-from .firmware.config import BoardConfig
-from .kirigami import DEFAULT_SHEET, Sheet
-from .plant import FOODS, Fidelity, Plant, SheetLoad
-from .plant.current_sense import CurrentSense
-from .plant.encoder import Encoder
-from .plant.string import String
-from .scenes import SCENES, Scene
-from .simulator import Simulator
-from .truth import RestBelief
+from ..firmware.config import BoardConfig
+from ..sheet.kirigami import DEFAULT_SHEET, Sheet
+from ..plant import FOODS, Fidelity, Plant, SheetLoad
+from ..plant.current_sense import CurrentSense
+from ..plant.encoder import Encoder
+from ..plant.string import String
+from .catalog import SCENES, Scene
+from ..sim.simulator import Simulator
+from ..sim.truth import RestBelief
 
 RECORD_EVERY = 10  #: cycles between trace samples (1 kHz at the default 10 kHz)
 HEARTBEAT_PERIOD = 0.1  #: s, what the host driver sends

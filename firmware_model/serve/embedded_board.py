@@ -3,9 +3,9 @@ from __future__ import annotations
 
 from typing import Callable
 
-from .kirigami import SHEETS
-from .plant import FOODS, Plant, SheetLoad
-from .simulator import Simulator
+from ..sheet.kirigami import SHEETS
+from ..plant import FOODS, Plant, SheetLoad
+from ..sim.simulator import Simulator
 
 
 class EmbeddedBoard:

@@ -17,12 +17,12 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from .board_ports import PtyPort, SlcanPort, TcpPort, wait_readable
-from .firmware.param_store import Flash
-from .kirigami import SHEETS
-from .plant import FOODS, Plant, SheetLoad
-from .scenes import SCENES
-from .simulator import Simulator
+from .os_ports import PtyPort, SlcanPort, TcpPort, wait_readable
+from ..firmware.param_store import Flash
+from ..sheet.kirigami import SHEETS
+from ..plant import FOODS, Plant, SheetLoad
+from ..scenes.catalog import SCENES
+from ..sim.simulator import Simulator
 
 _PLANT_EVENTS = ("string_break", "encoder_lost", "jam", "supply_sag")
 
@@ -60,7 +60,7 @@ class Server:
 
     def __init__(self, opts: ServerOptions, port=None):
         """``port`` overrides ``opts.port`` with a ready port object (e.g. a
-        :class:`~.board_ports.CanBusPort` on an in-process virtual bus)."""
+        :class:`~.os_ports.CanBusPort` on an in-process virtual bus)."""
         self.opts = opts
         self.sim = build_simulator(opts)
         if port is not None:
@@ -142,7 +142,7 @@ class Server:
     def run(self) -> None:
         sim = self.sim
         rate = sim.config.pwm_rate * self.opts.speed
-        decim = sim.firmware._decim
+        decim = sim.config.decimation
         t0, c0 = time.perf_counter(), sim.cycle
         end = None if self.opts.duration is None else t0 + self.opts.duration
         while not self.stopping:

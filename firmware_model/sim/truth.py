@@ -4,7 +4,7 @@ The firmware knows the plant only through encoder counts, an ADC code and a supp
 the plant knows where the sheet really is. These functions put the two side by side, so a
 test (or a scene metric) asks "is the board right?" of the plant, never of the firmware.
 
-:class:`TruthMonitor` rides on :attr:`firmware_model.embedded.EmbeddedBoard.on_tick` and
+:class:`TruthMonitor` rides on :attr:`firmware_model.serve.embedded_board.EmbeddedBoard.on_tick` and
 checks, every 1 ms tick, against the plant (never against the firmware's own state):
 
 * the believed pull: within :data:`BELIEF_AT_REST` of the true pull while homed, not in
@@ -23,12 +23,12 @@ from typing import TYPE_CHECKING
 from protocol import params as regmap
 from protocol.enums import Fault, State
 
-from .errors import FirmwareModelError
-from .firmware.config import BoardConfig
+from ..errors import FirmwareModelError
+from ..firmware.config import BoardConfig
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .embedded import EmbeddedBoard
-    from .plant import Plant
+    from ..serve.embedded_board import EmbeddedBoard
+    from ..plant import Plant
     from .simulator import Simulator
 
 

@@ -1,6 +1,6 @@
 """Run one scene over many parameter sets, on all cores.
 
-Each set is the keyword arguments of :func:`~firmware_model.scene_runner.run_scene`: a
+Each set is the keyword arguments of :func:`~firmware_model.scenes.runner.run_scene`: a
 ``fidelity``, a ``seed``, a ``sheet``, ``feedforward``, ``duration`` and firmware parameters
 by name (``grip_force=0.4``). Runs are independent and seeded, so the results are the same,
 in the same order, on one worker or many. Workers are spawned processes (a forked child of a
@@ -18,8 +18,8 @@ import os
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
-from .scene_runner import SceneResult, run_scene
-from .scenes import SCENES
+from .runner import SceneResult, run_scene
+from .catalog import SCENES
 
 
 class SweepError(ValueError):

@@ -18,7 +18,7 @@ Paper (``shared/seed``), Sec. 4, as read in ``shared/MODEL.md``. All quantities 
 * ``dy = dx*(2*lx0 + dx) / (ly0 + ly)`` (from ``ly0^2 - ly^2 = lx^2 - lx0^2``), exact in
   relative terms as ``dx -> 0`` where ``ly0 - ly`` would lose every digit;
 * the catenary root is solved in the excess ``e = ly0/ly - 1 = dy/ly``, never in ``ly0/ly``
-  (see :mod:`firmware_model.catenary`);
+  (see :mod:`firmware_model.sheet.catenary`);
 * the closed-form inverse uses ``ly0 - ly = ly0*(sinh u - u)/sinh u`` with a series for
   ``sinh u - u``.
 
@@ -37,7 +37,7 @@ from typing import NamedTuple, Union
 import numpy as np
 
 from . import catenary
-from .errors import DomainError
+from ..errors import DomainError
 
 FloatOrArray = Union[float, np.ndarray]
 _BLOCK = 8192  #: elements per pass for large arrays: every temporary stays in cache
@@ -160,7 +160,7 @@ class Sheet:
     def depth(self, dx: FloatOrArray, method: catenary.Method = "chebyshev") -> FloatOrArray:
         """Depth ``lz`` (m) of the central ribbon at pull ``dx`` (m); ``0 <= lz < ly0/2``.
 
-        ``method`` picks the catenary root solver (:data:`firmware_model.catenary.METHODS`).
+        ``method`` picks the catenary root solver (:data:`firmware_model.sheet.catenary.METHODS`).
         Large arrays go through in cache-sized blocks (3x faster at 1e6 points).
         """
         dx = self._check_dx(dx)

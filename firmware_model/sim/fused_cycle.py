@@ -22,15 +22,25 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, Callable
 
+from typing import NamedTuple
+
 from protocol.enums import State
 
-from .firmware.axis import Firmware, Mode
-from .plant import SensorReadings
+from ..firmware.axis import Firmware, Mode
+from ..firmware.current_loop import MIN_SUPPLY
+from ..firmware.encoder_decoder import FROZEN_EMF_RATE, FROZEN_TRIP
+from ..firmware.tension_observer import PLANNED_STILL_SPEED, STILL_SPEED
+from ..plant import Plant, SensorReadings
 
 if TYPE_CHECKING:  # pragma: no cover
     from .simulator import Simulator
 
 _TWO_PI = 2.0 * math.pi
+#: s of frozen counts past which a cycle goes to the parts: a millisecond short of the
+#: encoder's trip, so that the trip itself always runs through its own method
+FROZEN_HANDOVER = FROZEN_TRIP - 1e-3
+#: K below the thermal foldback (or the OVERTEMP level) past which cycles go to the parts
+THERMAL_MARGIN = 0.1
 
 
 def eligible(sim: "Simulator") -> bool:
@@ -42,70 +52,88 @@ def eligible(sim: "Simulator") -> bool:
             and not plant.encoder.lost)
 
 
-def _fw_state(fw: Firmware) -> tuple:
-    """The firmware's per-cycle state, in the order :func:`_set_fw_state` takes it."""
-    enc, cl = fw.encoder, fw.current_loop
-    return (fw.cycle, fw._duty, enc.count, enc._last_raw, enc.pos_est, enc.vel_est,
-            enc.frozen_time, fw.observer._lp, fw.momentum.momentum, fw.momentum.residual,
-            cl.integrator, cl.thermal.rise, cl.clamped)
+def _store_firmware(fw: Firmware, *, cycle: int, duty: float, supply: float, i_meas: float,
+                    count: int, last_raw: int | None, pos_est: float, vel_est: float,
+                    frozen_time: float, filtered: float, momentum: float, residual: float,
+                    integrator: float, clamped: bool, limit: float | None,
+                    rise: float) -> None:
+    """Write the loop's firmware locals back into the parts' hot records, by name.
+    ``limit`` None: the current loop has not run (its limit stays)."""
+    fw.load_hot(cycle=cycle, duty=duty, supply=supply, i_meas=i_meas)
+    fw.encoder.load_hot(count=count, last_raw=last_raw, pos_est=pos_est, vel_est=vel_est,
+                        frozen_time=frozen_time)
+    fw.observer.load_hot(tension=filtered if filtered > 0.0 else 0.0, filtered=filtered)
+    fw.momentum.load_hot(momentum=momentum, residual=residual)
+    cl = fw.current_loop
+    cl.load_hot(limit=cl.limit if limit is None else limit, integrator=integrator,
+                clamped=clamped)
+    cl.thermal.load_hot(rise=rise)
 
 
-def _set_fw_state(fw: Firmware, cycle: int, duty: float, count: int, last_raw: int,
-                  pos: float, vel: float, frozen: float, lp: float, mom: float, res: float,
-                  integ: float, rise: float, clamped: bool, supply: float, i_meas: float,
-                  limit: float | None) -> None:
-    fw.cycle, fw._duty, fw.supply, fw.i_meas = cycle, duty, supply, i_meas
-    enc, cl = fw.encoder, fw.current_loop
-    enc.count, enc._last_raw, enc.pos_est, enc.vel_est, enc.frozen_time = \
-        count, last_raw, pos, vel, frozen
-    fw.observer._lp = lp
-    fw.observer.tension = lp if lp > 0.0 else 0.0
-    fw.momentum.momentum, fw.momentum.residual = mom, res
-    cl.integrator, cl.thermal.rise, cl.clamped = integ, rise, clamped
-    if limit is not None:
-        cl.limit = limit
+def _store_plant(plant: Plant, *, current: float, speed: float, angle: float, dx: float,
+                 tension: float, squeeze: float, last_pulley_position: float,
+                 counter: int | None) -> None:
+    """Write the loop's plant locals back, by name; ``counter`` None: no reading yet."""
+    plant.load_hot(current=current, speed=speed, angle=angle,
+                   output_angle=angle / plant.gearbox.ratio, dx=dx, tension=tension,
+                   squeeze=squeeze, last_pulley_position=last_pulley_position)
+    if counter is not None:  # the counter value last sensed (none read yet in BOOT)
+        plant.encoder.load_hot(counter=counter)
 
 
-def _fw_references(fw: Firmware) -> tuple:
-    """What the depth task hands the PWM work each tick: flags from the mode, the model's
-    tension, the current command and the trajectory's speed and acceleration."""
+class _References(NamedTuple):
+    """What the depth task hands the PWM work each tick."""
+
+    active: bool           #: the bridge drives (not OFF or BRAKE)
+    brake: bool            #: the bridge shorts the winding (BRAKE)
+    momentum_on: bool      #: the momentum observer runs (homed, POSITION or CLOSING)
+    homed: bool
+    model_tension: float   #: N, the sheet model's tension at the believed pull
+    i_ref: float           #: A, the current command
+    v_ref: float           #: m/s, the trajectory's speed
+    a_ref: float           #: m/s^2, the trajectory's acceleration
+
+
+def _references(fw: Firmware) -> _References:
     mode = fw.mode
     tr = fw.depth_loop.trajectory
-    off_or_brake = mode is Mode.OFF or mode is Mode.BRAKE
-    return (not off_or_brake, off_or_brake, mode is Mode.BRAKE,
-            fw.homed and (mode is Mode.POSITION or mode is Mode.CLOSING), fw.homed,
-            fw._model_tension, fw.i_ref, tr.v, tr.a)
+    active = not (mode is Mode.OFF or mode is Mode.BRAKE)
+    homed = fw.homed
+    # (positional: built every tick, in the fields' order just above)
+    return _References(active, mode is Mode.BRAKE,
+                       homed and (mode is Mode.POSITION or mode is Mode.CLOSING), homed,
+                       fw.model_tension, fw.i_ref, tr.v, tr.a)
 
 
-def _fw_settings(fw: Firmware) -> tuple:
-    """What only a frame (a parameter, a reboot) or a non-routine cycle changes: the current
-    limit, the loop gains, the ADC zero, and whether the next cycle is routine at all."""
+class _Settings(NamedTuple):
+    """What only a frame (a parameter, a reboot) or a non-routine cycle changes."""
+
+    limit: float       #: A, the current limit in force
+    kp: float          #: V/A
+    k_int: float       #: V/A per cycle: ``ki dt``
+    zero_code: float   #: the ADC's zero
+    rare_rise: float   #: K: a winding this hot goes to the parts (foldback, OVERTEMP near)
+    k_pos: float       #: the PLL's position gain per cycle: ``2 bw dt``
+    k_vel: float       #: the PLL's speed gain per cycle: ``bw^2 dt``
+    k_filter: float    #: the tension filter's gain per cycle: ``dt / tau``
+    gain: float        #: 1/s, the momentum observer's
+    r_th: float        #: K/W
+    tau_th: float      #: s
+    rare: bool         #: the next cycle is not routine (BOOT, a latched part error, no read)
+
+
+def _settings(fw: Firmware) -> _Settings:
     cl = fw.current_loop
     thermal = cl.thermal
     dt = 1.0 / fw.config.pwm_rate
     bw = fw.encoder.pll_bandwidth
-    return (fw.current_limit(), cl.kp, cl.ki * dt, cl.zero_code,
-            min(thermal.foldback_start, thermal.fault_level) - 0.1,
-            2.0 * bw * dt, bw ** 2 * dt, dt / fw.observer.tau, fw.momentum.gain,
-            thermal.resistance_thermal, thermal.time_constant,
-            fw.state is State.BOOT or bool(cl.errors) or bool(fw.encoder.errors)
-            or fw.encoder._last_raw is None)
-
-
-def _plant_state(plant) -> tuple:
-    s = plant.state
-    return s.current, s.speed, s.angle, s.dx, s.tension, s.squeeze, plant._p
-
-
-def _set_plant_state(plant, current: float, speed: float, angle: float, dx: float,
-                     tension: float, squeeze: float, p: float, raw: int | None) -> None:
-    s = plant.state
-    s.current, s.speed, s.angle, s.dx, s.tension, s.squeeze = \
-        current, speed, angle, dx, tension, squeeze
-    s.output_angle = angle / plant.gearbox.ratio
-    plant._p = p
-    if raw is not None:  # the counter value last sensed (none read yet in BOOT)
-        plant.encoder._frozen = raw
+    return _Settings(
+        limit=fw.current_limit(), kp=cl.kp, k_int=cl.ki * dt, zero_code=cl.zero_code,
+        rare_rise=min(thermal.foldback_start, thermal.fault_level) - THERMAL_MARGIN,
+        k_pos=2.0 * bw * dt, k_vel=bw ** 2 * dt, k_filter=dt / fw.observer.tau,
+        gain=fw.momentum.gain, r_th=thermal.resistance_thermal, tau_th=thermal.time_constant,
+        rare=fw.state is State.BOOT or bool(cl.errors) or bool(fw.encoder.errors)
+        or fw.encoder.last_raw is None)
 
 
 def run(sim: "Simulator", cycles: int,
@@ -116,9 +144,12 @@ def run(sim: "Simulator", cycles: int,
     plant = sim.plant
     fw = sim.firmware
     c = fw.config
-    decim = fw._decim
+    decim = fw.config.decimation
     to_board = sim.to_board
     # --- constants: the board's beliefs, then the plant's parts ------------------------
+    # (the parts' thresholds as locals: a global is looked up on every use)
+    still, planned_still, min_supply = STILL_SPEED, PLANNED_STILL_SPEED, MIN_SUPPLY
+    frozen_emf_rate, frozen_handover = FROZEN_EMF_RATE, FROZEN_HANDOVER
     dt = 1.0 / c.pwm_rate
     pwm_rate = c.pwm_rate
     k_adc = 2.0 * c.adc_full_scale / (1 << c.adc_bits)
@@ -137,7 +168,7 @@ def run(sim: "Simulator", cycles: int,
     top_code = (1 << plant.current_sense.bits) - 1
     m_r, m_ke, m_kt, coulomb, viscous, inertia = (m.resistance, m.ke, m.kt, m.coulomb,
                                                   m.viscous, m.inertia)
-    decay, to_motor, h = plant._decay, plant._to_motor, plant._h
+    decay, to_motor, h = plant.current_decay_factor, plant.tension_to_torque, plant.substep_dt
     half_h = h * 0.5
     substeps = tuple(range(plant.fidelity.substeps))  # (a tuple: no range made per cycle)
     ratio, radius = plant.gearbox.ratio, plant.pulley.radius
@@ -146,8 +177,8 @@ def run(sim: "Simulator", cycles: int,
     off = plant.string_offset
     intact = not plant.string.broken  # (a broken string is slack at any stretch)
     k_taut, k_slack = (load.viscosity + cs) / h, load.viscosity / h
-    lx0, ly0, kx, ky, gap0, link = (sheet.lx0, sheet.ly0, sheet.kx, sheet.ky, sheet._gap0,
-                                    sheet._link)
+    lx0, ly0, kx, ky = sheet.lx0, sheet.ly0, sheet.kx, sheet.ky
+    gap0, link = sheet.dx_max * 0.5, sheet.link_length  # (half of 2 gap0: exactly gap0)
     two_lx0 = 2.0 * lx0
     sqrt, floor, pi = math.sqrt, math.floor, math.pi
     has_food = food is not None
@@ -179,15 +210,29 @@ def run(sim: "Simulator", cycles: int,
         if reload:
             reload = False
             sim_cycle, fw = sim.cycle, sim.firmware
-            current, speed, angle, dx, tension, squeeze, p = _plant_state(plant)
-            (fw_cycle, duty_prev, count, last_raw, pos, vel, frozen, lp, mom, res, integ,
-             rise, clamped) = _fw_state(fw)
-            active, off_or_brake, brake, mom_on, homed, model_t, i_ref, tr_v, tr_a = \
-                _fw_references(fw)
-            (limit, kp, k_int, zero_code, rare_rise, k_pos, k_vel, k_lp, gain, r_th, tau_th,
-             rare_fw) = _fw_settings(fw)
+            ph = plant.hot()
+            current, speed, angle, dx, tension, squeeze, p = (
+                ph.current, ph.speed, ph.angle, ph.dx, ph.tension, ph.squeeze,
+                ph.last_pulley_position)
+            fh, eh = fw.hot(), fw.encoder.hot()
+            fw_cycle, duty_prev, fw_supply, fw_i_meas = fh.cycle, fh.duty, fh.supply, fh.i_meas
+            count, last_raw, pos, vel, frozen = (eh.count, eh.last_raw, eh.pos_est,
+                                                 eh.vel_est, eh.frozen_time)
+            lp = fw.observer.hot().filtered
+            mh, ch = fw.momentum.hot(), fw.current_loop.hot()
+            mom, res, integ, clamped = mh.momentum, mh.residual, ch.integrator, ch.clamped
+            rise = fw.current_loop.thermal.hot().rise
+            refs = _references(fw)
+            active, brake, mom_on, homed, model_t, i_ref, tr_v, tr_a = (
+                refs.active, refs.brake, refs.momentum_on, refs.homed, refs.model_tension,
+                refs.i_ref, refs.v_ref, refs.a_ref)
+            off_or_brake = not active
+            st = _settings(fw)
+            limit, kp, k_int, zero_code, rare_rise, k_pos, k_vel, k_lp, gain, r_th, tau_th, \
+                rare_fw = (st.limit, st.kp, st.k_int, st.zero_code, st.rare_rise, st.k_pos,
+                           st.k_vel, st.k_filter, st.gain, st.r_th, st.tau_th, st.rare)
             accel_on = active and homed
-            fw_supply, fw_i_meas, limit_set = fw.supply, fw.i_meas, None
+            limit_set = None
         # --- between segments: the state after ``sim_cycle`` cycles ----------------------
         if not mom_on:  # (the observer tracks the rotor's momentum: set it for the parts)
             mom, res = rm * (vel * c2p), 0.0
@@ -203,19 +248,23 @@ def run(sim: "Simulator", cycles: int,
                       sim_cycle + decim - fw_cycle % decim) - sim_cycle
             # rare: what only the parts' own methods do (the thermal and frozen-count
             # margins hold for the whole segment, or it is one cycle long, checked exactly)
-            if seg > 1 and (frozen + seg * dt > 0.004 or rise + seg * dt * (
+            if seg > 1 and (frozen + seg * dt > frozen_handover or rise + seg * dt * (
                     c_res * oc_trip * oc_trip * r_th + abs(rise)) / tau_th > rare_rise):
                 seg = 1
             rare = overcurrent or to_board or rare_fw or i_meas > oc_trip or \
-                i_meas < -oc_trip or rise > rare_rise or frozen > 0.004
+                i_meas < -oc_trip or rise > rare_rise or frozen > frozen_handover
         if at_tick or sim_cycle == end or rare:
             # write the state back: to show it, to end, or to hand the next cycle to the
             # parts with its reading (the counter then holds the value just sensed, as
             # plant.sense() leaves it)
-            _set_fw_state(fw, fw_cycle, duty_prev, count, last_raw, pos, vel, frozen, lp,
-                          mom, res, integ, rise, clamped, fw_supply, fw_i_meas, limit_set)
-            _set_plant_state(plant, current, speed, angle, dx, tension, squeeze, p,
-                             raw if rare else last_raw)
+            _store_firmware(fw, cycle=fw_cycle, duty=duty_prev, supply=fw_supply,
+                            i_meas=fw_i_meas, count=count, last_raw=last_raw, pos_est=pos,
+                            vel_est=vel, frozen_time=frozen, filtered=lp, momentum=mom,
+                            residual=res, integrator=integ, clamped=clamped, limit=limit_set,
+                            rise=rise)
+            _store_plant(plant, current=current, speed=speed, angle=angle, dx=dx,
+                         tension=tension, squeeze=squeeze, last_pulley_position=p,
+                         counter=raw if rare else last_raw)
             sim.cycle = sim_cycle
             if rare:  # not routine: this cycle goes through the parts' own methods
                 sim.cycle_once(SensorReadings(raw, code, supply))
@@ -252,7 +301,7 @@ def run(sim: "Simulator", cycles: int,
             if accel_on:
                 v_pull = vel * c2p
                 net = fpa * i_meas - model_t
-                if v_pull > 1e-3 or v_pull < -1e-3:
+                if v_pull > still or v_pull < -still:
                     net -= (ff if v_pull > 0.0 else -ff) + vfs * v_pull
                 elif -ff <= net <= ff:
                     net = 0.0
@@ -269,16 +318,18 @@ def run(sim: "Simulator", cycles: int,
             pos += k_pos * err
             vel += k_vel * err
             if delta == 0 and active and \
-                    abs((duty_prev * supply - c_res * i_meas) / c_ke) * cpr_fw / _TWO_PI > 500.0:
+                    abs((duty_prev * supply - c_res * i_meas) / c_ke) * cpr_fw / _TWO_PI > \
+                    frozen_emf_rate:
                 frozen += dt  # counts still while the back-EMF says the shaft turns
             else:
                 frozen = 0.0
             v_pull = vel * c2p
-            v = tr_v if tr_v > 1e-4 or tr_v < -1e-4 else v_pull
-            fric = (ff if v > 0.0 else -ff) + vfs * v if v > 1e-3 or v < -1e-3 else 0.0
+            v = tr_v if tr_v > planned_still or tr_v < -planned_still else v_pull
+            fric = (ff if v > 0.0 else -ff) + vfs * v \
+                if v > still or v < -still else 0.0
             lp += k_lp * (fpa * i_meas - fric - rm * tr_a - lp)
             if mom_on:
-                if v_pull > 1e-3 or v_pull < -1e-3:
+                if v_pull > still or v_pull < -still:
                     fric = (ff if v_pull > 0.0 else -ff) + vfs * v_pull
                     mom += (fpa * i_meas - fric - model_t + res) / pwm_rate
                     res = gain * (rm * v_pull - mom)
@@ -290,17 +341,22 @@ def run(sim: "Simulator", cycles: int,
             if j == hook_at:
                 if not mom_on:
                     mom, res = rm * v_pull, 0.0
-                _set_fw_state(fw, fw_cycle + seg, duty_prev, count, last_raw, pos, vel,
-                              frozen, lp, mom, res, integ, rise, clamped, fw_supply,
-                              fw_i_meas, limit_set)
+                _store_firmware(fw, cycle=fw_cycle + seg, duty=duty_prev, supply=fw_supply,
+                                i_meas=fw_i_meas, count=count, last_raw=last_raw,
+                                pos_est=pos, vel_est=vel, frozen_time=frozen, filtered=lp,
+                                momentum=mom, residual=res, integrator=integ,
+                                clamped=clamped, limit=limit_set, rise=rise)
                 sim.cycle = sim_cycle + seg
                 if sim.cycle % decim == 0:
-                    sim._service_link(True)
+                    sim.link_task(True)
                 fw.depth_task_if_due()
                 # the task reads the state and changes only its references (and, raising a
                 # fault, the current loop's integrator)
-                active, off_or_brake, brake, mom_on, homed, model_t, i_ref, tr_v, tr_a = \
-                    _fw_references(fw)
+                refs = _references(fw)
+                active, brake, mom_on, homed, model_t, i_ref, tr_v, tr_a = (
+                    refs.active, refs.brake, refs.momentum_on, refs.homed, refs.model_tension,
+                    refs.i_ref, refs.v_ref, refs.a_ref)
+                off_or_brake = not active
                 limit = fw.current_limit()  # (homing drives at its own cap)
                 accel_on = active and homed
                 integ = fw.current_loop.integrator
@@ -315,7 +371,7 @@ def run(sim: "Simulator", cycles: int,
                 i_cmd = limit if i_ref > limit else (-limit if i_ref < -limit else i_ref)
                 err = i_cmd - i_meas
                 volts = kp * err + integ + c_ke * (vel * 2.0 * pi / cpr_fw) + c_res * i_cmd
-                duty = volts / (supply if supply > 0.1 else 0.1)
+                duty = volts / (supply if supply > min_supply else min_supply)
                 if -1.0 < duty < 1.0 or (duty >= 1.0) != (err > 0.0):
                     integ += k_int * err
                 duty_prev = duty = 1.0 if duty > 1.0 else (-1.0 if duty < -1.0 else duty)
@@ -372,7 +428,7 @@ def run(sim: "Simulator", cycles: int,
                     new = dx - g / (gk + k_slack)
                     new = new if new > 0.0 else 0.0
                     if intact and p - new + off > 0.0 and p_old - dx + off <= 0.0:  # drawn taut
-                        new, tension = plant._taut_onset(dx, g, gk, p_old, p, h)
+                        new, tension = plant.taut_onset(dx, g, gk, p_old, p, h)
                     else:
                         tension = 0.0
                     dx = new
@@ -384,7 +440,7 @@ def run(sim: "Simulator", cycles: int,
                         ly = load.static_force(dx)[2]
                     squeeze = food_k * (food_w - ly) if food_w - ly > 0.0 else 0.0
                     if taut and (squeeze > 0.0) != touching:  # food touched or let go meanwhile
-                        dx, tension, squeeze = plant._contact_step(dx_old, delta, tension,
+                        dx, tension, squeeze = plant.contact_step(dx_old, delta, tension,
                                                                    p_old, p, h)
                 torque = m_kt * current - tension * to_motor
                 if w_half == 0.0:

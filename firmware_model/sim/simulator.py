@@ -2,7 +2,7 @@
 
 Simulated time is ``cycle / pwm_rate``, never an accumulated float. :meth:`Simulator.step`
 and :meth:`Simulator.run_until` run as fast as possible on simulated time (tests, scenes,
-reports); :mod:`firmware_model.serve` ties the same steps to the wall clock for standing in
+reports); :mod:`firmware_model.serve.server` ties the same steps to the wall clock for standing in
 for a board behind a real port (``kirispoon sim``).
 
 The link is a pair of queues of wire units: byte chunks for serial (COBS frames) or
@@ -15,55 +15,18 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Callable, Deque, Iterable
+from typing import Callable, Deque
 
 import protocol as p
 
 from . import fused_cycle
-from .firmware.axis import Firmware
-from .firmware.config import BoardConfig
-from .firmware.endpoint import Endpoint
-from .firmware.param_store import Flash, ParamStore
-from .kirigami import DEFAULT_SHEET, Sheet
-from .plant import Plant, SensorReadings
-
-
-class SerialBoardPort:
-    """The board's UART: a streaming deframer in, COBS frames out."""
-
-    kind = "serial"
-
-    def __init__(self) -> None:
-        self.deframer = p.Deframer()
-
-    def parse(self, chunk: bytes) -> Iterable[p.Message | p.ProtocolError]:
-        return self.deframer.feed(chunk)
-
-    def encode(self, msg: p.Message) -> bytes:
-        return p.encode(msg)
-
-
-class CanBoardPort:
-    """The board's CAN controller: frames for its node id in, frames out."""
-
-    kind = "can"
-
-    def __init__(self, node_id: int) -> None:
-        self.node_id = node_id
-
-    def parse(self, frame: tuple[int, bytes]) -> Iterable[p.Message | p.ProtocolError]:
-        can_id, data = frame
-        try:
-            node, msg = p.decode_can(can_id, data)
-        except p.ProtocolError as exc:
-            if (can_id >> p.can.MSG_BITS) == self.node_id:
-                yield exc
-            return
-        if node == self.node_id:
-            yield msg
-
-    def encode(self, msg: p.Message) -> tuple[int, bytes]:
-        return p.encode_can(msg, self.node_id)
+from ..firmware.axis import Firmware
+from ..firmware.config import BoardConfig
+from ..firmware.endpoint import Endpoint
+from ..firmware.param_store import Flash, ParamStore
+from ..firmware.wire_ports import CanBoardPort, SerialBoardPort
+from ..sheet.kirigami import DEFAULT_SHEET, Sheet
+from ..plant import Plant, SensorReadings
 
 
 @dataclass
@@ -123,13 +86,13 @@ class Simulator:
         that ends a depth-loop period (1 kHz), to read the state (not to change it): when it
         returns something true, the stepping stops there.
 
-        Where the plant's fidelity allows, :mod:`firmware_model.fused_cycle` runs them (the
+        Where the plant's fidelity allows, :mod:`firmware_model.sim.fused_cycle` runs them (the
         same arithmetic, bit for bit, ~2.6x faster); :meth:`cycle_once` is the per-part
         reference it is checked against, and runs everything else."""
         if self.fused and fused_cycle.eligible(self):
             fused_cycle.run(self, cycles, on_tick)
             return
-        decim = self.firmware._decim
+        decim = self.config.decimation
         for _ in range(cycles):
             self.cycle_once()
             if on_tick is not None and self.cycle % decim == 0 and on_tick(self):
@@ -151,8 +114,8 @@ class Simulator:
         s = readings if readings is not None else plant.sense()
         fw = self.firmware
         measured = fw.measure(s.encoder, s.current_adc, s.supply_voltage)
-        if self.cycle % fw._decim == 0:
-            self._service_link(True)
+        if self.cycle % fw.config.decimation == 0:
+            self.link_task(True)
         if measured:
             fw.depth_task_if_due()
             plant.step(*fw.drive())
@@ -163,9 +126,11 @@ class Simulator:
         """Parse and answer what has arrived, now, between cycles: what the next cycle would
         do first. A server calls it as input arrives, so a reply waits for no cycle."""
         if self.to_board and self.powered:
-            self._service_link(False)
+            self.link_task(False)
 
-    def _service_link(self, periodic: bool = True) -> None:
+    def link_task(self, periodic: bool = True) -> None:
+        """The board's link work: parse and answer what has arrived and, ``periodic``, the
+        depth-rate broadcasts; a reboot the link asked for happens here."""
         ep = self.endpoint
         while self.to_board:
             for item in self.port.parse(self.to_board.popleft()):
@@ -192,7 +157,7 @@ class Simulator:
         end = self.cycle + round(timeout * self.config.pwm_rate)
         if condition(self):
             return True
-        if check_every == self.firmware._decim and self.cycle % check_every == 0:
+        if check_every == self.config.decimation and self.cycle % check_every == 0:
             self.step(end - self.cycle, on_tick=condition)  # checked at each depth tick
             return condition(self)
         while self.cycle < end:

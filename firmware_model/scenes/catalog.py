@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .plant import FOODS, Fidelity
+from ..plant import FOODS, Fidelity
 
 
 @dataclass(frozen=True)

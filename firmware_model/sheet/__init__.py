@@ -1,0 +1,2 @@
+"""The sheet's mechanics: the paper's force model (:mod:`.kirigami`) and its catenary
+closed forms and fits (:mod:`.catenary`)."""
