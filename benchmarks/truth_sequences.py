@@ -24,7 +24,7 @@ from hypothesis.stateful import (RuleBasedStateMachine, initialize, invariant, r
 import host_driver as hd
 from firmware_model.embedded import open_board
 from firmware_model.plant import FOODS
-from firmware_model.sim.truth import BELIEF_AT_REST, TruthMonitor, pull_belief_error, true_pull
+from firmware_model.sim.truth import BELIEF_AT_REST, TruthMonitor, pull_belief_error
 from hil_stubs.progress import Progress
 from protocol import params as regmap
 from protocol.enums import Fault, State
@@ -139,8 +139,11 @@ class TruthMachine(RuleBasedStateMachine):
 
     @rule(beyond=st.floats(0.2e-3, 8e-3))
     def jam(self, beyond):
+        """An obstacle ``beyond`` (m) past the sheet's pull: ahead of it, never behind (the
+        string's end can be behind the sheet, a slack string, and an obstacle set from it
+        was one the sheet was already past: a 160 N spring on the string)."""
         plant = self.sim.plant
-        plant.load.jam_at = min(true_pull(plant), plant.state.dx) + beyond
+        plant.load.jam_at = plant.state.dx + beyond
 
     @rule(food=st.sampled_from([None, *sorted(FOODS)]))
     def food(self, food):
