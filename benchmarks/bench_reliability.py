@@ -40,9 +40,8 @@ def _exactly_once(outcomes: list[tuple[float, bool]], executed: list[float]) -> 
 def _command_run(spoon, endpoint, n: int, clock, label: str) -> dict:
     """``n`` grip_force writes (values cycling through 200 levels) through ``spoon``,
     counting what the host saw and what ``endpoint`` executed."""
-    calls = []
-    original = endpoint._execute
-    endpoint._execute = lambda m: (calls.append(m), original(m))
+    calls: list = []
+    endpoint.on_execute = calls.append
     outcomes, worst = [], 0.0
     with Progress(label, 10) as prog:
         for k in range(n):
@@ -104,7 +103,7 @@ def lossy_can_link(n: int = 10_000, seed: int = 1) -> dict:
         link.bus = FaultyCanBus(link.bus, FaultProfile(seed=seed, **prof),
                                 FaultProfile(seed=seed + 1, **prof))
         spoon = KiriSpoon(link, reply_timeout=0.05, retries=4, heartbeat_period=0.02)
-        spoon._handshake()
+        spoon.handshake()
         out = _command_run(spoon, server.sim.endpoint, n, time.monotonic, "lossy CAN link")
         out["faults_injected"] = {"to_board": link.bus.to_board.counts,
                                   "from_board": link.bus.from_board.counts}

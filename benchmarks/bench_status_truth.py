@@ -9,7 +9,6 @@ from __future__ import annotations
 import numpy as np
 
 import protocol as p
-from firmware_model import scene_runner
 from firmware_model.scene_runner import run_scene
 from firmware_model.sim.truth import true_pull
 from hil_stubs.progress import Progress
@@ -31,10 +30,7 @@ def _situation(fw, plant) -> str | None:
 def measure(scenes=SCENES) -> dict:
     """Per situation and field: median, 90th percentile and largest absolute error."""
     errors: dict[str, dict[str, list[float]]] = {}
-    original = scene_runner._Recorder.__call__
-
-    def record(self, sim, _orig=original):
-        _orig(self, sim)
+    def record(sim) -> None:
         fw, plant = sim.firmware, sim.plant
         where = _situation(fw, plant)
         if where is None:
@@ -50,14 +46,10 @@ def measure(scenes=SCENES) -> dict:
         if fw.contact:
             row["grip_force_N"].append(abs(fw.grip_force_est - s.squeeze))
 
-    scene_runner._Recorder.__call__ = record
-    try:
-        with Progress("status truth", len(scenes)) as prog:
-            for name in scenes:
-                run_scene(name)
-                prog.step(name)
-    finally:
-        scene_runner._Recorder.__call__ = original
+    with Progress("status truth", len(scenes)) as prog:
+        for name in scenes:
+            run_scene(name, observe=record)
+            prog.step(name)
     out = {}
     for where, fields in errors.items():
         out[where] = {name: {"median": float(np.median(v)), "p90": float(np.percentile(v, 90)),

@@ -61,7 +61,7 @@ class Counts:
     sequences = 0
     complete = 0
     steps = 0
-    _this = 0
+    current = 0  #: rules the running sequence has run
 
 
 class TruthMachine(RuleBasedStateMachine):
@@ -71,14 +71,14 @@ class TruthMachine(RuleBasedStateMachine):
     def start(self, food):
         Counts.sequences += 1
         Counts.steps -= 1  # (and once after initialising)
-        Counts._this = -1
+        Counts.current = -1
         self.board, self.monitor = board_with_monitor(food=food)
         self.sim = self.board.simulator
         self.spoon = hd.connect("sim:", board=self.board, reply_timeout=0.05)
         self.spoon.wait_ready()
 
     def teardown(self):
-        Counts.complete += Counts._this >= STEPS
+        Counts.complete += Counts.current >= STEPS
         self.spoon.disconnect()
 
     def _call(self, fn, *args):
@@ -178,7 +178,7 @@ class TruthMachine(RuleBasedStateMachine):
     @invariant()
     def link_alive(self):
         Counts.steps += 1  # (invariants run after every rule)
-        Counts._this += 1
+        Counts.current += 1
         assert not self.spoon.link.closed
 
 

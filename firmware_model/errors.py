@@ -16,3 +16,7 @@ class IllegalTransition(FirmwareModelError):
 
 class ConfigError(FirmwareModelError, ValueError):
     """A configuration that cannot be built: the message names the setting and its range."""
+
+
+class SceneError(FirmwareModelError, ValueError):
+    """A scene that cannot run: an unknown name or event (the message names it)."""

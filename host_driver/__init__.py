@@ -33,7 +33,7 @@ def connect(target: str, **options) -> KiriSpoon:
         return open_link(target, **options)
 
     spoon = KiriSpoon(link, reconnect=reopen, **client_opts)
-    spoon._handshake()
+    spoon.handshake()
     return spoon
 
 

@@ -240,7 +240,7 @@ class KiriSpoon:
         self.stroke_limit = self.get_param("stroke_limit")
         return self.info
 
-    def _handshake(self) -> None:
+    def handshake(self) -> None:
         try:
             self.identify()
         except LinkTimeout:
@@ -392,14 +392,14 @@ class KiriSpoon:
     # --- parameters -------------------------------------------------------------------
     def get_param(self, name: str | int) -> float:
         """A parameter's value (SI), by name or id."""
-        par = self._param(name)
+        par = self.describe_param(name)
         reply = self._request(lambda s: p.GetParam(s, par.id), f"get_param {par.name}")
         return float(reply.value)
 
     def set_param(self, name: str | int, value: float) -> float:
         """Write a parameter; validated here against the register map, and by the board.
         Returns the value the board applied."""
-        par = self._param(name)
+        par = self.describe_param(name)
         if par.access is not regmap.Access.RW:
             raise InvalidArgument(f"{par.name} is {par.access.name.lower()}: not writable")
         try:
@@ -412,7 +412,7 @@ class KiriSpoon:
         return float(reply.value)
 
     @staticmethod
-    def _param(name: str | int) -> regmap.Param:
+    def describe_param(name: str | int) -> regmap.Param:
         if isinstance(name, bool) or not isinstance(name, (str, int)):
             raise InvalidArgument(f"parameter must be a name or id, got {type(name).__name__}")
         try:
@@ -493,7 +493,7 @@ class KiriSpoon:
         except KiriSpoonError:
             raise
         self._attach(link)
-        self._handshake()
+        self.handshake()
         return self.info
 
     def __enter__(self) -> "KiriSpoon":

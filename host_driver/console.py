@@ -114,10 +114,10 @@ class Console:
             self.spoon.save_params()
             self.out("saved")
         elif sub == "get" and len(args) == 2:
-            par = self.spoon._param(args[1])
+            par = self.spoon.describe_param(args[1])
             self.out(_human(par, self.spoon.get_param(par.name)))
         elif sub == "set" and len(args) == 3:
-            par = self.spoon._param(args[1])
+            par = self.spoon.describe_param(args[1])
             scale, _ = _SCALE.get(par.unit, (1.0, ""))
             value = self.spoon.set_param(par.name, _number(args[2], par.name) / scale)
             self.out(_human(par, value))

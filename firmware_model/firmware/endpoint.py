@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from dataclasses import dataclass, field
+from typing import Callable
 
 import protocol as p
 from protocol import params as regmap
@@ -18,7 +19,6 @@ from .axis import Firmware
 from .param_store import ParamWriteRefused
 
 FIRMWARE_VERSION = (0, 1, 0)
-_MOTION = (p.Open, p.Close, p.SetDepth, p.SetDisplacement, p.Stop)
 
 
 @dataclass
@@ -36,6 +36,8 @@ class Endpoint:
     _status_acc: float = 0.0
     _telemetry_counter: int = 0
     reboot_pending: bool = False
+    #: called with each command before it executes (a bench counts executions with it)
+    on_execute: Callable[[p.Message], object] | None = None
 
     # --- receive ------------------------------------------------------------------------
     def receive_error(self, err: p.ProtocolError) -> None:
@@ -103,78 +105,96 @@ class Endpoint:
         return limit if requested == 0.0 else min(requested, regmap.BY_NAME["speed_limit"].maximum)
 
     def _execute(self, msg: p.Message) -> None:
+        if self.on_execute is not None:
+            self.on_execute(msg)
+        handler = self._HANDLERS.get(type(msg))
+        if handler is None:  # a command id this firmware does not implement
+            return self._nack(msg, NackReason.UNKNOWN_COMMAND)
+        handler(self, msg)
+
+    # --- one handler per command; _HANDLERS maps the message type to it ----------------
+    def _identify(self, msg: p.Identify) -> None:
+        if msg.protocol_version != p.PROTOCOL_VERSION:
+            return self._nack(msg, NackReason.BAD_VERSION)
+        maj, mnr, pat = FIRMWARE_VERSION
+        self.outbox.append(p.IdentifyReply(msg.seq, p.PROTOCOL_VERSION, maj, mnr, pat,
+                                           ord(self.fw.sheet.name[0]), self.node_id))
+
+    def _stop(self, msg: p.Stop) -> None:
+        refusal = self._motion_refusal()
+        if refusal is not None:
+            return self._nack(msg, refusal)
+        self.fw.stop()
+        self._ack(msg)
+
+    def _move(self, msg: p.Open | p.Close | p.SetDepth | p.SetDisplacement) -> None:
         fw = self.fw
-        if isinstance(msg, p.Identify):
-            if msg.protocol_version != p.PROTOCOL_VERSION:
-                return self._nack(msg, NackReason.BAD_VERSION)
-            maj, mnr, pat = FIRMWARE_VERSION
-            self.outbox.append(p.IdentifyReply(msg.seq, p.PROTOCOL_VERSION, maj, mnr, pat,
-                                               ord(fw.sheet.name[0]), self.node_id))
-        elif isinstance(msg, _MOTION):
-            refusal = self._motion_refusal()
-            if refusal is not None:
-                return self._nack(msg, refusal)
-            if isinstance(msg, p.Stop):
-                fw.stop()
-                return self._ack(msg)
-            if isinstance(msg, p.Open):
-                dx, speed, closing = fw.sheet.dx_for_depth(fw.p("open_depth")), \
-                    fw.p("speed_limit"), False
-            elif isinstance(msg, p.Close):
-                dx, speed, closing = fw.sheet.dx_for_depth(min(
-                    fw.p("close_depth"), fw.depth_limit)), fw.p("close_speed"), True
-            elif isinstance(msg, p.SetDepth):
-                if not 0.0 <= msg.depth <= fw.depth_limit:
-                    return self._nack(msg, NackReason.OUT_OF_RANGE)
-                dx, speed, closing = fw.sheet.dx_for_depth(msg.depth), \
-                    self._speed(msg.speed_limit), False
-            else:
-                if not 0.0 <= msg.dx <= fw.stroke_limit:
-                    return self._nack(msg, NackReason.OUT_OF_RANGE)
-                dx, speed, closing = msg.dx, self._speed(msg.speed_limit), False
-            fw.move_to(min(dx, fw.stroke_limit), speed, closing)
-            self._ack(msg)
-        elif isinstance(msg, p.Home):
-            if fw.faults.blocking:
-                return self._nack(msg, NackReason.FAULTED)
-            fw.start_homing()
-            self._ack(msg)
-        elif isinstance(msg, p.Disable):
-            fw.disable()
-            self._ack(msg)
-        elif isinstance(msg, p.ClearFaults):
-            if fw.causes_present():
-                return self._nack(msg, NackReason.CAUSE_PRESENT)
-            fw.clear_faults()
-            self._ack(msg)
-        elif isinstance(msg, p.GetParam):
-            if msg.param not in regmap.BY_ID:
-                return self._nack(msg, NackReason.UNKNOWN_PARAM)
-            self.outbox.append(p.ParamValue(msg.seq, msg.param, fw.store.values[msg.param]))
-        elif isinstance(msg, p.SetParam):
-            self._set_param(msg)
-        elif isinstance(msg, p.SaveParams):
-            if fw.state is State.MOVING:
-                return self._nack(msg, NackReason.BUSY)
-            fw.store.save()
-            self._ack(msg)
-        elif isinstance(msg, p.LoadDefaults):
-            if fw.state is State.MOVING:
-                return self._nack(msg, NackReason.BUSY)
-            fw.store.load_defaults()
-            fw.apply_params()
-            self._ack(msg)
-        elif isinstance(msg, p.Reboot):
-            self._ack(msg)
-            self.reboot_pending = True
-        elif isinstance(msg, p.RequestStatus):
-            self.outbox.extend(self.status_group())
-            self._ack(msg)
-        elif isinstance(msg, p.SetTelemetry):
-            fw.store.values[regmap.BY_NAME["telemetry_rate"].id] = float(msg.rate)
-            self._ack(msg)
-        else:  # a command id this firmware does not implement
-            self._nack(msg, NackReason.UNKNOWN_COMMAND)
+        refusal = self._motion_refusal()
+        if refusal is not None:
+            return self._nack(msg, refusal)
+        if isinstance(msg, p.Open):
+            dx, speed, closing = fw.sheet.dx_for_depth(fw.p("open_depth")), \
+                fw.p("speed_limit"), False
+        elif isinstance(msg, p.Close):
+            dx, speed, closing = fw.sheet.dx_for_depth(min(
+                fw.p("close_depth"), fw.depth_limit)), fw.p("close_speed"), True
+        elif isinstance(msg, p.SetDepth):
+            if not 0.0 <= msg.depth <= fw.depth_limit:
+                return self._nack(msg, NackReason.OUT_OF_RANGE)
+            dx, speed, closing = fw.sheet.dx_for_depth(msg.depth), \
+                self._speed(msg.speed_limit), False
+        else:
+            if not 0.0 <= msg.dx <= fw.stroke_limit:
+                return self._nack(msg, NackReason.OUT_OF_RANGE)
+            dx, speed, closing = msg.dx, self._speed(msg.speed_limit), False
+        fw.move_to(min(dx, fw.stroke_limit), speed, closing)
+        self._ack(msg)
+
+    def _home(self, msg: p.Home) -> None:
+        if self.fw.faults.blocking:
+            return self._nack(msg, NackReason.FAULTED)
+        self.fw.start_homing()
+        self._ack(msg)
+
+    def _disable(self, msg: p.Disable) -> None:
+        self.fw.disable()
+        self._ack(msg)
+
+    def _clear_faults(self, msg: p.ClearFaults) -> None:
+        if self.fw.causes_present():
+            return self._nack(msg, NackReason.CAUSE_PRESENT)
+        self.fw.clear_faults()
+        self._ack(msg)
+
+    def _get_param(self, msg: p.GetParam) -> None:
+        if msg.param not in regmap.BY_ID:
+            return self._nack(msg, NackReason.UNKNOWN_PARAM)
+        self.outbox.append(p.ParamValue(msg.seq, msg.param, self.fw.store.values[msg.param]))
+
+    def _save_params(self, msg: p.SaveParams) -> None:
+        if self.fw.state is State.MOVING:
+            return self._nack(msg, NackReason.BUSY)
+        self.fw.store.save()
+        self._ack(msg)
+
+    def _load_defaults(self, msg: p.LoadDefaults) -> None:
+        if self.fw.state is State.MOVING:
+            return self._nack(msg, NackReason.BUSY)
+        self.fw.store.load_defaults()
+        self.fw.apply_params()
+        self._ack(msg)
+
+    def _reboot(self, msg: p.Reboot) -> None:
+        self._ack(msg)
+        self.reboot_pending = True
+
+    def _request_status(self, msg: p.RequestStatus) -> None:
+        self.outbox.extend(self.status_group())
+        self._ack(msg)
+
+    def _set_telemetry(self, msg: p.SetTelemetry) -> None:
+        self.fw.store.values[regmap.BY_NAME["telemetry_rate"].id] = float(msg.rate)
+        self._ack(msg)
 
     _SHEET_PARAMS = frozenset(regmap.BY_NAME[n].id for n in
                               ("sheet_lx0", "sheet_ly0", "sheet_kx", "sheet_ky"))
@@ -235,3 +255,12 @@ class Endpoint:
         self._telemetry_counter = (self._telemetry_counter + 1) & 0xFFFF
         return p.Telemetry(self._telemetry_counter, min(max(fw.depth_est, 0.0), 0.0327),
                            min(fw.reported_tension, 13.1), max(-3.27, min(fw.i_meas, 3.27)))
+
+    #: each command's handler (a message type absent here is nacked UNKNOWN_COMMAND)
+    _HANDLERS = {
+        p.Identify: _identify, p.Stop: _stop, p.Open: _move, p.Close: _move,
+        p.SetDepth: _move, p.SetDisplacement: _move, p.Home: _home, p.Disable: _disable,
+        p.ClearFaults: _clear_faults, p.GetParam: _get_param, p.SetParam: _set_param,
+        p.SaveParams: _save_params, p.LoadDefaults: _load_defaults, p.Reboot: _reboot,
+        p.RequestStatus: _request_status, p.SetTelemetry: _set_telemetry,
+    }

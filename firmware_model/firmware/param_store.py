@@ -22,6 +22,8 @@ from protocol import params as regmap
 from protocol.enums import NackReason
 from protocol.errors import FieldError
 
+from ..errors import FirmwareModelError
+
 MAGIC = b"KSP1"
 _HEAD = struct.Struct("<4sIH")      # magic, generation, entry count
 _ENTRY = struct.Struct("<Hd")       # param id, value
@@ -29,7 +31,7 @@ SLOT_SIZE = _HEAD.size + _ENTRY.size * len(regmap.PARAMS) + 4
 ERASED = 0xFF
 
 
-class ParamWriteRefused(Exception):
+class ParamWriteRefused(FirmwareModelError):
     """A host write the register map refuses; ``reason`` is the nack to send."""
 
     def __init__(self, reason: NackReason, message: str):

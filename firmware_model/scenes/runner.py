@@ -2,12 +2,14 @@
 from __future__ import annotations
 
 import math
+from typing import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 import protocol as p
 
+from ..errors import SceneError
 from ..firmware.config import BoardConfig
 from ..sheet.kirigami import DEFAULT_SHEET, Sheet
 from ..plant import FOODS, Fidelity, Plant, SheetLoad
@@ -91,12 +93,14 @@ def run_scene(name_or_scene: str | Scene, *, sheet: Sheet = DEFAULT_SHEET,
               fidelity: Fidelity | None = None, seed: int = 0, feedforward: bool = True,
               duration: float | None = None, fused: bool = True,
               input_log: list | None = None, string_stiffness: float | None = None,
+              observe: Callable[[Simulator], object] | None = None,
               **params: float) -> SceneResult:
     """Run a scene on simulated time; ``fidelity`` overrides the scene's choice, and
     ``params`` set firmware parameters by name before the scene starts. ``fused`` False runs
     every cycle through the parts' own methods (the reference of the fused cycle);
     ``input_log``, a list, collects the plant's inputs (:attr:`Plant.input_log`);
-    ``string_stiffness`` (N/m) builds the board with another string (plant and firmware)."""
+    ``string_stiffness`` (N/m) builds the board with another string (plant and firmware);
+    ``observe(sim)`` runs at every depth tick after the trace's sample (to read, not change)."""
     scene = SCENES[name_or_scene] if isinstance(name_or_scene, str) else name_or_scene
     fid = fidelity or scene.fidelity
     # another string is hardware the board is built for: its firmware knows the stiffness
@@ -113,7 +117,7 @@ def run_scene(name_or_scene: str | Scene, *, sheet: Sheet = DEFAULT_SHEET,
     # scene time 0 is the moment homing ends (READY), as a host would wait for it
     homed = sim.run_until(lambda s: s.firmware.state is not p.State.HOMING and
                           s.firmware.state is not p.State.BOOT, 5.0)
-    recorder = _Recorder(sim.time)
+    recorder = _Recorder(sim.time, observe)
     pending = sorted(scene.events, key=lambda e: e.at)
     end = duration if duration is not None else scene.duration
     end_cycle = sim.cycle + round(end * sim.config.pwm_rate)
@@ -181,15 +185,16 @@ def _apply(ev, sim: Simulator, host: _Host) -> None:
     elif kind == "power_on":
         sim.power_on()
     else:
-        raise ValueError(f"unknown scene event {kind!r}")
+        raise SceneError(f"unknown scene event {kind!r}")
 
 
 class _Recorder:
     """Samples the simulation at the depth-loop rate (``Simulator.step``'s ``on_tick``);
     the depths are computed at the end, in one vectorised call."""
 
-    def __init__(self, t0: float):
+    def __init__(self, t0: float, observe: Callable[[Simulator], object] | None = None):
         self.t0 = t0
+        self.observe = observe
         self.event_times: dict[str, float] = {}
         self.jam_at: float | None = None
         self.jams: list[float] = []  # times a jam was placed
@@ -206,6 +211,8 @@ class _Recorder:
         if self.jam_at is not None and "jam_contact" not in self.event_times and \
                 s.dx >= self.jam_at - 1e-6:
             self.event_times["jam_contact"] = t
+        if self.observe is not None:
+            self.observe(sim)
 
     def trace(self, sheet: Sheet) -> Trace:
         tr = Trace()

@@ -18,11 +18,12 @@ import os
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
-from .runner import SceneResult, run_scene
+from ..errors import FirmwareModelError
 from .catalog import SCENES
+from .runner import SceneResult, run_scene
 
 
-class SweepError(ValueError):
+class SweepError(FirmwareModelError, ValueError):
     """A sweep that cannot start: an unknown scene, or a worker count below 1."""
 
 
