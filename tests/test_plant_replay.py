@@ -1,6 +1,8 @@
 """Replaying the bridge inputs: the plant's own error, and the continuous cross-check."""
 from __future__ import annotations
 
+from concurrent.futures import Executor, Future, ThreadPoolExecutor
+
 import numpy as np
 
 from benchmarks.plant_replay import REFERENCE, compare, record, replay, replay_continuous
@@ -55,9 +57,38 @@ def test_sweep_gives_the_same_results_on_one_worker_and_two():
     assert a == b and a[0] != a[1]
 
 
+class _SubmitOnly(Executor):
+    """An executor with only the abstract interface (as a cluster's may be): ``submit``
+    runs the job at once, here, and counts it."""
+
+    def __init__(self):
+        self.submitted = 0
+
+    def submit(self, fn, /, *args, **kwargs):
+        self.submitted += 1
+        future = Future()
+        future.set_result(fn(*args, **kwargs))
+        return future
+
+
+def test_sweep_runs_on_any_executor_with_the_same_results():
+    sets = [{"seed": 1, "depth_kp": 500.0}, {"seed": 2, "depth_kp": 700.0}]
+    with Sweeper(1) as one:
+        reference = [r.metrics for r in one.run("step-depth", sets)]
+    custom = _SubmitOnly()
+    with ThreadPoolExecutor(2) as threads:
+        with Sweeper(executor=threads) as on_threads, Sweeper(executor=custom) as on_custom:
+            assert [r.metrics for r in on_threads.run("step-depth", sets)] == reference
+            assert [r.metrics for r in on_custom.run("step-depth", sets)] == reference
+        assert threads.submit(abs, -1).result() == 1  # the caller's executor stays open
+    assert custom.submitted == len(sets)
+
+
 def test_sweep_refuses_what_cannot_run():
     with pytest.raises(SweepError):
         Sweeper(0)
+    with pytest.raises(SweepError, match="Executor"):
+        Sweeper(executor=object())
     with Sweeper(1) as sw, pytest.raises(SweepError):
         sw.run("no-such-scene", [{}])
 

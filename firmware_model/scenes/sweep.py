@@ -3,19 +3,24 @@
 Each set is the keyword arguments of :func:`~firmware_model.scenes.runner.run_scene`: a
 ``fidelity``, a ``seed``, a ``sheet``, ``feedforward``, ``duration`` and firmware parameters
 by name (``grip_force=0.4``). Runs are independent and seeded, so the results are the same,
-in the same order, on one worker or many. Workers are spawned processes (a forked child of a
-process with I/O threads can inherit a held lock), so a script that sweeps must guard its
-entry point with ``if __name__ == "__main__":`` (each worker imports the main module); a
-:class:`Sweeper` keeps its pool, so repeated sweeps pay the interpreter start-up once.
+in the same order, on one worker or many. By default the workers are spawned processes (a
+forked child of a process with I/O threads can inherit a held lock), so a script that sweeps
+must guard its entry point with ``if __name__ == "__main__":`` (each worker imports the main
+module); a :class:`Sweeper` keeps its pool, so repeated sweeps pay the interpreter start-up
+once. Any :class:`concurrent.futures.Executor` can run the sweep instead (only its
+``submit`` is used): a sweep that outgrows this machine passes a dask.distributed
+``Client(...).get_executor()`` or another cluster's executor.
 
 >>> with Sweeper(workers=2) as sw:                                     # doctest: +SKIP
 ...     results = sw.run("grasp-grape", [{"grip_force": g} for g in (0.3, 0.6, 0.9)])
+>>> with Sweeper(executor=client.get_executor()) as sw:                # doctest: +SKIP
+...     results = sw.run("step-depth", [{"seed": k} for k in range(1000)])
 """
 from __future__ import annotations
 
 import multiprocessing
 import os
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Executor, ProcessPoolExecutor
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from ..errors import FirmwareModelError
@@ -33,16 +38,22 @@ def _one(job: tuple[str, Mapping[str, Any]]) -> SceneResult:
 
 
 class Sweeper:
-    """A pool of ``workers`` processes (default: every core) that runs scene sweeps."""
+    """Runs scene sweeps on ``executor`` (any :class:`concurrent.futures.Executor`; the
+    caller keeps it and shuts it down), or else on a pool of ``workers`` processes of its own
+    (default: every core; 1 runs in this process)."""
 
-    def __init__(self, workers: int | None = None):
+    def __init__(self, workers: int | None = None, executor: Executor | None = None):
+        if executor is not None and not isinstance(executor, Executor):
+            raise SweepError(f"executor must be a concurrent.futures.Executor, got "
+                             f"{type(executor).__name__}")
         if workers is None:
             workers = os.cpu_count() or 1
         if not (isinstance(workers, int) and workers >= 1):
             raise SweepError(f"workers must be an integer >= 1, got {workers!r}")
         self.workers = workers
-        self._pool = ProcessPoolExecutor(
-            workers, mp_context=multiprocessing.get_context("spawn")) if workers > 1 else None
+        self._owned = executor is None and workers > 1
+        self._pool = executor if executor is not None else (ProcessPoolExecutor(
+            workers, mp_context=multiprocessing.get_context("spawn")) if workers > 1 else None)
 
     def run(self, scene: str, param_sets: Sequence[Mapping[str, Any]],
             on_result: Callable[[int, SceneResult], None] | None = None) -> list[SceneResult]:
@@ -51,10 +62,14 @@ class Sweeper:
         if scene not in SCENES:
             raise SweepError(f"unknown scene {scene!r}; known: {', '.join(SCENES)}")
         jobs = [(scene, dict(params)) for params in param_sets]
-        # a few jobs per hand-over: fewer round trips through the pool's queues
-        chunk = max(1, len(jobs) // (4 * self.workers))
-        results: Iterable[SceneResult] = (self._pool.map(_one, jobs, chunksize=chunk)
-                                          if self._pool else map(_one, jobs))
+        if self._pool is None:
+            results: Iterable[SceneResult] = map(_one, jobs)
+        elif self._owned:  # a few jobs per hand-over: fewer round trips through its queues
+            results = self._pool.map(_one, jobs, chunksize=max(1, len(jobs) //
+                                                               (4 * self.workers)))
+        else:  # someone else's executor: its abstract interface only, results in order
+            results = (future.result() for future in
+                       [self._pool.submit(_one, job) for job in jobs])
         out = []
         for k, result in enumerate(results):
             out.append(result)
@@ -63,7 +78,8 @@ class Sweeper:
         return out
 
     def close(self) -> None:
-        if self._pool is not None:
+        """Shut its own pool down (a caller's executor stays the caller's)."""
+        if self._owned:
             self._pool.shutdown()
 
     def __enter__(self) -> "Sweeper":
