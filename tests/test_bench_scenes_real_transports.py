@@ -102,9 +102,9 @@ def test_corrupt_parameter_image_means_defaults_and_params_corrupt(tmp_path):
     flash.write_bytes(b"KSP1" + os.urandom(300))
     with sim_process("--serial", "--speed", "4", "--params", str(flash)) as (target, _):
         with hd.connect(target, reply_timeout=0.2, heartbeat_period=0.02) as spoon:
+            spoon.set_param("watchdog_timeout", 2.0)  # (a loaded host: see the grasp test)
             st = spoon.wait_ready()
             assert "PARAMS_CORRUPT" in str(st.faults)
-            spoon.set_param("watchdog_timeout", 2.0)  # (a loaded host: see the grasp test)
             assert spoon.get_param("grip_force") == pytest.approx(regmap.lookup("grip_force").default)
             with pytest.raises(hd.CommandRejected, match="CAUSE_PRESENT"):
                 spoon.clear_faults()

@@ -7,6 +7,8 @@ with the belief within 50 um and no fault.
 """
 from __future__ import annotations
 
+import os
+
 import pytest
 import host_driver as hd
 from benchmarks.truth_sequences import (SAFE_SPEED, STEPS, assert_holding_at,
@@ -166,6 +168,9 @@ def test_200_random_sequences_hold_to_the_truth():
     """200 random sequences of 30 commands and events each (benchmarks.truth_sequences),
     the plant's truth checked every tick, on both cores; seeded, so the suite runs the same
     ones every time (``kirispoon report reliability`` draws 10 000 new ones)."""
-    r = run_sequences(200, batch=25, workers=2, seed=1000, progress=False)
+    # one process when pytest-xdist already runs the suite on both cores: two more would
+    # starve the paced simulators the other worker's tests talk to in real time
+    workers = 1 if os.environ.get("PYTEST_XDIST_WORKER") else 2
+    r = run_sequences(200, batch=25, workers=workers, seed=1000, progress=False)
     assert r["clean"], r["failures"][0]["reproduction"]
     assert r["complete"] >= 200 and r["steps"] >= 200 * STEPS, r
