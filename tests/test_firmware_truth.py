@@ -83,6 +83,22 @@ def test_parameter_writes_during_the_boot_homing_leave_it_alone():
         assert_holding_at(spoon, board, 6e-3)
 
 
+def test_a_tension_limit_written_to_0_n_is_no_jam():
+    """Found by the 10 000 sequences: with the limit at its 0 N minimum, the sheet's own pull
+    (0.17 N at 1 mm) read as a jam (past 1.5 x the limit) and JAM latched."""
+    board, monitor = board_with_monitor()
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_param("tension_limit", 0.0)
+        spoon.home()
+        try:
+            spoon.close()
+        except hd.KiriSpoonError as exc:  # (it may not get there: the limit is the user's)
+            assert not isinstance(exc, hd.DeviceFault), exc
+        assert Fault.JAM not in spoon.status().faults
+        assert board.simulator.plant.state.tension <= 0.6 + 1e-3  # the friction band
+
+
 def test_homing_from_a_slack_string_finds_the_sheet():
     board, monitor = board_with_monitor()
     sim = board.simulator

@@ -543,8 +543,8 @@ class Firmware:
             self._position_step(v_meas)
             return
         dx = min(max(self.dx_meas, 0.0), self.sheet.dx_max * 0.999)
-        want = min(self.feedforward.sheet_force(dx) + self._grip_force * self._lever(dx),
-                   self.tension_limit())
+        sheet_force = self.feedforward.sheet_force(dx)
+        want = min(sheet_force + self._grip_force * self._lever(dx), self.tension_limit())
         self._grip_tension = want
         if abs(v_meas) > 1e-3:
             self._slip_direction = 1.0 if v_meas > 0.0 else -1.0
@@ -563,7 +563,9 @@ class Firmware:
         self._quiet = 0  # braking the rotor is no planned acceleration: nothing is settled
         if self.dx_meas > self.stroke_limit:
             self._raise(Fault.STROKE_LIMIT)
-        if self.detectors.jammed(self.tension_est, self.tension_limit()):
+        # (against the sheet's own force where the limit was written below it: a tension
+        # limit of 0 N made the sheet itself a JAM)
+        if self.detectors.jammed(self.tension_est, max(self.tension_limit(), sheet_force)):
             self._raise(Fault.JAM)
 
     def _homing_step(self, v_meas: float) -> None:

@@ -60,6 +60,9 @@ class DetectorConfig:
     #: A rigid obstruction drives the tension far past the limit in an impact (a stiff food
     #: met at the safe speed peaks near it); this multiple of the tension limit means JAM
     jam_factor: float = 1.5
+    #: N. The least limit the jam test scales: a tension limit written near 0 N would make
+    #: a grip's own approach (its estimate errs by ~0.3 N meeting anything) a JAM
+    jam_least_limit: float = 0.5
     #: ticks the jam condition must hold (one tick is an impact's first sample)
     jam_ticks: int = 2
     #: ms the supply must stay below the undervoltage level: a 5 ms sag of a loaded supply
@@ -153,8 +156,11 @@ class Detectors:
         return self.break_debounce.update(broken)
 
     def jammed(self, estimate: float, tension_limit: float) -> bool:
-        """A rigid obstruction: the tension ``estimate`` (N) far past ``tension_limit``."""
-        return self.jam_debounce.update(estimate > self.config.jam_factor * tension_limit)
+        """A rigid obstruction: the tension ``estimate`` (N) far past ``tension_limit`` (N:
+        the tension limit, or the sheet's own force where that is more)."""
+        c = self.config
+        return self.jam_debounce.update(
+            estimate > c.jam_factor * max(tension_limit, c.jam_least_limit))
 
     def undervoltage(self, supply: float, level: float) -> bool:
         """The ``supply`` (V) below the brown-out ``level`` (V)."""
