@@ -99,6 +99,22 @@ def test_a_tension_limit_written_to_0_n_is_no_jam():
         assert board.simulator.plant.state.tension <= 0.6 + 1e-3  # the friction band
 
 
+def test_a_jam_met_short_of_the_target_is_contact_and_the_belief_stays_true():
+    """Found by the 10 000 sequences: a jam 70 um short of open's target stopped the move
+    without a contact, the board "arrived" by a stretch computed from the sheet model alone
+    (1.3 N short of the true tension) and held 59 um off the truth."""
+    board, monitor = board_with_monitor()
+    sim = board.simulator
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        target = sim.firmware.sheet.dx_for_depth(spoon.get_param("open_depth"))
+        sim.plant.load.jam_at = target - 70e-6
+        st_ = spoon.open()
+        assert st_.state is State.HOLDING and st_.contact, st_
+        assert abs(pull_belief_error(sim)) <= BELIEF_AT_REST
+        assert monitor.worst_rest_error <= BELIEF_AT_REST
+
+
 def test_homing_from_a_slack_string_finds_the_sheet():
     board, monitor = board_with_monitor()
     sim = board.simulator

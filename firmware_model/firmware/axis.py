@@ -512,7 +512,20 @@ class Firmware:
         if self.dx_meas > self.stroke_limit + det.config.stroke_margin:
             self._raise(Fault.STROKE_LIMIT)
             return
-        if det.arrival.update(moving and tr.done and self._arrived(tr.target, v_meas)):
+        arrived = det.arrival.update(moving and tr.done and self._arrived(tr.target, v_meas))
+        if det.held_by_obstacle(moving and tr.done and abs(v_meas) < det.config.rest_speed,
+                                self.tension_est, model, self.config.friction_force):
+            # stopped by what the sheet model knows nothing of (a jam met short of the
+            # target, not seen as contact on the way: the move stalled there, or "arrived"
+            # by a stretch 1.3 N short, 59 um of belief): that is contact, and the grip's
+            # stretch comes from the estimate
+            self.contact = True
+            self.mode = Mode.GRIP
+            self._grip_until = tr.target
+            self._slip_direction = 1.0
+            det.reset_motion()
+            return
+        if arrived:
             self._set_state(State.HOLDING)
 
     def _arrived(self, target: float, v_meas: float) -> bool:

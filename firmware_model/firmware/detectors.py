@@ -116,6 +116,7 @@ class Detectors:
         self.jam_debounce = Debounce(c.jam_ticks)
         self.undervoltage_debounce = Debounce(c.undervoltage_ticks)
         self.arrival = Debounce(c.arrival_ticks)
+        self.obstacle = Debounce(c.arrival_ticks)
         self.grip_settled = Debounce(c.grip_settle_ticks)
 
     def reset_motion(self) -> None:
@@ -123,6 +124,7 @@ class Detectors:
         self.contact_debounce.reset()
         self.jam_debounce.reset()
         self.arrival.reset()
+        self.obstacle.reset()
         self.grip_settled.reset()
 
     def contact(self, pull_back: float, threshold: float, pulling: bool, settled: bool,
@@ -154,6 +156,15 @@ class Detectors:
                 residual > max(c.break_residual_fraction * model, c.break_residual_floor) \
                 and estimate < model - c.break_move_margin
         return self.break_debounce.update(broken)
+
+    def held_by_obstacle(self, at_rest: bool, estimate: float, model: float,
+                         friction: float) -> bool:
+        """The plan done and the rotor ``at_rest``, with the tension ``estimate`` (N) more
+        than the gear ``friction`` (N) and ``break_hold_margin`` above the sheet ``model``
+        (N), for ``arrival_ticks``: static friction cannot explain it, something the model
+        does not know holds the sheet (the mirror of a hold's string-break test)."""
+        return self.obstacle.update(
+            at_rest and estimate > model + friction + self.config.break_hold_margin)
 
     def jammed(self, estimate: float, tension_limit: float) -> bool:
         """A rigid obstruction: the tension ``estimate`` (N) far past ``tension_limit`` (N:
