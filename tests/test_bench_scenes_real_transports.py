@@ -55,6 +55,9 @@ def test_injector_cuts_the_link_and_the_watchdog_trips():
         proxy = SerialFaultProxy(target, up, down)
         try:
             with hd.connect(proxy.name, reply_timeout=0.2, heartbeat_period=0.02) as spoon:
+                # 1.5 s: a loaded host's stalls (0.375 s of wall time at 4x) do not trip it,
+                # the unplug below (2.4 s of board time) does
+                spoon.set_param("watchdog_timeout", 1.5)
                 spoon.wait_ready()
                 spoon.set_depth(5e-3)
                 up.cut = down.cut = True           # unplug
