@@ -31,6 +31,8 @@ from protocol.enums import Fault, State
 
 SAFE_SPEED = 0.015  #: m/s: approach speed whose impact stays inside the hard limit
 STEPS = 30  #: rules per sequence: every sequence runs exactly this many
+#: the same in hypothesis's count, which includes the initialize rule
+_HYPOTHESIS_STEPS = STEPS + 1
 
 def board_with_monitor(food: str | None = None):
     board = open_board(food=food)
@@ -183,8 +185,7 @@ class TruthMachine(RuleBasedStateMachine):
 
 
 def _settings(examples: int) -> settings:
-    # (hypothesis counts the initialize rule as a step: STEPS + 1 makes STEPS rules)
-    return settings(max_examples=examples, stateful_step_count=STEPS + 1, deadline=None,
+    return settings(max_examples=examples, stateful_step_count=_HYPOTHESIS_STEPS, deadline=None,
                     database=None, suppress_health_check=list(HealthCheck))
 
 
@@ -201,7 +202,7 @@ def run_batch(args: tuple[int, int]) -> dict:
         try:
             # (``_min_steps``: hypothesis's own floor on the rules a sequence runs, private;
             # hypothesis is pinned in pyproject.toml, and the suite's test checks the floor)
-            run_state_machine_as_test(machine, settings=_settings(examples), _min_steps=STEPS + 1)
+            run_state_machine_as_test(machine, settings=_settings(examples), _min_steps=_HYPOTHESIS_STEPS)
         except Exception as exc:  # a violation, shrunk: reported, not raised
             notes = "\n".join(getattr(exc, "__notes__", ()))  # the falsifying steps
             failure = f"{type(exc).__name__}: {exc}\n{notes}\n{out.getvalue()}".strip()

@@ -493,11 +493,7 @@ class Firmware:
         if det.contact(-self.momentum.residual, self._contact_threshold,
                        self.mode in (Mode.CLOSING, Mode.POSITION) and moving and tr.v > 0.0,
                        self._quiet >= det.config.settle_ticks, self.encoder.frozen_time):
-            self.contact = True
-            self.mode = Mode.GRIP
-            self._grip_until = tr.target  # a grip never pulls past the move's own target
-            self._slip_direction = 1.0  # met while pulling in
-            det.reset_motion()
+            self._start_grip(tr.target)
             self._grip_step(v_meas)  # the grip takes over in this very tick (HOLDING once
             return                   # the rotor has come to rest on the food)
         if det.string_broken(model, self.momentum.residual, self.tension_est, v_meas, tr.v,
@@ -519,14 +515,19 @@ class Firmware:
             # target, not seen as contact on the way: the move stalled there, or "arrived"
             # by a stretch 1.3 N short, 59 um of belief): that is contact, and the grip's
             # stretch comes from the estimate
-            self.contact = True
-            self.mode = Mode.GRIP
-            self._grip_until = tr.target
-            self._slip_direction = 1.0
-            det.reset_motion()
+            self._start_grip(tr.target)
             return
         if arrived:
             self._set_state(State.HOLDING)
+
+    def _start_grip(self, target: float) -> None:
+        """Contact, met while pulling in toward pull ``target`` (m): force control from
+        here, never past ``target``."""
+        self.contact = True
+        self.mode = Mode.GRIP
+        self._grip_until = target  # a grip never pulls past the move's own target
+        self._slip_direction = 1.0  # met while pulling in
+        self.detectors.reset_motion()
 
     def _arrived(self, target: float, v_meas: float) -> bool:
         """At rest within the arrival window of pull ``target`` (m): ``arrival_depth`` of
@@ -576,9 +577,7 @@ class Firmware:
         self._quiet = 0  # braking the rotor is no planned acceleration: nothing is settled
         if self.dx_meas > self.stroke_limit:
             self._raise(Fault.STROKE_LIMIT)
-        # (against the sheet's own force where the limit was written below it: a tension
-        # limit of 0 N made the sheet itself a JAM)
-        if self.detectors.jammed(self.tension_est, max(self.tension_limit(), sheet_force)):
+        if self.detectors.jammed(self.tension_est, self.tension_limit(), sheet_force):
             self._raise(Fault.JAM)
 
     def _homing_step(self, v_meas: float) -> None:

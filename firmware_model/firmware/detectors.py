@@ -166,12 +166,14 @@ class Detectors:
         return self.obstacle.update(
             at_rest and estimate > model + friction + self.config.break_hold_margin)
 
-    def jammed(self, estimate: float, tension_limit: float) -> bool:
-        """A rigid obstruction: the tension ``estimate`` (N) far past ``tension_limit`` (N:
-        the tension limit, or the sheet's own force where that is more)."""
+    def jammed(self, estimate: float, tension_limit: float, sheet_force: float) -> bool:
+        """A rigid obstruction: the tension ``estimate`` (N) far past the ``tension_limit``
+        (N), or past the ``sheet_force`` (N) where a limit was written below what the sheet
+        itself needs (a 0 N limit made the sheet a JAM), and never less than
+        ``jam_least_limit``."""
         c = self.config
         return self.jam_debounce.update(
-            estimate > c.jam_factor * max(tension_limit, c.jam_least_limit))
+            estimate > c.jam_factor * max(tension_limit, sheet_force, c.jam_least_limit))
 
     def undervoltage(self, supply: float, level: float) -> bool:
         """The ``supply`` (V) below the brown-out ``level`` (V)."""

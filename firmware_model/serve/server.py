@@ -161,7 +161,14 @@ class Server:
                 behind = 0
             hot = now - self._last_rx < self._poll_window
             if behind > 0:  # catch up, a tick at a time while a host talks: a frame that
-                # arrives meanwhile waits for one tick's computation (~40 us), not five
+                # arrives meanwhile waits for one tick's computation (~40 us), not five.
+                # The port is read while catching up too (a UART's interrupt does not wait
+                # for the main loop): a server that could not keep pace on a loaded host
+                # stepped on without reading, and the heartbeats it never read tripped the
+                # watchdog
+                if wait_readable(self.port, 0.0) and self._pump():
+                    self._last_rx = time.perf_counter()
+                    sim.serve_link()
                 sim.step(min(behind, decim if hot else decim * 5))
                 self._scene_tick()
                 self._flush()

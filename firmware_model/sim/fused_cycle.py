@@ -20,9 +20,7 @@ their own methods between the firmware's measurements and its current loop, exac
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Callable
-
-from typing import NamedTuple
+from typing import TYPE_CHECKING, Callable, NamedTuple
 
 from protocol.enums import State
 
