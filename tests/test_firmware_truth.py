@@ -115,6 +115,19 @@ def test_a_jam_met_short_of_the_target_is_contact_and_the_belief_stays_true():
         assert monitor.worst_rest_error <= BELIEF_AT_REST
 
 
+@pytest.mark.parametrize("speed", [2e-3, 5.859375e-3, 7e-3])
+def test_a_free_pull_at_a_count_rate_near_the_tick_rate_is_no_contact(speed):
+    """Found by the sequences with the monitor's contact check: at 5.9 mm/s (0.9 counts per
+    1 ms tick) the PLL's count-rate ripple, read once a tick, aliased into a 0.16 N swing
+    of the momentum residual, and a pull with nothing in the spoon gripped at 0.3 mm."""
+    board, monitor = board_with_monitor()
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_depth(7.8125e-3, speed=speed, timeout=6.0)
+        assert not board.simulator.firmware.contact  # (the monitor raises on one, too)
+        assert_holding_at(spoon, board, 7.8125e-3)
+
+
 def test_homing_from_a_slack_string_finds_the_sheet():
     board, monitor = board_with_monitor()
     sim = board.simulator

@@ -103,6 +103,8 @@ class Firmware:
         self.i_meas = 0.0
         self.supply = 0.0
         self.tension_est = 0.0
+        #: N, the momentum observer's residual averaged over the last depth tick
+        self.residual = 0.0
         self.dx_meas = 0.0
         self.active_limit = ActiveLimit.NONE
         self.contact = False
@@ -395,6 +397,7 @@ class Firmware:
         c = self.config
         self.tension_est = self.observer.tension if self.mode not in (Mode.OFF, Mode.BRAKE) \
             else 0.0
+        self.residual = self.momentum.take_mean(self._decim)
         self.dx_meas = self.encoder.pull(self._stretch_tension())
         # The load the PLL's acceleration and the momentum observer expect (unhomed, the pull
         # means nothing yet, and neither uses it). Gripping, the food pulls back too: the
@@ -490,13 +493,13 @@ class Firmware:
         # residual goes negative. That is contact (food, anything in the way): hold it at the
         # grip force. If what was met is rigid, the grip step sees the tension pass the limit
         # and latches JAM. Set_depth into food therefore grips too, like close.
-        if det.contact(-self.momentum.residual, self._contact_threshold,
+        if det.contact(-self.residual, self._contact_threshold,
                        self.mode in (Mode.CLOSING, Mode.POSITION) and moving and tr.v > 0.0,
                        self._quiet >= det.config.settle_ticks, self.encoder.frozen_time):
             self._start_grip(tr.target)
             self._grip_step(v_meas)  # the grip takes over in this very tick (HOLDING once
             return                   # the rotor has come to rest on the food)
-        if det.string_broken(model, self.momentum.residual, self.tension_est, v_meas, tr.v,
+        if det.string_broken(model, self.residual, self.tension_est, v_meas, tr.v,
                              self._quiet, self.config.friction_force):
             # Less pull than the sheet needs, and the counts still: either nothing pulls back
             # (the string is gone) or the sheet back-drives a shaft whose counts have frozen.
@@ -509,7 +512,8 @@ class Firmware:
             self._raise(Fault.STROKE_LIMIT)
             return
         arrived = det.arrival.update(moving and tr.done and self._arrived(tr.target, v_meas))
-        if det.held_by_obstacle(moving and tr.done and abs(v_meas) < det.config.rest_speed,
+        if det.held_by_obstacle(moving and tr.done and abs(v_meas) < det.config.rest_speed
+                                and self._quiet >= det.config.settle_ticks,
                                 self.tension_est, model, self.config.friction_force):
             # stopped by what the sheet model knows nothing of (a jam met short of the
             # target, not seen as contact on the way: the move stalled there, or "arrived"
@@ -651,7 +655,7 @@ class Firmware:
         if self.homed and (self.mode is Mode.POSITION or self.mode is Mode.CLOSING):
             # the momentum observer sees the rotor's real acceleration, where the low-pass
             # estimate subtracts the planned one: 0.07 N median error moving, not 0.4 N
-            return max(0.0, self.model_tension - self.momentum.residual)
+            return max(0.0, self.model_tension - self.residual)
         return self.tension_est
 
     def depth_at(self, dx: float) -> float:

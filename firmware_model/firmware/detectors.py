@@ -9,6 +9,7 @@ each detector to its cause in the plant (``tests/test_firmware_truth.py``).
 """
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 
@@ -22,6 +23,12 @@ class DetectorConfig:
     #: ms of pull-back beyond the sheet model before contact is declared: the momentum
     #: observer's noise while tracking never stays above the threshold for two ticks
     contact_ticks: int = 2
+    #: depth ticks the pull-back is averaged over before the threshold: the PLL's speed
+    #: ripples at the count rate, and with ``K m`` of the momentum observer that is +-0.2 N
+    #: at 2 mm/s (a count every 3.2 ms). Over 3 ms the worst of two ticks on a free pull is
+    #: 0.05 N at every speed from 1 to 15 mm/s (0.16 N read once a tick, 0.12 N over 1 ms);
+    #: it costs 1 ms of latency
+    contact_window: int = 3
     #: N of pull-back that counts as contact even while the trajectory accelerates (its
     #: residual then carries the planned acceleration's error, up to ~0.3 N at 4 m/s^2)
     contact_unsettled: float = 0.4
@@ -112,6 +119,7 @@ class Detectors:
     def __post_init__(self) -> None:
         c = self.config
         self.contact_debounce = Debounce(c.contact_ticks)
+        self._pull_backs: deque[float] = deque(maxlen=c.contact_window)
         self.break_debounce = Debounce(c.break_ticks)
         self.jam_debounce = Debounce(c.jam_ticks)
         self.undervoltage_debounce = Debounce(c.undervoltage_ticks)
@@ -122,6 +130,7 @@ class Detectors:
     def reset_motion(self) -> None:
         """A new move or grip: the motion detectors start over."""
         self.contact_debounce.reset()
+        self._pull_backs.clear()
         self.jam_debounce.reset()
         self.arrival.reset()
         self.obstacle.reset()
@@ -130,12 +139,16 @@ class Detectors:
     def contact(self, pull_back: float, threshold: float, pulling: bool, settled: bool,
                 frozen_time: float) -> bool:
         """Something pulls back beyond the sheet while pulling in: ``pull_back`` (N) is the
-        momentum observer's negated residual, ``threshold`` (N) the contact threshold,
-        ``frozen_time`` (s) how long the counts have not moved."""
+        momentum observer's negated residual over the last tick, averaged here over
+        ``contact_window`` ticks; ``threshold`` (N) the contact threshold, ``frozen_time``
+        (s) how long the counts have not moved."""
         c = self.config
+        window = self._pull_backs
+        window.append(pull_back)
+        mean = sum(window) / len(window)
         return self.contact_debounce.update(
-            pulling and pull_back > threshold and frozen_time < c.contact_frozen
-            and (settled or pull_back > c.contact_unsettled))
+            pulling and mean > threshold and frozen_time < c.contact_frozen
+            and (settled or mean > c.contact_unsettled))
 
     def string_broken(self, model: float, residual: float, estimate: float, speed: float,
                       planned_speed: float, quiet_ticks: int, friction: float) -> bool:
@@ -159,7 +172,10 @@ class Detectors:
 
     def held_by_obstacle(self, at_rest: bool, estimate: float, model: float,
                          friction: float) -> bool:
-        """The plan done and the rotor ``at_rest``, with the tension ``estimate`` (N) more
+        """The plan done, its last planned acceleration ``settle_ticks`` behind (the estimate
+        subtracts the plan's, and a plan that ends on a rotor stalled short of it ends in a
+        4 m/s^2 step: 12.8 N of estimate that was never there), and the rotor ``at_rest``,
+        with the tension ``estimate`` (N) more
         than the gear ``friction`` (N) and ``break_hold_margin`` above the sheet ``model``
         (N), for ``arrival_ticks``: static friction cannot explain it, something the model
         does not know holds the sheet (the mirror of a hold's string-break test)."""

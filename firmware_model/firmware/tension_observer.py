@@ -28,6 +28,7 @@ class MomentumHot(NamedTuple):
 
     momentum: float
     residual: float
+    residual_sum: float
 
 
 @dataclass
@@ -90,25 +91,39 @@ class MomentumObserver:
     string makes ``r -> +T_model`` (the sheet no longer pulls back); a jam or food makes ``r``
     negative. Within 1 mm/s of standstill static friction can take any force, so there the
     observer restarts (``r = 0``) instead of mistaking stiction for a load: something pulling
-    back harder than the sheet shows as soon as the pull moves. ``gain`` K 200 1/s (5 ms):
-    while tracking with the feedforward its noise stays under the 0.12 N contact threshold.
+    back harder than the sheet shows as soon as the pull moves. ``gain`` K 200 1/s (5 ms).
+
+    The depth task reads :meth:`take_mean`, the residual's mean over the PWM periods since
+    its last tick, not the last period's value. The PLL's speed ripples at the count rate
+    (~0.25 mm/s at 0.9 counts/ms: ``K m`` makes that 0.15 N), and read once a millisecond a
+    ripple near a multiple of 1 kHz aliases to a slow swing that outlasts any debounce (a
+    false contact at 5.9 mm/s with no food). The 1 ms mean has its zeros at those
+    multiples, and costs half a millisecond of latency.
     """
 
     config: BoardConfig = role.config()
     gain: float = role.config(200.0)
     momentum: float = role.hot(0.0)   #: kg m/s, the observer's estimate of the pull's momentum
     residual: float = role.hot(0.0)   #: N, the unexplained force
+    residual_sum: float = role.hot(0.0)  #: N, the residuals summed since the last take_mean
 
     def hot(self) -> MomentumHot:
-        return MomentumHot(self.momentum, self.residual)
+        return MomentumHot(self.momentum, self.residual, self.residual_sum)
 
-    def load_hot(self, *, momentum: float, residual: float) -> None:
+    def load_hot(self, *, momentum: float, residual: float, residual_sum: float) -> None:
         """Load the fields of a :class:`MomentumHot`."""
-        self.momentum, self.residual = momentum, residual
+        self.momentum, self.residual, self.residual_sum = momentum, residual, residual_sum
 
     def reset(self, speed: float) -> None:
         self.momentum = self.config.reflected_mass * speed
         self.residual = 0.0
+
+    def take_mean(self, periods: int) -> float:
+        """The residual's mean (N) over the last ``periods`` PWM periods (one depth tick);
+        the sum starts over."""
+        mean = self.residual_sum / periods
+        self.residual_sum = 0.0
+        return mean
 
     def update(self, current: float, speed: float, model_tension: float) -> float:
         """One PWM period; returns ``r`` (N): model tension minus actual, roughly."""
@@ -120,4 +135,5 @@ class MomentumObserver:
         self.momentum += (c.force_per_amp * current - fric - model_tension
                           + self.residual) / c.pwm_rate
         self.residual = self.gain * (c.reflected_mass * speed - self.momentum)
+        self.residual_sum += self.residual
         return self.residual

@@ -53,7 +53,7 @@ def eligible(sim: "Simulator") -> bool:
 def _store_firmware(fw: Firmware, *, cycle: int, duty: float, supply: float, i_meas: float,
                     count: int, last_raw: int | None, pos_est: float, vel_est: float,
                     frozen_time: float, filtered: float, momentum: float, residual: float,
-                    integrator: float, clamped: bool, limit: float | None,
+                    residual_sum: float, integrator: float, clamped: bool, limit: float | None,
                     rise: float) -> None:
     """Write the loop's firmware locals back into the parts' hot records, by name.
     ``limit`` None: the current loop has not run (its limit stays)."""
@@ -61,7 +61,7 @@ def _store_firmware(fw: Firmware, *, cycle: int, duty: float, supply: float, i_m
     fw.encoder.load_hot(count=count, last_raw=last_raw, pos_est=pos_est, vel_est=vel_est,
                         frozen_time=frozen_time)
     fw.observer.load_hot(tension=filtered if filtered > 0.0 else 0.0, filtered=filtered)
-    fw.momentum.load_hot(momentum=momentum, residual=residual)
+    fw.momentum.load_hot(momentum=momentum, residual=residual, residual_sum=residual_sum)
     cl = fw.current_loop
     cl.load_hot(limit=cl.limit if limit is None else limit, integrator=integrator,
                 clamped=clamped)
@@ -218,7 +218,8 @@ def run(sim: "Simulator", cycles: int,
                                                  eh.vel_est, eh.frozen_time)
             lp = fw.observer.hot().filtered
             mh, ch = fw.momentum.hot(), fw.current_loop.hot()
-            mom, res, integ, clamped = mh.momentum, mh.residual, ch.integrator, ch.clamped
+            mom, res, res_sum = mh.momentum, mh.residual, mh.residual_sum
+            integ, clamped = ch.integrator, ch.clamped
             rise = fw.current_loop.thermal.hot().rise
             refs = _references(fw)
             active, brake, mom_on, homed, model_t, i_ref, tr_v, tr_a = (
@@ -258,8 +259,8 @@ def run(sim: "Simulator", cycles: int,
             _store_firmware(fw, cycle=fw_cycle, duty=duty_prev, supply=fw_supply,
                             i_meas=fw_i_meas, count=count, last_raw=last_raw, pos_est=pos,
                             vel_est=vel, frozen_time=frozen, filtered=lp, momentum=mom,
-                            residual=res, integrator=integ, clamped=clamped, limit=limit_set,
-                            rise=rise)
+                            residual=res, residual_sum=res_sum, integrator=integ,
+                            clamped=clamped, limit=limit_set, rise=rise)
             _store_plant(plant, current=current, speed=speed, angle=angle, dx=dx,
                          tension=tension, squeeze=squeeze, last_pulley_position=p,
                          counter=raw if rare else last_raw)
@@ -331,6 +332,7 @@ def run(sim: "Simulator", cycles: int,
                     fric = (ff if v_pull > 0.0 else -ff) + vfs * v_pull
                     mom += (fpa * i_meas - fric - model_t + res) / pwm_rate
                     res = gain * (rm * v_pull - mom)
+                    res_sum += res
                 else:
                     mom = rm * v_pull
                     res = 0.0
@@ -342,7 +344,8 @@ def run(sim: "Simulator", cycles: int,
                 _store_firmware(fw, cycle=fw_cycle + seg, duty=duty_prev, supply=fw_supply,
                                 i_meas=fw_i_meas, count=count, last_raw=last_raw,
                                 pos_est=pos, vel_est=vel, frozen_time=frozen, filtered=lp,
-                                momentum=mom, residual=res, integrator=integ,
+                                momentum=mom, residual=res, residual_sum=res_sum,
+                                integrator=integ,
                                 clamped=clamped, limit=limit_set, rise=rise)
                 sim.cycle = sim_cycle + seg
                 if sim.cycle % decim == 0:
@@ -358,6 +361,7 @@ def run(sim: "Simulator", cycles: int,
                 limit = fw.current_limit()  # (homing drives at its own cap)
                 accel_on = active and homed
                 integ = fw.current_loop.integrator
+                res_sum = fw.momentum.residual_sum  # (the task took the tick's mean)
             # --- Firmware.drive: the current loop -----------------------------------------
             if off_or_brake:
                 duty_prev = duty = 0.0

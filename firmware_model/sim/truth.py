@@ -11,6 +11,8 @@ checks, every 1 ms tick, against the plant (never against the firmware's own sta
   FAULT and at rest; within :data:`BELIEF_MOVING` while moving (protocol/SPEC.md derives it);
 * every fault that latches has its physical cause in the plant (:func:`fault_causes`), now
   or within the last :data:`CAUSE_MEMORY` ticks;
+* every contact the board declares has food or an obstacle at the sheet, now or within
+  those ticks (the cause of JAM: the board's contact and JAM share their cause);
 * the plant's tension and current stay within the hard limits.
 
 A failed check raises :class:`TruthViolation`, out of the simulator's step.
@@ -140,6 +142,7 @@ class TruthMonitor:
         #: void until the board homes again, and the belief is not checked till then
         self.home_void = False
         self._seen = self.sim.firmware.faults.latched
+        self._in_contact = self.sim.firmware.contact
         self._causes: deque[Fault] = deque(maxlen=CAUSE_MEMORY)
         write = board.write
 
@@ -148,6 +151,13 @@ class TruthMonitor:
             write(data)
         board.write = write_and_stamp
         board.on_tick = self
+
+    def _recent(self) -> Fault:
+        """Every cause seen within the last :data:`CAUSE_MEMORY` ticks."""
+        recent = Fault.NONE
+        for cause in self._causes:
+            recent |= cause
+        return recent
 
     @property
     def worst_rest_error(self) -> float:
@@ -160,19 +170,23 @@ class TruthMonitor:
         s = plant.state
         if not sim.powered:
             self._seen = Fault.NONE
+            self._in_contact = fw.contact
             return
         self._causes.append(fault_causes(sim, sim.time - self.last_frame))
         latched = fw.faults.latched
         new = Fault(latched & ~self._seen)
         self._seen = latched
         if new:
-            recent = Fault.NONE
-            for cause in self._causes:
-                recent |= cause
+            recent = self._recent()
             if new & ~recent:
                 raise TruthViolation(
                     f"{Fault(new & ~recent)} latched without its cause (plant: dx={s.dx:.6f} m "
                     f"T={s.tension:.3f} N squeeze={s.squeeze:.3f} N)")
+        if fw.contact and not self._in_contact and not self._recent() & Fault.JAM:
+            raise TruthViolation(
+                f"contact declared in {fw.state} with nothing at the sheet (plant: "
+                f"dx={s.dx:.6f} m T={s.tension:.3f} N)")
+        self._in_contact = fw.contact
         self.peak_tension = max(self.peak_tension, s.tension)
         if s.tension > 1.05 * HARD_TENSION:
             raise TruthViolation(f"tension {s.tension:.2f} N past the hard limit")
