@@ -49,7 +49,11 @@ class Fidelity:
     ``electrical``: ``"dynamic"`` (exact R-L step) or ``"quasi_static"`` (no inductance).
     ``string``: ``"elastic"`` or ``"rigid"``. ``friction``: Coulomb and viscous on or off.
     ``sensor_noise``: ADC noise and offset, and encoder jitter, on or off. ``substeps``: plant steps per
-    firmware cycle (the reference runs use 10).
+    firmware cycle (the reference runs use 10), or per depth tick at the depth rate.
+    ``rate``: ``"pwm"`` steps plant and board every PWM period (10 kHz); ``"depth"`` is the
+    reduced order, once a depth tick (1 kHz), with the current loop's closed-loop response
+    in place of its 10 kHz steps (:mod:`firmware_model.sim.reduced_cycle` says what it
+    leaves out).
     """
 
     electrical: str = "dynamic"
@@ -57,6 +61,7 @@ class Fidelity:
     friction: bool = True
     sensor_noise: bool = False
     substeps: int = 1
+    rate: str = "pwm"
 
     def __post_init__(self) -> None:
         if self.electrical not in ("dynamic", "quasi_static"):
@@ -64,6 +69,8 @@ class Fidelity:
                              f"{self.electrical!r}")
         if self.string not in ("elastic", "rigid"):
             raise ConfigError(f"string must be 'elastic' or 'rigid', got {self.string!r}")
+        if self.rate not in ("pwm", "depth"):
+            raise ConfigError(f"rate must be 'pwm' or 'depth', got {self.rate!r}")
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
             raise ConfigError(f"substeps must be an integer >= 1, got {self.substeps!r}")
 
@@ -305,6 +312,29 @@ class Plant:
             self._string_step(s, p_old, p, h)
             # ... and half a step of the torque at the end
             s.speed = m.kick(w_half, m.kt * s.current - s.tension * self.tension_to_torque, h * 0.5)
+
+    def step_with_current(self, current: float, current_end: float, dt: float,
+                          enabled: bool = True) -> None:
+        """Advance the shaft, string and sheet by ``dt`` s (a depth tick) with the winding's
+        ``current`` (A, its mean over the step) given, in ``substeps`` Störmer-Verlet steps
+        with the implicit string step, as :meth:`step` does; the winding ends at
+        ``current_end`` (A). ``enabled=False``: the bridge is open (no current)."""
+        s = self.state
+        m = self.motor
+        n = self.fidelity.substeps
+        h = dt / n
+        ratio, radius = self.gearbox.ratio, self.pulley.radius
+        torque = m.kt * current if enabled else 0.0
+        for _ in range(n):
+            w_half = m.kick(s.speed, torque - s.tension * self.tension_to_torque, h * 0.5)
+            s.angle += h * w_half
+            out = s.output_angle = s.angle / ratio
+            p_old = self.last_pulley_position
+            p = radius * out
+            self.last_pulley_position = p
+            self._string_step(s, p_old, p, h)
+            s.speed = m.kick(w_half, torque - s.tension * self.tension_to_torque, h * 0.5)
+        s.current = current_end if enabled else 0.0
 
     def sense(self) -> SensorReadings:
         """The sensor readings the firmware gets this cycle."""

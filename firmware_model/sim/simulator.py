@@ -19,7 +19,7 @@ from typing import Callable, Deque
 
 import protocol as p
 
-from . import fused_cycle
+from . import fused_cycle, reduced_cycle
 from ..firmware.axis import Firmware
 from ..firmware.config import BoardConfig
 from ..firmware.endpoint import Endpoint
@@ -48,6 +48,8 @@ class Simulator:
 
     def __post_init__(self) -> None:
         self.cycle = 0
+        #: the reduced order's recurrences raised to a tick (built at its first tick)
+        self.tick_constants: reduced_cycle.TickConstants | None = None
         self.to_board: Deque = deque()
         self.from_board: Deque = deque()
         self._power_on()
@@ -88,7 +90,11 @@ class Simulator:
 
         Where the plant's fidelity allows, :mod:`firmware_model.sim.fused_cycle` runs them (the
         same arithmetic, bit for bit, ~2.6x faster); :meth:`cycle_once` is the per-part
-        reference it is checked against, and runs everything else."""
+        reference it is checked against, and runs everything else. A plant that names the
+        depth rate runs :mod:`firmware_model.sim.reduced_cycle`, a tick at a time."""
+        if reduced_cycle.eligible(self):
+            reduced_cycle.run(self, cycles, on_tick)
+            return
         if self.fused and fused_cycle.eligible(self):
             fused_cycle.run(self, cycles, on_tick)
             return
