@@ -11,8 +11,9 @@ checks, every 1 ms tick, against the plant (never against the firmware's own sta
   FAULT and at rest; within :data:`BELIEF_MOVING` while moving (protocol/SPEC.md derives it);
 * every fault that latches has its physical cause in the plant (:func:`fault_causes`), now
   or within the last :data:`CAUSE_MEMORY` ticks;
-* every contact the board declares has food or an obstacle at the sheet, now or within
-  those ticks (the cause of JAM: the board's contact and JAM share their cause);
+* every contact the board declares, where it can know (homed, its encoder and string
+  intact), has food or an obstacle at the sheet, now or within those ticks (the cause of
+  JAM: the board's contact and JAM share their cause);
 * the plant's tension and current stay within the hard limits.
 
 A failed check raises :class:`TruthViolation`, out of the simulator's step.
@@ -182,11 +183,6 @@ class TruthMonitor:
                 raise TruthViolation(
                     f"{Fault(new & ~recent)} latched without its cause (plant: dx={s.dx:.6f} m "
                     f"T={s.tension:.3f} N squeeze={s.squeeze:.3f} N)")
-        if fw.contact and not self._in_contact and not self._recent() & Fault.JAM:
-            raise TruthViolation(
-                f"contact declared in {fw.state} with nothing at the sheet (plant: "
-                f"dx={s.dx:.6f} m T={s.tension:.3f} N)")
-        self._in_contact = fw.contact
         self.peak_tension = max(self.peak_tension, s.tension)
         if s.tension > 1.05 * HARD_TENSION:
             raise TruthViolation(f"tension {s.tension:.2f} N past the hard limit")
@@ -195,9 +191,15 @@ class TruthMonitor:
         if fw.state is State.HOMING:
             self.home_void = False
         rest_error = self.rest.update(sim)
+        new_contact = fw.contact and not self._in_contact
+        self._in_contact = fw.contact
         if self.home_void or not fw.homed or fw.state is State.FAULT or plant.string.broken \
                 or plant.encoder.lost or latched & Fault.ENCODER:
             return  # (the board cannot know, and says so with a fault, or has no home yet)
+        if new_contact and not self._recent() & Fault.JAM:
+            raise TruthViolation(
+                f"contact declared in {fw.state} with nothing at the sheet (plant: "
+                f"dx={s.dx:.6f} m T={s.tension:.3f} N)")
         if rest_error is not None:
             if rest_error > BELIEF_AT_REST:
                 raise TruthViolation(f"at rest in {fw.state} the board believes a pull of "
