@@ -84,6 +84,23 @@ def test_sweep_runs_on_any_executor_with_the_same_results():
     assert custom.submitted == len(sets)
 
 
+def test_sweep_runs_on_a_dask_cluster_with_one_workers_results():
+    """The executor a sweep that outgrows this machine would take: dask.distributed's
+    (two worker processes here; a cluster's scheduler address works the same way)."""
+    import distributed  # (the test extra has it)
+    sets = [{"seed": 1, "depth_kp": 500.0}, {"seed": 2, "depth_kp": 700.0},
+            {"seed": 3, "depth_kp": 900.0}]
+    with Sweeper(1) as one:
+        reference = [r.metrics for r in one.run("step-depth", sets)]
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client, \
+            Sweeper(executor=client.get_executor()) as on_dask:
+        results = on_dask.run("step-depth", sets)
+        assert len(client.scheduler_info()["workers"]) == 2
+    assert [r.metrics for r in results] == reference
+
+
 def test_sweep_refuses_what_cannot_run():
     with pytest.raises(SweepError):
         Sweeper(0)

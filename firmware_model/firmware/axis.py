@@ -312,7 +312,7 @@ class Firmware:
         # was known (braked), clears to READY
         was_holding = self.faults.action is Action.HOLD_CAPPED and \
             self.mode not in (Mode.OFF, Mode.BRAKE)
-        self.faults.latched = Fault.NONE
+        self.faults.clear()
         if latched & UNHOMING:
             self.homed = False
         self.current_loop.errors = type(self.current_loop.errors).NONE
@@ -395,32 +395,34 @@ class Firmware:
     # --- the depth-loop task ----------------------------------------------------------
     def depth_task(self) -> None:
         c = self.config
-        self.tension_est = self.observer.tension if self.mode not in (Mode.OFF, Mode.BRAKE) \
-            else 0.0
+        mode = self.mode
+        enc = self.encoder
+        off = mode is Mode.OFF or mode is Mode.BRAKE
+        self.tension_est = 0.0 if off else self.observer.tension
         self.residual = self.momentum.take_mean(self._decim)
-        self.dx_meas = self.encoder.pull(self._stretch_tension())
+        self.dx_meas = dx = enc.pull(self._stretch_tension())
+        v_meas = enc.vel_est * c.counts_to_pulley  # (enc.pulley_speed)
         # The load the PLL's acceleration and the momentum observer expect (unhomed, the pull
         # means nothing yet, and neither uses it). Gripping, the food pulls back too: the
         # grip's tension is the load (with the sheet's alone the PLL would read a rotor held
         # still by friction as creeping at ~1.4 mm/s, and the grip would brake against it)
-        load = self._grip_tension if self.mode is Mode.GRIP else \
-            self.feedforward.sheet_force(self.dx_meas)
-        self.model_tension = load + c.sheet_viscosity * self.encoder.pulley_speed \
-            if self.homed else 0.0
+        load = self._grip_tension if mode is Mode.GRIP else self.feedforward.sheet_force(dx)
+        self.model_tension = load + c.sheet_viscosity * v_meas if self.homed else 0.0
         self._check_supply()
         self._track_emf_travel()
-        if self.watchdog.expired(self.now) and Fault.WATCHDOG not in self.faults.latched:
+        if self.watchdog.expired(self.cycle / c.pwm_rate) and \
+                Fault.WATCHDOG not in self.faults.latched:
             self._raise(Fault.WATCHDOG)
         self.active_limit = ActiveLimit.HOLD_CAP if \
             self.faults.action is Action.HOLD_CAPPED else ActiveLimit.NONE
-        if self.mode is Mode.OFF or self.mode is Mode.BRAKE:
+        mode = self.mode  # (a fault just raised may have stopped the motor)
+        if mode is Mode.OFF or mode is Mode.BRAKE:
             self.i_ref = 0.0
             return
-        v_meas = self.encoder.pulley_speed
-        if self.mode is Mode.HOMING:
+        if mode is Mode.HOMING:
             self._homing_step(v_meas)
             return
-        if self.mode is Mode.GRIP:
+        if mode is Mode.GRIP:
             self._grip_step(v_meas)
             return
         self._position_step(v_meas)
@@ -453,9 +455,9 @@ class Firmware:
     def _tension_current_cap(self) -> float:
         """Current (A) at which the static string tension reaches the tension limit."""
         c = self.config
-        tr = self.depth_loop.trajectory
+        a = self.depth_loop.trajectory.a
         return (self._static_pull(self.tension_limit())
-                + c.reflected_mass * max(tr.a, 0.0)) / c.force_per_amp
+                + c.reflected_mass * (a if a > 0.0 else 0.0)) / c.force_per_amp
 
     def pull_speed_envelope(self, dx: float) -> float:
         """The fastest pulling speed (m/s) at pull ``dx`` (m) whose impact on anything rigid

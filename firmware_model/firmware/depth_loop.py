@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 from ..sheet.kirigami import Sheet
@@ -22,13 +23,24 @@ class Feedforward:
     config: BoardConfig
     sheet: Sheet
     enabled: bool = True
-    #: the sheet's force at the last reference pull: a held reference asks it every tick
-    _at_reference: tuple = field(default=(None, math.nan, 0.0), init=False, repr=False)
+    #: the sheet's force at the last four pulls asked, ``(sheet, dx, force)``, newest
+    #: first: a tick asks at three or four pulls (the stretch's, the believed, the
+    #: reference's for the impact envelope and the feedforward), the envelope at the pull
+    #: the feedforward asked at the tick before, and a held pull the same ones every tick
+    _recent: deque = field(default_factory=lambda: deque([(None, math.nan, 0.0)] * 4,
+                                                         maxlen=4), init=False, repr=False)
 
     def sheet_force(self, dx: float) -> float:
         """The sheet's own force (N) at pull ``dx``, clamped into the model's domain."""
-        top = self.sheet.dx_max * 0.999
-        return self.sheet.load_terms(0.0 if dx < 0.0 else (top if dx > top else dx))[0]
+        recent = self._recent
+        sheet = self.sheet
+        for seen, dx_seen, force in recent:
+            if dx_seen == dx and seen is sheet:
+                return force
+        top = sheet.dx_max * 0.999
+        force = sheet.load_terms(0.0 if dx < 0.0 else (top if dx > top else dx))[0]
+        recent.appendleft((sheet, dx, force))
+        return force
 
     def current(self, x: float, v: float, a: float, with_sheet: bool = True) -> float:
         """The feedforward current (A) at reference pull ``x`` (m), speed ``v`` (m/s) and
@@ -39,12 +51,7 @@ class Feedforward:
         c = self.config
         fric = math.copysign(c.friction_force, v) + c.viscous_force_per_speed * v \
             if v != 0.0 else 0.0
-        sheet_force = 0.0
-        if with_sheet:
-            sheet, x_seen, sheet_force = self._at_reference
-            if x != x_seen or sheet is not self.sheet:
-                sheet_force = self.sheet_force(x)
-                self._at_reference = (self.sheet, x, sheet_force)
+        sheet_force = self.sheet_force(x) if with_sheet else 0.0
         force = sheet_force + c.sheet_viscosity * v + c.reflected_mass * a + fric
         return force / c.force_per_amp
 

@@ -19,6 +19,9 @@ from .axis import Firmware
 from .param_store import ParamWriteRefused
 
 FIRMWARE_VERSION = (0, 1, 0)
+#: the broadcast rates' parameter ids (the depth task's broadcasts read them every tick)
+_TELEMETRY_RATE = regmap.BY_NAME["telemetry_rate"].id
+_STATUS_RATE = regmap.BY_NAME["status_rate"].id
 
 
 @dataclass
@@ -237,13 +240,14 @@ class Endpoint:
             self.outbox.extend(p.FaultEvent(bit, fw.faults.latched, fw.cycle & 0xFFFFFFFF)
                                for bit in Fault if bit and bit in new)
         dt = 1.0 / fw.config.depth_rate
-        rate = fw.p("telemetry_rate")
+        values = fw.store.values
+        rate = values[_TELEMETRY_RATE]
         if rate > 0:
             self._telemetry_acc += rate * dt
             if self._telemetry_acc >= 1.0 - 1e-9:
                 self._telemetry_acc -= 1.0
                 self.outbox.append(self.telemetry())
-        status_rate = fw.p("status_rate")
+        status_rate = values[_STATUS_RATE]
         if status_rate > 0:
             self._status_acc += status_rate * dt
             if self._status_acc >= 1.0 - 1e-9:

@@ -42,23 +42,27 @@ class FaultManager:
 
     latched: Fault = Fault.NONE
     history: Fault = Fault.NONE
+    #: the most conservative action of the latched faults: COAST, BRAKE, HOLD_CAPPED, NONE
+    #: (kept as the set changes: the depth task asks it twice a tick)
+    action: Action = Action.NONE
 
     def raise_(self, fault: Fault) -> Fault:
         """Latch ``fault``; return the bits that are new (for a fault event)."""
         new = Fault(fault & ~self.latched)
         self.latched |= fault
         self.history |= fault
+        self.action = _action(self.latched)
         return new
+
+    def clear(self) -> None:
+        """Unlatch every fault (the history stays)."""
+        self.latched = Fault.NONE
+        self.action = Action.NONE
 
     @property
     def blocking(self) -> Fault:
         """Latched faults that stop motion (all but warnings)."""
         return _blocking(self.latched)
-
-    @property
-    def action(self) -> Action:
-        """The most conservative action of the latched faults: COAST, BRAKE, HOLD_CAPPED, NONE."""
-        return _action(self.latched)
 
 
 @functools.lru_cache(maxsize=None)  # 2**10 sets at most; the depth task asks every tick

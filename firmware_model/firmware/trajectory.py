@@ -38,8 +38,16 @@ class Trajectory:
             self.a = 0.0
             return
         step_dv = self.a_max * dt
-        v_brake = step_dv * (math.sqrt(0.25 + 2.0 * abs(e) / (step_dv * dt)) - 0.5)
-        v_des = math.copysign(min(self.v_max, v_brake, abs(e) / dt), e)
+        dist = abs(e)
+        v_max = self.v_max
+        # cruising far from the target the brake speed is well above the limit: skip its
+        # square root (the margin keeps the min() the same to the last bit)
+        reach = v_max / step_dv + 0.5
+        if 0.25 + 2.0 * dist / (step_dv * dt) > 1.01 * reach * reach:
+            v_des = math.copysign(min(v_max, dist / dt), e)
+        else:
+            v_brake = step_dv * (math.sqrt(0.25 + 2.0 * dist / (step_dv * dt)) - 0.5)
+            v_des = math.copysign(min(v_max, v_brake, dist / dt), e)
         dv = v_des - self.v
         lim = self.a_max * dt
         dv = lim if dv > lim else (-lim if dv < -lim else dv)

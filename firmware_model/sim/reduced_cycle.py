@@ -142,179 +142,189 @@ class TickConstants:
                 fw.observer.tau, fw.momentum.gain, sim.plant.motor.resistance)
 
 
-def _routine(sim: "Simulator") -> bool:
-    """Whether the next tick may run reduced: powered, past BOOT, the firmware at a tick's
-    start, no part error latched, the winding well short of its foldback."""
-    fw = sim.firmware
-    cl = fw.current_loop
-    thermal = cl.thermal
-    return sim.powered and fw.state is not State.BOOT and fw.cycle % fw.config.decimation == 0 \
-        and fw.encoder.last_raw is not None and not cl.errors and not fw.encoder.errors \
-        and thermal.rise < min(thermal.foldback_start, thermal.fault_level) - THERMAL_MARGIN
-
-
-def _drive(sim: "Simulator", k: TickConstants) -> tuple[float, float, float] | None:
-    """The bridge over one tick from the firmware's command: ``(mean current, end current,
-    last duty)``, with the current loop's integrator and I2t advanced; ``None`` where the
-    linear recurrence does not hold (a saturated duty, the overcurrent trip within reach)."""
-    fw, plant = sim.firmware, sim.plant
-    c, m, s = fw.config, plant.motor, plant.state
-    i0 = s.current
-    if fw.mode is Mode.OFF:
-        return 0.0, 0.0, 0.0
-    if fw.mode is Mode.BRAKE:  # the winding shorted: the R-L step toward -ke w / R
-        i_inf = -m.ke * s.speed / m.resistance
-        i_end = i_inf + (i0 - i_inf) * k.decay_n
-        total = k.n * i_inf + (i0 - i_inf) * k.decay_sum  # sum of i_0 .. i_{n-1}
-        return (2.0 * total - i0 + i_end) / (2 * k.n), i_end, 0.0
-    cl = fw.current_loop
-    cl.limit = fw.current_limit()
-    lim = cl.limit * cl.thermal.foldback()
-    i_ref = fw.i_ref
-    cmd = lim if i_ref > lim else (-lim if i_ref < -lim else i_ref)
-    w_est = fw.encoder.motor_speed
-    ff = c.ke * w_est + c.resistance * cmd  # the loop's feedforward
-    emf = ff - c.resistance * cmd - m.ke * s.speed  # what the feedforward misses of the EMF
-    b = (cmd * k.b_cmd[0] + emf * k.b_emf[0], cmd * k.b_cmd[1])
-    z0 = (i0, cl.integrator)
-    an, al, sn, sl, t = k.a_n, k.a_last, k.s_n, k.s_last, k.t_n
-    i_end = an[0] * z0[0] + an[1] * z0[1] + sn[0] * b[0] + sn[1] * b[1]
-    integ_end = an[2] * z0[0] + an[3] * z0[1] + sn[2] * b[0] + sn[3] * b[1]
-    i_last = al[0] * z0[0] + al[1] * z0[1] + sl[0] * b[0] + sl[1] * b[1]
-    integ_last = al[2] * z0[0] + al[3] * z0[1] + sl[2] * b[0] + sl[3] * b[1]
-    supply = plant.hbridge.supply(i0)
-    vmax = supply if supply > MIN_SUPPLY else MIN_SUPPLY
-    v_first = cl.kp * (cmd - i0) + cl.integrator + ff
-    v_last = cl.kp * (cmd - i_last) + integ_last + ff
-    trip = c.overcurrent_trip
-    if not (-vmax < v_first < vmax and -vmax < v_last < vmax) or \
-            max(abs(i0), abs(i_end), abs(cmd)) > 0.9 * trip:
-        return None
-    total = sn[0] * z0[0] + sn[1] * z0[1] + t[0] * b[0] + t[1] * b[1]  # sum of i_0 .. i_{n-1}
-    mean = (2.0 * total - i0 + i_end) / (2 * k.n)
-    cl.clamped = abs(i_ref) > lim
-    cl.integrator = integ_end
-    cl.thermal.update(c.resistance * mean * mean, k.n * k.dt)
-    return mean, i_end, v_last / vmax
-
-
-def _estimate(sim: "Simulator", k: TickConstants, i_mean: float, duty: float,
-              angle0: float) -> None:
-    """The firmware's PWM-rate estimators over the tick just stepped (the shaft at
-    ``angle0`` rad at its start), in closed form, on the readings at its end: the current ADC, the encoder PLL (with the model's acceleration),
-    the frozen-count check, the tension low-pass and the momentum observer."""
-    fw, plant = sim.firmware, sim.plant
-    c, enc = fw.config, fw.encoder
-    readings = plant.sense()
-    i_meas = fw.current_loop.adc_to_amps(readings.current_adc)
-    tr = fw.depth_loop.trajectory
-    active = fw.mode is not Mode.OFF and fw.mode is not Mode.BRAKE
-    c2p, fpa, ffr, vfs, rm = (c.counts_to_pulley, c.force_per_amp, c.friction_force,
-                              c.viscous_force_per_speed, c.reflected_mass)
-    # PLL: the acceleration the mean current should give against the model's load
-    speed = enc.vel_est * c2p
-    accel = 0.0
-    if active and fw.homed:
-        net = fpa * i_mean - fw.model_tension
-        if abs(speed) > STILL_SPEED:
-            net -= math.copysign(ffr, speed) + vfs * speed
-        elif abs(net) <= ffr:
-            net = 0.0
-        else:
-            net -= math.copysign(ffr, net)
-        accel = net / rm / c2p
-    delta = (readings.encoder - enc.last_raw + 0x8000) % 0x10000 - 0x8000
-    # the counts the PLL saw over the tick, a reading each PWM period: the shaft's travel,
-    # taken as linear over the tick, crosses count edges; each edge shows from the first
-    # reading after it. (Whole counts at the tick's end alone would alternate 2 and 3 a
-    # tick at 15 mm/s: a ripple the PWM-rate PLL never sees.) A lost or noisy encoder's
-    # counts all change at the tick's end
-    pos0, vel0 = enc.pos_est, enc.vel_est
-    mn, pc, pa = k.pll_n, k.pll_count, k.pll_accel
-    count0 = float(enc.count)
-    pos = mn[0] * pos0 + mn[1] * vel0 + pc[0] * count0 + pa[0] * accel
-    vel = mn[2] * pos0 + mn[3] * vel0 + pc[1] * count0 + pa[1] * accel
-    step_from = k.pll_step_from
-    encoder = plant.encoder
-    if encoder.lost or encoder.noise_counts or delta == 0:
-        pos += step_from[k.n][0] * delta
-        vel += step_from[k.n][1] * delta
-    else:
-        per_rad = encoder.counts_per_rev / _TWO_PI
-        a0, a1 = angle0 * per_rad, plant.state.angle * per_rad
-        sign = 1 if delta > 0 else -1
-        first = math.floor(a0) + (1 if delta > 0 else 0)  # the first edge crossed
-        span = a1 - a0
-        for edge in range(first, first + delta, sign) if span else ():
-            j = math.ceil((edge - a0) / span * k.n)
-            j = 1 if j < 1 else (k.n if j > k.n else j)
-            pos += sign * step_from[j][0]
-            vel += sign * step_from[j][1]
-    frozen = enc.frozen_time
-    emf_speed = (duty * readings.supply_voltage - c.resistance * i_meas) / c.ke if active \
-        else 0.0
-    if delta == 0 and abs(emf_speed) * c.counts_per_motor_rev / (2.0 * math.pi) > \
-            FROZEN_EMF_RATE:
-        frozen += k.n * k.dt
-        if frozen > FROZEN_TRIP:
-            enc.errors |= EncoderError.FROZEN
-    else:
-        frozen = 0.0
-    enc.load_hot(count=enc.count + delta, last_raw=readings.encoder, pos_est=pos,
-                 vel_est=vel, frozen_time=frozen)
-    v_pull = vel * c2p
-    # the tension low-pass, its input held over the tick
-    v = tr.v if abs(tr.v) > PLANNED_STILL_SPEED else v_pull
-    fric = math.copysign(ffr, v) + vfs * v if abs(v) > STILL_SPEED else 0.0
-    raw = fpa * i_mean - fric - rm * tr.a
-    filtered = raw + (fw.observer.filtered - raw) * k.filter_keep
-    fw.observer.load_hot(tension=filtered if filtered > 0.0 else 0.0, filtered=filtered)
-    # the momentum observer, the speed ramping from the tick's start to its end
-    mom = fw.momentum
-    if fw.homed and fw.mode in (Mode.POSITION, Mode.CLOSING) and abs(v_pull) > STILL_SPEED:
-        v_start = vel0 * c2p
-        u = fpa * i_mean - (math.copysign(ffr, v_pull) + vfs * v_pull) - fw.model_tension
-        gain = mom.gain
-        p0 = mom.momentum if abs(v_start) > STILL_SPEED else rm * v_start  # (restarted)
-        drive, ramp = u + gain * rm * v_start, gain * rm * (v_pull - v_start)
-        p_end = k.mom_keep * p0 + k.mom_const * drive + k.mom_ramp * ramp
-        p_total = k.mom_sum_keep * p0 + k.mom_sum_const * drive + k.mom_sum_ramp * ramp
-        v_total = k.n * v_start + (v_pull - v_start) * (k.n + 1) * 0.5
-        mom.load_hot(momentum=p_end, residual=gain * (rm * v_pull - p_end),
-                     residual_sum=mom.residual_sum + gain * (rm * v_total - p_total))
-    else:
-        mom.reset(v_pull)
-    fw.load_hot(cycle=fw.cycle + k.n, duty=duty if active else 0.0,
-                supply=readings.supply_voltage, i_meas=i_meas)
-
-
-def run(sim: "Simulator", cycles: int,
+def run(sim: "Simulator", cycles: int,  # noqa: C901
         on_tick: Callable[["Simulator"], object] | None = None) -> None:
     """Advance ``sim`` by ``cycles`` cycles, a depth tick at a time where the tick is
     routine, through the parts otherwise; ``on_tick(sim)`` after each tick, as
-    :meth:`Simulator.step` calls it (a true return stops there)."""
+    :meth:`Simulator.step` calls it (a true return stops there).
+
+    A tick: the bridge's closed-loop response to the firmware's command; the shaft, string
+    and sheet over the tick; the readings at its end; the PWM-rate estimators over it; then
+    the link and the depth task, through their own methods."""
     end = sim.cycle + cycles
-    decim = sim.config.decimation
-    k = sim.tick_constants
-    while sim.cycle < end:
-        drive = None
-        if end - sim.cycle >= decim and _routine(sim):
-            if k is None or k.key != TickConstants.key_of(sim):
-                k = sim.tick_constants = TickConstants(sim)
+    plant = sim.plant
+    s, m, encoder, sense = plant.state, plant.motor, plant.encoder, plant.current_sense
+    hb = plant.hbridge
+    step_with_current = plant.step_with_current
+    per_rad = encoder.counts_per_rev / _TWO_PI
+    wrap = (1 << encoder.bits) - 1
+    lsb, mid, top_code = sense.lsb, 1 << (sense.bits - 1), (1 << sense.bits) - 1
+    floor, ceil, copysign = math.floor, math.ceil, math.copysign
+    still, planned_still = STILL_SPEED, PLANNED_STILL_SPEED
+    fw = None
+    while True:
+        if sim.firmware is not fw or sim.tick_constants is None or \
+                sim.tick_constants.key != TickConstants.key_of(sim):
+            # (a new firmware after a reboot or a power cycle; a gain written)
+            fw = sim.firmware
+            if sim.tick_constants is None or sim.tick_constants.key != TickConstants.key_of(sim):
+                sim.tick_constants = TickConstants(sim)
+            k = sim.tick_constants
+            c, cl, enc, obs, mom = fw.config, fw.current_loop, fw.encoder, fw.observer, \
+                fw.momentum
+            thermal, tr_of = cl.thermal, fw.depth_loop
+            n, tick_dt = k.n, k.n * k.dt
+            hot_limit = min(thermal.foldback_start, thermal.fault_level) - THERMAL_MARGIN
+            trip = 0.9 * c.overcurrent_trip
+            c_res, c_ke, c2p, fpa, ffr, vfs, rm = (
+                c.resistance, c.ke, c.counts_to_pulley, c.force_per_amp, c.friction_force,
+                c.viscous_force_per_speed, c.reflected_mass)
+            cpr_fw = c.counts_per_motor_rev
+            k_adc = 2.0 * c.adc_full_scale / (1 << c.adc_bits)
+            an, al, sn, sl, tn = k.a_n, k.a_last, k.s_n, k.s_last, k.t_n
+            b_cmd0, b_cmd1, b_emf0 = k.b_cmd[0], k.b_cmd[1], k.b_emf[0]
+            mn, pc, pa, step_from = k.pll_n, k.pll_count, k.pll_accel, k.pll_step_from
+            m_ke, m_r = m.ke, m.resistance
+        if sim.cycle >= end:
+            return
+        mode = fw.mode
+        routine = end - sim.cycle >= n and sim.powered and fw.state is not State.BOOT \
+            and fw.cycle % n == 0 and enc.last_raw is not None and not cl.errors \
+            and not enc.errors and thermal.rise < hot_limit
+        if routine:
             sim.serve_link()
-            drive = _drive(sim, k)
-        if drive is None:  # through the parts, one PWM period
+            mode = fw.mode
+            # --- the bridge over the tick: the current loop's closed-loop response --------
+            i0 = s.current
+            duty = 0.0
+            if mode is Mode.OFF:
+                i_mean = i_end = 0.0
+            elif mode is Mode.BRAKE:  # the winding shorted: the R-L step toward -ke w / R
+                i_inf = -m_ke * s.speed / m_r
+                i_end = i_inf + (i0 - i_inf) * k.decay_n
+                total = n * i_inf + (i0 - i_inf) * k.decay_sum  # i_0 .. i_(n-1)
+                i_mean = (2.0 * total - i0 + i_end) / (2 * n)
+            else:
+                cl.limit = fw.current_limit()
+                lim = cl.limit * thermal.foldback()
+                i_ref = fw.i_ref
+                cmd = lim if i_ref > lim else (-lim if i_ref < -lim else i_ref)
+                w_est = enc.vel_est * _TWO_PI / cpr_fw
+                ff = c_ke * w_est + c_res * cmd  # the loop's feedforward
+                b0 = cmd * b_cmd0 + (c_ke * w_est - m_ke * s.speed) * b_emf0
+                b1 = cmd * b_cmd1
+                integ = cl.integrator
+                i_end = an[0] * i0 + an[1] * integ + sn[0] * b0 + sn[1] * b1
+                integ_end = an[2] * i0 + an[3] * integ + sn[2] * b0 + sn[3] * b1
+                i_last = al[0] * i0 + al[1] * integ + sl[0] * b0 + sl[1] * b1
+                integ_last = al[2] * i0 + al[3] * integ + sl[2] * b0 + sl[3] * b1
+                supply = hb.supply(i0)
+                vmax = supply if supply > MIN_SUPPLY else MIN_SUPPLY
+                v_first = cl.kp * (cmd - i0) + integ + ff
+                v_last = cl.kp * (cmd - i_last) + integ_last + ff
+                if not (-vmax < v_first < vmax and -vmax < v_last < vmax) or \
+                        abs(i0) > trip or abs(i_end) > trip or abs(cmd) > trip:
+                    routine = False  # saturated, or the trip within reach: the parts' ticks
+                else:
+                    total = sn[0] * i0 + sn[1] * integ + tn[0] * b0 + tn[1] * b1
+                    i_mean = (2.0 * total - i0 + i_end) / (2 * n)
+                    cl.clamped = i_ref > lim or i_ref < -lim
+                    cl.integrator = integ_end
+                    thermal.update(c_res * i_mean * i_mean, tick_dt)
+                    duty = v_last / vmax
+        if not routine:  # through the parts, one PWM period
             sim.cycle_once()
-            if on_tick is not None and sim.cycle % decim == 0 and on_tick(sim):
+            if on_tick is not None and sim.cycle % sim.config.decimation == 0 and on_tick(sim):
                 return
             continue
-        i_mean, i_end, duty = drive
-        angle0 = sim.plant.state.angle
-        sim.plant.step_with_current(i_mean, i_end, k.n * k.dt,
-                                    enabled=sim.firmware.mode is not Mode.OFF)
-        sim.cycle += k.n
-        _estimate(sim, k, i_mean, duty, angle0)
+        # --- the shaft, string and sheet over the tick --------------------------------
+        angle0 = s.angle
+        step_with_current(i_mean, i_end, tick_dt, mode is not Mode.OFF)
+        sim.cycle += n
+        # --- the readings at the tick's end (plant.sense()) ---------------------------
+        noisy = encoder.noise_counts or sense.noise or sense.offset
+        if noisy or encoder.lost:
+            readings = plant.sense()
+            raw, code, supply = readings.encoder, readings.current_adc, readings.supply_voltage
+        else:
+            code = int(s.current / lsb + mid + 0.5)
+            code = 0 if code < 0 else (top_code if code > top_code else code)
+            raw = floor(s.angle * per_rad) & wrap
+            encoder.counter = raw
+            supply = hb.supply(s.current)
+        i_meas = (code - cl.zero_code) * k_adc
+        # --- the estimators over the tick, in closed form -----------------------------
+        tr = tr_of.trajectory
+        active = mode is not Mode.OFF and mode is not Mode.BRAKE
+        homed = fw.homed
+        model_t = fw.model_tension
+        vel0 = enc.vel_est
+        speed = vel0 * c2p
+        accel = 0.0  # the PLL's: what the mean current should give against the model's load
+        if active and homed:
+            net = fpa * i_mean - model_t
+            if speed > still or speed < -still:
+                net -= copysign(ffr, speed) + vfs * speed
+            elif -ffr <= net <= ffr:
+                net = 0.0
+            else:
+                net -= copysign(ffr, net)
+            accel = net / rm / c2p
+        delta = (raw - enc.last_raw + 0x8000) % 0x10000 - 0x8000
+        pos0, count0 = enc.pos_est, float(enc.count)
+        pos = mn[0] * pos0 + mn[1] * vel0 + pc[0] * count0 + pa[0] * accel
+        vel = mn[2] * pos0 + mn[3] * vel0 + pc[1] * count0 + pa[1] * accel
+        # each count edge the shaft's travel (linear over the tick) crossed shows from the
+        # first reading after it; a lost or noisy encoder's counts change at the tick's end
+        if noisy or encoder.lost or delta == 0:
+            pos += step_from[n][0] * delta
+            vel += step_from[n][1] * delta
+        else:
+            a0 = angle0 * per_rad
+            span = s.angle * per_rad - a0
+            sign = 1 if delta > 0 else -1
+            first = floor(a0) + (1 if delta > 0 else 0)  # the first edge crossed
+            for edge in range(first, first + delta, sign) if span else ():
+                j = ceil((edge - a0) / span * n)
+                j = 1 if j < 1 else (n if j > n else j)
+                pos += sign * step_from[j][0]
+                vel += sign * step_from[j][1]
+        frozen = enc.frozen_time
+        emf_speed = (duty * supply - c_res * i_meas) / c_ke if active else 0.0
+        if delta == 0 and abs(emf_speed) * cpr_fw / _TWO_PI > FROZEN_EMF_RATE:
+            frozen += tick_dt
+            if frozen > FROZEN_TRIP:
+                enc.errors |= EncoderError.FROZEN
+        else:
+            frozen = 0.0
+        enc.count += delta
+        enc.last_raw, enc.pos_est, enc.vel_est, enc.frozen_time = raw, pos, vel, frozen
+        v_pull = vel * c2p
+        # the tension low-pass, its input held over the tick
+        tr_v = tr.v
+        v = tr_v if tr_v > planned_still or tr_v < -planned_still else v_pull
+        fric = copysign(ffr, v) + vfs * v if v > still or v < -still else 0.0
+        raw_t = fpa * i_mean - fric - rm * tr.a
+        filtered = raw_t + (obs.filtered - raw_t) * k.filter_keep
+        obs.filtered, obs.tension = filtered, (filtered if filtered > 0.0 else 0.0)
+        # the momentum observer, its speed ramping from the tick's start to its end
+        if homed and (mode is Mode.POSITION or mode is Mode.CLOSING) and \
+                (v_pull > still or v_pull < -still):
+            u = fpa * i_mean - (copysign(ffr, v_pull) + vfs * v_pull) - model_t
+            gain = mom.gain
+            p0 = mom.momentum if speed > still or speed < -still else rm * speed
+            drive, ramp = u + gain * rm * speed, gain * rm * (v_pull - speed)
+            p_end = k.mom_keep * p0 + k.mom_const * drive + k.mom_ramp * ramp
+            p_total = k.mom_sum_keep * p0 + k.mom_sum_const * drive + k.mom_sum_ramp * ramp
+            v_total = n * speed + (v_pull - speed) * (n + 1) * 0.5
+            mom.momentum, mom.residual = p_end, gain * (rm * v_pull - p_end)
+            mom.residual_sum += gain * (rm * v_total - p_total)
+        else:
+            mom.reset(v_pull)
+        fw.cycle += n
+        fw.duty, fw.supply, fw.i_meas = (duty if active else 0.0), supply, i_meas
+        # --- the board's 1 kHz code, through its own methods ----------------------------
         sim.link_task(True)
-        sim.firmware.depth_task_if_due()
+        fw.depth_task_if_due()
         if on_tick is not None and on_tick(sim):
             return
