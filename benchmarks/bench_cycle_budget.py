@@ -5,6 +5,8 @@ taken as they run: the firmware's depth-loop task and the link's service (broadc
 The rest is the 10 kHz fused cycle and its hand-overs. A second run holds still with the depth
 task and the link switched off, which leaves the 10 kHz arithmetic alone: its real-time factor
 is the ceiling no tuning of the 1 kHz parts can pass. 50x real time is 20 us per simulated ms.
+A third run takes the reduced order (``Fidelity(rate="depth")``), split the same way: there
+the 1 kHz parts are most of the tick, which is why it is not 3x the default yet.
 
 ``python -m benchmarks.bench_cycle_budget``.
 """
@@ -14,6 +16,7 @@ import time
 from unittest import mock
 
 from firmware_model.firmware.axis import Firmware
+from firmware_model.plant import FIDELITIES, Fidelity, Plant
 from firmware_model.scene_runner import run_scene
 from firmware_model.sim.simulator import Simulator
 
@@ -50,15 +53,17 @@ def _ten_khz_alone(cycles: int = 20_000) -> float:
     return best / (cycles / 10) * 1e6
 
 
-def measure(scene: str = "step-depth", repeats: int = 3) -> dict:
-    """The best of ``repeats`` runs of ``scene``, split by part; and the 10 kHz ceiling."""
+def _split(scene: str, repeats: int, fidelity: Fidelity) -> dict:
+    """The best of ``repeats`` runs of ``scene`` at ``fidelity``, split by part."""
     best = None
+    reduced = fidelity.rate == "depth"
     for _ in range(repeats):
-        totals = {"depth_task_if_due": 0.0, "link_task": 0.0}
+        totals = {"depth_task_if_due": 0.0, "link_task": 0.0, "step_with_current": 0.0}
         with _timed_method(Firmware, "depth_task_if_due", totals), \
-                _timed_method(Simulator, "link_task", totals):
+                _timed_method(Simulator, "link_task", totals), \
+                _timed_method(Plant, "step_with_current", totals):
             t0 = time.perf_counter()
-            result = run_scene(scene)
+            result = run_scene(scene, fidelity=fidelity)
             wall = time.perf_counter() - t0
         if best is None or wall < best[0]:
             best = (wall, totals, result.cycles)
@@ -66,13 +71,26 @@ def measure(scene: str = "step-depth", repeats: int = 3) -> dict:
     ms = cycles / 10
     parts = {"depth task (1 kHz)": totals["depth_task_if_due"],
              "link: frames, broadcasts (1 kHz)": totals["link_task"]}
-    parts["10 kHz cycle, hand-overs, recorder"] = wall - sum(parts.values())
+    if reduced:
+        parts["shaft, string, sheet (1 kHz)"] = totals["step_with_current"]
+        parts["bridge, estimators in closed form, recorder"] = wall - sum(parts.values())
+    else:
+        parts["10 kHz cycle, hand-overs, recorder"] = wall - sum(parts.values())
     rows = [{"part": name, "us_per_ms": t / ms * 1e6, "share": t / wall}
             for name, t in parts.items()]
+    return {"us_per_ms": wall / ms * 1e6, "realtime_factor": ms / 1e3 / wall, "rows": rows}
+
+
+def measure(scene: str = "step-depth", repeats: int = 3) -> dict:
+    """The best of ``repeats`` runs of ``scene``, split by part, at the default fidelity and
+    at the reduced order; and the 10 kHz ceiling."""
+    default = _split(scene, repeats, Fidelity())
+    reduced = _split(scene, repeats, FIDELITIES["reduced"])
     alone = _ten_khz_alone()
-    return {"scene": scene, "us_per_ms": wall / ms * 1e6, "realtime_factor": ms / 1e3 / wall,
-            "rows": rows, "ten_khz_alone_us_per_ms": alone,
-            "ten_khz_alone_realtime_factor": 1e3 / alone, "budget_50x_us_per_ms": BUDGET_50X_US}
+    return {"scene": scene, **default, "ten_khz_alone_us_per_ms": alone,
+            "ten_khz_alone_realtime_factor": 1e3 / alone, "budget_50x_us_per_ms": BUDGET_50X_US,
+            "reduced_order": reduced,
+            "reduced_speedup": reduced["realtime_factor"] / default["realtime_factor"]}
 
 
 def print_table(out: dict) -> None:
@@ -84,6 +102,12 @@ def print_table(out: dict) -> None:
     print(f"  the 10 kHz cycle alone, holding, nothing at 1 kHz: "
           f"{out['ten_khz_alone_us_per_ms']:.1f} us/ms = "
           f"{out['ten_khz_alone_realtime_factor']:.1f}x (the ceiling)")
+    red = out["reduced_order"]
+    print(f"reduced order: {red['us_per_ms']:.1f} us per simulated ms = "
+          f"{red['realtime_factor']:.1f}x real time = {out['reduced_speedup']:.2f}x the "
+          f"default (target 3x)")
+    for r in red["rows"]:
+        print(f"  {r['part']:36s} {r['us_per_ms']:7.1f} {r['share'] * 100:5.0f}%")
 
 
 def main() -> None:

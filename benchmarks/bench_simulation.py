@@ -5,7 +5,10 @@ second of the closed-loop scene; the plant's own error, from replaying that run'
 inputs through the reference plant (:mod:`benchmarks.plant_replay`: 10 substeps a cycle,
 itself checked against solve_ivp Radau at rtol 1e-10); and the change in the scene's
 metrics against the reference run closed loop. ``sensor_noise`` changes what the firmware
-sees, not the plant, so its error is the closed-loop deviation instead. Two more row kinds:
+sees, not the plant, and ``reduced_order`` steps plant and board once a depth tick (no
+bridge inputs to replay), so their error is the closed-loop deviation from the reference
+run instead. The reduced order is held to 50 um of depth and 20 mN of tension there, and to
+3x the default's speed in the same run. Two more row kinds:
 the per-part path the fused cycle is checked against (same results bit for bit, slower),
 and solve_ivp alone, as a user would integrate the plant, at several tolerances.
 
@@ -22,7 +25,7 @@ from firmware_model.plant import Fidelity
 from firmware_model.scene_runner import SceneResult, run_scene
 from hil_stubs.progress import Progress
 
-from .plant_replay import REFERENCE, compare, record, replay, replay_continuous
+from .plant_replay import REFERENCE, SHAPED, compare, record, replay, replay_continuous
 
 VARIANTS: dict[str, Fidelity] = {
     "default": Fidelity(),
@@ -31,13 +34,19 @@ VARIANTS: dict[str, Fidelity] = {
     "no_friction": Fidelity(friction=False),
     "sensor_noise": Fidelity(sensor_noise=True),
     "substeps_2": Fidelity(substeps=2),
+    "reduced_order": Fidelity(rate="depth"),
 }
+#: the variants whose error is the closed-loop deviation from the reference run
+CLOSED_LOOP = ("sensor_noise", "reduced_order")
 SCENES = ("step-depth", "grasp-grape", "bench-pull")
 #: where each scene's solve_ivp window starts, s after READY: its busiest moment
 WINDOW_AT = {"step-depth": 0.2, "grasp-grape": 0.5, "bench-pull": 0.2}
 #: what a user might call instead: (method, rtol)
 SOLVE_IVP = (("RK23", 1e-2), ("RK45", 1e-3), ("RK45", 1e-6), ("LSODA", 1e-6), ("Radau", 1e-6))
 TOLERANCE = {"depth_error_m": 1e-6, "tension_error_N": 1e-3}
+#: the reduced order's bounds, closed loop against the reference run, and its speed target
+REDUCED_TOLERANCE = {"depth_error_m": 50e-6, "tension_error_N": 20e-3}
+REDUCED_SPEEDUP = 3.0
 
 
 def _timed(scene: str, fidelity: Fidelity, fused: bool = True) -> tuple[SceneResult, float]:
@@ -46,12 +55,16 @@ def _timed(scene: str, fidelity: Fidelity, fused: bool = True) -> tuple[SceneRes
     return result, time.perf_counter() - t0
 
 
-def _closed_loop_error(result: SceneResult, ref: SceneResult) -> dict:
+def closed_loop_error(result: SceneResult, ref: SceneResult) -> dict:
+    """The run's trace against the reference run's, tick by tick from READY: the largest
+    depth error where the spoon is shaped (and everywhere), pull and tension errors."""
     a, r = result.trace.arrays(), ref.trace.arrays()
     n = min(a["t"].size, r["t"].size)
-    depth = float(np.max(np.abs(a["depth"][:n] - r["depth"][:n])))
-    tension = float(np.max(np.abs(a["tension"][:n] - r["tension"][:n])))
-    return {"depth_error_m": depth, "depth_error_raw_m": depth, "tension_error_N": tension,
+    err = np.abs(a["depth"][:n] - r["depth"][:n])
+    shaped = r["depth"][:n] >= SHAPED
+    return {"depth_error_m": float(np.max(err[shaped] if shaped.any() else err)),
+            "depth_error_raw_m": float(np.max(err)),
+            "tension_error_N": float(np.max(np.abs(a["tension"][:n] - r["tension"][:n]))),
             "pull_error_m": float(np.max(np.abs(a["dx"][:n] - r["dx"][:n])))}
 
 
@@ -63,7 +76,8 @@ def _row(scene: str, variant: str, result: SceneResult, wall: float, errors: dic
            "metrics": result.metrics,
            "metric_change": {k: v - ref_metrics[k] for k, v in result.metrics.items()
                              if isinstance(v, float) and isinstance(ref_metrics.get(k), float)}}
-    row["within_tolerance"] = all(row[k] <= tol for k, tol in TOLERANCE.items())
+    bounds = REDUCED_TOLERANCE if variant == "reduced_order" else TOLERANCE
+    row["within_tolerance"] = all(row[k] <= tol for k, tol in bounds.items())
     return row
 
 
@@ -86,8 +100,8 @@ def measure(scenes=SCENES, variants=None, window_cycles: int = 1000,
         for name, fid in variants.items():
             result, wall = _timed(scene, fid)
             runs[name] = result
-            if name == "sensor_noise":
-                errors, how = _closed_loop_error(result, ref_run), "reference run, closed loop"
+            if name in CLOSED_LOOP:
+                errors, how = closed_loop_error(result, ref_run), "reference run, closed loop"
             else:
                 inputs, _ = record(scene, fid)
                 own, _ = replay(scene, inputs, fid)
@@ -95,8 +109,12 @@ def measure(scenes=SCENES, variants=None, window_cycles: int = 1000,
                 errors, how = compare(own, ref), "its inputs replayed, 10x finer plant step"
             rows.append(_row(scene, name, result, wall, errors, how, ref_run.metrics))
             tick(f"{scene} {name}")
+        default = next(r for r in rows if r["scene"] == scene and r["variant"] == "default")
+        for r in rows:
+            if r["scene"] == scene:
+                r["speed_vs_default"] = r["realtime_factor"] / default["realtime_factor"]
         per_part, wall = _timed(scene, Fidelity(), fused=False)
-        fused = next(r for r in rows if r["scene"] == scene and r["variant"] == "default")
+        fused = default  # (the default runs the fused cycle)
         same = per_part.metrics == fused["metrics"] and all(
             np.array_equal(a, b) for a, b in zip(per_part.trace.arrays().values(),
                                                   runs["default"].trace.arrays().values()))
@@ -140,10 +158,11 @@ def vs_solve_ivp(user_rows: list[dict], scene: str) -> dict | None:
 
 
 def print_tables(out: dict) -> None:
-    print(f"{'scene':12s} {'variant':24s} {'RTF':>6s} {'cycles/s':>9s} {'depth um':>9s} "
-          f"{'(raw)':>8s} {'pull um':>8s} {'tension mN':>11s}  ok")
+    print(f"{'scene':12s} {'variant':24s} {'RTF':>6s} {'x dflt':>6s} {'cycles/s':>9s} "
+          f"{'depth um':>9s} {'(raw)':>8s} {'pull um':>8s} {'tension mN':>11s}  ok")
     for r in out["rows"]:
         print(f"{r['scene']:12s} {r['variant']:24s} {r['realtime_factor']:6.1f} "
+              f"{r.get('speed_vs_default', float('nan')):6.2f} "
               f"{r['cycles_per_s']:9.0f} {r['depth_error_m'] * 1e6:9.3f} "
               f"{r['depth_error_raw_m'] * 1e6:8.2f} {r['pull_error_m'] * 1e6:8.3f} "
               f"{r['tension_error_N'] * 1e3:11.4f}  {'yes' if r['within_tolerance'] else 'NO'}")

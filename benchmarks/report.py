@@ -71,11 +71,13 @@ def speed_report(quick: bool) -> dict:
                          ratio_to_ours=u["ratio_to_ours"],
                          reference="the reference, plant only, same inputs and window"))
     sweep = bench_sweep.measure(8 if quick else 24)
-    rows.append(dict(component="sweep", variant=f"{sweep['workers']} workers",
-                     speed=sweep["runs_per_s"][sweep["workers"]], speed_unit="runs/s",
-                     error=0.0 if sweep["same_results"] else float("nan"),
-                     error_unit="(same metrics as 1 worker)", ratio=sweep["ratio"],
-                     reference=f"1 worker: {sweep['runs_per_s'][1]:.2f} runs/s"))
+    for n, runs_per_s in sweep["runs_per_s"].items():  # the process pool's scaling
+        rows.append(dict(component="sweep", variant=f"{n} worker{'s' if n > 1 else ''}",
+                         speed=runs_per_s, speed_unit="runs/s",
+                         error=0.0 if sweep["same_results"] else float("nan"),
+                         error_unit="(same metrics as 1 worker)",
+                         ratio=runs_per_s / sweep["runs_per_s"][1],
+                         reference=f"1 worker: {sweep['runs_per_s'][1]:.2f} runs/s"))
     rows += _feedforward_rows()
     for r in bench_protocol.measure_codec(5_000 if quick else 20_000):
         rows.append(dict(component="link codec", variant=r["message"],
@@ -91,18 +93,25 @@ def speed_report(quick: bool) -> dict:
                          median_ms=link[kind]["median_ms"]))
     head = next(r for r in sim["rows"]
                 if r["scene"] == "step-depth" and r["variant"] == "default")
+    reduced = [r for r in sim["rows"] if r["variant"] == "reduced_order"]
     user = bench_simulation.vs_solve_ivp(sim["solve_ivp"], "step-depth")
     flags = [f"{r['scene']} {r['variant']}: depth {r['depth_error_m'] * 1e6:.2f} um, "
              f"tension {r['tension_error_N'] * 1e3:.2f} mN (limits 1 um, 1 mN)"
              for r in sim["rows"] if r["variant"] == "default" and not r["within_tolerance"]]
     return {"headline": {"realtime_factor": head["realtime_factor"],
                          "depth_error_m": head["depth_error_m"],
-                         "vs_solve_ivp": user["ratio_to_ours"] if user else None},
+                         "vs_solve_ivp": user["ratio_to_ours"] if user else None,
+                         "reduced_order": [
+                             {k: r[k] for k in ("scene", "realtime_factor", "speed_vs_default",
+                                                "depth_error_m", "tension_error_N",
+                                                "within_tolerance")} for r in reduced]},
             "vs_solve_ivp_setting": f"{user['method']} rtol {user['rtol']:g}" if user else None,
             "rows": rows, "flags": flags, "sweep": sweep,
             "budget": bench_cycle_budget.measure(repeats=1 if quick else 3),
             "targets": {"realtime_factor": 50.0, "depth_error_m": 1e-6,
-                        "vs_solve_ivp": 20.0, "sweep_ratio": 1.8}}
+                        "vs_solve_ivp": 20.0, "sweep_ratio": 1.8,
+                        "reduced_speedup": bench_simulation.REDUCED_SPEEDUP,
+                        "reduced_error": bench_simulation.REDUCED_TOLERANCE}}
 
 
 def _feedforward_rows() -> list[dict]:
@@ -127,30 +136,61 @@ def _feedforward_rows() -> list[dict]:
     return out
 
 
+#: how each family of points is drawn on the Pareto plot: (marker, colour, label)
+_FAMILIES = (("solve_ivp", "s", "tab:gray", "solve_ivp on the plant alone"),
+             ("reference vs Radau", "D", "black", "the reference against Radau"),
+             ("per-part path", "^", "tab:blue", "per-part path (bit for bit as default)"),
+             ("default", "*", "tab:red", "default (10 kHz, fused)"),
+             ("reduced_order", "P", "tab:green", "reduced order (1 kHz; error closed loop)"),
+             ("", "o", "tab:orange", "other fidelities"))
+
+
+def _family(variant: str) -> tuple[str, str, str]:
+    for prefix, marker, colour, label in _FAMILIES:
+        if variant.startswith(prefix):
+            return marker, colour, label
+    raise AssertionError(variant)  # (the empty prefix takes everything)
+
+
 def plot_pareto(rows: list[dict], path: Path) -> None:
+    """Speed against error, log-log: the sheet model's evaluators, and step-depth's
+    fidelities (each family its own marker, the default and the reduced order named in the
+    legend, every point numbered with its variant in the key below the axes)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
-    for ax, comp in zip(axes, ("sheet model", "simulation step-depth")):
-        pts = [(r["speed"], max(r["error"], 1e-18), r["variant"]) for r in rows
-               if r["component"] == comp]
-        for s, e, v in pts:
-            ax.loglog(s, e, "o")
-            ax.annotate(v, (s, e), fontsize=7)
+    panels = (("sheet model", "evaluations per second", "relative depth error (1)"),
+              ("simulation step-depth", "real-time factor (simulated s per wall s)",
+               "max depth error where shaped (m)"))
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.8))
+    for ax, (comp, xlabel, ylabel) in zip(axes, panels):
+        pts = sorted(((r["speed"], max(r["error"], 1e-18), r["variant"]) for r in rows
+                      if r["component"] == comp), key=lambda p: -p[0])
+        seen = set()
+        key = []
+        for k, (speed, error, variant) in enumerate(pts, 1):
+            marker, colour, label = _family(variant) if comp != "sheet model" else \
+                ("o", "tab:purple", "evaluator")
+            ax.loglog(speed, error, marker, color=colour, markersize=9,
+                      label=None if label in seen else label)
+            seen.add(label)
+            ax.annotate(str(k), (speed, error), xytext=(4, 4), textcoords="offset points",
+                        fontsize=8)
+            key.append(f"{k} {variant}")
         front, best = [], float("inf")
-        for s, e, _ in sorted(pts, key=lambda t: -t[0]):
-            if e < best:
-                front.append((s, e))
-                best = e
+        for speed, error, _ in pts:
+            if error < best:
+                front.append((speed, error))
+                best = error
         if front:
-            ax.loglog(*zip(*front), "k--", label="Pareto front")
-        ax.set_xlabel(pts[0][2] and rows[0]["speed_unit"] if comp == "sheet model"
-                      else "simulated s per wall s")
-        ax.set_ylabel("error")
+            ax.loglog(*zip(*front), "k--", linewidth=0.8, label="Pareto front")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
         ax.set_title(comp)
-        ax.legend()
-    fig.tight_layout()
+        ax.legend(fontsize=8, loc="best")
+        ax.text(0.0, -0.16, "   ".join(key), transform=ax.transAxes, fontsize=7, va="top",
+                wrap=True)
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -174,6 +214,12 @@ def _print(report: dict) -> None:
               f"faster than solve_ivp ({report['vs_solve_ivp_setting']}) at no worse error "
               f"(target {t['vs_solve_ivp']:.0f}x); sweep {report['sweep']['ratio']:.2f}x on "
               f"{report['sweep']['workers']} workers (target {t['sweep_ratio']}x)")
+        for r in h["reduced_order"]:
+            print(f"reduced order {r['scene']}: {r['realtime_factor']:.1f}x real time = "
+                  f"{r['speed_vs_default']:.2f}x the default (target "
+                  f"{t['reduced_speedup']:.0f}x), depth {r['depth_error_m'] * 1e6:.1f} um, "
+                  f"tension {r['tension_error_N'] * 1e3:.1f} mN against the reference run "
+                  f"(limits 50 um, 20 mN): {'within' if r['within_tolerance'] else 'OUTSIDE'}")
         from .bench_cycle_budget import print_table
         print_table(report["budget"])
         for flag in report["flags"]:

@@ -57,6 +57,9 @@ def add_scene_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--sheet", default="E")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-feedforward", action="store_true", help="switch the feedforward off")
+    p.add_argument("--fidelity", choices=["default", "reduced"],
+                   help="override the scene's own: reduced steps plant and board once a "
+                        "depth tick (1 kHz; no 10 kHz current dynamics)")
     p.set_defaults(func=_run_scene)
 
 
@@ -71,8 +74,10 @@ def _run_scene(args) -> int:
     if args.name not in SCENES:
         print(f"unknown scene {args.name!r}; see kirispoon scene --list", file=sys.stderr)
         return 2
+    from .plant import FIDELITIES
     result = run_scene(args.name, sheet=SHEETS[args.sheet.upper()], seed=args.seed,
-                       feedforward=not args.no_feedforward)
+                       feedforward=not args.no_feedforward,
+                       fidelity=FIDELITIES[args.fidelity] if args.fidelity else None)
     if args.plot:
         from .scenes.plots import plot_trace
         plot_trace(result.trace.arrays(), args.plot, title=f"scene {args.name}")

@@ -20,7 +20,7 @@ def connect(target: str, **options) -> KiriSpoon:
 
     Options: ``reply_timeout`` (s, per attempt, default 0.1), ``retries`` (3),
     ``heartbeat_period`` (s, 0.1); anything else goes to the transport (``baudrate``,
-    ``node``, ``bitrate``; for ``sim:``, ``food``, ``sheet``, ``board``). Raises
+    ``node``, ``bitrate``; for ``sim:``, ``food``, ``sheet``, ``fidelity``, ``board``). Raises
     :class:`NoDevice` within ``retries * reply_timeout`` when nothing answers.
     """
     client_opts = {k: options.pop(k) for k in _CLIENT_OPTIONS if k in options}

@@ -16,7 +16,13 @@ def _report(which: str) -> dict:
 
 def test_speed_report_rows_and_headline():
     r = _report("speed")
-    assert set(r["headline"]) == {"realtime_factor", "depth_error_m", "vs_solve_ivp"}
+    assert set(r["headline"]) == {"realtime_factor", "depth_error_m", "vs_solve_ivp",
+                                  "reduced_order"}
+    # the reduced order is a row, within its bounds of the reference, and faster
+    (reduced,) = r["headline"]["reduced_order"]
+    assert reduced["scene"] == "step-depth" and reduced["within_tolerance"]
+    assert reduced["speed_vs_default"] > 1.0
+    assert r["targets"]["reduced_speedup"] == 3.0
     keys = {"component", "variant", "speed", "speed_unit", "error", "error_unit", "reference"}
     assert r["rows"] and all(keys <= set(row) for row in r["rows"])
     comps = {row["component"] for row in r["rows"]}
@@ -36,6 +42,8 @@ def test_speed_report_rows_and_headline():
     # a default outside 1 um / 1 mN is flagged, and only then
     assert bool(r["flags"]) == (not sim["default"]["within_tolerance"])
     assert r["sweep"]["same_results"] and r["sweep"]["workers"] >= 1
+    sweep_rows = {row["variant"] for row in r["rows"] if row["component"] == "sweep"}
+    assert "1 worker" in sweep_rows and len(sweep_rows) == len(r["sweep"]["runs_per_s"])
     # where a simulated ms goes: each timed part costs something, and the 10 kHz cycle alone
     # (no depth task, no link) is cheaper than the whole scene's millisecond
     b = r["budget"]
@@ -67,3 +75,22 @@ def test_reliability_report_counts():
     assert table["set_depth while faulted"]["error"].startswith("CommandRejected")
     assert table["status() after disconnect"]["error"] == "NotConnected"
     assert not any(row["changed"] for row in r["bad_input"])
+
+
+def test_progress_writes_a_line_per_step_to_a_pipe_and_rewrites_one_on_a_terminal():
+    import io
+
+    from hil_stubs.progress import Progress
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    for stream, in_place in ((io.StringIO(), False), (Terminal(), True)):
+        with Progress("sweep", 3, stream=stream) as prog:
+            for what in ("a", "b", "c"):
+                prog.step(what)
+        text = stream.getvalue()
+        assert text.count("\n") == (1 if in_place else 4), text
+        assert ("\r" in text) == in_place
+        assert "sweep: 3/3 done" in text

@@ -9,10 +9,10 @@ from .food import FOODS, FoodItem
 from .gearbox import Gearbox
 from .hbridge import HBridge
 from .motor import DCMotor
-from .plant import Fidelity, Plant, PlantState, SensorReadings
+from .plant import FIDELITIES, Fidelity, Plant, PlantState, SensorReadings
 from .pulley import Pulley
 from .sheet_load import SheetLoad
 from .string import String
 
-__all__ = ["CurrentSense", "DCMotor", "Encoder", "FOODS", "Fidelity", "FoodItem", "Gearbox",
+__all__ = ["CurrentSense", "DCMotor", "Encoder", "FIDELITIES", "FOODS", "Fidelity", "FoodItem", "Gearbox",
            "HBridge", "Plant", "PlantState", "Pulley", "SheetLoad", "String"]

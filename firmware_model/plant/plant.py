@@ -75,6 +75,11 @@ class Fidelity:
             raise ConfigError(f"substeps must be an integer >= 1, got {self.substeps!r}")
 
 
+#: the fidelities a board or a scene names on the command line: the 10 kHz default, and the
+#: reduced order at the depth-loop rate (:mod:`firmware_model.sim.reduced_cycle`)
+FIDELITIES: dict[str, Fidelity] = {"default": Fidelity(), "reduced": Fidelity(rate="depth")}
+
+
 class PlantHot(NamedTuple):
     """:class:`Plant`'s hot state: its :class:`PlantState` and the pulley's position."""
 

@@ -4,7 +4,8 @@ from __future__ import annotations
 from typing import Callable
 
 from ..sheet.kirigami import SHEETS
-from ..plant import FOODS, Plant, SheetLoad
+from ..errors import ConfigError
+from ..plant import FIDELITIES, FOODS, Plant, SheetLoad
 from ..sim.simulator import Simulator
 
 
@@ -50,10 +51,15 @@ class EmbeddedBoard:
 
 
 def open_board(sheet: str = "E", food: str | None = None, board: EmbeddedBoard | None = None,
-               ) -> EmbeddedBoard:
-    """A fresh board (sheet letter, optional food preset), or ``board`` itself."""
+               fidelity: str = "default") -> EmbeddedBoard:
+    """A fresh board (sheet letter, optional food preset, ``fidelity`` one of
+    :data:`~firmware_model.plant.FIDELITIES`: ``"reduced"`` steps it once a depth tick),
+    or ``board`` itself."""
     if board is not None:
         return board
+    if fidelity not in FIDELITIES:
+        raise ConfigError(f"fidelity must be one of {', '.join(FIDELITIES)}, not {fidelity!r}")
     sh = SHEETS[str(sheet).upper()]
-    plant = Plant(load=SheetLoad(sh), food=FOODS[food] if food else None)
+    plant = Plant(load=SheetLoad(sh), food=FOODS[food] if food else None,
+                  fidelity=FIDELITIES[fidelity])
     return EmbeddedBoard(Simulator(plant=plant, sheet=sh))

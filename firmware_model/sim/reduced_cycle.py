@@ -162,10 +162,11 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
     floor, ceil, copysign = math.floor, math.ceil, math.copysign
     still, planned_still = STILL_SPEED, PLANNED_STILL_SPEED
     fw = None
+    frames = True  # (gains may have changed since the last call)
     while True:
-        if sim.firmware is not fw or sim.tick_constants is None or \
-                sim.tick_constants.key != TickConstants.key_of(sim):
-            # (a new firmware after a reboot or a power cycle; a gain written)
+        if frames or sim.firmware is not fw:
+            # (a new firmware after a reboot or a power cycle; a gain written by a frame)
+            frames = False
             fw = sim.firmware
             if sim.tick_constants is None or sim.tick_constants.key != TickConstants.key_of(sim):
                 sim.tick_constants = TickConstants(sim)
@@ -173,6 +174,8 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
             c, cl, enc, obs, mom = fw.config, fw.current_loop, fw.encoder, fw.observer, \
                 fw.momentum
             thermal, tr_of = cl.thermal, fw.depth_loop
+            fold_start, r_th, tau_th = (thermal.foldback_start, thermal.resistance_thermal,
+                                        thermal.time_constant)
             n, tick_dt = k.n, k.n * k.dt
             hot_limit = min(thermal.foldback_start, thermal.fault_level) - THERMAL_MARGIN
             trip = 0.9 * c.overcurrent_trip
@@ -192,8 +195,10 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
             and fw.cycle % n == 0 and enc.last_raw is not None and not cl.errors \
             and not enc.errors and thermal.rise < hot_limit
         if routine:
-            sim.serve_link()
-            mode = fw.mode
+            if sim.to_board:
+                frames = True
+                sim.serve_link()
+                mode = fw.mode
             # --- the bridge over the tick: the current loop's closed-loop response --------
             i0 = s.current
             duty = 0.0
@@ -206,7 +211,8 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
                 i_mean = (2.0 * total - i0 + i_end) / (2 * n)
             else:
                 cl.limit = fw.current_limit()
-                lim = cl.limit * thermal.foldback()
+                rise = thermal.rise
+                lim = cl.limit * (1.0 if rise <= fold_start else thermal.foldback())
                 i_ref = fw.i_ref
                 cmd = lim if i_ref > lim else (-lim if i_ref < -lim else i_ref)
                 w_est = enc.vel_est * _TWO_PI / cpr_fw
@@ -230,9 +236,11 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
                     i_mean = (2.0 * total - i0 + i_end) / (2 * n)
                     cl.clamped = i_ref > lim or i_ref < -lim
                     cl.integrator = integ_end
-                    thermal.update(c_res * i_mean * i_mean, tick_dt)
+                    thermal.rise = rise + tick_dt * (c_res * i_mean * i_mean * r_th - rise) \
+                        / tau_th  # (ThermalModel.update)
                     duty = v_last / vmax
         if not routine:  # through the parts, one PWM period
+            frames = True  # (it serves the link itself)
             sim.cycle_once()
             if on_tick is not None and sim.cycle % sim.config.decimation == 0 and on_tick(sim):
                 return
@@ -324,6 +332,7 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
         fw.cycle += n
         fw.duty, fw.supply, fw.i_meas = (duty if active else 0.0), supply, i_meas
         # --- the board's 1 kHz code, through its own methods ----------------------------
+        frames = frames or bool(sim.to_board)
         sim.link_task(True)
         fw.depth_task_if_due()
         if on_tick is not None and on_tick(sim):

@@ -47,7 +47,10 @@ class EmbeddedLink(Link):
             try:
                 board = factory(**options)
             except TypeError as exc:  # an option the simulator does not take
-                raise InvalidArgument(f"sim: takes sheet, food and board, not {exc}") from exc
+                raise InvalidArgument(f"sim: takes sheet, food, fidelity and board, not "
+                                      f"{exc}") from exc
+            except ValueError as exc:  # a value it does not take (the simulator says which)
+                raise InvalidArgument(f"sim: {exc}") from exc
         self.board = board
         self.url = "sim:"
         self.deframer = p.Deframer()

@@ -1,0 +1,98 @@
+"""The reduced-order fidelity: its tick's recurrences against the firmware's own parts, and
+its scenes against the 10-substep reference run."""
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from benchmarks.bench_simulation import REDUCED_TOLERANCE, closed_loop_error
+from firmware_model.firmware.config import BoardConfig
+from firmware_model.firmware.encoder_decoder import EncoderDecoder
+from firmware_model.firmware.tension_observer import MomentumObserver
+from firmware_model.plant import FIDELITIES, Fidelity
+from firmware_model.scene_runner import run_scene
+from firmware_model.sim.reduced_cycle import TickConstants
+from firmware_model.sim.simulator import Simulator
+
+
+@pytest.fixture(scope="module")
+def tick():
+    return TickConstants(Simulator())
+
+
+@pytest.mark.parametrize("edges", [(), (3,), (1, 5, 10), (2, 2, 7)])
+def test_the_pll_over_a_tick_is_the_firmwares_pll_ten_times(tick, edges):
+    """The closed form (held acceleration, a count edge showing from the j-th reading) and
+    ten calls of the firmware's own EncoderDecoder.update agree."""
+    enc = EncoderDecoder(BoardConfig())
+    enc.update(100, 0.0)  # (the first read only sets the counter: the count is 0)
+    count0 = enc.count
+    enc.pos_est, enc.vel_est, accel = count0 + 0.3, 450.0, 2.5  # counts, counts/s, m/s^2
+    pos0, vel0 = enc.pos_est, enc.vel_est
+    for j in range(1, tick.n + 1):
+        enc.update(100 + sum(1 for e in edges if e <= j), 0.0, accel)
+    q = accel / enc.config.counts_to_pulley
+    mn, pc, pa = tick.pll_n, tick.pll_count, tick.pll_accel
+    pos = mn[0] * pos0 + mn[1] * vel0 + pc[0] * count0 + pa[0] * q
+    vel = mn[2] * pos0 + mn[3] * vel0 + pc[1] * count0 + pa[1] * q
+    for j in edges:
+        pos += tick.pll_step_from[j][0]
+        vel += tick.pll_step_from[j][1]
+    assert pos == pytest.approx(enc.pos_est, rel=1e-12, abs=1e-9)
+    assert vel == pytest.approx(enc.vel_est, rel=1e-12, abs=1e-7)
+
+
+def test_the_momentum_observer_over_a_tick_is_the_firmwares_ten_times(tick):
+    """The closed form with the speed ramping over the tick, against ten calls of
+    MomentumObserver.update: the end momentum, residual and the residuals' sum."""
+    obs = MomentumObserver(BoardConfig())
+    c = obs.config
+    v0, v1, current, model = 8e-3, 11e-3, 0.3, 1.2  # m/s, m/s, A, N
+    obs.momentum, obs.residual_sum = c.reflected_mass * v0 + 1e-4, 0.0
+    p0 = obs.momentum
+    obs.residual = obs.gain * (c.reflected_mass * v0 - p0)
+    for j in range(1, tick.n + 1):
+        # (the firmware's friction is at each period's speed; the closed form's at the end)
+        obs.update(current, v0 + (v1 - v0) * j / tick.n, model)
+    u = c.force_per_amp * current - (math.copysign(c.friction_force, v1)
+                                     + c.viscous_force_per_speed * v1) - model
+    drive = u + obs.gain * c.reflected_mass * v0
+    ramp = obs.gain * c.reflected_mass * (v1 - v0)
+    p_end = tick.mom_keep * p0 + tick.mom_const * drive + tick.mom_ramp * ramp
+    p_total = tick.mom_sum_keep * p0 + tick.mom_sum_const * drive + tick.mom_sum_ramp * ramp
+    v_total = tick.n * v0 + (v1 - v0) * (tick.n + 1) * 0.5
+    # the viscous friction differs by at most c_v (v1 - v) a period
+    friction_gap = c.viscous_force_per_speed * (v1 - v0)  # N
+    assert p_end == pytest.approx(obs.momentum, abs=tick.n * tick.dt * friction_gap)
+    residual_sum = obs.gain * (c.reflected_mass * v_total - p_total)
+    mean_error = abs(residual_sum - obs.residual_sum) / tick.n  # N, the tick's mean residual
+    assert mean_error <= obs.gain * tick.n * tick.dt * friction_gap  # (K times the p bound)
+    assert abs(obs.residual_sum) > 10 * mean_error  # (something to compare)
+
+
+@pytest.mark.parametrize("scene", ["step-depth", "grasp-grape", "bench-pull"])
+def test_the_reduced_order_stays_within_its_bounds_of_the_reference(scene):
+    """Closed loop, tick by tick from READY, against the 10-substep reference run: 50 um of
+    depth where the spoon is shaped, 20 mN of tension (kirispoon report speed times it)."""
+    reduced = run_scene(scene, fidelity=FIDELITIES["reduced"])
+    reference = run_scene(scene, fidelity=Fidelity(substeps=10))
+    errors = closed_loop_error(reduced, reference)
+    assert errors["depth_error_m"] <= REDUCED_TOLERANCE["depth_error_m"], errors
+    assert errors["tension_error_N"] <= REDUCED_TOLERANCE["tension_error_N"], errors
+    assert reduced.trace.arrays()["t"].size == reference.trace.arrays()["t"].size
+    for name in ("homing_time_s", "peak_tension_N"):
+        assert reduced.metrics[name] == pytest.approx(reference.metrics[name], rel=0.02)
+
+
+def test_a_reduced_board_answers_over_sim_as_the_default_does():
+    import host_driver as hd
+    with hd.connect("sim:", fidelity="reduced", food="grape") as spoon:
+        spoon.wait_ready()
+        st = spoon.close()
+        assert st.contact and not st.faults, st
+        board = spoon.link.board
+        assert board.simulator.plant.fidelity.rate == "depth"
+        assert abs(board.simulator.plant.state.squeeze - st.grip_force) < 0.2
+    with pytest.raises(hd.InvalidArgument, match="fidelity"):
+        hd.connect("sim:", fidelity="fast")
