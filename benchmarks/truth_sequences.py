@@ -34,8 +34,8 @@ STEPS = 30  #: rules per sequence: every sequence runs exactly this many
 #: the same in hypothesis's count, which includes the initialize rule
 _HYPOTHESIS_STEPS = STEPS + 1
 
-def board_with_monitor(food: str | None = None):
-    board = open_board(food=food)
+def board_with_monitor(food: str | None = None, fidelity: str = "default"):
+    board = open_board(food=food, fidelity=fidelity)
     return board, TruthMonitor(board)
 
 
@@ -67,14 +67,17 @@ class Counts:
 
 
 class TruthMachine(RuleBasedStateMachine):
-    """Random host commands and plant events; :class:`TruthMonitor` checks every tick."""
+    """Random host commands and plant events; :class:`TruthMonitor` checks every tick.
+    ``fidelity``: the board's (:data:`firmware_model.plant.FIDELITIES`)."""
+
+    fidelity = "default"
 
     @initialize(food=st.sampled_from([None, *sorted(FOODS)]))
     def start(self, food):
         Counts.sequences += 1
         Counts.steps -= 1  # (and once after initialising)
         Counts.current = -1
-        self.board, self.monitor = board_with_monitor(food=food)
+        self.board, self.monitor = board_with_monitor(food=food, fidelity=self.fidelity)
         self.sim = self.board.simulator
         self.spoon = hd.connect("sim:", board=self.board, reply_timeout=0.05)
         self.spoon.wait_ready()
@@ -189,14 +192,16 @@ def _settings(examples: int) -> settings:
                     database=None, suppress_health_check=list(HealthCheck))
 
 
-def run_batch(args: tuple[int, int]) -> dict:
-    """``examples`` sequences from hypothesis seed ``seed``, in this process: counts, and
-    the first failure's shrunk reproduction (hypothesis's own report)."""
-    examples, seed_value = args
+def run_batch(args: tuple[int, int, str]) -> dict:
+    """``examples`` sequences from hypothesis seed ``seed`` on boards of ``fidelity``, in
+    this process: counts, and the first failure's shrunk reproduction (hypothesis's own
+    report)."""
+    examples, seed_value, fidelity = args
     Counts.sequences = Counts.complete = Counts.steps = 0
     out = io.StringIO()
     # (hypothesis reads the seed off the machine class it runs, not off its TestCase)
-    machine = hypothesis_seed(seed_value)(type(f"TruthMachine{seed_value}", (TruthMachine,), {}))
+    machine = hypothesis_seed(seed_value)(type(f"TruthMachine{seed_value}", (TruthMachine,),
+                                               {"fidelity": fidelity}))
     failure = None
     with reporting.with_reporter(lambda text: out.write(f"{text}\n")):
         try:
@@ -211,12 +216,13 @@ def run_batch(args: tuple[int, int]) -> dict:
 
 
 def run_sequences(total: int, batch: int = 50, workers: int | None = None,
-                  seed: int = 0, progress: bool = True) -> dict:
+                  seed: int = 0, progress: bool = True, fidelity: str = "default") -> dict:
     """``total`` random sequences in batches on every core (hypothesis seeds ``seed``,
-    ``seed + 1``, ...: repeatable), with progress; the summary counts sequences started and
-    complete (all ``STEPS`` rules) and the rules run, and lists each failing batch's shrunk
-    reproduction."""
-    jobs = [(min(batch, total - k), seed + i) for i, k in enumerate(range(0, total, batch))]
+    ``seed + 1``, ...: repeatable) on boards of ``fidelity``, with progress; the summary
+    counts sequences started and complete (all ``STEPS`` rules) and the rules run, and lists
+    each failing batch's shrunk reproduction."""
+    jobs = [(min(batch, total - k), seed + i, fidelity)
+            for i, k in enumerate(range(0, total, batch))]
     workers = workers or os.cpu_count() or 1
     results = []
     with Progress("truth sequences", len(jobs), enabled=progress) as prog, \

@@ -128,6 +128,22 @@ def test_a_free_pull_at_a_count_rate_near_the_tick_rate_is_no_contact(speed):
         assert_holding_at(spoon, board, 7.8125e-3)
 
 
+def test_stop_while_gripping_keeps_the_grip_and_the_belief_true():
+    """Found by the sequences on the reduced order: a stop while gripping a cheese switched
+    the hold to position control, whose stretch comes from the sheet model alone; the
+    cheese's 1.9 N more left the belief 73 um off the truth."""
+    board, monitor = board_with_monitor(food="cheese")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        assert spoon.close().contact
+        spoon.stop()
+        board.step(0.1)
+        st = spoon.status()
+        assert st.state is State.HOLDING and st.contact and st.grip_force > 0.3, st
+        assert abs(pull_belief_error(board.simulator)) <= BELIEF_AT_REST
+    assert monitor.worst_rest_error <= BELIEF_AT_REST
+
+
 def test_homing_from_a_slack_string_finds_the_sheet():
     board, monitor = board_with_monitor()
     sim = board.simulator

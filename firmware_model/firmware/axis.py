@@ -271,7 +271,13 @@ class Firmware:
         self._set_state(State.MOVING)
 
     def stop(self) -> None:
+        """Stop where it is and hold. A grip stays a grip: the food is still in the spoon,
+        and holding it by position would take the string's stretch from the sheet model
+        alone (a cheese's 1.9 N more made the belief 73 um wrong)."""
         tr = self.depth_loop.trajectory
+        if self.mode is Mode.GRIP:
+            self._set_state(State.HOLDING)
+            return
         if self.mode is Mode.OFF:
             self.depth_loop.reset(self.dx_meas)
         else:  # brake along the limiter: the stopping point at full deceleration
