@@ -228,10 +228,14 @@ def test_a_jam_is_gripped_and_the_next_move_is_true_once_it_is_gone():
 def test_200_random_sequences_hold_to_the_truth():
     """200 random sequences of 30 commands and events each (benchmarks.truth_sequences),
     the plant's truth checked every tick, on both cores; seeded, so the suite runs the same
-    ones every time (``kirispoon report reliability`` draws 10 000 new ones)."""
+    ones every time (``kirispoon report reliability`` draws 10 000 new ones, at the default
+    fidelity). They check the firmware's 1 kHz logic (homing, detectors, faults, recovery),
+    not its 10 kHz behaviour, so they run on the reduced order: half the time (the named
+    sequences and the regression tests above keep the default)."""
     # one process when pytest-xdist already runs the suite on both cores: two more would
     # starve the paced simulators the other worker's tests talk to in real time
     workers = 1 if os.environ.get("PYTEST_XDIST_WORKER") else 2
-    r = run_sequences(200, batch=25, workers=workers, seed=1000, progress=False)
+    r = run_sequences(200, batch=25, workers=workers, seed=1000, progress=False,
+                      fidelity="reduced")
     assert r["clean"], r["failures"][0]["reproduction"]
     assert r["complete"] >= 200 and r["steps"] >= 200 * STEPS, r

@@ -124,7 +124,9 @@ class Detectors:
         self.jam_debounce = Debounce(c.jam_ticks)
         self.undervoltage_debounce = Debounce(c.undervoltage_ticks)
         self.arrival = Debounce(c.arrival_ticks)
-        self.obstacle = Debounce(c.arrival_ticks)
+        # at rest for the estimate's settling: a rotor that coasts to rest against a capped
+        # pull reads its deceleration as tension until the 5 ms filter has forgotten it
+        self.obstacle = Debounce(c.settle_ticks)
         self.grip_settled = Debounce(c.grip_settle_ticks)
 
     def reset_motion(self) -> None:
@@ -177,8 +179,10 @@ class Detectors:
         4 m/s^2 step: 12.8 N of estimate that was never there), and the rotor ``at_rest``,
         with the tension ``estimate`` (N) more
         than the gear ``friction`` (N) and ``break_hold_margin`` above the sheet ``model``
-        (N), for ``arrival_ticks``: static friction cannot explain it, something the model
-        does not know holds the sheet (the mirror of a hold's string-break test)."""
+        (N), for ``settle_ticks`` (at rest the estimate settles on the motor's own pull,
+        which can exceed the model by no more than the friction unless something holds the
+        sheet): static friction cannot explain it, something the model does not know holds
+        the sheet (the mirror of a hold's string-break test)."""
         return self.obstacle.update(
             at_rest and estimate > model + friction + self.config.break_hold_margin)
 
