@@ -57,6 +57,8 @@ def add_scene_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--sheet", default="E")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-feedforward", action="store_true", help="switch the feedforward off")
+    p.add_argument("--mcap", type=Path, help="write the run as MCAP: the board's belief "
+                   "(/board/...) and the plant's truth (/truth/plant), for Foxglove")
     p.add_argument("--fidelity", choices=["default", "reduced"],
                    help="override the scene's own: reduced steps plant and board once a "
                         "depth tick (1 kHz; no 10 kHz current dynamics)")
@@ -75,9 +77,21 @@ def _run_scene(args) -> int:
         print(f"unknown scene {args.name!r}; see kirispoon scene --list", file=sys.stderr)
         return 2
     from .plant import FIDELITIES
-    result = run_scene(args.name, sheet=SHEETS[args.sheet.upper()], seed=args.seed,
-                       feedforward=not args.no_feedforward,
-                       fidelity=FIDELITIES[args.fidelity] if args.fidelity else None)
+    trace = None
+    if args.mcap:
+        from .scenes.mcap_trace import McapTrace
+        trace = McapTrace(args.mcap, args.name)
+    try:
+        result = run_scene(args.name, sheet=SHEETS[args.sheet.upper()], seed=args.seed,
+                           feedforward=not args.no_feedforward,
+                           fidelity=FIDELITIES[args.fidelity] if args.fidelity else None,
+                           observe=trace)
+    finally:
+        if trace is not None:
+            trace.close()
+    if trace is not None:
+        print(f"wrote {args.mcap}: " + ", ".join(f"{t} {n}" for t, n in trace.counts.items()),
+              file=sys.stderr)
     if args.plot:
         from .scenes.plots import plot_trace
         plot_trace(result.trace.arrays(), args.plot, title=f"scene {args.name}")

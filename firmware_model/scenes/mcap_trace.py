@@ -1,0 +1,83 @@
+"""A scene's whole run as an MCAP file, on simulated time: the board's belief and, on topics
+of their own, the plant's truth, so a viewer (Foxglove) shows where the firmware is wrong
+about the sheet.
+
+* ``/board/<Message>``: the board's status group every depth tick (``StatusState``,
+  ``StatusMotion``, ``StatusEffort``, ``StatusCounts``), one topic and one JSON schema per
+  protocol message (:mod:`protocol.json_schema`);
+* ``/truth/plant``: the plant's own pull, depth, tension, squeeze on the food and current.
+
+Log times are the simulator's (ns since it started); the writer is the ``mcap`` package's.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from mcap.writer import Writer
+
+import protocol as p
+from protocol.json_schema import as_json, schema
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..sim.simulator import Simulator
+
+TRUTH_TOPIC = "/truth/plant"
+TRUTH_SCHEMA = {
+    "title": "kirispoon.PlantTruth", "type": "object",
+    "description": "the simulated plant's own state (what the board estimates)",
+    "properties": {
+        "dx": {"type": "number", "description": "true pull [m]"},
+        "depth": {"type": "number", "description": "true depth of the sheet [m]"},
+        "tension": {"type": "number", "description": "true string tension [N]"},
+        "squeeze": {"type": "number", "description": "squeeze on the food [N]"},
+        "current": {"type": "number", "description": "true motor current [A]"}},
+    "required": ["dx", "depth", "tension", "squeeze", "current"]}
+
+
+def board_topic(cls: type[p.Message]) -> str:
+    return f"/board/{cls.__name__}"
+
+
+class McapTrace:
+    """Writes the run to ``path`` as it goes: call it at every depth tick
+    (``run_scene(observe=...)``), then :meth:`close`. Counts what it wrote per topic."""
+
+    def __init__(self, path: Path | str, scene: str):
+        self.path = Path(path)
+        self._file = self.path.open("wb")
+        self._writer = Writer(self._file)
+        self._writer.start(profile="", library="kiri-spoon")
+        self._channels = {}
+        for cls in p.STATUS_GROUP:
+            self._channels[board_topic(cls)] = self._channel(board_topic(cls), schema(cls))
+        self._channels[TRUTH_TOPIC] = self._channel(TRUTH_TOPIC, TRUTH_SCHEMA)
+        self._writer.add_metadata("kirispoon", {"scene": scene,
+                                                "protocol": str(p.PROTOCOL_VERSION)})
+        self.counts = dict.fromkeys(self._channels, 0)
+
+    def _channel(self, topic: str, json_schema: dict) -> int:
+        sid = self._writer.register_schema(json_schema["title"], "jsonschema",
+                                           json.dumps(json_schema).encode())
+        return self._writer.register_channel(topic, "json", sid)
+
+    def _write(self, topic: str, stamp: int, data: bytes) -> None:
+        self._writer.add_message(self._channels[topic], log_time=stamp, data=data,
+                                 publish_time=stamp, sequence=self.counts[topic])
+        self.counts[topic] += 1
+
+    def __call__(self, sim: "Simulator") -> None:
+        stamp = round(sim.time * 1e9)
+        for msg in sim.endpoint.status_group():
+            self._write(board_topic(type(msg)), stamp, as_json(msg))
+        s = sim.plant.state
+        top = sim.sheet.dx_max * 0.999
+        depth = float(sim.sheet.depth(min(max(s.dx, 0.0), top)))
+        self._write(TRUTH_TOPIC, stamp, json.dumps(
+            {"dx": s.dx, "depth": depth, "tension": s.tension, "squeeze": s.squeeze,
+             "current": s.current}).encode())
+
+    def close(self) -> None:
+        self._writer.finish()
+        self._file.close()

@@ -1,0 +1,67 @@
+"""``kirispoon scene NAME --mcap FILE``: the run read back with ``mcap`` has every topic at
+the depth-tick rate, without gaps, and the scene trace's own values."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+from mcap.reader import make_reader
+
+import protocol as p
+from firmware_model.scene_runner import run_scene
+from firmware_model.scenes.mcap_trace import TRUTH_TOPIC, McapTrace, board_topic
+
+
+def _read(path):
+    topics: dict[str, list] = {}
+    schemas = {}
+    with open(path, "rb") as f:
+        for schema, channel, message in make_reader(f).iter_messages():
+            topics.setdefault(channel.topic, []).append(
+                (message.log_time, json.loads(message.data)))
+            schemas[channel.topic] = json.loads(schema.data)
+    return topics, schemas
+
+
+def test_a_scene_recorded_as_mcap_reads_back_whole_and_true(tmp_path):
+    path = tmp_path / "grasp.mcap"
+    trace = McapTrace(path, "grasp-grape")
+    try:
+        result = run_scene("grasp-grape", observe=trace)
+    finally:
+        trace.close()
+    topics, schemas = _read(path)
+    arrays = result.trace.arrays()
+    ticks = arrays["t"].size
+    expected = {board_topic(cls) for cls in p.STATUS_GROUP} | {TRUTH_TOPIC}
+    assert set(topics) == expected
+    for topic, rows in topics.items():
+        stamps = [t for t, _ in rows]
+        assert len(rows) == ticks, topic  # the scene's duration at 1 kHz
+        gaps = {b - a for a, b in zip(stamps, stamps[1:])}
+        assert gaps == {1_000_000}, (topic, sorted(gaps)[:5])  # one each ms, none missing
+    truth = [row for _, row in topics[TRUTH_TOPIC]]
+    assert [r["dx"] for r in truth] == list(arrays["dx"])
+    assert [r["tension"] for r in truth] == list(arrays["tension"])
+    assert [r["squeeze"] for r in truth] == list(arrays["squeeze"])
+    states = [row["state"] for _, row in topics[board_topic(p.StatusState)]]
+    assert states == [str(p.State(s)) for s in arrays["state"]]
+    # one schema per protocol message, from its fields
+    motion = schemas[board_topic(p.StatusMotion)]
+    assert motion["title"] == "kirispoon.StatusMotion"
+    assert set(motion["properties"]) == {f.name for f in p.StatusMotion.FIELDS}
+    # the belief and the truth side by side: the board's depth tracks the plant's
+    belief = [row["depth"] for _, row in topics[board_topic(p.StatusMotion)]]
+    true_depth = [r["depth"] for r in truth]
+    assert max(abs(a - b) for a, b in zip(belief[-100:], true_depth[-100:])) < 100e-6
+
+
+def test_the_scene_command_writes_mcap(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "host_driver.cli", "scene", "step-depth",
+                          "--mcap", str(tmp_path / "s.mcap")], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "wrote" in out.stderr and (tmp_path / "s.mcap").stat().st_size > 10_000
+    topics, _ = _read(tmp_path / "s.mcap")
+    assert len(topics[TRUTH_TOPIC]) == len(topics[board_topic(p.StatusCounts)]) > 1000
