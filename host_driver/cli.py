@@ -1,4 +1,4 @@
-"""The ``kirispoon`` command. ``console`` and ``demo`` live here; ``sim``, ``scene``,
+"""The ``kirispoon`` command. ``console``, ``demo`` and ``record`` live here; ``sim``, ``scene``,
 ``bench``, ``report`` and the rest are contributed by the other packages through the
 ``kirispoon.commands`` entry point (so this package imports none of them)."""
 from __future__ import annotations
@@ -18,6 +18,12 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--plot", default="kirispoon-demo.png", help="PNG to write")
     d.add_argument("--food", default="grape")
     d.set_defaults(func=_demo)
+    r = sub.add_parser("record", help="a board's telemetry and status as MCAP (any target)")
+    r.add_argument("target", help="as for connect(): /dev/pts/3, socket://..., sim:, ...")
+    r.add_argument("--out", required=True, help="MCAP file to write")
+    r.add_argument("--rate", type=int, default=1000, help="telemetry rate, Hz (default 1000)")
+    r.add_argument("--seconds", type=float, help="stop after this long (default: Ctrl-C)")
+    r.set_defaults(func=_record)
     for ep in sorted(entry_points(group="kirispoon.commands"), key=lambda e: e.name):
         ep.load()(sub)
     return parser
@@ -31,6 +37,12 @@ def _console(args) -> int:
 def _demo(args) -> int:
     from .demo import run_demo
     return run_demo(args.plot, args.food)
+
+
+def _record(args) -> int:
+    from .record import record
+    summary = record(args.target, args.out, args.rate, args.seconds)
+    return 0 if summary["ended"] in ("time", "interrupted") else 1
 
 
 def main(argv=None) -> int:

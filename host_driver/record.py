@@ -1,0 +1,119 @@
+"""``kirispoon record TARGET --out run.mcap``: a board's telemetry and status group as MCAP,
+from any target the driver reaches (a pty, ``socket://``, SLCAN, ``sim:``).
+
+Topics are ``/board/<Message>``, one per protocol message with its JSON schema
+(:mod:`protocol.json_schema`): ``Telemetry`` at ``--rate`` Hz and the four status messages
+at ``--status-rate`` Hz. Log times are the host's clock (ns since the epoch). The file is
+finished whatever ends the recording: ``--seconds``, Ctrl-C, or a link that drops mid-run
+(what arrived until then stays readable).
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from mcap.writer import Writer
+
+import protocol as p
+from protocol.json_schema import as_json, schema
+
+from . import connect
+from .client import KiriSpoon, Status, TelemetrySample
+from .errors import KiriSpoonError
+
+
+class McapLog:
+    """An MCAP file with one JSON channel per protocol message logged to it."""
+
+    def __init__(self, path: Path | str, target: str):
+        self.path = Path(path)
+        self._file = self.path.open("wb")
+        self._writer = Writer(self._file)
+        self._writer.start(profile="", library="kiri-spoon")
+        self._writer.add_metadata("kirispoon", {"target": target,
+                                                "protocol": str(p.PROTOCOL_VERSION)})
+        self._channels: dict[type, int] = {}
+        self.counts: dict[str, int] = {}
+
+    def log(self, msg: p.Message, stamp_ns: int) -> None:
+        cls = type(msg)
+        if cls not in self._channels:
+            sid = self._writer.register_schema(f"kirispoon.{cls.__name__}", "jsonschema",
+                                               json.dumps(schema(cls)).encode())
+            self._channels[cls] = self._writer.register_channel(f"/board/{cls.__name__}",
+                                                                "json", sid)
+        topic = f"/board/{cls.__name__}"
+        seq = self.counts.get(topic, 0)
+        self._writer.add_message(self._channels[cls], log_time=stamp_ns, data=as_json(msg),
+                                 publish_time=stamp_ns, sequence=seq)
+        self.counts[topic] = seq + 1
+
+    def close(self) -> None:
+        self._writer.finish()
+        self._file.close()
+
+
+def _status_messages(st: Status) -> list[p.Message]:
+    """The status group a :class:`Status` was read from."""
+    return [p.StatusState(st.state, st.faults, st.active_limit, st.flags, st.grip_force,
+                          st.temperature_rise),
+            p.StatusMotion(st.depth, st.dx), p.StatusEffort(st.tension, st.current),
+            p.StatusCounts(st.encoder, st.cycle, st.target_depth)]
+
+
+def record(target: str, out: Path | str, rate: int = 1000, seconds: float | None = None,
+           status_rate: float = 10.0, progress: bool = True, spoon: KiriSpoon | None = None
+           ) -> dict:
+    """Record until ``seconds`` pass (None: until Ctrl-C or the link drops); returns
+    ``{"counts", "telemetry_gaps", "seconds", "ended"}``. ``spoon``: an open connection to
+    use instead of connecting to ``target``."""
+    own = spoon is None
+    spoon = spoon or connect(target)
+    log = McapLog(out, target)
+    gaps = 0
+    ended = "time"
+    t0 = time.monotonic()
+    next_status = next_report = t0
+    try:
+        spoon.set_telemetry_rate(rate)
+        for sample in spoon.telemetry(timeout=1.0):
+            now = time.monotonic()
+            gaps += sample.gap
+            log.log(_telemetry(sample), time.time_ns())
+            if now >= next_status and status_rate > 0:
+                for msg in _status_messages(spoon.status()):
+                    log.log(msg, time.time_ns())
+                next_status = now + 1.0 / status_rate
+            if progress and now >= next_report:
+                done = log.counts.get("/board/Telemetry", 0)
+                sys.stderr.write(f"record: {now - t0:6.1f} s, {done} telemetry, {gaps} gaps\n")
+                next_report = now + 1.0
+            if seconds is not None and now - t0 >= seconds:
+                break
+        else:
+            ended = "silence"  # (no telemetry for a second)
+    except KeyboardInterrupt:
+        ended = "interrupted"
+    except KiriSpoonError as exc:
+        ended = f"link: {exc}"
+    finally:
+        log.close()
+        if own:
+            try:
+                spoon.set_telemetry_rate(0)
+            except KiriSpoonError:
+                pass  # (the link is gone: nothing to switch off)
+            spoon.disconnect()
+    summary = {"counts": log.counts, "telemetry_gaps": gaps,
+               "seconds": time.monotonic() - t0, "ended": ended}
+    if progress:
+        sys.stderr.write(f"record: wrote {out} in {summary['seconds']:.1f} s ({ended}): "
+                         + ", ".join(f"{t} {n}" for t, n in log.counts.items())
+                         + f"; {gaps} telemetry gaps\n")
+    return summary
+
+
+def _telemetry(sample: TelemetrySample) -> p.Telemetry:
+    return p.Telemetry(sample.counter, sample.depth, sample.tension, sample.current)

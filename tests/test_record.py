@@ -1,0 +1,45 @@
+"""``kirispoon record``: a board's telemetry and status as MCAP over a real pty, with no
+telemetry gap at 1 kHz, and a readable file when the link dies mid-run."""
+from __future__ import annotations
+
+import json
+import threading
+
+from mcap.reader import make_reader
+
+import host_driver as hd
+from host_driver.record import record
+from sim_process import sim_process
+
+
+def _read(path):
+    topics: dict[str, list] = {}
+    with open(path, "rb") as f:
+        for _, channel, message in make_reader(f).iter_messages():
+            topics.setdefault(channel.topic, []).append(json.loads(message.data))
+    return topics
+
+
+def test_record_over_a_pty_has_no_telemetry_gap_at_1_khz(tmp_path):
+    out = tmp_path / "run.mcap"
+    with sim_process("--serial") as (target, _):
+        summary = record(target, out, rate=1000, seconds=3.0, progress=False)
+    assert summary["ended"] == "time" and summary["telemetry_gaps"] == 0, summary
+    topics = _read(out)
+    counters = [row["counter"] for row in topics["/board/Telemetry"]]
+    assert len(counters) >= 2800  # 1 kHz for 3 s
+    assert all((b - a) & 0xFFFF == 1 for a, b in zip(counters, counters[1:]))  # none lost
+    for name in ("StatusState", "StatusMotion", "StatusEffort", "StatusCounts"):
+        assert 20 <= len(topics[f"/board/{name}"]) <= 40  # 10 Hz
+    assert {row["state"] for row in topics["/board/StatusState"]} <= {
+        str(s) for s in hd.State}
+
+
+def test_a_link_killed_mid_record_leaves_a_readable_file(tmp_path):
+    out = tmp_path / "cut.mcap"
+    with sim_process("--serial") as (target, proc):
+        threading.Timer(1.5, proc.kill).start()  # the board dies mid-run
+        summary = record(target, out, rate=500, seconds=20.0, progress=False)
+    assert summary["ended"] != "time" and summary["seconds"] < 10.0, summary
+    topics = _read(out)  # (the reader checks the file's summary and end magic)
+    assert len(topics["/board/Telemetry"]) > 200
