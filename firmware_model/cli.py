@@ -28,6 +28,8 @@ def add_sim_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--poll-ms", type=float, default=5.0,
                    help="ms after a frame spent polling the port instead of sleeping (lower "
                         "latency for a host in a loop, a busy core meanwhile; 0: never)")
+    p.add_argument("--foxglove", nargs="?", const="127.0.0.1:8765", metavar="HOST:PORT",
+                   help="serve a live Foxglove view (default 127.0.0.1:8765; the viz extra)")
     p.set_defaults(func=_run_sim)
 
 
@@ -41,10 +43,20 @@ def _run_sim(args) -> int:
         tcp_port = int(tcp_port)
     elif args.slcan:
         port = "slcan"
-    serve_forever(ServerOptions(port=port, tcp_host=host, tcp_port=tcp_port, sheet=args.sheet,
-                                scene=args.scene, food=args.food, node_id=args.node_id,
-                                params=args.params, speed=args.speed, duration=args.duration,
-                                poll_after_rx=args.poll_ms * 1e-3))
+    view = None
+    if args.foxglove:
+        view_host, _, view_port = args.foxglove.rpartition(":")
+        view = (view_host or "127.0.0.1", int(view_port))
+    from .serve.live_view import ViewerMissing
+    try:
+        serve_forever(ServerOptions(port=port, tcp_host=host, tcp_port=tcp_port,
+                                    sheet=args.sheet, scene=args.scene, food=args.food,
+                                    node_id=args.node_id, params=args.params,
+                                    speed=args.speed, duration=args.duration,
+                                    poll_after_rx=args.poll_ms * 1e-3, foxglove=view))
+    except ViewerMissing as exc:
+        print(exc, file=sys.stderr)
+        return 2
     return 0
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 from mcap.reader import make_reader
 
@@ -65,3 +66,23 @@ def test_the_scene_command_writes_mcap(tmp_path):
     assert "wrote" in out.stderr and (tmp_path / "s.mcap").stat().st_size > 10_000
     topics, _ = _read(tmp_path / "s.mcap")
     assert len(topics[TRUTH_TOPIC]) == len(topics[board_topic(p.StatusCounts)]) > 1000
+
+
+def test_the_shipped_foxglove_layout_plots_topics_and_fields_that_exist():
+    """Every path the layout plots names a topic a recording or the live view has, and a
+    field of its schema (the protocol table's, or the truth's)."""
+    from protocol.json_schema import schema
+    from firmware_model.scenes.mcap_trace import TRUTH_SCHEMA
+    layout = json.loads((Path(p.__file__).parent / "foxglove_layout.json").read_text())
+    fields = {board_topic(cls): set(schema(cls)["properties"])
+              for cls in (*p.STATUS_GROUP, p.Telemetry)}
+    fields[TRUTH_TOPIC] = set(TRUTH_SCHEMA["properties"])
+    paths = [path["value"] for panel in layout["configById"].values()
+             for path in panel["paths"]]
+    assert len(paths) >= 10
+    for path in paths:
+        topic, _, field = path.partition(".")
+        assert field in fields[topic], path
+    plotted = {path.partition(".")[2] for path in paths}
+    assert {"depth", "target_depth", "tension", "current", "squeeze", "state",
+            "faults"} <= plotted

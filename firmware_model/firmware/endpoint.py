@@ -255,8 +255,14 @@ class Endpoint:
                 self.outbox.extend(self.status_group())
 
     def telemetry(self) -> p.Telemetry:
-        fw = self.fw
+        """The next telemetry frame (its counter one on from the last)."""
         self._telemetry_counter = (self._telemetry_counter + 1) & 0xFFFF
+        return self.telemetry_now()
+
+    def telemetry_now(self) -> p.Telemetry:
+        """What a telemetry frame would say now, under the last frame's counter (a viewer
+        reads it without making a gap in the host's stream)."""
+        fw = self.fw
         return p.Telemetry(self._telemetry_counter, min(max(fw.depth_est, 0.0), 0.0327),
                            min(fw.reported_tension, 13.1), max(-3.27, min(fw.i_meas, 3.27)))
 

@@ -36,6 +36,15 @@ TRUTH_SCHEMA = {
     "required": ["dx", "depth", "tension", "squeeze", "current"]}
 
 
+def truth_json(sim: "Simulator") -> dict:
+    """The plant's own state, as :data:`TRUTH_SCHEMA` describes it."""
+    s = sim.plant.state
+    top = sim.sheet.dx_max * 0.999
+    depth = float(sim.sheet.depth(min(max(s.dx, 0.0), top)))
+    return {"dx": s.dx, "depth": depth, "tension": s.tension, "squeeze": s.squeeze,
+            "current": s.current}
+
+
 def board_topic(cls: type[p.Message]) -> str:
     return f"/board/{cls.__name__}"
 
@@ -71,12 +80,7 @@ class McapTrace:
         stamp = round(sim.time * 1e9)
         for msg in sim.endpoint.status_group():
             self._write(board_topic(type(msg)), stamp, as_json(msg))
-        s = sim.plant.state
-        top = sim.sheet.dx_max * 0.999
-        depth = float(sim.sheet.depth(min(max(s.dx, 0.0), top)))
-        self._write(TRUTH_TOPIC, stamp, json.dumps(
-            {"dx": s.dx, "depth": depth, "tension": s.tension, "squeeze": s.squeeze,
-             "current": s.current}).encode())
+        self._write(TRUTH_TOPIC, stamp, json.dumps(truth_json(sim)).encode())
 
     def close(self) -> None:
         self._writer.finish()

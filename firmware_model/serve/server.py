@@ -42,6 +42,8 @@ class ServerOptions:
     #: s after a frame during which the server polls its port instead of sleeping on it
     #: (lower latency for a host in a loop, at the cost of a busy core meanwhile); 0: never
     poll_after_rx: float = 0.005
+    #: ``(host, port)`` of a live Foxglove view (:mod:`.live_view`), or None
+    foxglove: tuple[str, int] | None = None
 
 
 def build_simulator(opts: ServerOptions) -> Simulator:
@@ -79,6 +81,10 @@ class Server:
         self._scene_events = [e for e in (SCENES[opts.scene].events if opts.scene else ())
                               if e.kind in _PLANT_EVENTS]
         self._ready_at: float | None = None
+        self.view = None
+        if opts.foxglove is not None:
+            from .live_view import LiveView
+            self.view = LiveView(*opts.foxglove)
 
     @property
     def target(self) -> str:
@@ -172,6 +178,8 @@ class Server:
                 sim.step(min(behind, decim if hot else decim * 5))
                 self._scene_tick()
                 self._flush()
+                if self.view is not None:
+                    self.view.publish(sim)
                 continue
             next_tick = (sim.cycle // decim + 1) * decim
             wait = (next_tick - c0) / rate - (now - t0)
@@ -188,6 +196,8 @@ class Server:
 
     def close(self) -> None:
         self.port.close()
+        if self.view is not None:
+            self.view.close()
 
 
 def serve_forever(opts: ServerOptions, out=sys.stdout) -> None:
@@ -195,6 +205,8 @@ def serve_forever(opts: ServerOptions, out=sys.stdout) -> None:
     server = Server(opts)
     server.install_signals()
     print(server.target, file=out, flush=True)
+    if server.view is not None:
+        print(f"foxglove: {server.view.url}", file=sys.stderr, flush=True)
     try:
         server.run()
     finally:
