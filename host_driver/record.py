@@ -3,7 +3,8 @@ from any target the driver reaches (a pty, ``socket://``, SLCAN, ``sim:``).
 
 Topics are ``/board/<Message>``, one per protocol message with its JSON schema
 (:mod:`protocol.json_schema`): ``Telemetry`` at ``--rate`` Hz and the four status messages
-at ``--status-rate`` Hz. Log times are the host's clock (ns since the epoch). The file is
+at 10 Hz. Log times are the link's clock (ns): the host's monotonic clock on a port,
+simulated time on ``sim:`` (so ``--seconds`` there is simulated seconds). The file is
 finished whatever ends the recording: ``--seconds``, Ctrl-C, or a link that drops mid-run
 (what arrived until then stays readable).
 """
@@ -11,7 +12,6 @@ from __future__ import annotations
 
 import json
 import sys
-import time
 from pathlib import Path
 
 from mcap.writer import Writer
@@ -74,17 +74,18 @@ def record(target: str, out: Path | str, rate: int = 1000, seconds: float | None
     log = McapLog(out, target)
     gaps = 0
     ended = "time"
-    t0 = time.monotonic()
+    clock = spoon.link.now
+    t0 = clock()
     next_status = next_report = t0
     try:
         spoon.set_telemetry_rate(rate)
         for sample in spoon.telemetry(timeout=1.0):
-            now = time.monotonic()
+            now = clock()
             gaps += sample.gap
-            log.log(_telemetry(sample), time.time_ns())
+            log.log(_telemetry(sample), round(sample.time * 1e9))
             if now >= next_status and status_rate > 0:
                 for msg in _status_messages(spoon.status()):
-                    log.log(msg, time.time_ns())
+                    log.log(msg, round(clock() * 1e9))
                 next_status = now + 1.0 / status_rate
             if progress and now >= next_report:
                 done = log.counts.get("/board/Telemetry", 0)
@@ -106,8 +107,8 @@ def record(target: str, out: Path | str, rate: int = 1000, seconds: float | None
             except KiriSpoonError:
                 pass  # (the link is gone: nothing to switch off)
             spoon.disconnect()
-    summary = {"counts": log.counts, "telemetry_gaps": gaps,
-               "seconds": time.monotonic() - t0, "ended": ended}
+    summary = {"counts": log.counts, "telemetry_gaps": gaps, "seconds": clock() - t0,
+               "ended": ended}
     if progress:
         sys.stderr.write(f"record: wrote {out} in {summary['seconds']:.1f} s ({ended}): "
                          + ", ".join(f"{t} {n}" for t, n in log.counts.items())

@@ -43,3 +43,15 @@ def test_a_link_killed_mid_record_leaves_a_readable_file(tmp_path):
     assert summary["ended"] != "time" and summary["seconds"] < 10.0, summary
     topics = _read(out)  # (the reader checks the file's summary and end magic)
     assert len(topics["/board/Telemetry"]) > 200
+
+
+def test_record_on_the_embedded_simulator_runs_on_simulated_time(tmp_path):
+    out = tmp_path / "sim.mcap"
+    summary = record("sim:", out, rate=1000, seconds=0.5, progress=False)
+    assert summary["ended"] == "time" and summary["telemetry_gaps"] == 0
+    stamps = []
+    with open(out, "rb") as f:
+        for _, channel, message in make_reader(f).iter_messages(topics=["/board/Telemetry"]):
+            stamps.append(message.log_time)
+    assert len(stamps) >= 500
+    assert {b - a for a, b in zip(stamps, stamps[1:])} == {1_000_000}  # 1 kHz, simulated
