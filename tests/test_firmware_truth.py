@@ -115,12 +115,15 @@ def test_a_jam_met_short_of_the_target_is_contact_and_the_belief_stays_true():
         assert monitor.worst_rest_error <= BELIEF_AT_REST
 
 
-@pytest.mark.parametrize("speed", [2e-3, 5.859375e-3, 7e-3])
-def test_a_free_pull_at_a_count_rate_near_the_tick_rate_is_no_contact(speed):
+@pytest.mark.parametrize("fidelity", ["default", "reduced"])
+@pytest.mark.parametrize("speed", [2e-3, 5.859375e-3, 6.364e-3, 7e-3])
+def test_a_free_pull_at_a_count_rate_near_the_tick_rate_is_no_contact(speed, fidelity):
     """Found by the sequences with the monitor's contact check: at 5.9 mm/s (0.9 counts per
     1 ms tick) the PLL's count-rate ripple, read once a tick, aliased into a 0.16 N swing
-    of the momentum residual, and a pull with nothing in the spoon gripped at 0.3 mm."""
-    board, monitor = board_with_monitor()
+    of the momentum residual, and a pull with nothing in the spoon gripped at 0.3 mm. The
+    reduced order did the same at 6.4 mm/s while its observer took the PLL's speed at the
+    ticks' ends only."""
+    board, monitor = board_with_monitor(fidelity=fidelity)
     with hd.connect("sim:", board=board) as spoon:
         spoon.wait_ready()
         spoon.set_depth(7.8125e-3, speed=speed, timeout=6.0)

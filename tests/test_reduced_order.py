@@ -44,31 +44,50 @@ def test_the_pll_over_a_tick_is_the_firmwares_pll_ten_times(tick, edges):
 
 
 def test_the_momentum_observer_over_a_tick_is_the_firmwares_ten_times(tick):
-    """The closed form with the speed ramping over the tick, against ten calls of
-    MomentumObserver.update: the end momentum, residual and the residuals' sum."""
+    """The closed form (the tick's speeds taken at their mean, the residuals summed on their
+    sum), against ten calls of MomentumObserver.update with the speed ramping over the
+    tick: the end momentum and the residuals' sum."""
     obs = MomentumObserver(BoardConfig())
     c = obs.config
     v0, v1, current, model = 8e-3, 11e-3, 0.3, 1.2  # m/s, m/s, A, N
     obs.momentum, obs.residual_sum = c.reflected_mass * v0 + 1e-4, 0.0
     p0 = obs.momentum
     obs.residual = obs.gain * (c.reflected_mass * v0 - p0)
-    for j in range(1, tick.n + 1):
+    speeds = [v0 + (v1 - v0) * j / tick.n for j in range(tick.n + 1)]
+    for v in speeds[1:]:
         # (the firmware's friction is at each period's speed; the closed form's at the end)
-        obs.update(current, v0 + (v1 - v0) * j / tick.n, model)
+        obs.update(current, v, model)
     u = c.force_per_amp * current - (math.copysign(c.friction_force, v1)
                                      + c.viscous_force_per_speed * v1) - model
-    drive = u + obs.gain * c.reflected_mass * v0
-    ramp = obs.gain * c.reflected_mass * (v1 - v0)
-    p_end = tick.mom_keep * p0 + tick.mom_const * drive + tick.mom_ramp * ramp
-    p_total = tick.mom_sum_keep * p0 + tick.mom_sum_const * drive + tick.mom_sum_ramp * ramp
-    v_total = tick.n * v0 + (v1 - v0) * (tick.n + 1) * 0.5
-    # the viscous friction differs by at most c_v (v1 - v) a period
-    friction_gap = c.viscous_force_per_speed * (v1 - v0)  # N
-    assert p_end == pytest.approx(obs.momentum, abs=tick.n * tick.dt * friction_gap)
-    residual_sum = obs.gain * (c.reflected_mass * v_total - p_total)
+    drive = u + obs.gain * c.reflected_mass * sum(speeds[:-1]) / tick.n
+    p_end = tick.mom_keep * p0 + tick.mom_const * drive
+    p_total = tick.mom_sum_keep * p0 + tick.mom_sum_const * drive
+    # the viscous friction differs by at most c_v (v1 - v) a period, and the mean speed
+    # stands for speeds weighted by beta^k (beta^10 = 0.82): K m dv dt at most
+    gap = c.viscous_force_per_speed * (v1 - v0) + \
+        obs.gain * c.reflected_mass * (v1 - v0) * 0.2  # N
+    assert p_end == pytest.approx(obs.momentum, abs=tick.n * tick.dt * gap)
+    residual_sum = obs.gain * (c.reflected_mass * sum(speeds[1:]) - p_total)
     mean_error = abs(residual_sum - obs.residual_sum) / tick.n  # N, the tick's mean residual
-    assert mean_error <= obs.gain * tick.n * tick.dt * friction_gap  # (K times the p bound)
+    assert mean_error <= obs.gain * tick.n * tick.dt * gap  # (K times the p bound)
     assert abs(obs.residual_sum) > 10 * mean_error  # (something to compare)
+
+
+def test_the_speed_summed_over_a_tick_is_the_firmwares_pll_ten_times(tick):
+    enc = EncoderDecoder(BoardConfig())
+    enc.update(100, 0.0)
+    count0 = enc.count
+    enc.pos_est, enc.vel_est, accel = count0 + 0.3, 450.0, 2.5
+    pos0, vel0 = enc.pos_est, enc.vel_est
+    edges, total = (2, 7), 0.0
+    for j in range(1, tick.n + 1):
+        enc.update(100 + sum(1 for e in edges if e <= j), 0.0, accel)
+        total += enc.vel_est
+    q = accel / enc.config.counts_to_pulley
+    vsum = tick.vsum_state[0] * pos0 + tick.vsum_state[1] * vel0 + \
+        tick.vsum_count * count0 + tick.vsum_accel * q + sum(tick.vsum_step_from[j]
+                                                              for j in edges)
+    assert vsum == pytest.approx(total, rel=1e-12)
 
 
 @pytest.mark.parametrize("scene", ["step-depth", "grasp-grape", "bench-pull"])

@@ -120,20 +120,32 @@ class TickConstants:
             step_from[j] = (step_from[j + 1][0] + gain[0], step_from[j + 1][1] + gain[1])
             power = _mul(power, pll)
         self.pll_step_from = tuple(step_from)
+        # the speed summed over the tick's readings, sum_{k=1..n} v_k, in the same inputs:
+        # the momentum observer takes it (its end samples alone alias a count-rate ripple
+        # near 1 kHz into a slow swing: a false contact at 6.4 mm/s)
+        s_q, power = _ZERO, _EYE  # S_q = sum_{i<q} M^i
+        sums_of_s = [_ZERO]       # sum_{q=1..m} S_q, m = 0..n
+        sum_pow = _ZERO           # sum_{k=1..n} M^k
+        for _ in range(n):
+            s_q = _add(s_q, power)
+            power = _mul(power, pll)
+            sum_pow = _add(sum_pow, power)
+            sums_of_s.append(_add(sums_of_s[-1], s_q))
+        self.vsum_state = (sum_pow[2], sum_pow[3])
+        self.vsum_count = _apply(sums_of_s[n], (kp, kv))[1]
+        self.vsum_accel = _apply(sums_of_s[n], (0.0, dt))[1]
+        self.vsum_step_from = tuple(_apply(sums_of_s[n - j + 1], (kp, kv))[1] if 1 <= j <= n
+                                    else 0.0 for j in range(n + 2))
         self.filter_keep = (1.0 - dt / fw.observer.tau) ** n
         # the momentum observer, one period: p_k = beta p_(k-1) + dt (u + K m v_(k-1)),
-        # r_k = K (m v_k - p_k), with the speed v_j ramping from v_0 to v_n over the tick:
-        # p_n and sum_k p_k (k = 1..n) are p_0, (u + K m v_0) and K m (v_n - v_0) times
-        # these sums
+        # r_k = K (m v_k - p_k); with the speeds v_0..v_(n-1) taken at their mean, p_n and
+        # sum_k p_k (k = 1..n) are p_0 and (u + K m mean) times these
         beta = 1.0 - fw.momentum.gain * dt
         self.mom_keep = beta ** n
         self.mom_const = dt * sum(beta ** (n - k) for k in range(1, n + 1))
-        self.mom_ramp = dt * sum(beta ** (n - k) * (k - 1) / n for k in range(1, n + 1))
         self.mom_sum_keep = sum(beta ** k for k in range(1, n + 1))
         self.mom_sum_const = dt * sum(beta ** (k - i) for k in range(1, n + 1)
                                       for i in range(1, k + 1))
-        self.mom_sum_ramp = dt * sum(beta ** (k - i) * (i - 1) / n for k in range(1, n + 1)
-                                     for i in range(1, k + 1))
 
     @staticmethod
     def key_of(sim: "Simulator") -> tuple:
@@ -187,6 +199,7 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
             an, al, sn, sl, tn = k.a_n, k.a_last, k.s_n, k.s_last, k.t_n
             b_cmd0, b_cmd1, b_emf0 = k.b_cmd[0], k.b_cmd[1], k.b_emf[0]
             mn, pc, pa, step_from = k.pll_n, k.pll_count, k.pll_accel, k.pll_step_from
+            vsum_state, vsum_from = k.vsum_state, k.vsum_step_from
             m_ke, m_r = m.ke, m.resistance
         if sim.cycle >= end:
             return
@@ -282,11 +295,14 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
         pos0, count0 = enc.pos_est, float(enc.count)
         pos = mn[0] * pos0 + mn[1] * vel0 + pc[0] * count0 + pa[0] * accel
         vel = mn[2] * pos0 + mn[3] * vel0 + pc[1] * count0 + pa[1] * accel
+        vsum = vsum_state[0] * pos0 + vsum_state[1] * vel0 + k.vsum_count * count0 + \
+            k.vsum_accel * accel  # counts/s, summed over the tick's readings
         # each count edge the shaft's travel (linear over the tick) crossed shows from the
         # first reading after it; a lost or noisy encoder's counts change at the tick's end
         if noisy or encoder.lost or delta == 0:
             pos += step_from[n][0] * delta
             vel += step_from[n][1] * delta
+            vsum += vsum_from[n] * delta
         else:
             a0 = angle0 * per_rad
             span = s.angle * per_rad - a0
@@ -297,6 +313,7 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
                 j = 1 if j < 1 else (n if j > n else j)
                 pos += sign * step_from[j][0]
                 vel += sign * step_from[j][1]
+                vsum += sign * vsum_from[j]
         frozen = enc.frozen_time
         emf_speed = (duty * supply - c_res * i_meas) / c_ke if active else 0.0
         if delta == 0 and abs(emf_speed) * cpr_fw / _TWO_PI > FROZEN_EMF_RATE:
@@ -315,16 +332,17 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
         raw_t = fpa * i_mean - fric - rm * tr.a
         filtered = raw_t + (obs.filtered - raw_t) * k.filter_keep
         obs.filtered, obs.tension = filtered, (filtered if filtered > 0.0 else 0.0)
-        # the momentum observer, its speed ramping from the tick's start to its end
+        # the momentum observer, on the PLL's speeds summed over the tick
         if homed and (mode is Mode.POSITION or mode is Mode.CLOSING) and \
                 (v_pull > still or v_pull < -still):
             u = fpa * i_mean - (copysign(ffr, v_pull) + vfs * v_pull) - model_t
             gain = mom.gain
             p0 = mom.momentum if speed > still or speed < -still else rm * speed
-            drive, ramp = u + gain * rm * speed, gain * rm * (v_pull - speed)
-            p_end = k.mom_keep * p0 + k.mom_const * drive + k.mom_ramp * ramp
-            p_total = k.mom_sum_keep * p0 + k.mom_sum_const * drive + k.mom_sum_ramp * ramp
-            v_total = n * speed + (v_pull - speed) * (n + 1) * 0.5
+            v_total = vsum * c2p  # m/s: v_1 .. v_n
+            v_before = (v_total + speed - v_pull) / n  # the mean of v_0 .. v_(n-1)
+            drive = u + gain * rm * v_before
+            p_end = k.mom_keep * p0 + k.mom_const * drive
+            p_total = k.mom_sum_keep * p0 + k.mom_sum_const * drive
             mom.momentum, mom.residual = p_end, gain * (rm * v_pull - p_end)
             mom.residual_sum += gain * (rm * v_total - p_total)
         else:
