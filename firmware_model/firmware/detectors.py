@@ -174,15 +174,14 @@ class Detectors:
 
     def held_by_obstacle(self, at_rest: bool, estimate: float, model: float,
                          friction: float) -> bool:
-        """The plan done, its last planned acceleration ``settle_ticks`` behind (the estimate
-        subtracts the plan's, and a plan that ends on a rotor stalled short of it ends in a
-        4 m/s^2 step: 12.8 N of estimate that was never there), and the rotor ``at_rest``,
-        with the tension ``estimate`` (N) more
-        than the gear ``friction`` (N) and ``break_hold_margin`` above the sheet ``model``
-        (N), for ``settle_ticks`` (at rest the estimate settles on the motor's own pull,
-        which can exceed the model by no more than the friction unless something holds the
-        sheet): static friction cannot explain it, something the model does not know holds
-        the sheet (the mirror of a hold's string-break test)."""
+        """Held short by something the sheet model does not know: the plan done, its last
+        planned acceleration ``settle_ticks`` behind (the estimate subtracts the plan's, and a
+        plan that ends on a rotor stalled short of it ends in a 4 m/s^2 step: 12.8 N of
+        estimate that was never there), the rotor ``at_rest`` for ``settle_ticks`` (at rest
+        the estimate settles on the motor's own pull, which exceeds the model by no more
+        than the friction unless something holds the sheet), and the tension ``estimate``
+        (N) more than the gear ``friction`` (N) and ``break_hold_margin`` above the sheet
+        ``model`` (N): the mirror of a hold's string-break test."""
         return self.obstacle.update(
             at_rest and estimate > model + friction + self.config.break_hold_margin)
 
