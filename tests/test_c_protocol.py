@@ -11,7 +11,6 @@ from __future__ import annotations
 import ctypes
 import math
 import shutil
-import struct
 import subprocess
 
 import pytest
