@@ -114,6 +114,8 @@ class Firmware:
         self._move_speed = 0.0  # m/s, the speed the move in progress was asked for
         self._last_count = 0  # the encoder count at the last depth tick
         self._emf_travel = 0.0  # m the back-EMF says was wound since the count last moved
+        self._count_still = 0  # depth ticks since the count last moved
+        self._start_wait: int | None = None  # ticks a move from rest has waited, or None
         #: +1 or -1: which way the rotor last slipped while gripping. A rotor that stopped
         #: moving in was held back by the gear friction: the string pulls its motor's pull
         #: less the friction, and static friction keeps it there (the sheet is massless, the
@@ -261,6 +263,8 @@ class Firmware:
         tr = self.depth_loop.trajectory
         if self.mode not in (Mode.POSITION, Mode.CLOSING, Mode.GRIP):
             self.depth_loop.reset(self.dx_meas)
+        # from rest, the move waits for still counts (DetectorConfig.start_still_ticks)
+        self._start_wait = 0 if self.state is not State.MOVING and tr.v == 0.0 else None
         tr.target = dx
         tr.v_max = self._move_speed = speed
         tr.a_max = self.p("accel_limit")  # (a homing that failed left its own 0.2 m/s^2)
@@ -415,7 +419,7 @@ class Firmware:
         load = self._grip_tension if mode is Mode.GRIP else self.feedforward.sheet_force(dx)
         self.model_tension = load + c.sheet_viscosity * v_meas if self.homed else 0.0
         self._check_supply()
-        self._track_emf_travel()
+        self._track_count_motion()
         if self.watchdog.expired(self.cycle / c.pwm_rate) and \
                 Fault.WATCHDOG not in self.faults.latched:
             self._raise(Fault.WATCHDOG)
@@ -485,9 +489,18 @@ class Firmware:
         tr = dl.trajectory
         if self._envelope_on and tr.target > tr.x:  # pulling in: inside the impact envelope
             tr.v_max = min(self._move_speed, self.pull_speed_envelope(tr.x))
+        det = self.detectors
+        if self._start_wait is not None:  # a move from rest, waiting for still counts
+            if self.state is not State.MOVING or \
+                    self._count_still >= det.config.start_still_ticks or \
+                    self._start_wait >= det.config.start_wait_ticks:
+                self._start_wait = None
+            else:
+                self._start_wait += 1
         i_limit = self.current_limit()
         i_cap = min(i_limit, self._tension_current_cap())
-        self.i_ref = dl.update(self.dx_meas, v_meas, i_cap, -i_limit)
+        self.i_ref = dl.update(self.dx_meas, v_meas, i_cap, -i_limit,
+                               advance=self._start_wait is None)
         if self.i_ref >= i_cap:
             self.active_limit = ActiveLimit.TENSION if i_cap < i_limit else ActiveLimit.CURRENT
         elif abs(dl.trajectory.v) >= dl.trajectory.v_max > 0:
@@ -495,7 +508,6 @@ class Firmware:
         model = self.model_tension  # the sheet's force at dx_meas, and its viscous term
         moving = self.state is State.MOVING
         tr = dl.trajectory
-        det = self.detectors
         self._quiet = self._quiet + 1 if tr.a == 0.0 else 0  # ms since the last planned accel
         # Something pulls back beyond the sheet while pulling in: the momentum observer's
         # residual goes negative. That is contact (food, anything in the way): hold it at the
@@ -599,7 +611,8 @@ class Firmware:
         tr = dl.trajectory
         if self.homed:  # returning to dx = 0 after calibration
             self._position_step(v_meas)
-            if tr.done and abs(v_meas) < self.detectors.config.rest_speed:
+            det = self.detectors
+            if det.home_rest.update(tr.done and abs(v_meas) < det.config.rest_speed):
                 self.mode = Mode.OFF
                 self.i_ref = 0.0
                 self._set_state(State.READY)
@@ -620,14 +633,16 @@ class Firmware:
             tr.v_max = 2.0 * self.homing.config.reel_speed
             tr.a_max = self.p("accel_limit")
 
-    def _track_emf_travel(self) -> None:
-        """The string the back-EMF says the shaft has wound (m, either way) since the
-        counter last moved: counts' worth of it with a still counter is a frozen encoder."""
+    def _track_count_motion(self) -> None:
+        """Since the counter last moved: the depth ticks (a move from rest waits for still
+        counts), and the string the back-EMF says the shaft has wound (m, either way):
+        counts' worth of it with a still counter is a frozen encoder."""
         c = self.config
         count = self.encoder.count
         if count != self._last_count:
-            self._last_count, self._emf_travel = count, 0.0
+            self._last_count, self._emf_travel, self._count_still = count, 0.0, 0
             return
+        self._count_still += 1
         emf = (self.duty * self.supply - c.resistance * self.i_meas) / c.ke  # rad/s
         self._emf_travel += abs(emf) * c.pulley_radius / c.gear_ratio / c.depth_rate
 

@@ -78,13 +78,15 @@ class DepthLoop:
         self.integrator = 0.0
 
     def update(self, dx_meas: float, v_meas: float, i_max: float, i_min: float,
-               with_sheet: bool = True) -> float:
+               with_sheet: bool = True, advance: bool = True) -> float:
         """One depth-loop period: advance the trajectory, return the current command (A),
         within ``[i_min, i_max]``. ``with_sheet``: the feedforward includes the sheet's force
-        (False while homing, on the wound coordinate)."""
+        (False while homing, on the wound coordinate); ``advance`` False holds the trajectory
+        where it is (a move from rest waiting for still counts)."""
         dt = 1.0 / self.config.depth_rate
         tr = self.trajectory
-        tr.step(dt)
+        if advance:
+            tr.step(dt)
         e = tr.x - dx_meas
         ff = self.feedforward.current(tr.x, tr.v, tr.a, with_sheet)
         counts = self.config.counts_to_pulley

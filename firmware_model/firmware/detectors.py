@@ -90,6 +90,15 @@ class DetectorConfig:
     #: from an overshoot at 1.6 mm/s passes through the window), and homing ends there, so
     #: the motor is switched off on a rotor that does not coast on
     rest_speed: float = 5e-4
+    #: depth ticks (ms) the encoder's counts must be still before a move from rest starts:
+    #: one count edge rings the PLL's speed up to ~1.9 mm/s (``omega/e`` counts/s) and it
+    #: decays below 0.2 mm/s over 5 ms (``e^-4 (1 + 4)``). A move started on that ring
+    #: reads its decay as the rotor slowing: ``K m`` makes it 0.55 N of pull-back, a false
+    #: contact (the rotor creeps a last count after homing switches the motor off)
+    start_still_ticks: int = 5
+    #: depth ticks a move from rest waits for still counts at most: a rotor still turning
+    #: (coasting after ``disable()``) starts then, and the PLL tracks its real motion
+    start_wait_ticks: int = 20
     #: m past the stroke limit before STROKE_LIMIT: the string's stretch at the hard limit
     #: (0.2 mm) and the encoder's count with margin
     stroke_margin: float = 0.5e-3
@@ -124,6 +133,11 @@ class Detectors:
         self.jam_debounce = Debounce(c.jam_ticks)
         self.undervoltage_debounce = Debounce(c.undervoltage_ticks)
         self.arrival = Debounce(c.arrival_ticks)
+        # homing's return to dx = 0 ends at rest for as long as an arrival: the PLL reads a
+        # creeping rotor's speed through zero for a tick, and a motor switched off then
+        # leaves it to creep one more count, whose edge rings the PLL at ~1.8 mm/s; a move
+        # started on that ring reads the PLL's lag as 0.55 N of pull-back (a false contact)
+        self.home_rest = Debounce(c.arrival_ticks)
         # at rest for the estimate's settling: a rotor that coasts to rest against a capped
         # pull reads its deceleration as tension until the 5 ms filter has forgotten it
         self.obstacle = Debounce(c.settle_ticks)

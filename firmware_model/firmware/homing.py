@@ -70,6 +70,10 @@ class HomingConfig:
     #: calibration and any error in the friction the board believes (a 7 mN bias is 40 um of
     #: home)
     baseline_travel: float = 0.8e-3
+    #: depth ticks of measured speed averaged at each end of the baseline: the reel-in's
+    #: speed swings +-0.4 mm/s (the PID and the gear friction), and the PLL's speed ripples
+    #: at the count rate (a count every ~0.7 ms at the reel speed) on top
+    baseline_speed_ticks: int = 10
     #: m/s. Slow enough that the estimate's 5 ms lag is 20 um (and corrected), and that the
     #: impact on a jam met while reeling stays at v*sqrt(k*m) ~ 0.9 N
     reel_speed: float = 4e-3
@@ -139,6 +143,10 @@ class Homing:
     _quiet: int = 0
     _slack: int = 0
     _baseline: list[float] = field(default_factory=list)
+    _speeds: list[float] = field(default_factory=list)
+    _zero: float | None = None
+    #: the baseline's first and last REEL ticks (indices into ``_speeds``, end exclusive)
+    _baseline_ticks: list[int] = field(default_factory=lambda: [0, 0])
 
     @property
     def current_cap(self) -> float:
@@ -161,7 +169,8 @@ class Homing:
         self._sheet, self._lag = sheet, lag
         self._start = wound
         self._quiet = self._slack = 0
-        self._baseline = []
+        self._baseline, self._speeds, self._zero = [], [], None
+        self._baseline_ticks = [0, 0]
 
     def step(self, trajectory: Trajectory, wound: float, speed: float,
              tension: float) -> HomeFound | HomeFailed | None:
@@ -192,12 +201,19 @@ class Homing:
         if tr.x - wound > cfg.stall_lag:  # the rotor stopped, the reference went on
             # (the sheet alone cannot stall it: the cap pulls past 4x the taut tension)
             return HomeFailed(Fault.JAM, "the reel-in stalled against something")
+        if self._zero is None:
+            self._speeds.append(speed)
         if not quiet:
             return None
         if wound - self._start < cfg.baseline_travel:
+            if not self._baseline:
+                self._baseline_ticks[0] = len(self._speeds) - 1
             self._baseline.append(tension)
+            self._baseline_ticks[1] = len(self._speeds)
             return None
-        tension -= sum(self._baseline) / len(self._baseline) if self._baseline else 0.0
+        if self._zero is None:
+            self._zero = self._baseline_zero()
+        tension -= self._zero
         if tension >= cfg.taut_tension:
             self.samples.append((tension, wound))
             if tension >= 4.0 * cfg.taut_tension and len(self.samples) >= cfg.min_samples:
@@ -206,6 +222,31 @@ class Homing:
             return HomeFailed(Fault.STRING_SLACK, "no tension within "
                               f"{cfg.max_travel * 1e3:.0f} mm of reel-in")
         return None
+
+    def _baseline_zero(self) -> float:
+        """The tension estimate's zero (N): its mean over the slack baseline, less what the
+        rotor's own acceleration put into it.
+
+        With the string slack the estimate is the motor's pull less the friction and the
+        planned inertia (none, at the reel's cruise): whatever the rotor really accelerates
+        reads as tension, ``m a``. Over the baseline that averages to ``m (v_end - v_start) /
+        span``, with the speeds taken one estimate lag earlier (the estimate is a low-pass of
+        ``m a``). A rotor that happens to slow by 0.4 mm/s over the baseline otherwise biases
+        the zero by 4 mN: 25 um of home on the 176 N/m slope the home is read on."""
+        if not self._baseline:
+            return 0.0
+        cfg = self.config
+        n = cfg.baseline_speed_ticks
+        lag = round(self._lag * self.board.depth_rate)
+        start, end = (i - lag for i in self._baseline_ticks)
+        if start < 0 or end - start < 2 * n:  # too short a baseline to tell: its mean
+            return sum(self._baseline) / len(self._baseline)
+        v = self._speeds
+        v_start = sum(v[start:start + n]) / n
+        v_end = sum(v[end - n:end]) / n
+        span = (end - start - n) / self.board.depth_rate
+        accel = (v_end - v_start) / span
+        return sum(self._baseline) / len(self._baseline) - self.board.reflected_mass * accel
 
     def _home(self) -> HomeFound | HomeFailed:
         """The home from the samples, or JAM if the tension rose over far less travel than
