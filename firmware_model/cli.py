@@ -43,18 +43,16 @@ def _run_sim(args) -> int:
         tcp_port = int(tcp_port)
     elif args.slcan:
         port = "slcan"
-    view = None
-    if args.foxglove:
-        view_host, _, view_port = args.foxglove.rpartition(":")
-        view = (view_host or "127.0.0.1", int(view_port))
-    from .serve.live_view import ViewerMissing
+    from protocol.errors import ProtocolError
+    from protocol.foxglove_live import ViewerMissing, parse_address
     try:
+        view = parse_address(args.foxglove) if args.foxglove else None
         serve_forever(ServerOptions(port=port, tcp_host=host, tcp_port=tcp_port,
                                     sheet=args.sheet, scene=args.scene, food=args.food,
                                     node_id=args.node_id, params=args.params,
                                     speed=args.speed, duration=args.duration,
                                     poll_after_rx=args.poll_ms * 1e-3, foxglove=view))
-    except ViewerMissing as exc:
+    except (ViewerMissing, ProtocolError) as exc:
         print(exc, file=sys.stderr)
         return 2
     return 0

@@ -24,6 +24,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--rate", type=int, default=1000, help="telemetry rate, Hz (default 1000)")
     r.add_argument("--seconds", type=float, help="stop after this long (default: Ctrl-C)")
     r.set_defaults(func=_record)
+    g = sub.add_parser("plot-mcap", help="the shipped Foxglove layout's panels from an MCAP "
+                       "file, as a PNG (no Foxglove needed)")
+    g.add_argument("mcap", help="a file from `kirispoon record` or `kirispoon scene --mcap`")
+    g.add_argument("--out", required=True, help="PNG to write")
+    g.set_defaults(func=_plot_mcap)
     for ep in sorted(entry_points(group="kirispoon.commands"), key=lambda e: e.name):
         ep.load()(sub)
     return parser
@@ -45,6 +50,17 @@ def _record(args) -> int:
     return 0 if summary["ended"] in ("time", "interrupted") else 1
 
 
+def _plot_mcap(args) -> int:
+    from .layout_plot import PlotError, plot_layout
+    try:
+        drawn = plot_layout(args.mcap, args.out)
+    except PlotError as exc:
+        print(exc, file=sys.stderr)
+        return 1
+    print(f"wrote {args.out}: {len(drawn)} paths of the layout")
+    return 0
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     return int(args.func(args) or 0)
@@ -52,3 +68,4 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+

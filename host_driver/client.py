@@ -67,6 +67,13 @@ class Status:
     def contact(self) -> bool:
         return StatusFlag.CONTACT in self.flags
 
+    def messages(self) -> list[p.Message]:
+        """The status group this snapshot was read from (to log or to view)."""
+        return [p.StatusState(self.state, self.faults, self.active_limit, self.flags,
+                              self.grip_force, self.temperature_rise),
+                p.StatusMotion(self.depth, self.dx), p.StatusEffort(self.tension, self.current),
+                p.StatusCounts(self.encoder, self.cycle, self.target_depth)]
+
     def __str__(self) -> str:
         return (f"{self.state} faults={self.faults} limit={self.active_limit} "
                 f"depth={self.depth * 1e3:.3f} mm dx={self.dx * 1e3:.3f} mm "
@@ -84,6 +91,10 @@ class TelemetrySample:
     current: float
     time: float
     gap: int
+
+    def message(self) -> p.Telemetry:
+        """The telemetry frame this sample was read from (to log or to view)."""
+        return p.Telemetry(self.counter, self.depth, self.tension, self.current)
 
 
 def _real(value, name: str) -> float:

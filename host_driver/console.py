@@ -26,13 +26,19 @@ depth MM             bowl depth in mm
 disp MM              raw pull in mm
 home | stop | disable | clear
 status               one status line
-watch [HZ] [S]       live telemetry (Ctrl-C stops; in a script: for S seconds, default 1)
+watch [HZ] [S] [--foxglove [HOST:PORT]]
+                     live telemetry (Ctrl-C stops; in a script: for S seconds, default 1);
+                     --foxglove also serves it and the status on a Foxglove WebSocket
+                     (127.0.0.1:8765 by default; the viz extra)
 param get NAME | param set NAME VALUE | param save | param list
 info                 device identity
 help | quit"""
 
 COMMANDS = ["open", "close", "depth", "disp", "home", "stop", "disable", "clear", "status",
             "watch", "param", "info", "help", "quit"]
+
+#: Hz of the status group a watch serves to its live view (the telemetry: at its rate)
+VIEW_STATUS_RATE = 10.0
 
 _SCALE = {"m": (1e3, "mm"), "m/s": (1e3, "mm/s"), "m/s^2": (1e3, "mm/s^2")}
 
@@ -125,32 +131,61 @@ class Console:
             raise ConsoleError("usage: param get NAME | set NAME VALUE | save | list")
 
     def _watch(self, args: list[str], interactive: bool) -> None:
+        view = None
+        if "--foxglove" in args:
+            at = args.index("--foxglove")
+            address = args[at + 1] if at + 1 < len(args) else None
+            view = self._live_view(address)
+            args = args[:at]
         rate = int(_number(args[0], "rate")) if args else 20
         seconds = _number(args[1], "seconds") if len(args) > 1 else (None if interactive
                                                                       else 1.0)
+        spoon = self.spoon
         stop = threading.Event()
 
         def show(sample):
             self.out(f"#{sample.counter:5d} depth {sample.depth * 1e3:7.3f} mm  tension "
                      f"{sample.tension:6.3f} N  current {sample.current:6.3f} A"
                      + (f"  (gap {sample.gap})" if sample.gap else ""))
+            if view is not None:
+                view.log(sample.message(), round(sample.time * 1e9))
 
-        unregister = self.spoon.on_telemetry(show)
-        self.spoon.set_telemetry_rate(rate)
+        unregister = spoon.on_telemetry(show)
+        spoon.set_telemetry_rate(rate)
+        clock = spoon.link.now
+        end = None if seconds is None else clock() + seconds
         try:
             if seconds is None:
                 self.out("watching; press Enter or Ctrl-C to stop")
                 threading.Thread(target=lambda: (sys.stdin.readline(), stop.set()),
                                  daemon=True).start()
-                while not stop.wait(0.1):
-                    pass
-            else:
-                self.spoon.link.wait(lambda: False, seconds)
+            # the status group at VIEW_STATUS_RATE for the view; else just the time passing
+            period = 1.0 / VIEW_STATUS_RATE if view is not None else 0.1
+            while not stop.is_set() and (end is None or clock() < end):
+                spoon.link.wait(lambda: stop.is_set(), period if end is None
+                                else min(period, end - clock()))
+                if view is not None:
+                    stamp = round(clock() * 1e9)
+                    for msg in spoon.status().messages():
+                        view.log(msg, stamp)
         except KeyboardInterrupt:
             pass
         finally:
-            self.spoon.set_telemetry_rate(0)
+            spoon.set_telemetry_rate(0)
             unregister()
+            if view is not None:
+                view.close()
+
+    def _live_view(self, address: str | None):
+        """A Foxglove server at ``address`` (``HOST:PORT``; the default if None)."""
+        from protocol.errors import ProtocolError
+        from protocol.foxglove_live import DEFAULT_ADDRESS, FoxgloveServer, parse_address
+        try:
+            view = FoxgloveServer(*(parse_address(address) if address else DEFAULT_ADDRESS))
+        except ProtocolError as exc:  # (ViewerMissing names the extra)
+            raise ConsoleError(str(exc)) from None
+        self.out(f"foxglove: {view.url}")
+        return view
 
 
 def _script(console: Console, lines) -> int:

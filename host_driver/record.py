@@ -17,10 +17,10 @@ from pathlib import Path
 from mcap.writer import Writer
 
 import protocol as p
-from protocol.json_schema import as_json, schema
+from protocol.json_schema import as_json, schema, topic
 
 from . import connect
-from .client import KiriSpoon, Status, TelemetrySample
+from .client import KiriSpoon
 from .errors import KiriSpoonError
 
 
@@ -39,28 +39,19 @@ class McapLog:
 
     def log(self, msg: p.Message, stamp_ns: int) -> None:
         cls = type(msg)
+        name = topic(cls)
         if cls not in self._channels:
             sid = self._writer.register_schema(f"kirispoon.{cls.__name__}", "jsonschema",
                                                json.dumps(schema(cls)).encode())
-            self._channels[cls] = self._writer.register_channel(f"/board/{cls.__name__}",
-                                                                "json", sid)
-        topic = f"/board/{cls.__name__}"
-        seq = self.counts.get(topic, 0)
+            self._channels[cls] = self._writer.register_channel(name, "json", sid)
+        seq = self.counts.get(name, 0)
         self._writer.add_message(self._channels[cls], log_time=stamp_ns, data=as_json(msg),
                                  publish_time=stamp_ns, sequence=seq)
-        self.counts[topic] = seq + 1
+        self.counts[name] = seq + 1
 
     def close(self) -> None:
         self._writer.finish()
         self._file.close()
-
-
-def _status_messages(st: Status) -> list[p.Message]:
-    """The status group a :class:`Status` was read from."""
-    return [p.StatusState(st.state, st.faults, st.active_limit, st.flags, st.grip_force,
-                          st.temperature_rise),
-            p.StatusMotion(st.depth, st.dx), p.StatusEffort(st.tension, st.current),
-            p.StatusCounts(st.encoder, st.cycle, st.target_depth)]
 
 
 def record(target: str, out: Path | str, rate: int = 1000, seconds: float | None = None,
@@ -82,13 +73,13 @@ def record(target: str, out: Path | str, rate: int = 1000, seconds: float | None
         for sample in spoon.telemetry(timeout=1.0):
             now = clock()
             gaps += sample.gap
-            log.log(_telemetry(sample), round(sample.time * 1e9))
+            log.log(sample.message(), round(sample.time * 1e9))
             if now >= next_status and status_rate > 0:
-                for msg in _status_messages(spoon.status()):
+                for msg in spoon.status().messages():
                     log.log(msg, round(clock() * 1e9))
                 next_status = now + 1.0 / status_rate
             if progress and now >= next_report:
-                done = log.counts.get("/board/Telemetry", 0)
+                done = log.counts.get(topic(p.Telemetry), 0)
                 sys.stderr.write(f"record: {now - t0:6.1f} s, {done} telemetry, {gaps} gaps\n")
                 next_report = now + 1.0
             if seconds is not None and now - t0 >= seconds:
@@ -114,7 +105,3 @@ def record(target: str, out: Path | str, rate: int = 1000, seconds: float | None
                          + ", ".join(f"{t} {n}" for t, n in log.counts.items())
                          + f"; {gaps} telemetry gaps\n")
     return summary
-
-
-def _telemetry(sample: TelemetrySample) -> p.Telemetry:
-    return p.Telemetry(sample.counter, sample.depth, sample.tension, sample.current)

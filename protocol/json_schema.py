@@ -35,3 +35,8 @@ def as_json(msg: Message) -> bytes:
             value = str(value)
         out[f.name] = value
     return json.dumps(out).encode()
+
+
+def topic(cls: type[Message]) -> str:
+    """The topic message class ``cls`` is logged on, in MCAP files and live views."""
+    return f"/board/{cls.__name__}"

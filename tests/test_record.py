@@ -8,6 +8,7 @@ import threading
 from mcap.reader import make_reader
 
 import host_driver as hd
+from host_driver.layout_plot import plot_layout
 from host_driver.record import record
 from sim_process import sim_process
 
@@ -23,14 +24,14 @@ def _read(path):
 def test_record_over_a_pty_has_no_telemetry_gap_at_1_khz(tmp_path):
     out = tmp_path / "run.mcap"
     with sim_process("--serial") as (target, _):
-        summary = record(target, out, rate=1000, seconds=3.0, progress=False)
+        summary = record(target, out, rate=1000, seconds=10.0, progress=False)
     assert summary["ended"] == "time" and summary["telemetry_gaps"] == 0, summary
     topics = _read(out)
     counters = [row["counter"] for row in topics["/board/Telemetry"]]
-    assert len(counters) >= 2800  # 1 kHz for 3 s
+    assert len(counters) >= 9500  # 1 kHz for 10 s
     assert all((b - a) & 0xFFFF == 1 for a, b in zip(counters, counters[1:]))  # none lost
     for name in ("StatusState", "StatusMotion", "StatusEffort", "StatusCounts"):
-        assert 20 <= len(topics[f"/board/{name}"]) <= 40  # 10 Hz
+        assert 80 <= len(topics[f"/board/{name}"]) <= 120  # 10 Hz
     assert {row["state"] for row in topics["/board/StatusState"]} <= {
         str(s) for s in hd.State}
 
@@ -55,3 +56,11 @@ def test_record_on_the_embedded_simulator_runs_on_simulated_time(tmp_path):
             stamps.append(message.log_time)
     assert len(stamps) >= 500
     assert {b - a for a, b in zip(stamps, stamps[1:])} == {1_000_000}  # 1 kHz, simulated
+
+
+def test_a_recording_of_a_board_plots_without_the_simulators_truth(tmp_path):
+    out = tmp_path / "sim.mcap"
+    record("sim:", out, rate=200, seconds=0.5, progress=False)
+    drawn = plot_layout(out, tmp_path / "layout.png")
+    assert "/board/Telemetry.current" in drawn and "/board/StatusMotion.depth" in drawn
+    assert not [path for path in drawn if path.startswith("/truth/")]  # no truth recorded

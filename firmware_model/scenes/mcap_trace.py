@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 from mcap.writer import Writer
 
 import protocol as p
-from protocol.json_schema import as_json, schema
+from protocol.json_schema import as_json, schema, topic
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..sim.simulator import Simulator
@@ -45,10 +45,6 @@ def truth_json(sim: "Simulator") -> dict:
             "current": s.current}
 
 
-def board_topic(cls: type[p.Message]) -> str:
-    return f"/board/{cls.__name__}"
-
-
 class McapTrace:
     """Writes the run to ``path`` as it goes: call it at every depth tick
     (``run_scene(observe=...)``), then :meth:`close`. Counts what it wrote per topic."""
@@ -60,7 +56,7 @@ class McapTrace:
         self._writer.start(profile="", library="kiri-spoon")
         self._channels = {}
         for cls in p.STATUS_GROUP:
-            self._channels[board_topic(cls)] = self._channel(board_topic(cls), schema(cls))
+            self._channels[topic(cls)] = self._channel(topic(cls), schema(cls))
         self._channels[TRUTH_TOPIC] = self._channel(TRUTH_TOPIC, TRUTH_SCHEMA)
         self._writer.add_metadata("kirispoon", {"scene": scene,
                                                 "protocol": str(p.PROTOCOL_VERSION)})
@@ -79,7 +75,7 @@ class McapTrace:
     def __call__(self, sim: "Simulator") -> None:
         stamp = round(sim.time * 1e9)
         for msg in sim.endpoint.status_group():
-            self._write(board_topic(type(msg)), stamp, as_json(msg))
+            self._write(topic(type(msg)), stamp, as_json(msg))
         self._write(TRUTH_TOPIC, stamp, json.dumps(truth_json(sim)).encode())
 
     def close(self) -> None:

@@ -3,18 +3,16 @@ served live on a Foxglove WebSocket (loopback by default), for the Foxglove app.
 
 Topics are those of an MCAP recording (``kirispoon record``, ``kirispoon scene --mcap``):
 ``/board/<Message>`` for the status group and the telemetry, one JSON schema per protocol
-message (:mod:`protocol.json_schema`), and ``/truth/plant``. The server is
-``foxglove-sdk``'s, in the ``viz`` extra; without it :class:`ViewerMissing` names the extra.
+message (:mod:`protocol.foxglove_live`), and ``/truth/plant``. Without the ``viz`` extra
+:class:`protocol.foxglove_live.ViewerMissing` names it.
 """
 from __future__ import annotations
 
 import json
 from typing import TYPE_CHECKING
 
-import protocol as p
-from protocol.json_schema import as_json, schema
+from protocol.foxglove_live import FoxgloveServer
 
-from ..errors import FirmwareModelError
 from ..scenes.mcap_trace import TRUTH_SCHEMA, TRUTH_TOPIC, truth_json
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -25,27 +23,13 @@ if TYPE_CHECKING:  # pragma: no cover
 VIEW_RATE = 200.0
 
 
-class ViewerMissing(FirmwareModelError):
-    """A viewer option without the ``viz`` extra installed."""
-
-
 class LiveView:
     """A Foxglove WebSocket server publishing ``sim``'s state at :data:`VIEW_RATE`."""
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 8765):
-        try:
-            import foxglove
-        except ImportError:
-            raise ViewerMissing("the live view needs the viewer extra: "
-                                "pip install 'kiri-spoon[viz]'") from None
-        self._server = foxglove.start_server(name="kiri-spoon", host=host, port=port)
-        self.url = f"ws://{host}:{self._server.port}"
-        self._channels = {
-            cls: foxglove.Channel(f"/board/{cls.__name__}", schema=schema(cls),
-                                  message_encoding="json")
-            for cls in (*p.STATUS_GROUP, p.Telemetry)}
-        self._truth = foxglove.Channel(TRUTH_TOPIC, schema=TRUTH_SCHEMA,
-                                       message_encoding="json")
+    def __init__(self, host: str, port: int):
+        self._server = FoxgloveServer(host, port)
+        self.url = self._server.url
+        self._truth = self._server.channel(TRUTH_TOPIC, TRUTH_SCHEMA)
         self._next = 0.0
 
     def publish(self, sim: "Simulator") -> None:
@@ -55,8 +39,8 @@ class LiveView:
         self._next = sim.time + 1.0 / VIEW_RATE
         stamp = round(sim.time * 1e9)
         for msg in (*sim.endpoint.status_group(), sim.endpoint.telemetry_now()):
-            self._channels[type(msg)].log(as_json(msg), log_time=stamp)
+            self._server.log(msg, stamp)
         self._truth.log(json.dumps(truth_json(sim)).encode(), log_time=stamp)
 
     def close(self) -> None:
-        self._server.stop()
+        self._server.close()
