@@ -26,7 +26,7 @@ and the tension by 0.1 mN at most (``kirispoon report speed``); that reference i
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import NamedTuple
 
 from .. import hot_state as role
