@@ -324,9 +324,19 @@ def persistence() -> dict:
     return {"image_bytes": size, "cut_points": size + 1, "bootable_after_cut": bootable}
 
 
+#: the truth sequences of a full report, by fidelity: the reduced order runs the firmware's
+#: own 1 kHz code at twice the default's speed (10 000 in ~45 min on 2 cores); the default,
+#: 10 kHz current loop and PWM-cycle plant included, catches what only it shows (sequence
+#: 86001's PLL ring was one)
+TRUTH_SEQUENCES = {"reduced": 10_000, "default": 1_000}
+
+
 def run_all(quick: bool) -> dict:
     from .truth_sequences import run_sequences
-    return {"truth_sequences": run_sequences(20 if quick else 10_000, batch=10 if quick else 50),
+    truth = {f"truth_sequences_{fidelity}": run_sequences(
+        10 if quick else total, batch=10 if quick else 50, fidelity=fidelity)
+        for fidelity, total in TRUTH_SEQUENCES.items()}
+    return {**truth,
             "lossy_link": lossy_link(1000 if quick else 10_000),
             "lossy_can_link": lossy_can_link(300 if quick else 10_000),
             "wire_fuzz_pty": wire_fuzz(10_000 if quick else 1_000_000),

@@ -225,10 +225,12 @@ def _print(report: dict) -> None:
         for flag in report["flags"]:
             print(f"FLAG: a scene's default fidelity is outside tolerance: {flag}")
     else:
-        truth = report.get("truth_sequences")
-        if truth:
-            print(f"truth sequences: {truth['complete']} complete sequences of "
-                  f"{truth['sequences']} started, {truth['steps']} steps, "
+        for name, truth in report.items():
+            if not name.startswith("truth_sequences_"):
+                continue
+            print(f"truth sequences, {name.rpartition('_')[2]} fidelity: {truth['complete']} "
+                  f"complete sequences of {truth['sequences']} started, {truth['steps']} "
+                  f"steps, "
                   f"{'clean' if truth['clean'] else str(len(truth['failures'])) + ' failing'}")
             for failure in truth["failures"]:
                 print(f"--- failing batch (hypothesis seed {failure['seed']}):\n"

@@ -54,8 +54,10 @@ def test_speed_report_rows_and_headline():
 
 def test_reliability_report_counts():
     r = _report("reliability")
-    truth = r["truth_sequences"]
-    assert truth["clean"] and truth["sequences"] >= 20 and truth["steps"] > truth["sequences"]
+    for fidelity in ("reduced", "default"):  # the quick form: 10 of each
+        truth = r[f"truth_sequences_{fidelity}"]
+        assert truth["clean"] and truth["sequences"] >= 10, truth
+        assert truth["steps"] > truth["sequences"]
     lossy = r["lossy_link"]
     assert lossy["acked"] + lossy["timed_out"] == lossy["commands"]
     assert lossy["duplicate_executions"] == 0
