@@ -149,6 +149,7 @@ class Detectors:
         self._pull_backs.clear()
         self.jam_debounce.reset()
         self.arrival.reset()
+        self.home_rest.reset()
         self.obstacle.reset()
         self.grip_settled.reset()
 
