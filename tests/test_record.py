@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import threading
 
+import pytest
 from mcap.reader import make_reader
 
 import host_driver as hd
@@ -34,6 +35,22 @@ def test_record_over_a_pty_has_no_telemetry_gap_at_1_khz(tmp_path):
         assert 80 <= len(topics[f"/board/{name}"]) <= 120  # 10 Hz
     assert {row["state"] for row in topics["/board/StatusState"]} <= {
         str(s) for s in hd.State}
+
+
+@pytest.mark.parametrize("port", [("--tcp", "127.0.0.1:0"), ("--slcan",)],
+                         ids=["socket", "slcan"])
+def test_record_works_over_a_socket_and_over_slcan(tmp_path, port):
+    """The same recording over the other transports: TCP (``socket://``) and python-can's
+    SLCAN on a pty; 200 Hz, which SLCAN's ASCII frames carry with room to spare."""
+    out = tmp_path / "run.mcap"
+    with sim_process(*port) as (target, _):
+        summary = record(target, out, rate=200, seconds=2.0, progress=False)
+    assert summary["ended"] == "time" and summary["telemetry_gaps"] == 0, summary
+    topics = _read(out)
+    counters = [row["counter"] for row in topics["/board/Telemetry"]]
+    assert 360 <= len(counters) <= 440  # 200 Hz for 2 s
+    assert all((b - a) & 0xFFFF == 1 for a, b in zip(counters, counters[1:]))
+    assert 15 <= len(topics["/board/StatusMotion"]) <= 25  # 10 Hz
 
 
 def test_a_link_killed_mid_record_leaves_a_readable_file(tmp_path):
