@@ -11,7 +11,7 @@ import os
 
 import pytest
 import host_driver as hd
-from benchmarks.truth_sequences import (SAFE_SPEED, STEPS, assert_holding_at,
+from benchmarks.truth_sequences import (SAFE_SPEED, STEPS, TruthMachine, assert_holding_at,
                                         board_with_monitor, run_sequences)
 from firmware_model.sim.truth import BELIEF_AT_REST, pull_belief_error
 from protocol.enums import Fault, State
@@ -129,6 +129,59 @@ def test_a_free_pull_at_a_count_rate_near_the_tick_rate_is_no_contact(speed, fid
         spoon.set_depth(7.8125e-3, speed=speed, timeout=6.0)
         assert not board.simulator.firmware.contact  # (the monitor raises on one, too)
         assert_holding_at(spoon, board, 7.8125e-3)
+
+
+#: shrunk failures of the random sequences, as hypothesis printed them, with the fidelity
+#: that found them: each is a bug fixed, and stays so
+SHRUNK = {
+    # a move started while one count edge of the rotor creeping to rest after homing rang
+    # the PLL: its decay read as 0.55 N of pull-back, and the board gripped nothing
+    "86001": ("default", """start(food=None); encoder_lost(); encoder_lost(); encoder_lost();
+        encoder_lost(); reboot(); host_silent(silence=1.2732603850564699); reboot();
+        set_depth(depth=0.0, speed=0.001); recover(depth=0.005)"""),
+    # the same, after homings from HOLDING and a string break: set_depth straight after
+    "1006": ("reduced", """start(food=None); home(); home();
+        recover(depth=0.0023985339228587152); encoder_lost(); encoder_lost(); encoder_lost();
+        recover(depth=0.0005000000000000001); jam(beyond=0.0036803327584338137);
+        string_break(); supply_sag(sag=2.208573122456641);
+        set_depth(depth=0.00785193367112913, speed=0.010773736796797197); home();
+        set_depth(depth=0.0, speed=0.012872064028517774); home();
+        recover(depth=0.003267626016257921)"""),
+}
+
+
+@pytest.mark.parametrize("seed", sorted(SHRUNK))
+def test_shrunk_failures_of_the_random_sequences_stay_fixed(seed):
+    fidelity, steps = SHRUNK[seed]
+    machine = type("Replay", (TruthMachine,), {"fidelity": fidelity})()
+    try:
+        for step in steps.split(";"):
+            eval(f"machine.{step.strip()}", {"machine": machine})  # (the monitor checks)
+    finally:
+        machine.teardown()
+    # (each ends in recover(): HOLDING at its depth, the belief within 50 um of the truth)
+    assert machine.monitor.ticks > 3000 and not machine.sim.firmware.faults.latched
+    assert abs(pull_belief_error(machine.sim)) <= BELIEF_AT_REST
+
+
+@pytest.mark.parametrize("off", [0.12, 0.14, 0.18, 0.20])
+def test_homing_after_a_power_cut_mid_close_is_true_within_half_the_rest_bound(off):
+    """Power cut during close() for ``off`` s: the rotor is still spinning down when the
+    board boots and homes. The slack baseline's mean then carried the rotor's deceleration
+    (``m a``) into the estimate's zero: 64, 30, 27 and -20 um of home at these cuts, which
+    with a grip's own stretch error breached the 50 um bound. Taking the acceleration out
+    leaves at most 17 um here (-23..+17 um over 96 cuts of 20-480 ms: SPEC.md); the
+    bound is half the rest bound, the other half a grip's stretch."""
+    board, monitor = board_with_monitor(food=None)
+    sim = board.simulator
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.close()
+        sim.power_off()
+        board.step(off)
+        sim.power_on()
+        spoon.wait_ready()
+        assert abs(pull_belief_error(sim)) <= BELIEF_AT_REST / 2
 
 
 def test_stop_while_gripping_keeps_the_grip_and_the_belief_true():
