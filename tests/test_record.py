@@ -3,6 +3,9 @@ telemetry gap at 1 kHz, and a readable file when the link dies mid-run."""
 from __future__ import annotations
 
 import json
+import signal
+import subprocess
+import sys
 import threading
 
 import pytest
@@ -81,3 +84,21 @@ def test_a_recording_of_a_board_plots_without_the_simulators_truth(tmp_path):
     drawn = plot_layout(out, tmp_path / "layout.png")
     assert "/board/Telemetry.current" in drawn and "/board/StatusMotion.depth" in drawn
     assert not [path for path in drawn if path.startswith("/truth/")]  # no truth recorded
+
+
+def test_ctrl_c_ends_a_recording_cleanly_with_a_readable_file(tmp_path):
+    """``kirispoon record`` until Ctrl-C: SIGINT once it reports progress; it exits 0, says
+    it was interrupted, and the file reads back whole."""
+    out = tmp_path / "run.mcap"
+    proc = subprocess.Popen([sys.executable, "-m", "host_driver.cli", "record", "sim:",
+                             "--out", str(out), "--rate", "200"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stderr.readline().startswith("record:")  # the first progress line
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=20)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, err
+    assert "(interrupted)" in err
+    assert len(_read(out)["/board/Telemetry"]) > 0
