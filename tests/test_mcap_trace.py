@@ -115,3 +115,12 @@ def test_the_shipped_foxglove_layout_plots_topics_and_fields_that_exist():
     plotted = {path.partition(".")[2] for path in paths}
     assert {"depth", "target_depth", "tension", "current", "squeeze", "state",
             "faults"} <= plotted
+    # each path carries what Foxglove's panel types require of it (a Plot path: value,
+    # enabled, timestampMethod), and the layout tree names only panels it configures
+    for key, panel in layout["configById"].items():
+        needed = {"value", "timestampMethod"} | ({"enabled"} if key.startswith("Plot!") else set())
+        assert all(needed <= set(path) for path in panel["paths"]), key
+
+    def leaves(node):
+        return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
+    assert sorted(leaves(layout["layout"])) == sorted(layout["configById"])
