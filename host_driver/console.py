@@ -12,6 +12,7 @@ from __future__ import annotations
 import shlex
 import sys
 import threading
+import time
 
 from protocol import params as regmap
 
@@ -131,15 +132,16 @@ class Console:
             raise ConsoleError("usage: param get NAME | set NAME VALUE | save | list")
 
     def _watch(self, args: list[str], interactive: bool) -> None:
-        view = None
+        address = view = None
         if "--foxglove" in args:
             at = args.index("--foxglove")
-            address = args[at + 1] if at + 1 < len(args) else None
-            view = self._live_view(address)
+            address = args[at + 1] if at + 1 < len(args) else ""
             args = args[:at]
         rate = int(_number(args[0], "rate")) if args else 20
         seconds = _number(args[1], "seconds") if len(args) > 1 else (None if interactive
                                                                       else 1.0)
+        if address is not None:
+            view = self._live_view(address)
         spoon = self.spoon
         stop = threading.Event()
 
@@ -153,7 +155,8 @@ class Console:
         unregister = spoon.on_telemetry(show)
         spoon.set_telemetry_rate(rate)
         clock = spoon.link.now
-        end = None if seconds is None else clock() + seconds
+        start, wall_start = clock(), time.monotonic()
+        end = None if seconds is None else start + seconds
         try:
             if seconds is None:
                 self.out("watching; press Enter or Ctrl-C to stop")
@@ -168,6 +171,8 @@ class Console:
                     stamp = round(clock() * 1e9)
                     for msg in spoon.status().messages():
                         view.log(msg, stamp)
+                if end is None:  # a person watching: in real time, also on sim:'s clock
+                    stop.wait(max(0.0, (clock() - start) - (time.monotonic() - wall_start)))
         except KeyboardInterrupt:
             pass
         finally:
@@ -176,8 +181,8 @@ class Console:
             if view is not None:
                 view.close()
 
-    def _live_view(self, address: str | None):
-        """A Foxglove server at ``address`` (``HOST:PORT``; the default if None)."""
+    def _live_view(self, address: str):
+        """A Foxglove server at ``address`` (``HOST:PORT``; the default if empty)."""
         from protocol.errors import ProtocolError
         from protocol.foxglove_live import DEFAULT_ADDRESS, FoxgloveServer, parse_address
         try:
