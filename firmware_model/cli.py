@@ -47,12 +47,16 @@ def _run_sim(args) -> int:
     from protocol.foxglove_live import ViewerMissing, parse_address
     try:
         view = parse_address(args.foxglove) if args.foxglove else None
+    except ProtocolError as exc:  # (a bad HOST:PORT)
+        print(exc, file=sys.stderr)
+        return 2
+    try:
         serve_forever(ServerOptions(port=port, tcp_host=host, tcp_port=tcp_port,
                                     sheet=args.sheet, scene=args.scene, food=args.food,
                                     node_id=args.node_id, params=args.params,
                                     speed=args.speed, duration=args.duration,
                                     poll_after_rx=args.poll_ms * 1e-3, foxglove=view))
-    except (ViewerMissing, ProtocolError) as exc:
+    except ViewerMissing as exc:
         print(exc, file=sys.stderr)
         return 2
     return 0
