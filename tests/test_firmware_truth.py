@@ -139,6 +139,13 @@ SHRUNK = {
     "86001": ("default", """start(food=None); encoder_lost(); encoder_lost(); encoder_lost();
         encoder_lost(); reboot(); host_silent(silence=1.2732603850564699); reboot();
         set_depth(depth=0.0, speed=0.001); recover(depth=0.005)"""),
+    # a power cut mid-move: the board boots on a rotor back-driven at 30 mm/s, the release
+    # ends on an estimate its unplanned acceleration pulled to 0 with the sheet still 0.7 mm
+    # in, and the string went taut inside the "surely slack" baseline: 160 um of home
+    "51": ("reduced", """start(food=None); command(cmd='open'); command(cmd='close');
+        reboot(); set_depth(depth=0.01, speed=0.004885591923787088);
+        power_cycle(off=0.1765510936160084);
+        set_depth(depth=0.0, speed=0.0026092342536900705); recover(depth=0.002)"""),
     # the same, after homings from HOLDING and a string break: set_depth straight after
     "1006": ("reduced", """start(food=None); home(); home();
         recover(depth=0.0023985339228587152); encoder_lost(); encoder_lost(); encoder_lost();

@@ -74,6 +74,14 @@ class HomingConfig:
     #: speed swings +-0.4 mm/s (the PID and the gear friction), and the PLL's speed ripples
     #: at the count rate (a count every ~0.7 ms at the reel speed) on top
     baseline_speed_ticks: int = 10
+    #: N the baseline's second half may read above its first: more means the string took up
+    #: tension inside it (the release ended on a rotor it could not track, with the sheet
+    #: still pulled in: a power cut mid-move boots on a rotor back-driven at 30 mm/s), and
+    #: its mean would bias the home by 170 um; then it pays out again. The rotor's speed
+    #: swings leave the halves within ~5 mN of each other
+    baseline_rise: float = 0.02
+    #: times a rising baseline is paid out again before homing gives up (JAM)
+    baseline_retries: int = 3
     #: m/s. Slow enough that the estimate's 5 ms lag is 20 um (and corrected), and that the
     #: impact on a jam met while reeling stays at v*sqrt(k*m) ~ 0.9 N
     reel_speed: float = 4e-3
@@ -145,6 +153,7 @@ class Homing:
     _baseline: list[float] = field(default_factory=list)
     _speeds: list[float] = field(default_factory=list)
     _zero: float | None = None
+    _retries: int = 0
     #: the baseline's first and last REEL ticks (indices into ``_speeds``, end exclusive)
     _baseline_ticks: list[int] = field(default_factory=lambda: [0, 0])
 
@@ -171,6 +180,7 @@ class Homing:
         self._quiet = self._slack = 0
         self._baseline, self._speeds, self._zero = [], [], None
         self._baseline_ticks = [0, 0]
+        self._retries = 0
 
     def step(self, trajectory: Trajectory, wound: float, speed: float,
              tension: float) -> HomeFound | HomeFailed | None:
@@ -212,6 +222,8 @@ class Homing:
             self._baseline_ticks[1] = len(self._speeds)
             return None
         if self._zero is None:
+            if self._baseline_rose():
+                return self._slacken_again(tr, wound)
             self._zero = self._baseline_zero()
         tension -= self._zero
         if tension >= cfg.taut_tension:
@@ -221,6 +233,30 @@ class Homing:
         if wound - self._start > cfg.max_travel:
             return HomeFailed(Fault.STRING_SLACK, "no tension within "
                               f"{cfg.max_travel * 1e3:.0f} mm of reel-in")
+        return None
+
+    def _baseline_rose(self) -> bool:
+        """The slack baseline's second half reads ``baseline_rise`` above its first."""
+        half = len(self._baseline) // 2
+        if half == 0:
+            return False
+        first = sum(self._baseline[:half]) / half
+        second = sum(self._baseline[half:]) / (len(self._baseline) - half)
+        return second - first > self.config.baseline_rise
+
+    def _slacken_again(self, trajectory: Trajectory, wound: float) -> HomeFailed | None:
+        """The string went taut inside the baseline: pay out what was reeled in and the slack
+        margin again, and reel in afresh (JAM after ``baseline_retries``)."""
+        cfg = self.config
+        self._retries += 1
+        if self._retries > cfg.baseline_retries:
+            return HomeFailed(Fault.JAM, "the tension rose inside the slack baseline "
+                              f"{self._retries} times")
+        self.phase = HomingPhase.SLACKEN
+        trajectory.v_max = cfg.release_speed
+        trajectory.target = trajectory.x - (wound - self._start) - cfg.slack_margin
+        self._baseline, self._speeds = [], []
+        self._baseline_ticks = [0, 0]
         return None
 
     def _baseline_zero(self) -> float:
