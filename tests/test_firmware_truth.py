@@ -146,6 +146,36 @@ SHRUNK = {
         reboot(); set_depth(depth=0.01, speed=0.004885591923787088);
         power_cycle(off=0.1765510936160084);
         set_depth(depth=0.0, speed=0.0026092342536900705); recover(depth=0.002)"""),
+    # contact read off a rotor not pulling in: a slow move paying out reversed onto a pull
+    # (58), and a move the current limit of 0 left coasting backward (198)
+    "58": ("reduced", """start(food='sausage'); set_displacement(dx=0.0069247388823827525,
+        speed=0.013826179643858509); set_displacement(dx=0.0, speed=0.001);
+        set_displacement(dx=0.0, speed=0.001);
+        set_displacement(dx=0.0031681165180827606, speed=0.001);
+        set_displacement(dx=0.0051772113380906225, speed=0.001);
+        set_displacement(dx=0.001136510173457658, speed=0.004280770608200762);
+        set_displacement(dx=2.220446049250313e-16, speed=0.010146152090325555);
+        set_displacement(dx=0.0, speed=0.001); set_displacement(dx=0.0, speed=0.001);
+        set_displacement(dx=0.0, speed=0.001); set_displacement(dx=0.0, speed=0.001);
+        set_displacement(dx=0.0, speed=0.001); set_displacement(dx=0.0, speed=0.001);
+        set_displacement(dx=0.0, speed=0.001); set_displacement(dx=0.0, speed=0.001);
+        set_displacement(dx=0.0, speed=0.001);
+        set_displacement(dx=8.128371640088355e-193, speed=0.01468329815460133);
+        set_displacement(dx=0.004544824361397655, speed=0.013);
+        set_displacement(dx=5e-324, speed=0.002237857539174355);
+        set_displacement(dx=0.007970326926399325, speed=0.013951420700301673);
+        set_displacement(dx=0.0021933743255538, speed=0.006809704493200561);
+        set_displacement(dx=0.0, speed=0.001); set_displacement(dx=0.010516792516520733,
+        speed=0.001); recover(depth=0.004)"""),
+    "198": ("reduced", """start(food=None);
+        set_depth(depth=0.001647096544056315, speed=0.009076479495790431);
+        write_limit(fraction=0.0, name='grip_force');
+        set_depth(depth=0.008993628910286272, speed=0.004633546762985219);
+        set_depth(depth=0.0, speed=0.001);
+        set_depth(depth=0.008448511488926717, speed=0.01387435375136467);
+        write_limit(fraction=0.0, name='current_limit');
+        set_depth(depth=0.011499999999999998, speed=0.005234853167162492);
+        recover(depth=0.004)"""),
     # the same, after homings from HOLDING and a string break: set_depth straight after
     "1006": ("reduced", """start(food=None); home(); home();
         recover(depth=0.0023985339228587152); encoder_lost(); encoder_lost(); encoder_lost();

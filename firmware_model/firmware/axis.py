@@ -509,12 +509,15 @@ class Firmware:
         moving = self.state is State.MOVING
         tr = dl.trajectory
         self._quiet = self._quiet + 1 if tr.a == 0.0 else 0  # ms since the last planned accel
-        # Something pulls back beyond the sheet while pulling in: the momentum observer's
+        # Something pulls back beyond the sheet while pulling in (the plan and the rotor
+        # both: a rotor still paying out, a plan reversed onto it or a current limit of 0
+        # that cannot follow, reads its own motion as pull-back): the momentum observer's
         # residual goes negative. That is contact (food, anything in the way): hold it at the
         # grip force. If what was met is rigid, the grip step sees the tension pass the limit
         # and latches JAM. Set_depth into food therefore grips too, like close.
         if det.contact(-self.residual, self._contact_threshold,
-                       self.mode in (Mode.CLOSING, Mode.POSITION) and moving and tr.v > 0.0,
+                       self.mode in (Mode.CLOSING, Mode.POSITION) and moving and tr.v > 0.0
+                       and v_meas > 0.0,
                        self._quiet >= det.config.settle_ticks, self.encoder.frozen_time):
             self._start_grip(tr.target)
             self._grip_step(v_meas)  # the grip takes over in this very tick (HOLDING once
