@@ -176,6 +176,10 @@ SHRUNK = {
         write_limit(fraction=0.0, name='current_limit');
         set_depth(depth=0.011499999999999998, speed=0.005234853167162492);
         recover(depth=0.004)"""),
+    # a stop while pressing on a jam the move met too slowly to show as contact: the
+    # position hold took the stretch from the sheet model, 108 um off the truth
+    "96": ("reduced", """start(food=None); recover(depth=0.0015368187955820953);
+        jam(beyond=0.0008); command(cmd='open'); command(cmd='stop')"""),
     # the same, after homings from HOLDING and a string break: set_depth straight after
     "1006": ("reduced", """start(food=None); home(); home();
         recover(depth=0.0023985339228587152); encoder_lost(); encoder_lost(); encoder_lost();
@@ -196,7 +200,7 @@ def test_shrunk_failures_of_the_random_sequences_stay_fixed(seed):
             eval(f"machine.{step.strip()}", {"machine": machine})  # (the monitor checks)
     finally:
         machine.teardown()
-    # (each ends in recover(): HOLDING at its depth, the belief within 50 um of the truth)
+    # (each ends at rest, most after recover(): HOLDING, the belief within 50 um of the truth)
     assert machine.monitor.ticks > 3000 and not machine.sim.firmware.faults.latched
     assert abs(pull_belief_error(machine.sim)) <= BELIEF_AT_REST
 

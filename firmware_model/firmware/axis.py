@@ -282,6 +282,14 @@ class Firmware:
         if self.mode is Mode.GRIP:
             self._set_state(State.HOLDING)
             return
+        if self.mode in (Mode.POSITION, Mode.CLOSING) and self._unexplained_tension():
+            # pressed against something the sheet model knows nothing of (a jam met too
+            # slowly to show as contact): a position hold would take the stretch from the
+            # model (0.23 N against 2.9 N left the belief 108 um off); it is contact, as the
+            # obstacle test would have found, and the grip holds it
+            self._start_grip(tr.target)
+            self._set_state(State.HOLDING)
+            return
         if self.mode is Mode.OFF:
             self.depth_loop.reset(self.dx_meas)
         else:  # brake along the limiter: the stopping point at full deceleration
@@ -534,7 +542,11 @@ class Firmware:
         if self.dx_meas > self.stroke_limit + det.config.stroke_margin:
             self._raise(Fault.STROKE_LIMIT)
             return
-        arrived = det.arrival.update(moving and tr.done and self._arrived(tr.target, v_meas))
+        # a tension the sheet model does not explain (an obstacle holding the sheet short,
+        # the belief "arrived" on the model's stretch: 2.9 N against a jam left it 108 um
+        # past the truth) is no arrival; the obstacle test decides it once settled
+        arrived = det.arrival.update(moving and tr.done and not self._unexplained_tension()
+                                     and self._arrived(tr.target, v_meas))
         if det.held_by_obstacle(moving and tr.done and abs(v_meas) < det.config.rest_speed
                                 and self._quiet >= det.config.settle_ticks,
                                 self.tension_est, model, self.config.friction_force):
@@ -546,6 +558,12 @@ class Firmware:
             return
         if arrived:
             self._set_state(State.HOLDING)
+
+    def _unexplained_tension(self) -> bool:
+        """The tension estimate (N) above the sheet model by more than the gear friction and
+        ``break_hold_margin``: something the model knows nothing of holds the sheet."""
+        return self.tension_est > self.model_tension + self.config.friction_force + \
+            self.detectors.config.break_hold_margin
 
     def _start_grip(self, target: float) -> None:
         """Contact, met while pulling in toward pull ``target`` (m): force control from
