@@ -66,7 +66,7 @@ def plot_layout(mcap: Path | str, out: Path | str, layout: Path = LAYOUT) -> lis
             values = [r[field] for r in rows]
             drawn.append(path["value"])
             if key.startswith("StateTransitions"):
-                _bands(ax, t, values, row, field)
+                _bands(ax, t, values, row)
             else:
                 scale = 1e3 if metres else 1.0
                 ax.plot(t, [v * scale for v in values], label=path.get("label", field),
@@ -74,6 +74,9 @@ def plot_layout(mcap: Path | str, out: Path | str, layout: Path = LAYOUT) -> lis
         if key.startswith("Plot"):
             ax.legend(fontsize=7, loc="best")
             ax.grid(alpha=0.3)
+        else:  # a row per path, named by its field
+            fields = [path["value"].partition(".")[2] for path in panel["paths"]]
+            ax.set_yticks(range(len(fields)), fields, fontsize=7)
     axes[-1, 0].set_xlabel("time (s)")
     fig.tight_layout()
     fig.savefig(out, dpi=110)
@@ -81,7 +84,7 @@ def plot_layout(mcap: Path | str, out: Path | str, layout: Path = LAYOUT) -> lis
     return drawn
 
 
-def _bands(ax, t: list[float], values: list[str], row: int, field: str) -> None:
+def _bands(ax, t: list[float], values: list[str], row: int) -> None:
     """One row of the state panel: a band per run of equal values, named where it fits."""
     start = 0
     span = (t[-1] - t[0]) or 1.0
@@ -93,6 +96,3 @@ def _bands(ax, t: list[float], values: list[str], row: int, field: str) -> None:
             if end - t[start] > 0.06 * span:
                 ax.text(t[start], row, f" {values[start]}", va="center", fontsize=7)
             start = i
-    labels = list(ax.get_yticklabels())
-    ax.set_yticks(list(range(row + 1)))
-    ax.set_yticklabels([lbl.get_text() for lbl in labels[:row]] + [field], fontsize=7)

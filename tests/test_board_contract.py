@@ -67,9 +67,9 @@ def test_a_board_meets_the_drivers_contract(board):
         st = spoon.status()
         assert st.state is hd.State.HOLDING and abs(st.depth - 5e-3) <= 50e-6, st
         assert spoon.set_param("watchdog_timeout", 0.2) == pytest.approx(0.2)
-    # real-time: both boards run on their own wall clock, in another process; 0.6 s of
-    # host silence is three of their 0.2 s watchdog periods
-    time.sleep(0.6)
+    # both boards run on their own wall clock, in another process: 0.6 s of host silence
+    # is three of their 0.2 s watchdog periods
+    time.sleep(0.6)  # real-time: the board under test keeps its own clock
     with hd.connect(board, reply_timeout=0.2) as spoon:
         st = spoon.status()
         assert hd.Fault.WATCHDOG in st.faults and st.state is hd.State.FAULT, st

@@ -545,11 +545,11 @@ class Firmware:
         # a tension the sheet model does not explain (an obstacle holding the sheet short,
         # the belief "arrived" on the model's stretch: 2.9 N against a jam left it 108 um
         # past the truth) is no arrival; the obstacle test decides it once settled
-        arrived = det.arrival.update(moving and tr.done and not self._unexplained_tension()
+        unexplained = self._unexplained_tension()
+        arrived = det.arrival.update(moving and tr.done and not unexplained
                                      and self._arrived(tr.target, v_meas))
         if det.held_by_obstacle(moving and tr.done and abs(v_meas) < det.config.rest_speed
-                                and self._quiet >= det.config.settle_ticks,
-                                self.tension_est, model, self.config.friction_force):
+                                and self._quiet >= det.config.settle_ticks, unexplained):
             # stopped by what the sheet model knows nothing of (a jam met short of the
             # target, not seen as contact on the way: the move stalled there, or "arrived"
             # by a stretch 1.3 N short, 59 um of belief): that is contact, and the grip's
@@ -560,10 +560,10 @@ class Firmware:
             self._set_state(State.HOLDING)
 
     def _unexplained_tension(self) -> bool:
-        """The tension estimate (N) above the sheet model by more than the gear friction and
-        ``break_hold_margin``: something the model knows nothing of holds the sheet."""
-        return self.tension_est > self.model_tension + self.config.friction_force + \
-            self.detectors.config.break_hold_margin
+        """Something the sheet model knows nothing of holds the sheet
+        (:meth:`Detectors.tension_unexplained`, on this tick's estimate and model)."""
+        return self.detectors.tension_unexplained(self.tension_est, self.model_tension,
+                                                  self.config.friction_force)
 
     def _start_grip(self, target: float) -> None:
         """Contact, met while pulling in toward pull ``target`` (m): force control from

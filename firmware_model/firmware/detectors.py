@@ -187,18 +187,21 @@ class Detectors:
                 and estimate < model - c.break_move_margin
         return self.break_debounce.update(broken)
 
-    def held_by_obstacle(self, at_rest: bool, estimate: float, model: float,
-                         friction: float) -> bool:
+    def tension_unexplained(self, estimate: float, model: float, friction: float) -> bool:
+        """The tension ``estimate`` (N) more than the gear ``friction`` (N) and
+        ``break_hold_margin`` above the sheet ``model`` (N): something the model knows
+        nothing of holds the sheet (the mirror of a hold's string-break test)."""
+        return estimate > model + friction + self.config.break_hold_margin
+
+    def held_by_obstacle(self, at_rest: bool, unexplained: bool) -> bool:
         """Held short by something the sheet model does not know: the plan done, its last
         planned acceleration ``settle_ticks`` behind (the estimate subtracts the plan's, and a
         plan that ends on a rotor stalled short of it ends in a 4 m/s^2 step: 12.8 N of
         estimate that was never there), the rotor ``at_rest`` for ``settle_ticks`` (at rest
         the estimate settles on the motor's own pull, which exceeds the model by no more
-        than the friction unless something holds the sheet), and the tension ``estimate``
-        (N) more than the gear ``friction`` (N) and ``break_hold_margin`` above the sheet
-        ``model`` (N): the mirror of a hold's string-break test."""
-        return self.obstacle.update(
-            at_rest and estimate > model + friction + self.config.break_hold_margin)
+        than the friction unless something holds the sheet), and the tension
+        ``unexplained`` (:meth:`tension_unexplained`)."""
+        return self.obstacle.update(at_rest and unexplained)
 
     def jammed(self, estimate: float, tension_limit: float, sheet_force: float) -> bool:
         """A rigid obstruction: the tension ``estimate`` (N) far past the ``tension_limit``

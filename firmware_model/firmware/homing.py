@@ -154,8 +154,9 @@ class Homing:
     _speeds: list[float] = field(default_factory=list)
     _zero: float | None = None
     _retries: int = 0
-    #: the baseline's first and last REEL ticks (indices into ``_speeds``, end exclusive)
-    _baseline_ticks: list[int] = field(default_factory=lambda: [0, 0])
+    #: the baseline's first REEL tick and the one past its last (indices into ``_speeds``)
+    _baseline_first: int = 0
+    _baseline_end: int = 0
 
     @property
     def current_cap(self) -> float:
@@ -178,9 +179,13 @@ class Homing:
         self._sheet, self._lag = sheet, lag
         self._start = wound
         self._quiet = self._slack = 0
-        self._baseline, self._speeds, self._zero = [], [], None
-        self._baseline_ticks = [0, 0]
+        self._zero = None
         self._retries = 0
+        self._reset_baseline()
+
+    def _reset_baseline(self) -> None:
+        self._baseline, self._speeds = [], []
+        self._baseline_first = self._baseline_end = 0
 
     def step(self, trajectory: Trajectory, wound: float, speed: float,
              tension: float) -> HomeFound | HomeFailed | None:
@@ -217,9 +222,9 @@ class Homing:
             return None
         if wound - self._start < cfg.baseline_travel:
             if not self._baseline:
-                self._baseline_ticks[0] = len(self._speeds) - 1
+                self._baseline_first = len(self._speeds) - 1
             self._baseline.append(tension)
-            self._baseline_ticks[1] = len(self._speeds)
+            self._baseline_end = len(self._speeds)
             return None
         if self._zero is None:
             if self._baseline_rose():
@@ -255,8 +260,7 @@ class Homing:
         self.phase = HomingPhase.SLACKEN
         trajectory.v_max = cfg.release_speed
         trajectory.target = trajectory.x - (wound - self._start) - cfg.slack_margin
-        self._baseline, self._speeds = [], []
-        self._baseline_ticks = [0, 0]
+        self._reset_baseline()
         return None
 
     def _baseline_zero(self) -> float:
@@ -274,7 +278,7 @@ class Homing:
         cfg = self.config
         n = cfg.baseline_speed_ticks
         lag = round(self._lag * self.board.depth_rate)
-        start, end = (i - lag for i in self._baseline_ticks)
+        start, end = self._baseline_first - lag, self._baseline_end - lag
         if start < 0 or end - start < 2 * n:  # too short a baseline to tell: its mean
             return sum(self._baseline) / len(self._baseline)
         v = self._speeds
