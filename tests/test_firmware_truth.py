@@ -180,6 +180,17 @@ SHRUNK = {
     # position hold took the stretch from the sheet model, 108 um off the truth
     "96": ("reduced", """start(food=None); recover(depth=0.0015368187955820953);
         jam(beyond=0.0008); command(cmd='open'); command(cmd='stop')"""),
+    # a move a 0 N tension limit capped, slowing onto the sheet's pull: the estimate (the
+    # plan's acceleration, not the rotor's) read 0 N and the PLL's ring at 1-2 mm/s the
+    # residual 0.58 N, so the moving test read an intact string as broken
+    "27": ("reduced", """start(food=None); write_limit(fraction=0.0, name='grip_force');
+        home(); home(); home(); host_silent(silence=0.6); home();
+        recover(depth=0.007705242155677153); jam(beyond=0.0005481769357223161);
+        write_limit(fraction=0.0, name='tension_limit');
+        set_displacement(dx=0.007790385680720541, speed=0.010545834314075884);
+        set_depth(depth=0.0, speed=0.003411111873931683);
+        set_depth(depth=0.005326143249575135, speed=0.01449494980688032);
+        recover(depth=0.004)"""),
     # the same, after homings from HOLDING and a string break: set_depth straight after
     "1006": ("reduced", """start(food=None); home(); home();
         recover(depth=0.0023985339228587152); encoder_lost(); encoder_lost(); encoder_lost();

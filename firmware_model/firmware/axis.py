@@ -531,7 +531,7 @@ class Firmware:
             self._grip_step(v_meas)  # the grip takes over in this very tick (HOLDING once
             return                   # the rotor has come to rest on the food)
         if det.string_broken(model, self.residual, self.tension_est, v_meas, tr.v,
-                             self._quiet, self.config.friction_force):
+                             self._quiet, self.config.friction_force, self.i_ref >= i_cap):
             # Less pull than the sheet needs, and the counts still: either nothing pulls back
             # (the string is gone) or the sheet back-drives a shaft whose counts have frozen.
             # The back-EMF tells them apart: a shaft that turned counts' worth while the

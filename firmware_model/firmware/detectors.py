@@ -168,12 +168,20 @@ class Detectors:
             and (settled or mean > c.contact_unsettled))
 
     def string_broken(self, model: float, residual: float, estimate: float, speed: float,
-                      planned_speed: float, quiet_ticks: int, friction: float) -> bool:
+                      planned_speed: float, quiet_ticks: int, friction: float,
+                      capped: bool) -> bool:
         """The string no longer pulls the sheet: ``model`` (N) the sheet's force at the
         believed pull, ``residual`` (N) the momentum observer's, ``estimate`` (N) the
         low-pass tension estimate, ``speed``/``planned_speed`` (m/s) measured and planned,
         ``quiet_ticks`` the ticks since the last planned acceleration, ``friction`` (N) the
-        gear friction at the string."""
+        gear friction at the string, ``capped`` the move's current at its limit this tick.
+
+        A move whose current is at its cap is no sign of a missing string: the string holds
+        such a rotor back, it decelerates where the plan does not, and the estimate (which
+        takes the plan's acceleration) reads that as no tension at all, while the PLL's ring
+        at a rotor slowing through 1-2 mm/s swings the residual past 0.5 N. A free rotor
+        follows its plan below the cap, so a break mid-move still shows, and at rest the
+        hold's test needs no plan."""
         c = self.config
         if planned_speed == 0.0:  # holding: the observer is blind (static friction)
             broken = quiet_ticks >= c.break_still_ticks and model > c.break_hold_force and (
@@ -182,7 +190,8 @@ class Detectors:
                 or residual > max(c.break_residual_fraction * model,
                                   c.break_residual_hold_floor))
         else:
-            broken = quiet_ticks >= c.settle_ticks and model > c.break_move_force and \
+            broken = not capped and quiet_ticks >= c.settle_ticks and \
+                model > c.break_move_force and \
                 residual > max(c.break_residual_fraction * model, c.break_residual_floor) \
                 and estimate < model - c.break_move_margin
         return self.break_debounce.update(broken)
