@@ -424,9 +424,13 @@ class Firmware:
         # means nothing yet, and neither uses it). Gripping, the food pulls back too: the
         # grip's tension is the load (with the sheet's alone the PLL would read a rotor held
         # still by friction as creeping at ~1.4 mm/s, and the grip would brake against it)
-        load = self._grip_tension if mode is Mode.GRIP else self.feedforward.sheet_force(dx)
-        self.model_tension = load + c.sheet_viscosity * v_meas if self.homed else 0.0
-        self._check_supply()
+        if self.homed:
+            load = self._grip_tension if mode is Mode.GRIP else self.feedforward.sheet_force(dx)
+            self.model_tension = load + c.sheet_viscosity * v_meas
+        else:
+            self.model_tension = 0.0
+        if self.detectors.undervoltage(self.supply, c.undervoltage):
+            self._raise(Fault.UNDERVOLTAGE)
         self._track_count_motion()
         if self.watchdog.expired(self.cycle / c.pwm_rate) and \
                 Fault.WATCHDOG not in self.faults.latched:
@@ -666,10 +670,6 @@ class Firmware:
         self._count_still += 1
         emf = (self.duty * self.supply - c.resistance * self.i_meas) / c.ke  # rad/s
         self._emf_travel += abs(emf) * c.pulley_radius / c.gear_ratio / c.depth_rate
-
-    def _check_supply(self) -> None:
-        if self.detectors.undervoltage(self.supply, self.config.undervoltage):
-            self._raise(Fault.UNDERVOLTAGE)
 
     # --- what the status messages report -----------------------------------------------
     @property

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass, field
 
 from ..sheet.kirigami import Sheet
@@ -23,23 +22,25 @@ class Feedforward:
     config: BoardConfig
     sheet: Sheet
     enabled: bool = True
-    #: the sheet's force at the last four pulls asked, ``(sheet, dx, force)``, newest
-    #: first: a tick asks at three or four pulls (the stretch's, the believed, the
+    #: the sheet's force at the pulls asked since the sheet last changed (64 at most), by
+    #: pull: a tick asks at three or four pulls (the stretch's, the believed, the
     #: reference's for the impact envelope and the feedforward), the envelope at the pull
     #: the feedforward asked at the tick before, and a held pull the same ones every tick
-    _recent: deque = field(default_factory=lambda: deque([(None, math.nan, 0.0)] * 4,
-                                                         maxlen=4), init=False, repr=False)
+    _forces: dict = field(default_factory=dict, init=False, repr=False)
+    _forces_sheet: Sheet | None = field(default=None, init=False, repr=False)
 
     def sheet_force(self, dx: float) -> float:
         """The sheet's own force (N) at pull ``dx``, clamped into the model's domain."""
-        recent = self._recent
+        forces = self._forces
         sheet = self.sheet
-        for seen, dx_seen, force in recent:
-            if dx_seen == dx and seen is sheet:
-                return force
-        top = sheet.dx_max * 0.999
-        force = sheet.load_terms(0.0 if dx < 0.0 else (top if dx > top else dx))[0]
-        recent.appendleft((sheet, dx, force))
+        if self._forces_sheet is not sheet or len(forces) >= 64:
+            forces.clear()
+            self._forces_sheet = sheet
+        force = forces.get(dx)
+        if force is None:
+            top = sheet.dx_max * 0.999
+            force = forces[dx] = sheet.load_terms(
+                0.0 if dx < 0.0 else (top if dx > top else dx))[0]
         return force
 
     def current(self, x: float, v: float, a: float, with_sheet: bool = True) -> float:
@@ -83,20 +84,23 @@ class DepthLoop:
         within ``[i_min, i_max]``. ``with_sheet``: the feedforward includes the sheet's force
         (False while homing, on the wound coordinate); ``advance`` False holds the trajectory
         where it is (a move from rest waiting for still counts)."""
-        dt = 1.0 / self.config.depth_rate
+        c = self.config
+        dt = 1.0 / c.depth_rate
         tr = self.trajectory
         if advance:
             tr.step(dt)
-        e = tr.x - dx_meas
-        ff = self.feedforward.current(tr.x, tr.v, tr.a, with_sheet)
-        counts = self.config.counts_to_pulley
-        if tr.v == 0.0 and abs(e) > counts and self.feedforward.enabled:
+        x, v = tr.x, tr.v
+        e = x - dx_meas
+        feedforward = self.feedforward
+        ff = feedforward.current(x, v, tr.a, with_sheet)
+        counts = c.counts_to_pulley
+        if v == 0.0 and abs(e) > counts and feedforward.enabled:
             # stopped short (or past) by more than a count: static friction holds the rotor
             # where the P term (0.6 mA per um) cannot move it, so feed the friction forward
             # toward the reference; within a count it drops again, and friction holds there
-            ff += math.copysign(self.config.friction_force, e) / self.config.force_per_amp
-        out = ff + self.kp * e + self.integrator + self.kd * (tr.v - v_meas)
-        if tr.v == 0.0 and abs(e) < counts and ff != 0.0:
+            ff += math.copysign(c.friction_force, e) / c.force_per_amp
+        out = ff + self.kp * e + self.integrator + self.kd * (v - v_meas)
+        if v == 0.0 and abs(e) < counts and ff != 0.0:
             # holding within one count: friction holds, so let the integrator bleed away
             # (50 ms) and the current settle on the model's force instead of anywhere in the
             # +-0.6 N stiction band; the estimate, and a broken string, then read true.

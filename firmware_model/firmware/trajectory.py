@@ -33,11 +33,13 @@ class Trajectory:
         return self.x == self.target and self.v == 0.0
 
     def step(self, dt: float) -> None:
-        e = self.target - self.x
-        if e == 0.0 and self.v == 0.0:
+        x, v, target = self.x, self.v, self.target
+        e = target - x
+        if e == 0.0 and v == 0.0:
             self.a = 0.0
             return
-        step_dv = self.a_max * dt
+        a_max = self.a_max
+        step_dv = a_max * dt
         dist = abs(e)
         v_max = self.v_max
         # cruising far from the target the brake speed is well above the limit: skip its
@@ -48,13 +50,13 @@ class Trajectory:
         else:
             v_brake = step_dv * (math.sqrt(0.25 + 2.0 * dist / (step_dv * dt)) - 0.5)
             v_des = math.copysign(min(v_max, v_brake, dist / dt), e)
-        dv = v_des - self.v
-        lim = self.a_max * dt
-        dv = lim if dv > lim else (-lim if dv < -lim else dv)
-        v_new = self.v + dv
-        x_new = self.x + 0.5 * (self.v + v_new) * dt
-        if (self.target - x_new) * e <= 0.0 or (abs(e) < 1e-7 and abs(v_new) < 1e-4):
-            x_new, v_new = self.target, 0.0  # arrived (or would pass): snap
-        a = (v_new - self.v) / dt
-        self.a = max(-self.a_max, min(self.a_max, a))  # the feedforward never sees a spike
+        dv = v_des - v
+        dv = step_dv if dv > step_dv else (-step_dv if dv < -step_dv else dv)
+        v_new = v + dv
+        x_new = x + 0.5 * (v + v_new) * dt
+        if (target - x_new) * e <= 0.0 or (dist < 1e-7 and abs(v_new) < 1e-4):
+            x_new, v_new = target, 0.0  # arrived (or would pass): snap
+        a = (v_new - v) / dt
+        # (the feedforward never sees a spike)
+        self.a = a_max if a > a_max else (-a_max if a < -a_max else a)
         self.x, self.v = x_new, v_new

@@ -150,6 +150,11 @@ class Plant:
     #: m, the pulley's position at the end of the last substep (the string's step starts
     #: from it)
     last_pulley_position: float = role.hot(0.0, init=False)
+    #: :meth:`load_force`'s last answer and what it depends on: a memo, no state (whoever
+    #: steps the plant, a value it returns is the one it would compute)
+    _load_key: tuple | None = role.config(None, init=False, repr=False, compare=False)
+    _load_terms: tuple[float, float, float] = role.config((0.0, 0.0, 0.0), init=False,
+                                                          repr=False, compare=False)
 
     def hot(self) -> PlantHot:
         s = self.state
@@ -180,20 +185,25 @@ class Plant:
 
     # --- the load seen through the string -----------------------------------------------
     def load_force(self, dx: float) -> tuple[float, float, float]:
-        """``(force, slope, squeeze)``: sheet (with stops) plus food, at pull ``dx``."""
-        f, k, ly = self.load.static_force(dx)
+        """``(force, slope, squeeze)``: sheet (with stops) plus food, at pull ``dx``.
+
+        The last answer is remembered with what it depends on: a string step ends by asking
+        at its new pull, and the next step begins by asking there again."""
+        load = self.load
         food = self.food
-        if food is None:
-            return f, k, 0.0
-        sheet = self.load.sheet
-        squeeze = food.squeeze(ly)
-        if squeeze == 0.0:
-            return f, k, 0.0
-        lx = sheet.lx0 + dx
-        r = lx / ly
-        gap = food.width - ly
-        return (f + squeeze * r,
-                k + food.stiffness * (r * r + gap * (1.0 / ly + r * r / ly)), squeeze)
+        key = (dx, food, load.jam_at, load.sheet)
+        if key == self._load_key:
+            return self._load_terms
+        f, k, ly = load.static_force(dx)
+        if food is None or (squeeze := food.squeeze(ly)) == 0.0:
+            terms = (f, k, 0.0)
+        else:
+            r = (load.sheet.lx0 + dx) / ly
+            gap = food.width - ly
+            terms = (f + squeeze * r,
+                     k + food.stiffness * (r * r + gap * (1.0 / ly + r * r / ly)), squeeze)
+        self._load_key, self._load_terms = key, terms
+        return terms
 
     def _string_step(self, s: PlantState, p_old: float, p: float, h: float) -> None:
         """Advance ``dx``, ``tension`` and ``squeeze`` implicitly to pulley position ``p``."""

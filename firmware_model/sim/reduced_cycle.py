@@ -173,6 +173,8 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
     lsb, mid, top_code = sense.lsb, 1 << (sense.bits - 1), (1 << sense.bits) - 1
     floor, ceil, copysign = math.floor, math.ceil, math.copysign
     still, planned_still = STILL_SPEED, PLANNED_STILL_SPEED
+    OFF, BRAKE, POSITION, CLOSING, BOOT = (Mode.OFF, Mode.BRAKE, Mode.POSITION, Mode.CLOSING,
+                                           State.BOOT)
     fw = None
     frames = True  # (gains may have changed since the last call)
     while True:
@@ -196,15 +198,28 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
                 c.viscous_force_per_speed, c.reflected_mass)
             cpr_fw = c.counts_per_motor_rev
             k_adc = 2.0 * c.adc_full_scale / (1 << c.adc_bits)
-            an, al, sn, sl, tn = k.a_n, k.a_last, k.s_n, k.s_last, k.t_n
+            # (the tick's matrices as scalars: a tuple subscript a term costs a tenth of
+            # the tick's arithmetic)
+            an0, an1, an2, an3 = k.a_n
+            al0, al1, al2, al3 = k.a_last
+            sn0, sn1, sn2, sn3 = k.s_n
+            sl0, sl1, sl2, sl3 = k.s_last
+            tn0, tn1 = k.t_n[0], k.t_n[1]
             b_cmd0, b_cmd1, b_emf0 = k.b_cmd[0], k.b_cmd[1], k.b_emf[0]
-            mn, pc, pa, step_from = k.pll_n, k.pll_count, k.pll_accel, k.pll_step_from
-            vsum_state, vsum_from = k.vsum_state, k.vsum_step_from
+            mn0, mn1, mn2, mn3 = k.pll_n
+            pc0, pc1 = k.pll_count
+            pa0, pa1 = k.pll_accel
+            step_from, vsum_from = k.pll_step_from, k.vsum_step_from
+            vs0, vs1, vs_count, vs_accel = (k.vsum_state[0], k.vsum_state[1], k.vsum_count,
+                                            k.vsum_accel)
+            step_n0, step_n1, vsum_n = step_from[n][0], step_from[n][1], vsum_from[n]
+            filter_keep, mom_keep, mom_const = k.filter_keep, k.mom_keep, k.mom_const
+            mom_sum_keep, mom_sum_const = k.mom_sum_keep, k.mom_sum_const
             m_ke, m_r = m.ke, m.resistance
         if sim.cycle >= end:
             return
         mode = fw.mode
-        routine = end - sim.cycle >= n and sim.powered and fw.state is not State.BOOT \
+        routine = end - sim.cycle >= n and sim.powered and fw.state is not BOOT \
             and fw.cycle % n == 0 and enc.last_raw is not None and not cl.errors \
             and not enc.errors and thermal.rise < hot_limit
         if routine:
@@ -215,9 +230,9 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
             # --- the bridge over the tick: the current loop's closed-loop response --------
             i0 = s.current
             duty = 0.0
-            if mode is Mode.OFF:
+            if mode is OFF:
                 i_mean = i_end = 0.0
-            elif mode is Mode.BRAKE:  # the winding shorted: the R-L step toward -ke w / R
+            elif mode is BRAKE:  # the winding shorted: the R-L step toward -ke w / R
                 i_inf = -m_ke * s.speed / m_r
                 i_end = i_inf + (i0 - i_inf) * k.decay_n
                 total = n * i_inf + (i0 - i_inf) * k.decay_sum  # i_0 .. i_(n-1)
@@ -233,10 +248,10 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
                 b0 = cmd * b_cmd0 + (c_ke * w_est - m_ke * s.speed) * b_emf0
                 b1 = cmd * b_cmd1
                 integ = cl.integrator
-                i_end = an[0] * i0 + an[1] * integ + sn[0] * b0 + sn[1] * b1
-                integ_end = an[2] * i0 + an[3] * integ + sn[2] * b0 + sn[3] * b1
-                i_last = al[0] * i0 + al[1] * integ + sl[0] * b0 + sl[1] * b1
-                integ_last = al[2] * i0 + al[3] * integ + sl[2] * b0 + sl[3] * b1
+                i_end = an0 * i0 + an1 * integ + sn0 * b0 + sn1 * b1
+                integ_end = an2 * i0 + an3 * integ + sn2 * b0 + sn3 * b1
+                i_last = al0 * i0 + al1 * integ + sl0 * b0 + sl1 * b1
+                integ_last = al2 * i0 + al3 * integ + sl2 * b0 + sl3 * b1
                 supply = hb.supply(i0)
                 vmax = supply if supply > MIN_SUPPLY else MIN_SUPPLY
                 v_first = cl.kp * (cmd - i0) + integ + ff
@@ -245,7 +260,7 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
                         abs(i0) > trip or abs(i_end) > trip or abs(cmd) > trip:
                     routine = False  # saturated, or the trip within reach: the parts' ticks
                 else:
-                    total = sn[0] * i0 + sn[1] * integ + tn[0] * b0 + tn[1] * b1
+                    total = sn0 * i0 + sn1 * integ + tn0 * b0 + tn1 * b1
                     i_mean = (2.0 * total - i0 + i_end) / (2 * n)
                     cl.clamped = i_ref > lim or i_ref < -lim
                     cl.integrator = integ_end
@@ -260,7 +275,7 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
             continue
         # --- the shaft, string and sheet over the tick --------------------------------
         angle0 = s.angle
-        step_with_current(i_mean, i_end, tick_dt, mode is not Mode.OFF)
+        step_with_current(i_mean, i_end, tick_dt, mode is not OFF)
         sim.cycle += n
         # --- the readings at the tick's end (plant.sense()) ---------------------------
         noisy = encoder.noise_counts or sense.noise or sense.offset
@@ -276,7 +291,7 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
         i_meas = (code - cl.zero_code) * k_adc
         # --- the estimators over the tick, in closed form -----------------------------
         tr = tr_of.trajectory
-        active = mode is not Mode.OFF and mode is not Mode.BRAKE
+        active = mode is not OFF and mode is not BRAKE
         homed = fw.homed
         model_t = fw.model_tension
         vel0 = enc.vel_est
@@ -293,16 +308,16 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
             accel = net / rm / c2p
         delta = (raw - enc.last_raw + 0x8000) % 0x10000 - 0x8000
         pos0, count0 = enc.pos_est, float(enc.count)
-        pos = mn[0] * pos0 + mn[1] * vel0 + pc[0] * count0 + pa[0] * accel
-        vel = mn[2] * pos0 + mn[3] * vel0 + pc[1] * count0 + pa[1] * accel
-        vsum = vsum_state[0] * pos0 + vsum_state[1] * vel0 + k.vsum_count * count0 + \
-            k.vsum_accel * accel  # counts/s, summed over the tick's readings
+        pos = mn0 * pos0 + mn1 * vel0 + pc0 * count0 + pa0 * accel
+        vel = mn2 * pos0 + mn3 * vel0 + pc1 * count0 + pa1 * accel
+        vsum = vs0 * pos0 + vs1 * vel0 + vs_count * count0 + \
+            vs_accel * accel  # counts/s, summed over the tick's readings
         # each count edge the shaft's travel (linear over the tick) crossed shows from the
         # first reading after it; a lost or noisy encoder's counts change at the tick's end
         if noisy or encoder.lost or delta == 0:
-            pos += step_from[n][0] * delta
-            vel += step_from[n][1] * delta
-            vsum += vsum_from[n] * delta
+            pos += step_n0 * delta
+            vel += step_n1 * delta
+            vsum += vsum_n * delta
         else:
             a0 = angle0 * per_rad
             span = s.angle * per_rad - a0
@@ -330,10 +345,10 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
         v = tr_v if tr_v > planned_still or tr_v < -planned_still else v_pull
         fric = copysign(ffr, v) + vfs * v if v > still or v < -still else 0.0
         raw_t = fpa * i_mean - fric - rm * tr.a
-        filtered = raw_t + (obs.filtered - raw_t) * k.filter_keep
+        filtered = raw_t + (obs.filtered - raw_t) * filter_keep
         obs.filtered, obs.tension = filtered, (filtered if filtered > 0.0 else 0.0)
         # the momentum observer, on the PLL's speeds summed over the tick
-        if homed and (mode is Mode.POSITION or mode is Mode.CLOSING) and \
+        if homed and (mode is POSITION or mode is CLOSING) and \
                 (v_pull > still or v_pull < -still):
             u = fpa * i_mean - (copysign(ffr, v_pull) + vfs * v_pull) - model_t
             gain = mom.gain
@@ -341,8 +356,8 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
             v_total = vsum * c2p  # m/s: v_1 .. v_n
             v_before = (v_total + speed - v_pull) / n  # the mean of v_0 .. v_(n-1)
             drive = u + gain * rm * v_before
-            p_end = k.mom_keep * p0 + k.mom_const * drive
-            p_total = k.mom_sum_keep * p0 + k.mom_sum_const * drive
+            p_end = mom_keep * p0 + mom_const * drive
+            p_total = mom_sum_keep * p0 + mom_sum_const * drive
             mom.momentum, mom.residual = p_end, gain * (rm * v_pull - p_end)
             mom.residual_sum += gain * (rm * v_total - p_total)
         else:
