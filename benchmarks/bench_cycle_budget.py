@@ -58,8 +58,8 @@ def _split(scene: str, repeats: int, fidelity: Fidelity) -> dict:
     best = None
     reduced = fidelity.rate == "depth"
     for _ in range(repeats):
-        totals = {"depth_task_if_due": 0.0, "link_task": 0.0, "step_with_current": 0.0}
-        with _timed_method(Firmware, "depth_task_if_due", totals), \
+        totals = {"depth_task": 0.0, "link_task": 0.0, "step_with_current": 0.0}
+        with _timed_method(Firmware, "depth_task", totals), \
                 _timed_method(Simulator, "link_task", totals), \
                 _timed_method(Plant, "step_with_current", totals):
             t0 = time.perf_counter()
@@ -69,7 +69,7 @@ def _split(scene: str, repeats: int, fidelity: Fidelity) -> dict:
             best = (wall, totals, result.cycles)
     wall, totals, cycles = best
     ms = cycles / 10
-    parts = {"depth task (1 kHz)": totals["depth_task_if_due"],
+    parts = {"depth task (1 kHz)": totals["depth_task"],
              "link: frames, broadcasts (1 kHz)": totals["link_task"]}
     if reduced:
         parts["shaft, string, sheet (1 kHz)"] = totals["step_with_current"]

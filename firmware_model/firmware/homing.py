@@ -158,12 +158,12 @@ class Homing:
     _baseline_first: int = 0
     _baseline_end: int = 0
 
-    @property
-    def current_cap(self) -> float:
-        """Current (A) the homing drive never exceeds: the motor's pull at 6x the taut
-        tension plus the gear friction (~1.1 N at the string), far inside the hard limit."""
+    def __post_init__(self) -> None:
         c = self.board
-        return (self.config.taut_tension * 6.0 + c.friction_force) / c.force_per_amp
+        #: Current (A) the homing drive never exceeds: the motor's pull at 6x the taut
+        #: tension plus the gear friction (~1.1 N at the string), far inside the hard limit
+        #: (both configs are frozen: computed once, the depth task reads it every tick)
+        self.current_cap = (self.config.taut_tension * 6.0 + c.friction_force) / c.force_per_amp
 
     def start(self, trajectory: Trajectory, wound: float, sheet: Sheet, lag: float) -> None:
         """Begin at ``wound`` (m, string wound since boot), whatever the sheet is doing.

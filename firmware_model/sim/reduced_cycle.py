@@ -16,7 +16,7 @@ A scene that does not need the current loop's 10 kHz dynamics names
   advanced over the tick by their own recurrences in closed form, with the tick's inputs
   held (the counts ramp from one tick's read to the next).
 * **The board's 1 kHz code is the same code**: the link, the broadcasts, the depth loop, the
-  detectors, the state machine (:meth:`Firmware.depth_task_if_due`).
+  detectors, the state machine (:meth:`Firmware.depth_task`).
 
 What it leaves out: the current's ripple and settling inside a tick (the loop settles in
 ~0.3 ms), the count quantisation the PLL sees inside a tick (the speed ripple the contact
@@ -367,6 +367,6 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
         # --- the board's 1 kHz code, through its own methods ----------------------------
         frames = frames or bool(sim.to_board)
         sim.link_task(True)
-        fw.depth_task_if_due()
+        fw.depth_task()  # (due: the tick is aligned to the depth rate)
         if on_tick is not None and on_tick(sim):
             return
