@@ -5,8 +5,11 @@ taken as they run: the firmware's depth-loop task and the link's service (broadc
 The rest is the 10 kHz fused cycle and its hand-overs. A second run holds still with the depth
 task and the link switched off, which leaves the 10 kHz arithmetic alone: its real-time factor
 is the ceiling no tuning of the 1 kHz parts can pass. 50x real time is 20 us per simulated ms.
-A third run takes the reduced order (``Fidelity(rate="depth")``), split the same way: there
-the 1 kHz parts are most of the tick, which is why it is not 3x the default yet.
+A third run takes the reduced order (``Fidelity(rate="depth")``), split the same way. There
+the 1 kHz parts both fidelities run (the depth task, the link, the scene's recorder) are half
+the tick: they cap the reduced order's speed-up, however cheap its own parts (the plant's
+tick, the closed-form bridge and estimators), and the table gives that ceiling and what its
+own parts may cost for 3x the default.
 
 ``python -m benchmarks.bench_cycle_budget``.
 """
@@ -18,6 +21,7 @@ from unittest import mock
 from firmware_model.firmware.axis import Firmware
 from firmware_model.plant import FIDELITIES, Fidelity, Plant
 from firmware_model.scene_runner import run_scene
+from firmware_model.scenes.runner import Recorder
 from firmware_model.sim.simulator import Simulator
 
 #: wall microseconds per simulated millisecond at 50x real time
@@ -58,10 +62,12 @@ def _split(scene: str, repeats: int, fidelity: Fidelity) -> dict:
     best = None
     reduced = fidelity.rate == "depth"
     for _ in range(repeats):
-        totals = {"depth_task": 0.0, "link_task": 0.0, "step_with_current": 0.0}
+        totals = {"depth_task": 0.0, "link_task": 0.0, "step_with_current": 0.0,
+                  "__call__": 0.0}
         with _timed_method(Firmware, "depth_task", totals), \
                 _timed_method(Simulator, "link_task", totals), \
-                _timed_method(Plant, "step_with_current", totals):
+                _timed_method(Plant, "step_with_current", totals), \
+                _timed_method(Recorder, "__call__", totals):
             t0 = time.perf_counter()
             result = run_scene(scene, fidelity=fidelity)
             wall = time.perf_counter() - t0
@@ -70,15 +76,18 @@ def _split(scene: str, repeats: int, fidelity: Fidelity) -> dict:
     wall, totals, cycles = best
     ms = cycles / 10
     parts = {"depth task (1 kHz)": totals["depth_task"],
-             "link: frames, broadcasts (1 kHz)": totals["link_task"]}
+             "link: frames, broadcasts (1 kHz)": totals["link_task"],
+             "scene recorder (1 kHz)": totals["__call__"]}
+    shared = sum(parts.values())  # the same code in both fidelities
     if reduced:
         parts["shaft, string, sheet (1 kHz)"] = totals["step_with_current"]
-        parts["bridge, estimators in closed form, recorder"] = wall - sum(parts.values())
+        parts["bridge, estimators in closed form"] = wall - sum(parts.values())
     else:
-        parts["10 kHz cycle, hand-overs, recorder"] = wall - sum(parts.values())
+        parts["10 kHz cycle, hand-overs"] = wall - sum(parts.values())
     rows = [{"part": name, "us_per_ms": t / ms * 1e6, "share": t / wall}
             for name, t in parts.items()]
-    return {"us_per_ms": wall / ms * 1e6, "realtime_factor": ms / 1e3 / wall, "rows": rows}
+    return {"us_per_ms": wall / ms * 1e6, "realtime_factor": ms / 1e3 / wall, "rows": rows,
+            "shared_us_per_ms": shared / ms * 1e6}
 
 
 def measure(scene: str = "step-depth", repeats: int = 3) -> dict:
@@ -90,7 +99,13 @@ def measure(scene: str = "step-depth", repeats: int = 3) -> dict:
     return {"scene": scene, **default, "ten_khz_alone_us_per_ms": alone,
             "ten_khz_alone_realtime_factor": 1e3 / alone, "budget_50x_us_per_ms": BUDGET_50X_US,
             "reduced_order": reduced,
-            "reduced_speedup": reduced["realtime_factor"] / default["realtime_factor"]}
+            "reduced_speedup": reduced["realtime_factor"] / default["realtime_factor"],
+            # the 1 kHz parts both fidelities run (the firmware's depth task, the link, the
+            # recorder) bound the reduced order's speed-up even if its own parts cost nothing
+            "reduced_speedup_ceiling": default["us_per_ms"] / reduced["shared_us_per_ms"],
+            # what the reduced order's own parts may cost for 3x the default
+            "reduced_own_budget_3x_us_per_ms": default["us_per_ms"] / 3.0
+            - reduced["shared_us_per_ms"]}
 
 
 def print_table(out: dict) -> None:
@@ -108,6 +123,10 @@ def print_table(out: dict) -> None:
           f"default (target 3x)")
     for r in red["rows"]:
         print(f"  {r['part']:36s} {r['us_per_ms']:7.1f} {r['share'] * 100:5.0f}%")
+    own = red["us_per_ms"] - red["shared_us_per_ms"]
+    print(f"  the parts both run ({red['shared_us_per_ms']:.1f} us/ms) cap the speed-up at "
+          f"{out['reduced_speedup_ceiling']:.1f}x; for 3x the reduced order's own parts "
+          f"({own:.1f} us/ms) must cost {out['reduced_own_budget_3x_us_per_ms']:.1f}")
 
 
 def main() -> None:

@@ -117,7 +117,7 @@ def run_scene(name_or_scene: str | Scene, *, sheet: Sheet = DEFAULT_SHEET,
     # scene time 0 is the moment homing ends (READY), as a host would wait for it
     homed = sim.run_until(lambda s: s.firmware.state is not p.State.HOMING and
                           s.firmware.state is not p.State.BOOT, 5.0)
-    recorder = _Recorder(sim.time, observe)
+    recorder = Recorder(sim.time, observe)
     pending = sorted(scene.events, key=lambda e: e.at)
     end = duration if duration is not None else scene.duration
     end_cycle = sim.cycle + round(end * sim.config.pwm_rate)
@@ -188,7 +188,7 @@ def _apply(ev, sim: Simulator, host: _Host) -> None:
         raise SceneError(f"unknown scene event {kind!r}")
 
 
-class _Recorder:
+class Recorder:
     """Samples the simulation at the depth-loop rate (``Simulator.step``'s ``on_tick``);
     the depths are computed at the end, in one vectorised call."""
 
