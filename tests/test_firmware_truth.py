@@ -99,6 +99,29 @@ def test_a_tension_limit_written_to_0_n_is_no_jam():
         assert board.simulator.plant.state.tension <= 0.6 + 1e-3  # the friction band
 
 
+@pytest.mark.parametrize("limit, within", [(0.3, 0.1), (0.8, 0.05), (1.2, 0.05)])
+def test_a_string_break_during_a_move_its_tension_limit_caps_latches_at_once(limit, within):
+    """A move capped by its tension limit below what the sheet needs stalls MOVING, the
+    rotor slowing onto the sheet's pull: no STRING_BREAK while the string holds (sequence
+    27 of the 10 000 latched one at a 0 N limit). When the string does break there, the cap
+    drives the freed rotor past ``break_capped_speed`` and the fault latches within
+    ``within`` s (60, 15 and 20 ms measured), with its cause in the plant (the monitor)."""
+    board, monitor = board_with_monitor(fidelity="reduced")
+    sim = board.simulator
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_depth(4e-3, speed=0.01, timeout=2.0)
+        spoon.set_param("tension_limit", limit)
+        with pytest.raises(hd.KiriSpoonError):  # (the cap stalls it short of 9 mm)
+            spoon.set_depth(9e-3, speed=0.01, timeout=0.5)
+        st_ = spoon.status()
+        assert st_.state is State.MOVING and st_.faults == Fault.NONE, st_
+        sim.plant.string.broken = True
+        broke_at = sim.time
+        spoon.link.step(within)
+        assert Fault.STRING_BREAK in sim.firmware.faults.latched, sim.time - broke_at
+
+
 def test_a_jam_met_short_of_the_target_is_contact_and_the_belief_stays_true():
     """Found by the 10 000 sequences: a jam 70 um short of open's target stopped the move
     without a contact, the board "arrived" by a stretch computed from the sheet model alone

@@ -57,6 +57,12 @@ class DetectorConfig:
     #: moving: a rotor creeping below ~2.5 mm/s sticks and slips, and its residual then
     #: swings past 0.5 N at an intact string, while the estimate stays within ~0.05 N
     break_move_margin: float = 0.2
+    #: m/s. A move whose current is at its cap and whose rotor is slower than this tells no
+    #: broken string: the string holds such a rotor back (it decelerates where the plan does
+    #: not, which the plan-based estimate reads as 0 N), and the PLL's ring at a rotor
+    #: slowing through 1-2 mm/s (a count every 3-6 ms) swings the residual past 0.5 N. A
+    #: rotor the cap drives with nothing pulling back speeds up past it
+    break_capped_speed: float = 3e-3
     #: ticks the string-break condition must hold
     break_ticks: int = 2
     #: m of string. When that condition holds and the back-EMF says the shaft has wound more
@@ -174,14 +180,8 @@ class Detectors:
         believed pull, ``residual`` (N) the momentum observer's, ``estimate`` (N) the
         low-pass tension estimate, ``speed``/``planned_speed`` (m/s) measured and planned,
         ``quiet_ticks`` the ticks since the last planned acceleration, ``friction`` (N) the
-        gear friction at the string, ``capped`` the move's current at its limit this tick.
-
-        A move whose current is at its cap is no sign of a missing string: the string holds
-        such a rotor back, it decelerates where the plan does not, and the estimate (which
-        takes the plan's acceleration) reads that as no tension at all, while the PLL's ring
-        at a rotor slowing through 1-2 mm/s swings the residual past 0.5 N. A free rotor
-        follows its plan below the cap, so a break mid-move still shows, and at rest the
-        hold's test needs no plan."""
+        gear friction at the string, ``capped`` the move's current at its limit this tick
+        (then only a rotor faster than ``break_capped_speed`` can tell)."""
         c = self.config
         if planned_speed == 0.0:  # holding: the observer is blind (static friction)
             broken = quiet_ticks >= c.break_still_ticks and model > c.break_hold_force and (
@@ -190,8 +190,8 @@ class Detectors:
                 or residual > max(c.break_residual_fraction * model,
                                   c.break_residual_hold_floor))
         else:
-            broken = not capped and quiet_ticks >= c.settle_ticks and \
-                model > c.break_move_force and \
+            broken = (not capped or abs(speed) >= c.break_capped_speed) and \
+                quiet_ticks >= c.settle_ticks and model > c.break_move_force and \
                 residual > max(c.break_residual_fraction * model, c.break_residual_floor) \
                 and estimate < model - c.break_move_margin
         return self.break_debounce.update(broken)
