@@ -356,17 +356,26 @@ def test_a_jam_is_gripped_and_the_next_move_is_true_once_it_is_gone():
         assert_holding_at(spoon, board, 7e-3)
 
 
-def test_200_random_sequences_hold_to_the_truth():
+#: the suite's 200 random sequences, in parts pytest-xdist spreads over both cores (as one
+#: test they were the suite's critical path: 186 of its 317 s under load)
+SEQUENCE_PARTS = 4
+
+
+@pytest.mark.parametrize("part", range(SEQUENCE_PARTS))
+def test_200_random_sequences_hold_to_the_truth(part):
     """200 random sequences of 30 commands and events each (benchmarks.truth_sequences),
-    the plant's truth checked every tick, on both cores; seeded, so the suite runs the same
-    ones every time (``kirispoon report reliability`` draws 10 000 new ones, at the default
-    fidelity). They check the firmware's 1 kHz logic (homing, detectors, faults, recovery),
-    not its 10 kHz behaviour, so they run on the reduced order: half the time (the named
-    sequences and the regression tests above keep the default)."""
+    the plant's truth checked every tick, a quarter in each part; seeded (hypothesis seeds
+    1000-1007, two batches of 25 a part), so the suite runs the same ones every time
+    (``kirispoon report reliability`` draws 11 000 new ones). They check the firmware's
+    1 kHz logic (homing, detectors, faults, recovery), not its 10 kHz behaviour, so they run
+    on the reduced order: half the time (the named sequences and the regression tests above
+    keep the default)."""
     # one process when pytest-xdist already runs the suite on both cores: two more would
     # starve the paced simulators the other worker's tests talk to in real time
     workers = 1 if os.environ.get("PYTEST_XDIST_WORKER") else 2
-    r = run_sequences(200, batch=25, workers=workers, seed=1000, progress=False,
+    per_part, batch = 200 // SEQUENCE_PARTS, 25
+    r = run_sequences(per_part, batch=batch, workers=workers,
+                      seed=1000 + part * (per_part // batch), progress=False,
                       fidelity="reduced")
     assert r["clean"], r["failures"][0]["reproduction"]
-    assert r["complete"] >= 200 and r["steps"] >= 200 * STEPS, r
+    assert r["complete"] >= per_part and r["steps"] >= per_part * STEPS, r
