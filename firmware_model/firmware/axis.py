@@ -26,6 +26,7 @@ from typing import NamedTuple
 from protocol import params as regmap
 from protocol.enums import ActiveLimit, Fault, State, StatusFlag
 
+from .enum_members import members
 from ..errors import IllegalTransition
 from ..sheet.kirigami import DEFAULT_SHEET, Sheet
 from .config import BoardConfig
@@ -63,6 +64,12 @@ class Mode(enum.Enum):
     GRIP = "holding food at the grip force"
 
 
+#: the members as plain attributes, for the code that runs every tick
+#: (:mod:`.enum_members`: a ``Mode.OFF`` costs ~90 ns in CPython 3.11)
+MODE, STATE, ACTION, LIMIT, FAULT, FLAG = (members(e) for e in (Mode, State, Action,
+                                                                ActiveLimit, Fault, StatusFlag))
+
+
 class FirmwareHot(NamedTuple):
     """:class:`Firmware`'s own hot state (its parts have theirs): the cycle counter, the
     last duty (V/V), and the last supply (V) and current (A) measured."""
@@ -93,10 +100,10 @@ class Firmware:
         self.homing = Homing(c, c.homing)
         self.faults = FaultManager()
         self.watchdog = Watchdog()
-        self.state = State.BOOT
+        self.state = STATE.BOOT
         #: the most recent state changes (bounded: a soak makes hundreds of thousands)
         self.transitions: deque[tuple[State, State]] = deque(maxlen=256)
-        self.mode = Mode.OFF
+        self.mode = MODE.OFF
         self.homed = False
         self.cycle = 0
         self.i_ref = 0.0
@@ -106,7 +113,7 @@ class Firmware:
         #: N, the momentum observer's residual averaged over the last depth tick
         self.residual = 0.0
         self.dx_meas = 0.0
-        self.active_limit = ActiveLimit.NONE
+        self.active_limit = LIMIT.NONE
         self.contact = False
         self.detectors = Detectors(c.detectors)
         self._grip_tension = 0.0
@@ -122,7 +129,7 @@ class Firmware:
         #: food a spring: nothing else changes the tension while it is still)
         self._slip_direction = 1.0
         self._quiet = 0  # depth ticks since the trajectory last planned an acceleration
-        self._new_faults = Fault.NONE
+        self._new_faults = FAULT.NONE
         self._decim = c.decimation  # (read every cycle: kept at hand)
         self.duty = 0.0
         self._depths: dict[float, float] = {}  # depth_at's memo, for the current sheet
@@ -147,7 +154,7 @@ class Firmware:
         dl.kp, dl.ki, dl.kd = self.p("depth_kp"), self.p("depth_ki"), self.p("depth_kd")
         self.feedforward.enabled = bool(self.p("feedforward"))
         self.watchdog.timeout = self.p("watchdog_timeout")
-        if not (self.state is State.HOMING and not self.homed):  # homing plans its own
+        if not (self.state is STATE.HOMING and not self.homed):  # homing plans its own
             dl.trajectory.a_max = self.p("accel_limit")  # (a write mid-homing made it 4 m/s^2
             # from 0.2: the reel reversed faster than the rotor, which read as a stall: JAM)
         sheet = Sheet(self.sheet.name, self.sheet.material, self.sheet.thickness,
@@ -186,14 +193,14 @@ class Firmware:
         """The current clamp in force (A): never above the hard limit. Homing drives at its
         own cap (60 mA, ~1.1 N at the string) whatever ``current_limit`` says: a limit written
         to 0 must not leave the board unable to find its home."""
-        if self.mode is Mode.HOMING and not self.homed:
+        if self.mode is MODE.HOMING and not self.homed:
             return self.homing.current_cap
         return self._current_limit
 
     def tension_limit(self) -> float:
         """The tension cap in force (N): never above the hard limit; after a watchdog trip,
         never above the hold cap either."""
-        return self._hold_tension_limit if self.faults.action is Action.HOLD_CAPPED \
+        return self._hold_tension_limit if self.faults.action is ACTION.HOLD_CAPPED \
             else self._tension_limit
 
     # --- lifecycle ------------------------------------------------------------------
@@ -204,11 +211,11 @@ class Firmware:
     def boot(self) -> None:
         """Power-up or reboot: load the image, then home."""
         self.faults = FaultManager()
-        self._set_state(State.BOOT)
+        self._set_state(STATE.BOOT)
         ok = self.store.boot()
         self.apply_params()
         if not ok:
-            self._raise(Fault.PARAMS_CORRUPT)
+            self._raise(FAULT.PARAMS_CORRUPT)
         self.watchdog = Watchdog(timeout=self.p("watchdog_timeout"))
         self._adc_samples: list[int] = []  # BOOT calibrates the current sense's zero first
 
@@ -225,23 +232,23 @@ class Firmware:
         if not new:
             return
         self._new_faults |= new
-        if self.faults.action in (Action.COAST, Action.BRAKE):
-            self.mode = Mode.OFF if self.faults.action is Action.COAST else Mode.BRAKE
+        if self.faults.action in (ACTION.COAST, ACTION.BRAKE):
+            self.mode = MODE.OFF if self.faults.action is ACTION.COAST else MODE.BRAKE
             self.current_loop.reset()
-        elif self.faults.action is Action.HOLD_CAPPED and not self.homed:
+        elif self.faults.action is ACTION.HOLD_CAPPED and not self.homed:
             # no shape to hold before the home is known: brake, and let the sheet relax
-            self.mode = Mode.BRAKE
+            self.mode = MODE.BRAKE
             self.current_loop.reset()
-        elif self.faults.action is Action.HOLD_CAPPED and self.mode is not Mode.OFF:
-            self.mode = Mode.POSITION
+        elif self.faults.action is ACTION.HOLD_CAPPED and self.mode is not MODE.OFF:
+            self.mode = MODE.POSITION
             self._quiet = 0
             self.depth_loop.trajectory.target = self.depth_loop.trajectory.x
         if self.faults.blocking:
-            self._set_state(State.FAULT)
+            self._set_state(STATE.FAULT)
 
     def take_new_faults(self) -> Fault:
         """Faults latched since the last call (the endpoint turns them into fault events)."""
-        new, self._new_faults = self._new_faults, Fault.NONE
+        new, self._new_faults = self._new_faults, FAULT.NONE
         return new
 
     # --- commands (called by the endpoint after validation) ------------------------------
@@ -250,8 +257,8 @@ class Firmware:
         (:mod:`.homing`)."""
         self.homed = False
         self.contact = False
-        self._set_state(State.HOMING)
-        self.mode = Mode.HOMING
+        self._set_state(STATE.HOMING)
+        self.mode = MODE.HOMING
         wound = self.encoder.pulley_position
         self.depth_loop.reset(wound)
         self.homing.start(self.depth_loop.trajectory, wound, self.sheet, self.observer.tau)
@@ -261,66 +268,66 @@ class Firmware:
     def move_to(self, dx: float, speed: float, closing: bool = False) -> None:
         """Start a move to pull ``dx`` (m) at up to ``speed`` (m/s); validated by the caller."""
         tr = self.depth_loop.trajectory
-        if self.mode not in (Mode.POSITION, Mode.CLOSING, Mode.GRIP):
+        if self.mode not in (MODE.POSITION, MODE.CLOSING, MODE.GRIP):
             self.depth_loop.reset(self.dx_meas)
         # from rest, the move waits for still counts (DetectorConfig.start_still_ticks)
-        self._start_wait = 0 if self.state is not State.MOVING and tr.v == 0.0 else None
+        self._start_wait = 0 if self.state is not STATE.MOVING and tr.v == 0.0 else None
         tr.target = dx
         tr.v_max = self._move_speed = speed
         tr.a_max = self.p("accel_limit")  # (a homing that failed left its own 0.2 m/s^2)
         self.contact = False
-        self.mode = Mode.CLOSING if closing else Mode.POSITION
+        self.mode = MODE.CLOSING if closing else MODE.POSITION
         self.detectors.reset_motion()
         self._quiet = 0
-        self._set_state(State.MOVING)
+        self._set_state(STATE.MOVING)
 
     def stop(self) -> None:
         """Stop where it is and hold. A grip stays a grip: the food is still in the spoon,
         and holding it by position would take the string's stretch from the sheet model
         alone (a cheese's 1.9 N more made the belief 73 um wrong)."""
         tr = self.depth_loop.trajectory
-        if self.mode is Mode.GRIP:
-            self._set_state(State.HOLDING)
+        if self.mode is MODE.GRIP:
+            self._set_state(STATE.HOLDING)
             return
-        if self.mode in (Mode.POSITION, Mode.CLOSING) and self._unexplained_tension():
+        if self.mode in (MODE.POSITION, MODE.CLOSING) and self._unexplained_tension():
             # pressed against something the sheet model knows nothing of (a jam met too
             # slowly to show as contact): a position hold would take the stretch from the
             # model (0.23 N against 2.9 N left the belief 108 um off); it is contact, as the
             # obstacle test would have found, and the grip holds it
             self._start_grip(tr.target)
-            self._set_state(State.HOLDING)
+            self._set_state(STATE.HOLDING)
             return
-        if self.mode is Mode.OFF:
+        if self.mode is MODE.OFF:
             self.depth_loop.reset(self.dx_meas)
         else:  # brake along the limiter: the stopping point at full deceleration
             tr.target = tr.x + math.copysign(tr.v * tr.v / (2.0 * tr.a_max), tr.v)
-        self.mode = Mode.POSITION
+        self.mode = MODE.POSITION
         self._quiet = 0  # the estimates settle anew from whatever the last mode drew
-        self._set_state(State.HOLDING)
+        self._set_state(STATE.HOLDING)
 
     def disable(self) -> None:
-        self.mode = Mode.OFF
+        self.mode = MODE.OFF
         self.current_loop.reset()
-        if self.state is State.HOMING:
+        if self.state is STATE.HOMING:
             self.homed = False
-        if self.state in (State.MOVING, State.HOLDING, State.HOMING):
-            self._set_state(State.READY)
+        if self.state in (STATE.MOVING, STATE.HOLDING, STATE.HOMING):
+            self._set_state(STATE.READY)
 
     def causes_present(self) -> Fault:
         """Latched faults whose cause is still there (clear_faults refuses while any is)."""
-        present = Fault.NONE
+        present = FAULT.NONE
         latched = self.faults.latched
-        if Fault.OVERCURRENT in latched and abs(self.i_meas) > self.config.overcurrent_trip:
-            present |= Fault.OVERCURRENT
-        if Fault.OVERTEMP in latched and \
+        if FAULT.OVERCURRENT in latched and abs(self.i_meas) > self.config.overcurrent_trip:
+            present |= FAULT.OVERCURRENT
+        if FAULT.OVERTEMP in latched and \
                 self.current_loop.thermal.rise > self.current_loop.thermal.foldback_start:
-            present |= Fault.OVERTEMP
-        if Fault.UNDERVOLTAGE in latched and self.supply < self.config.undervoltage + 0.2:
-            present |= Fault.UNDERVOLTAGE
-        if Fault.STROKE_LIMIT in latched and self.dx_meas > self.stroke_limit:
-            present |= Fault.STROKE_LIMIT
-        if Fault.PARAMS_CORRUPT in latched and self.store.active_slot is None:
-            present |= Fault.PARAMS_CORRUPT
+            present |= FAULT.OVERTEMP
+        if FAULT.UNDERVOLTAGE in latched and self.supply < self.config.undervoltage + 0.2:
+            present |= FAULT.UNDERVOLTAGE
+        if FAULT.STROKE_LIMIT in latched and self.dx_meas > self.stroke_limit:
+            present |= FAULT.STROKE_LIMIT
+        if FAULT.PARAMS_CORRUPT in latched and self.store.active_slot is None:
+            present |= FAULT.PARAMS_CORRUPT
         return present
 
     def clear_faults(self) -> None:
@@ -328,15 +335,15 @@ class Firmware:
         latched = self.faults.latched
         # a watchdog hold keeps its shape (HOLDING); anything else, or a hold before the home
         # was known (braked), clears to READY
-        was_holding = self.faults.action is Action.HOLD_CAPPED and \
-            self.mode not in (Mode.OFF, Mode.BRAKE)
+        was_holding = self.faults.action is ACTION.HOLD_CAPPED and \
+            self.mode not in (MODE.OFF, MODE.BRAKE)
         self.faults.clear()
         if latched & UNHOMING:
             self.homed = False
         self.current_loop.errors = type(self.current_loop.errors).NONE
         self.encoder.errors = type(self.encoder.errors).NONE
-        if self.state is State.FAULT:
-            self._set_state(State.HOLDING if was_holding else State.READY)
+        if self.state is STATE.FAULT:
+            self._set_state(STATE.HOLDING if was_holding else STATE.READY)
 
     # --- the timer interrupt --------------------------------------------------------
     def measure(self, encoder_raw: int, current_adc: int, supply: float) -> bool:
@@ -346,13 +353,13 @@ class Firmware:
         c = self.config
         self.cycle += 1
         self.supply = supply
-        if self.state is State.BOOT:
+        if self.state is STATE.BOOT:
             self._calibrate_adc(current_adc)
             return False
         self.i_meas = self.current_loop.adc_to_amps(current_adc)
         emf_speed = (self.duty * supply - c.resistance * self.i_meas) / c.ke
         tr = self.depth_loop.trajectory
-        active = self.mode not in (Mode.OFF, Mode.BRAKE)
+        active = self.mode not in (MODE.OFF, MODE.BRAKE)
         speed = self.encoder.pulley_speed
         # the PLL predicts the acceleration the measured current should give against the
         # model's load, so its speed estimate does not lag a speed change
@@ -367,7 +374,7 @@ class Firmware:
         self.encoder.update(encoder_raw, emf_speed if active else 0.0, accel)
         speed = self.encoder.pulley_speed
         self.observer.update(self.i_meas, speed, tr.v, tr.a)
-        if self.homed and self.mode in (Mode.POSITION, Mode.CLOSING):
+        if self.homed and self.mode in (MODE.POSITION, MODE.CLOSING):
             self.momentum.update(self.i_meas, speed, self.model_tension)
         else:
             self.momentum.reset(speed)
@@ -383,17 +390,17 @@ class Firmware:
         """The PWM interrupt's second half: part errors, then the current loop's duty.
         Returns ``(duty, bridge_enabled)``."""
         self._collect_part_errors()
-        if self.mode is Mode.OFF or self.mode is Mode.BRAKE:
+        if self.mode is MODE.OFF or self.mode is MODE.BRAKE:
             self.duty = 0.0
-            return 0.0, self.mode is Mode.BRAKE
+            return 0.0, self.mode is MODE.BRAKE
         cl = self.current_loop
         cl.limit = self.current_limit()
         duty = cl.update(self.i_ref, self.i_meas, self.encoder.motor_speed, self.supply)
         self._collect_part_errors()
-        if self.mode is Mode.OFF or self.mode is Mode.BRAKE:
+        if self.mode is MODE.OFF or self.mode is MODE.BRAKE:
             duty = 0.0
         self.duty = duty
-        return duty, self.mode is not Mode.OFF
+        return duty, self.mode is not MODE.OFF
 
     def _calibrate_adc(self, code: int) -> None:
         """BOOT: average the current ADC for 20 ms with the bridge open (zero current), as
@@ -415,7 +422,7 @@ class Firmware:
         c = self.config
         mode = self.mode
         enc = self.encoder
-        off = mode is Mode.OFF or mode is Mode.BRAKE
+        off = mode is MODE.OFF or mode is MODE.BRAKE
         self.tension_est = 0.0 if off else self.observer.tension
         self.residual = self.momentum.take_mean(self._decim)
         self.dx_meas = dx = enc.pull(self._stretch_tension())
@@ -425,26 +432,26 @@ class Firmware:
         # grip's tension is the load (with the sheet's alone the PLL would read a rotor held
         # still by friction as creeping at ~1.4 mm/s, and the grip would brake against it)
         if self.homed:
-            load = self._grip_tension if mode is Mode.GRIP else self.feedforward.sheet_force(dx)
+            load = self._grip_tension if mode is MODE.GRIP else self.feedforward.sheet_force(dx)
             self.model_tension = load + c.sheet_viscosity * v_meas
         else:
             self.model_tension = 0.0
         if self.detectors.undervoltage(self.supply, c.undervoltage):
-            self._raise(Fault.UNDERVOLTAGE)
+            self._raise(FAULT.UNDERVOLTAGE)
         self._track_count_motion()
         if self.watchdog.expired(self.cycle / c.pwm_rate) and \
-                Fault.WATCHDOG not in self.faults.latched:
-            self._raise(Fault.WATCHDOG)
-        self.active_limit = ActiveLimit.HOLD_CAP if \
-            self.faults.action is Action.HOLD_CAPPED else ActiveLimit.NONE
+                FAULT.WATCHDOG not in self.faults.latched:
+            self._raise(FAULT.WATCHDOG)
+        self.active_limit = LIMIT.HOLD_CAP if \
+            self.faults.action is ACTION.HOLD_CAPPED else LIMIT.NONE
         mode = self.mode  # (a fault just raised may have stopped the motor)
-        if mode is Mode.OFF or mode is Mode.BRAKE:
+        if mode is MODE.OFF or mode is MODE.BRAKE:
             self.i_ref = 0.0
             return
-        if mode is Mode.HOMING:
+        if mode is MODE.HOMING:
             self._homing_step(v_meas)
             return
-        if mode is Mode.GRIP:
+        if mode is MODE.GRIP:
             self._grip_step(v_meas)
             return
         self._position_step(v_meas)
@@ -459,7 +466,7 @@ class Firmware:
         held still it is the motor's pull, the middle of the +-0.6 N band static friction
         leaves the true tension in, so the stretch errs by at most 23 um (an impact can leave
         the tension 1.2 N past the grip's command, 46 um of stretch)."""
-        if self.mode is Mode.GRIP:
+        if self.mode is MODE.GRIP:
             return self.tension_est
         return self.feedforward.sheet_force(self.encoder.pull(0.0)) if self.homed else 0.0
 
@@ -503,7 +510,7 @@ class Firmware:
             tr.v_max = min(self._move_speed, self.pull_speed_envelope(tr.x))
         det = self.detectors
         if self._start_wait is not None:  # a move from rest, waiting for still counts
-            if self.state is not State.MOVING or \
+            if self.state is not STATE.MOVING or \
                     self._count_still >= det.config.start_still_ticks or \
                     self._start_wait >= det.config.start_wait_ticks:
                 self._start_wait = None
@@ -514,11 +521,11 @@ class Firmware:
         self.i_ref = dl.update(self.dx_meas, v_meas, i_cap, -i_limit,
                                advance=self._start_wait is None)
         if self.i_ref >= i_cap:
-            self.active_limit = ActiveLimit.TENSION if i_cap < i_limit else ActiveLimit.CURRENT
+            self.active_limit = LIMIT.TENSION if i_cap < i_limit else LIMIT.CURRENT
         elif abs(dl.trajectory.v) >= dl.trajectory.v_max > 0:
-            self.active_limit = ActiveLimit.SPEED
+            self.active_limit = LIMIT.SPEED
         model = self.model_tension  # the sheet's force at dx_meas, and its viscous term
-        moving = self.state is State.MOVING
+        moving = self.state is STATE.MOVING
         tr = dl.trajectory
         self._quiet = self._quiet + 1 if tr.a == 0.0 else 0  # ms since the last planned accel
         # Something pulls back beyond the sheet while pulling in (the plan and the rotor
@@ -528,7 +535,7 @@ class Firmware:
         # grip force. If what was met is rigid, the grip step sees the tension pass the limit
         # and latches JAM. Set_depth into food therefore grips too, like close.
         if det.contact(-self.residual, self._contact_threshold,
-                       self.mode in (Mode.CLOSING, Mode.POSITION) and moving and tr.v > 0.0
+                       self.mode in (MODE.CLOSING, MODE.POSITION) and moving and tr.v > 0.0
                        and v_meas > 0.0,
                        self._quiet >= det.config.settle_ticks, self.encoder.frozen_time):
             self._start_grip(tr.target)
@@ -540,11 +547,11 @@ class Firmware:
             # (the string is gone) or the sheet back-drives a shaft whose counts have frozen.
             # The back-EMF tells them apart: a shaft that turned counts' worth while the
             # counter did not move is the encoder's fault.
-            self._raise(Fault.ENCODER if self._emf_travel > det.config.emf_disagree_travel
-                        else Fault.STRING_BREAK)
+            self._raise(FAULT.ENCODER if self._emf_travel > det.config.emf_disagree_travel
+                        else FAULT.STRING_BREAK)
             return
         if self.dx_meas > self.stroke_limit + det.config.stroke_margin:
-            self._raise(Fault.STROKE_LIMIT)
+            self._raise(FAULT.STROKE_LIMIT)
             return
         # a tension the sheet model does not explain (an obstacle holding the sheet short,
         # the belief "arrived" on the model's stretch: 2.9 N against a jam left it 108 um
@@ -561,7 +568,7 @@ class Firmware:
             self._start_grip(tr.target)
             return
         if arrived:
-            self._set_state(State.HOLDING)
+            self._set_state(STATE.HOLDING)
 
     def _unexplained_tension(self) -> bool:
         """Something the sheet model knows nothing of holds the sheet
@@ -573,7 +580,7 @@ class Firmware:
         """Contact, met while pulling in toward pull ``target`` (m): force control from
         here, never past ``target``."""
         self.contact = True
-        self.mode = Mode.GRIP
+        self.mode = MODE.GRIP
         self._grip_until = target  # a grip never pulls past the move's own target
         self._slip_direction = 1.0  # met while pulling in
         self.detectors.reset_motion()
@@ -611,9 +618,9 @@ class Firmware:
         self._grip_tension = want
         if abs(v_meas) > 1e-3:
             self._slip_direction = 1.0 if v_meas > 0.0 else -1.0
-        if self.detectors.grip_settled.update(self.state is State.MOVING and
+        if self.detectors.grip_settled.update(self.state is STATE.MOVING and
                                               abs(v_meas) < self.detectors.config.rest_speed):
-            self._set_state(State.HOLDING)  # settled on the food: the grip holds
+            self._set_state(STATE.HOLDING)  # settled on the food: the grip holds
         # brake the rotor's impact, not its creep: below 1.5 mm/s (a count every 4 ms) the
         # PLL's speed is one count's blip, and braking on it makes the grip stick and slip
         # for half a second short of its force
@@ -621,13 +628,13 @@ class Firmware:
         excess = v_meas - (creep if v_meas > creep else (-creep if v_meas < -creep else v_meas))
         i = self._static_pull(want) / c.force_per_amp - 60.0 * excess
         self.i_ref = max(-self.current_limit(), min(i, self.current_limit()))
-        self.active_limit = ActiveLimit.GRIP
+        self.active_limit = LIMIT.GRIP
         self.depth_loop.trajectory.reset(self.dx_meas)
         self._quiet = 0  # braking the rotor is no planned acceleration: nothing is settled
         if self.dx_meas > self.stroke_limit:
-            self._raise(Fault.STROKE_LIMIT)
+            self._raise(FAULT.STROKE_LIMIT)
         if self.detectors.jammed(self.tension_est, self.tension_limit(), sheet_force):
-            self._raise(Fault.JAM)
+            self._raise(FAULT.JAM)
 
     def _homing_step(self, v_meas: float) -> None:
         """Homing (:mod:`.homing`) on the wound coordinate, at its current cap; once the home
@@ -638,9 +645,9 @@ class Firmware:
             self._position_step(v_meas)
             det = self.detectors
             if det.home_rest.update(tr.done and abs(v_meas) < det.config.rest_speed):
-                self.mode = Mode.OFF
+                self.mode = MODE.OFF
                 self.i_ref = 0.0
-                self._set_state(State.READY)
+                self._set_state(STATE.READY)
             return
         wound = self.encoder.pulley_position
         cap = self.homing.current_cap
@@ -687,16 +694,16 @@ class Firmware:
         tension); gripping food: the current-based estimate, and held still the motor's pull
         less the friction the way the rotor last slipped (the model knows nothing of the
         food)."""
-        if self.mode in (Mode.OFF, Mode.BRAKE):
+        if self.mode in (MODE.OFF, MODE.BRAKE):
             return self._stretch_tension() if self.homed else 0.0
-        if self.mode is Mode.GRIP:
+        if self.mode is MODE.GRIP:
             if abs(self.encoder.pulley_speed) > 1e-3:
                 return self.tension_est
             return max(0.0, self.tension_est
                        - self._slip_direction * self.config.friction_force)
-        if self.state is State.HOLDING or abs(self.encoder.pulley_speed) < 1e-3:
+        if self.state is STATE.HOLDING or abs(self.encoder.pulley_speed) < 1e-3:
             return self._stretch_tension()
-        if self.homed and (self.mode is Mode.POSITION or self.mode is Mode.CLOSING):
+        if self.homed and (self.mode is MODE.POSITION or self.mode is MODE.CLOSING):
             # the momentum observer sees the rotor's real acceleration, where the low-pass
             # estimate subtracts the planned one: 0.07 N median error moving, not 0.4 N
             return max(0.0, self.model_tension - self.residual)
@@ -732,15 +739,15 @@ class Firmware:
 
     @property
     def flags(self) -> StatusFlag:
-        f = StatusFlag.NONE
+        f = FLAG.NONE
         if self.homed:
-            f |= StatusFlag.HOMED
+            f |= FLAG.HOMED
         if self.contact:
-            f |= StatusFlag.CONTACT
-        if self.mode is not Mode.OFF:
-            f |= StatusFlag.MOTOR_ENABLED
+            f |= FLAG.CONTACT
+        if self.mode is not MODE.OFF:
+            f |= FLAG.MOTOR_ENABLED
         if self.feedforward.enabled:
-            f |= StatusFlag.FEEDFORWARD
+            f |= FLAG.FEEDFORWARD
         if self.store.dirty:
-            f |= StatusFlag.PARAMS_DIRTY
+            f |= FLAG.PARAMS_DIRTY
         return f

@@ -36,6 +36,7 @@ from protocol.enums import Fault
 
 from typing import TYPE_CHECKING
 
+from .enum_members import members
 from ..sheet.kirigami import Sheet
 from .trajectory import Trajectory
 
@@ -121,6 +122,9 @@ class HomingPhase(enum.Enum):
     REEL = "reeling in until the string pulls the sheet"
 
 
+#: the phases as plain attributes: homing asks every tick (:mod:`.enum_members`)
+PHASE = members(HomingPhase)
+
 @dataclass(frozen=True)
 class HomeFound:
     """Homing's result: ``home_offset`` (m) such that ``dx = wound - T/k + home_offset``."""
@@ -143,7 +147,7 @@ class Homing:
 
     board: "BoardConfig"
     config: HomingConfig = field(default_factory=HomingConfig)
-    phase: HomingPhase = HomingPhase.RELEASE
+    phase: HomingPhase = PHASE.RELEASE
     samples: list[tuple[float, float]] = field(default_factory=list)
     _sheet: Sheet | None = None
     _lag: float = 0.0
@@ -174,7 +178,7 @@ class Homing:
         trajectory.a_max = cfg.accel
         trajectory.v_max = cfg.release_speed
         trajectory.target = wound - cfg.release_travel
-        self.phase = HomingPhase.RELEASE
+        self.phase = PHASE.RELEASE
         self.samples = []
         self._sheet, self._lag = sheet, lag
         self._start = wound
@@ -197,18 +201,18 @@ class Homing:
         tracking = abs(speed - tr.v) < cfg.tracking * abs(tr.v) + 1e-3
         self._quiet = self._quiet + 1 if tr.a == 0.0 and tracking else 0
         quiet = self._quiet > cfg.quiet_ticks
-        if self.phase is HomingPhase.RELEASE:
+        if self.phase is PHASE.RELEASE:
             self._slack = self._slack + 1 if quiet and tension < cfg.slack_tension else 0
             if self._slack >= cfg.slack_ticks:
-                self.phase = HomingPhase.SLACKEN
+                self.phase = PHASE.SLACKEN
                 tr.target = tr.x - cfg.slack_margin
             elif tr.done:
                 return HomeFailed(Fault.JAM, "the tension did not fall while paying out "
                                   f"{cfg.release_travel * 1e3:.0f} mm")
             return None
-        if self.phase is HomingPhase.SLACKEN:
+        if self.phase is PHASE.SLACKEN:
             if tr.done:
-                self.phase = HomingPhase.REEL
+                self.phase = PHASE.REEL
                 self._start = wound
                 tr.v_max = cfg.reel_speed
                 tr.target = tr.x + 2.0 * cfg.max_travel  # cruise: the home comes long before
@@ -257,7 +261,7 @@ class Homing:
         if self._retries > cfg.baseline_retries:
             return HomeFailed(Fault.JAM, "the tension rose inside the slack baseline "
                               f"{self._retries} times")
-        self.phase = HomingPhase.SLACKEN
+        self.phase = PHASE.SLACKEN
         trajectory.v_max = cfg.release_speed
         trajectory.target = trajectory.x - (wound - self._start) - cfg.slack_margin
         self._reset_baseline()

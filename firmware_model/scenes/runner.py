@@ -10,6 +10,7 @@ import numpy as np
 import protocol as p
 
 from ..errors import SceneError
+from ..firmware.axis import STATE
 from ..firmware.config import BoardConfig
 from ..sheet.kirigami import DEFAULT_SHEET, Sheet
 from ..plant import FOODS, Fidelity, Plant, SheetLoad
@@ -115,8 +116,8 @@ def run_scene(name_or_scene: str | Scene, *, sheet: Sheet = DEFAULT_SHEET,
     sim.firmware.apply_params()
     host = _Host(sim)
     # scene time 0 is the moment homing ends (READY), as a host would wait for it
-    homed = sim.run_until(lambda s: s.firmware.state is not p.State.HOMING and
-                          s.firmware.state is not p.State.BOOT, 5.0)
+    homed = sim.run_until(lambda s: s.firmware.state is not STATE.HOMING and
+                          s.firmware.state is not STATE.BOOT, 5.0)
     recorder = Recorder(sim.time, observe)
     pending = sorted(scene.events, key=lambda e: e.at)
     end = duration if duration is not None else scene.duration

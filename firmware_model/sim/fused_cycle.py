@@ -22,9 +22,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, Callable, NamedTuple
 
-from protocol.enums import State
-
-from ..firmware.axis import Firmware, Mode
+from ..firmware.axis import MODE, STATE, Firmware
 from ..firmware.current_loop import MIN_SUPPLY
 from ..firmware.encoder_decoder import FROZEN_EMF_RATE, FROZEN_TRIP
 from ..firmware.tension_observer import PLANNED_STILL_SPEED, STILL_SPEED
@@ -95,11 +93,11 @@ class _References(NamedTuple):
 def _references(fw: Firmware) -> _References:
     mode = fw.mode
     tr = fw.depth_loop.trajectory
-    active = not (mode is Mode.OFF or mode is Mode.BRAKE)
+    active = not (mode is MODE.OFF or mode is MODE.BRAKE)
     homed = fw.homed
     # (positional: built every tick, in the fields' order just above)
-    return _References(active, mode is Mode.BRAKE,
-                       homed and (mode is Mode.POSITION or mode is Mode.CLOSING), homed,
+    return _References(active, mode is MODE.BRAKE,
+                       homed and (mode is MODE.POSITION or mode is MODE.CLOSING), homed,
                        fw.model_tension, fw.i_ref, tr.v, tr.a)
 
 
@@ -130,7 +128,7 @@ def _settings(fw: Firmware) -> _Settings:
         rare_rise=min(thermal.foldback_start, thermal.fault_level) - THERMAL_MARGIN,
         k_pos=2.0 * bw * dt, k_vel=bw ** 2 * dt, k_filter=dt / fw.observer.tau,
         gain=fw.momentum.gain, r_th=thermal.resistance_thermal, tau_th=thermal.time_constant,
-        rare=fw.state is State.BOOT or bool(cl.errors) or bool(fw.encoder.errors)
+        rare=fw.state is STATE.BOOT or bool(cl.errors) or bool(fw.encoder.errors)
         or fw.encoder.last_raw is None)
 
 

@@ -24,9 +24,10 @@ from collections import deque
 from typing import TYPE_CHECKING
 
 from protocol import params as regmap
-from protocol.enums import Fault, State
+from protocol.enums import Fault
 
 from ..errors import FirmwareModelError
+from ..firmware.axis import FAULT, STATE
 from ..firmware.config import BoardConfig
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -56,32 +57,32 @@ def fault_causes(sim: "Simulator", host_silent_for: float = 0.0) -> Fault:
     only the host side knows."""
     plant, fw = sim.plant, sim.firmware
     s = plant.state
-    causes = Fault.NONE
+    causes = FAULT.NONE
     # the string does not pull the sheet: broken, or slack (a string refitted short of it),
     # which the board cannot tell from broken
     if plant.string.broken or (s.tension == 0.0 and true_pull(plant) < s.dx - 50e-6):
-        causes |= Fault.STRING_BREAK | Fault.STRING_SLACK
+        causes |= FAULT.STRING_BREAK | FAULT.STRING_SLACK
     homing = fw.homing.config
     if plant.string_offset < -(homing.max_travel - homing.slack_margin):
-        causes |= Fault.STRING_SLACK  # slacker than homing reels in
+        causes |= FAULT.STRING_SLACK  # slacker than homing reels in
     if plant.encoder.lost:
-        causes |= Fault.ENCODER
+        causes |= FAULT.ENCODER
     load = plant.load
     if (load.jam_at is not None and s.dx >= load.jam_at - 50e-6) or s.dx >= load.stop \
             or s.squeeze > 0.0:
-        causes |= Fault.JAM  # against an obstruction: a jam, the end stop, or food
+        causes |= FAULT.JAM  # against an obstruction: a jam, the end stop, or food
     if host_silent_for > fw.watchdog.timeout - 2e-4:  # (the board takes a frame at its next
-        causes |= Fault.WATCHDOG                      # cycle, 0.1 ms after it was sent)
+        causes |= FAULT.WATCHDOG                      # cycle, 0.1 ms after it was sent)
     if plant.hbridge.supply(s.current) < fw.config.undervoltage:
-        causes |= Fault.UNDERVOLTAGE
+        causes |= FAULT.UNDERVOLTAGE
     if abs(s.current) > fw.config.overcurrent_trip:
-        causes |= Fault.OVERCURRENT
+        causes |= FAULT.OVERCURRENT
     if s.dx > fw.stroke_limit:
-        causes |= Fault.STROKE_LIMIT
+        causes |= FAULT.STROKE_LIMIT
     if fw.current_loop.thermal.rise >= fw.current_loop.thermal.fault_level:
-        causes |= Fault.OVERTEMP  # the winding's I2t is the board's own model of the cause
+        causes |= FAULT.OVERTEMP  # the winding's I2t is the board's own model of the cause
     if fw.store.active_slot is None:
-        causes |= Fault.PARAMS_CORRUPT
+        causes |= FAULT.PARAMS_CORRUPT
     return causes
 
 
@@ -102,9 +103,9 @@ class RestBelief:
         """Call once a depth tick; returns the error now when at rest, else None."""
         plant, fw = sim.plant, sim.firmware
         self.still = self.still + 1 if plant.state.speed == 0.0 else 0
-        if not (sim.powered and fw.homed and fw.state in (State.READY, State.HOLDING)
+        if not (sim.powered and fw.homed and fw.state in (STATE.READY, STATE.HOLDING)
                 and self.still >= REST_TICKS and not plant.string.broken
-                and not plant.encoder.lost and not fw.faults.latched & Fault.ENCODER):
+                and not plant.encoder.lost and not fw.faults.latched & FAULT.ENCODER):
             return None
         err = abs(pull_belief_error(sim))
         self.worst = max(self.worst, err)
@@ -155,7 +156,7 @@ class TruthMonitor:
 
     def _recent(self) -> Fault:
         """Every cause seen within the last :data:`CAUSE_MEMORY` ticks."""
-        recent = Fault.NONE
+        recent = FAULT.NONE
         for cause in self._causes:
             recent |= cause
         return recent
@@ -170,7 +171,7 @@ class TruthMonitor:
         plant, fw = sim.plant, sim.firmware
         s = plant.state
         if not sim.powered:
-            self._seen = Fault.NONE
+            self._seen = FAULT.NONE
             self._in_contact = fw.contact
             return
         self._causes.append(fault_causes(sim, sim.time - self.last_frame))
@@ -188,15 +189,15 @@ class TruthMonitor:
             raise TruthViolation(f"tension {s.tension:.2f} N past the hard limit")
         if abs(s.current) > fw.config.overcurrent_trip + 1e-6:
             raise TruthViolation(f"current {s.current:.2f} A past the overcurrent trip")
-        if fw.state is State.HOMING:
+        if fw.state is STATE.HOMING:
             self.home_void = False
         rest_error = self.rest.update(sim)
         new_contact = fw.contact and not self._in_contact
         self._in_contact = fw.contact
-        if self.home_void or not fw.homed or fw.state is State.FAULT or plant.string.broken \
-                or plant.encoder.lost or latched & Fault.ENCODER:
+        if self.home_void or not fw.homed or fw.state is STATE.FAULT or plant.string.broken \
+                or plant.encoder.lost or latched & FAULT.ENCODER:
             return  # (the board cannot know, and says so with a fault, or has no home yet)
-        if new_contact and not self._recent() & Fault.JAM:
+        if new_contact and not self._recent() & FAULT.JAM:
             raise TruthViolation(
                 f"contact declared in {fw.state} with nothing at the sheet (plant: "
                 f"dx={s.dx:.6f} m T={s.tension:.3f} N)")
@@ -204,7 +205,7 @@ class TruthMonitor:
             if rest_error > BELIEF_AT_REST:
                 raise TruthViolation(f"at rest in {fw.state} the board believes a pull of "
                                      f"{fw.dx_meas * 1e3:.4f} mm, {rest_error * 1e6:.1f} um off")
-        elif fw.state is not State.HOMING:
+        elif fw.state is not STATE.HOMING:
             err = abs(pull_belief_error(sim))
             if err > BELIEF_MOVING:
                 raise TruthViolation(f"moving in {fw.state} the board believes a pull of "
