@@ -167,3 +167,17 @@ def test_a_kick_through_zero_turns_friction_round_at_the_zero():
     exact = accel_after * (dt - t0)
     assert m.kick(w0, torque, dt) == pytest.approx(exact, rel=1e-12)
     assert m.kick(0.1, 0.5 * m.coulomb, dt) == 0.0     # static friction catches it instead
+
+
+def test_a_string_drawn_taut_only_at_the_steps_very_end_stays_slack():
+    """A slack string whose stretch reaches zero a rounding error before the step ends (the
+    onset's fraction of the step rounds to 1): the step is slack throughout, not a taut
+    step of zero length (that divided by zero; the plant-tick property test found it)."""
+    plant = Plant()
+    s = plant.state
+    s.dx = 2.959799246394883e-93
+    s.output_angle = s.dx / plant.pulley.radius
+    s.angle = s.output_angle * plant.gearbox.ratio
+    plant.last_pulley_position = plant.pulley_position - 7.149140868716176e-06
+    plant.step_with_current(0.0, 0.0, 1e-3, False)
+    assert s.tension == 0.0 and 0.0 <= s.dx <= 2.96e-93

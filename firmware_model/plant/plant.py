@@ -205,7 +205,7 @@ class Plant:
         self._load_key, self._load_terms = key, terms
         return terms
 
-    def _string_step(self, s: PlantState, p_old: float, p: float, h: float) -> None:
+    def string_step(self, s: PlantState, p_old: float, p: float, h: float) -> None:
         """Advance ``dx``, ``tension`` and ``squeeze`` implicitly to pulley position ``p``."""
         g, gk, squeeze0 = self.load_force(s.dx)
         c = self.load.viscosity
@@ -280,6 +280,8 @@ class Plant:
         slack_end = dx - g / (gk + c / h)
         s0, s1 = p_old - dx + off, p - max(slack_end, 0.0) + off
         theta = s0 / (s0 - s1)
+        if theta >= 1.0:  # taut at the step's very end (s1 below s0's rounding): no time taut
+            return max(slack_end, 0.0), 0.0
         mid = dx - g / (gk + c / (theta * h)) if theta > 0.0 else dx
         mid = mid if mid > 0.0 else 0.0
         p_mid = p_old + theta * (p - p_old)
@@ -324,7 +326,7 @@ class Plant:
             p_old = self.last_pulley_position
             p = radius * out
             self.last_pulley_position = p
-            self._string_step(s, p_old, p, h)
+            self.string_step(s, p_old, p, h)
             # ... and half a step of the torque at the end
             s.speed = m.kick(w_half, m.kt * s.current - s.tension * self.tension_to_torque, h * 0.5)
 
@@ -347,7 +349,7 @@ class Plant:
             p_old = self.last_pulley_position
             p = radius * out
             self.last_pulley_position = p
-            self._string_step(s, p_old, p, h)
+            self.string_step(s, p_old, p, h)
             s.speed = m.kick(w_half, torque - s.tension * self.tension_to_torque, h * 0.5)
         s.current = current_end if enabled else 0.0
 
