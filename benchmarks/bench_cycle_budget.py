@@ -19,9 +19,10 @@ import time
 from unittest import mock
 
 from firmware_model.firmware.axis import Firmware
-from firmware_model.plant import FIDELITIES, Fidelity, Plant
+from firmware_model.plant import FIDELITIES, Fidelity
 from firmware_model.scene_runner import run_scene
 from firmware_model.scenes.runner import Recorder
+from firmware_model.sim import reduced_cycle
 from firmware_model.sim.simulator import Simulator
 
 #: wall microseconds per simulated millisecond at 50x real time
@@ -39,6 +40,24 @@ def _timed_method(cls, name: str, totals: dict):
         finally:
             totals[name] += time.perf_counter() - t0
     return mock.patch.object(cls, name, timed)
+
+
+def _timed_plant_tick(totals: dict):
+    """Patch the reduced order's plant tick (built per run) to add its wall time to
+    ``totals["plant_tick"]``."""
+    build = reduced_cycle.plant_tick
+
+    def timed_build(plant):
+        tick = build(plant)
+
+        def timed(*args):
+            t0 = time.perf_counter()
+            try:
+                return tick(*args)
+            finally:
+                totals["plant_tick"] += time.perf_counter() - t0
+        return timed
+    return mock.patch.object(reduced_cycle, "plant_tick", timed_build)
 
 
 def _ten_khz_alone(cycles: int = 20_000) -> float:
@@ -62,11 +81,10 @@ def _split(scene: str, repeats: int, fidelity: Fidelity) -> dict:
     best = None
     reduced = fidelity.rate == "depth"
     for _ in range(repeats):
-        totals = {"depth_task": 0.0, "link_task": 0.0, "step_with_current": 0.0,
-                  "__call__": 0.0}
+        totals = {"depth_task": 0.0, "link_task": 0.0, "plant_tick": 0.0, "__call__": 0.0}
         with _timed_method(Firmware, "depth_task", totals), \
                 _timed_method(Simulator, "link_task", totals), \
-                _timed_method(Plant, "step_with_current", totals), \
+                _timed_plant_tick(totals), \
                 _timed_method(Recorder, "__call__", totals):
             t0 = time.perf_counter()
             result = run_scene(scene, fidelity=fidelity)
@@ -80,7 +98,7 @@ def _split(scene: str, repeats: int, fidelity: Fidelity) -> dict:
              "scene recorder (1 kHz)": totals["__call__"]}
     shared = sum(parts.values())  # the same code in both fidelities
     if reduced:
-        parts["shaft, string, sheet (1 kHz)"] = totals["step_with_current"]
+        parts["shaft, string, sheet (1 kHz)"] = totals["plant_tick"]
         parts["bridge, estimators in closed form"] = wall - sum(parts.values())
     else:
         parts["10 kHz cycle, hand-overs"] = wall - sum(parts.values())

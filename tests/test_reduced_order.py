@@ -4,15 +4,19 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from benchmarks.bench_simulation import REDUCED_TOLERANCE, closed_loop_error
 from firmware_model.firmware.config import BoardConfig
 from firmware_model.firmware.encoder_decoder import EncoderDecoder
 from firmware_model.firmware.tension_observer import MomentumObserver
-from firmware_model.plant import FIDELITIES, Fidelity
+from firmware_model.plant import FIDELITIES, FOODS, Fidelity, Plant, SheetLoad
 from firmware_model.scene_runner import run_scene
+from firmware_model.scenes import SCENES
 from firmware_model.sim.reduced_cycle import TickConstants
+from firmware_model.sim.reduced_plant import plant_tick
 from firmware_model.sim.simulator import Simulator
 
 
@@ -115,3 +119,52 @@ def test_a_reduced_board_answers_over_sim_as_the_default_does():
         assert abs(board.simulator.plant.state.squeeze - st.grip_force) < 0.2
     with pytest.raises(hd.InvalidArgument, match="fidelity"):
         hd.connect("sim:", fidelity="fast")
+
+
+@pytest.mark.parametrize("scene", sorted(SCENES))
+def test_every_reduced_scene_is_bit_identical_with_the_parts_plant_step(scene):
+    """The fused plant tick against its reference, :meth:`Plant.step_with_current`
+    (``fused=False``), on every scene of the reduced order: the same trace, bit for bit."""
+    fast = run_scene(scene, fidelity=FIDELITIES["reduced"])
+    parts = run_scene(scene, fidelity=FIDELITIES["reduced"], fused=False)
+    assert fast.metrics == parts.metrics
+    a, b = fast.trace.arrays(), parts.trace.arrays()
+    for key in a:
+        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+
+
+#: m, the pull at which the sheet's width closes on a grape (its squeeze starts there)
+GRAPE_CONTACT = 8.7656e-3
+
+
+@settings(max_examples=300, deadline=None)
+@given(food=st.sampled_from([None, "grape"]), broken=st.booleans(),
+       offset=st.sampled_from([0.0, -0.4e-3, 0.2e-3]), substeps=st.sampled_from([1, 3]),
+       current=st.floats(-1.5, 1.5), enabled=st.booleans(),
+       speed=st.sampled_from([0.0, 1.0, -1.0, 30.0, -30.0, 800.0, -800.0]),
+       dx=st.one_of(st.floats(0.0, 13e-3),
+                    st.floats(GRAPE_CONTACT - 20e-6, GRAPE_CONTACT + 20e-6)),
+       stretch=st.floats(-0.1e-3, 0.2e-3), wound=st.floats(-50e-6, 50e-6))
+def test_the_plant_tick_is_step_with_current_bit_for_bit(food, broken, offset, substeps,
+                                                         current, enabled, speed, dx,
+                                                         stretch, wound):
+    """From any state (taut or slack, at the food's touch or not, a shaft at rest, slowing
+    through zero or fast, a broken string), a tick of the fused plant step and one of the
+    parts' leave the same state to the last bit. ``stretch`` (m): the string's, so that most
+    draws start taut; ``wound`` (m): the pulley's travel over the last step."""
+    plants = []
+    for _ in range(2):
+        plant = Plant(food=FOODS[food] if food else None, string_offset=offset,
+                      load=SheetLoad(), fidelity=Fidelity(rate="depth", substeps=substeps))
+        plant.string.broken = broken
+        s = plant.state
+        s.speed, s.dx = speed, dx
+        s.output_angle = (dx - offset + stretch) / plant.pulley.radius
+        s.angle = s.output_angle * plant.gearbox.ratio
+        s.tension = max(0.0, stretch * plant.string.stiffness)
+        plant.last_pulley_position = plant.pulley_position - wound
+        plants.append(plant)
+    fast, parts = plants
+    plant_tick(fast)(current, 0.9 * current, 1e-3, enabled)
+    parts.step_with_current(current, 0.9 * current, 1e-3, enabled)
+    assert fast.hot() == parts.hot()

@@ -11,7 +11,8 @@ A scene that does not need the current loop's 10 kHz dynamics names
   through the parts instead.
 * **The shaft, string and sheet** take the plant's own integrators (Störmer-Verlet kicks,
   the implicit string step) with the tick's mean current, ``substeps`` times a tick
-  (:meth:`Plant.step_with_current`). The string's 90 rad/s mode is 0.09 rad a tick.
+  (:meth:`Plant.step_with_current`; :mod:`.reduced_plant` does the same as one call, bit for
+  bit). The string's 90 rad/s mode is 0.09 rad a tick.
 * **The board's PWM-rate estimators** (encoder PLL, tension low-pass, momentum observer) are
   advanced over the tick by their own recurrences in closed form, with the tick's inputs
   held (the counts ramp from one tick's read to the next).
@@ -30,13 +31,12 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, Callable
 
-from protocol.enums import State
-
-from ..firmware.axis import Mode
+from ..firmware.axis import MODE, STATE
 from ..firmware.current_loop import MIN_SUPPLY
 from ..firmware.encoder_decoder import FROZEN_EMF_RATE, FROZEN_TRIP, EncoderError
 from ..firmware.tension_observer import PLANNED_STILL_SPEED, STILL_SPEED
 from .fused_cycle import THERMAL_MARGIN
+from .reduced_plant import plant_tick
 
 if TYPE_CHECKING:  # pragma: no cover
     from .simulator import Simulator
@@ -167,14 +167,15 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
     plant = sim.plant
     s, m, encoder, sense = plant.state, plant.motor, plant.encoder, plant.current_sense
     hb = plant.hbridge
-    step_with_current = plant.step_with_current
+    # the shaft, string and sheet's tick: fused, or the parts' own (the reference)
+    step_with_current = plant_tick(plant) if sim.fused else plant.step_with_current
     per_rad = encoder.counts_per_rev / _TWO_PI
     wrap = (1 << encoder.bits) - 1
     lsb, mid, top_code = sense.lsb, 1 << (sense.bits - 1), (1 << sense.bits) - 1
     floor, ceil, copysign = math.floor, math.ceil, math.copysign
     still, planned_still = STILL_SPEED, PLANNED_STILL_SPEED
-    OFF, BRAKE, POSITION, CLOSING, BOOT = (Mode.OFF, Mode.BRAKE, Mode.POSITION, Mode.CLOSING,
-                                           State.BOOT)
+    OFF, BRAKE, POSITION, CLOSING, BOOT = (MODE.OFF, MODE.BRAKE, MODE.POSITION, MODE.CLOSING,
+                                           STATE.BOOT)
     fw = None
     frames = True  # (gains may have changed since the last call)
     while True:
