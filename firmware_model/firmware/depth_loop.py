@@ -28,6 +28,7 @@ class Feedforward:
     #: the feedforward asked at the tick before, and a held pull the same ones every tick
     _forces: dict = field(default_factory=dict, init=False, repr=False)
     _forces_sheet: Sheet | None = field(default=None, init=False, repr=False)
+    _top: float = field(default=0.0, init=False, repr=False)  #: m, the domain's top (clamp)
 
     def sheet_force(self, dx: float) -> float:
         """The sheet's own force (N) at pull ``dx``, clamped into the model's domain."""
@@ -36,9 +37,10 @@ class Feedforward:
         if self._forces_sheet is not sheet or len(forces) >= 64:
             forces.clear()
             self._forces_sheet = sheet
+            self._top = sheet.dx_max * 0.999
         force = forces.get(dx)
         if force is None:
-            top = sheet.dx_max * 0.999
+            top = self._top
             force = forces[dx] = sheet.load_terms(
                 0.0 if dx < 0.0 else (top if dx > top else dx))[0]
         return force

@@ -105,7 +105,9 @@ class EncoderDecoder:
 
     def pull(self, tension: float) -> float:
         """Sheet pull ``dx`` (m): wound string minus its stretch at ``tension`` (N)."""
-        return self.pulley_position - tension / self.config.string_stiffness + self.home_offset
+        c = self.config  # (pulley_position, inline: the depth task asks twice a tick)
+        return self.pos_est * c.counts_to_pulley - tension / c.string_stiffness + \
+            self.home_offset
 
     def set_home(self, dx_here: float, tension: float) -> None:
         """Declare that the sheet is at pull ``dx_here`` now, at ``tension``."""

@@ -48,7 +48,9 @@ class DCMotor:
         and friction stops a slowing shaft at 0 instead of reversing it."""
         if speed == 0.0:  # at the zero already
             return self.through_zero(speed, torque, dt)
-        new = speed + dt * (torque - self.friction_torque(speed)) / self.inertia
+        # (friction_torque, inline: two kicks a step)
+        new = speed + dt * (torque - (math.copysign(self.coulomb, speed) + self.viscous * speed)
+                            ) / self.inertia
         if (new > 0.0) != (speed > 0.0):
             return self.through_zero(speed, torque, dt)
         return new

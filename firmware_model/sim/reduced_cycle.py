@@ -167,6 +167,7 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
     plant = sim.plant
     s, m, encoder, sense = plant.state, plant.motor, plant.encoder, plant.current_sense
     hb = plant.hbridge
+    v_nom, sag, r_src = hb.supply_voltage, hb.sag, hb.source_resistance  # (HBridge.supply)
     # the shaft, string and sheet's tick: fused, or the parts' own (the reference)
     step_with_current = plant_tick(plant) if sim.fused else plant.step_with_current
     per_rad = encoder.counts_per_rev / _TWO_PI
@@ -176,6 +177,8 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
     still, planned_still = STILL_SPEED, PLANNED_STILL_SPEED
     OFF, BRAKE, POSITION, CLOSING, BOOT = (MODE.OFF, MODE.BRAKE, MODE.POSITION, MODE.CLOSING,
                                            STATE.BOOT)
+    # readings through the parts' own methods (their seeded noise, a lost encoder's counts)
+    sensed = encoder.noise_counts or sense.noise or sense.offset or encoder.lost
     fw = None
     frames = True  # (gains may have changed since the last call)
     while True:
@@ -253,8 +256,8 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
                 integ_end = an2 * i0 + an3 * integ + sn2 * b0 + sn3 * b1
                 i_last = al0 * i0 + al1 * integ + sl0 * b0 + sl1 * b1
                 integ_last = al2 * i0 + al3 * integ + sl2 * b0 + sl3 * b1
-                supply = hb.supply(i0)
-                vmax = supply if supply > MIN_SUPPLY else MIN_SUPPLY
+                supply = v_nom - sag - r_src * (i0 if i0 > 0.0 else -i0)
+                vmax = supply if supply > MIN_SUPPLY else MIN_SUPPLY  # (MIN_SUPPLY > 0)
                 v_first = cl.kp * (cmd - i0) + integ + ff
                 v_last = cl.kp * (cmd - i_last) + integ_last + ff
                 if not (-vmax < v_first < vmax and -vmax < v_last < vmax) or \
@@ -279,8 +282,7 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
         step_with_current(i_mean, i_end, tick_dt, mode is not OFF)
         sim.cycle += n
         # --- the readings at the tick's end (plant.sense()) ---------------------------
-        noisy = encoder.noise_counts or sense.noise or sense.offset
-        if noisy or encoder.lost:
+        if sensed:
             readings = plant.sense()
             raw, code, supply = readings.encoder, readings.current_adc, readings.supply_voltage
         else:
@@ -288,7 +290,9 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
             code = 0 if code < 0 else (top_code if code > top_code else code)
             raw = floor(s.angle * per_rad) & wrap
             encoder.counter = raw
-            supply = hb.supply(s.current)
+            i_now = s.current
+            supply = v_nom - sag - r_src * (i_now if i_now > 0.0 else -i_now)
+            supply = supply if supply > 0.0 else 0.0
         i_meas = (code - cl.zero_code) * k_adc
         # --- the estimators over the tick, in closed form -----------------------------
         tr = tr_of.trajectory
@@ -315,7 +319,7 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
             vs_accel * accel  # counts/s, summed over the tick's readings
         # each count edge the shaft's travel (linear over the tick) crossed shows from the
         # first reading after it; a lost or noisy encoder's counts change at the tick's end
-        if noisy or encoder.lost or delta == 0:
+        if sensed or delta == 0:
             pos += step_n0 * delta
             vel += step_n1 * delta
             vsum += vsum_n * delta
@@ -362,11 +366,12 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
             mom.momentum, mom.residual = p_end, gain * (rm * v_pull - p_end)
             mom.residual_sum += gain * (rm * v_total - p_total)
         else:
-            mom.reset(v_pull)
+            mom.momentum, mom.residual = rm * v_pull, 0.0  # (MomentumObserver.reset)
         fw.cycle += n
         fw.duty, fw.supply, fw.i_meas = (duty if active else 0.0), supply, i_meas
         # --- the board's 1 kHz code, through its own methods ----------------------------
-        frames = frames or bool(sim.to_board)
+        if sim.to_board:
+            frames = True
         sim.link_task(True)
         fw.depth_task()  # (due: the tick is aligned to the depth rate)
         if on_tick is not None and on_tick(sim):
