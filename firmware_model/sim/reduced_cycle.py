@@ -173,7 +173,7 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
     per_rad = encoder.counts_per_rev / _TWO_PI
     wrap = (1 << encoder.bits) - 1
     lsb, mid, top_code = sense.lsb, 1 << (sense.bits - 1), (1 << sense.bits) - 1
-    floor, ceil, copysign = math.floor, math.ceil, math.copysign
+    floor, ceil = math.floor, math.ceil  # (copysign and abs as comparisons: fewer calls)
     still, planned_still = STILL_SPEED, PLANNED_STILL_SPEED
     OFF, BRAKE, POSITION, CLOSING, BOOT = (MODE.OFF, MODE.BRAKE, MODE.POSITION, MODE.CLOSING,
                                            STATE.BOOT)
@@ -261,7 +261,8 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
                 v_first = cl.kp * (cmd - i0) + integ + ff
                 v_last = cl.kp * (cmd - i_last) + integ_last + ff
                 if not (-vmax < v_first < vmax and -vmax < v_last < vmax) or \
-                        abs(i0) > trip or abs(i_end) > trip or abs(cmd) > trip:
+                        not (-trip <= i0 <= trip and -trip <= i_end <= trip
+                             and -trip <= cmd <= trip):
                     routine = False  # saturated, or the trip within reach: the parts' ticks
                 else:
                     total = sn0 * i0 + sn1 * integ + tn0 * b0 + tn1 * b1
@@ -305,11 +306,11 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
         if active and homed:
             net = fpa * i_mean - model_t
             if speed > still or speed < -still:
-                net -= copysign(ffr, speed) + vfs * speed
+                net -= (ffr if speed > 0.0 else -ffr) + vfs * speed
             elif -ffr <= net <= ffr:
                 net = 0.0
             else:
-                net -= copysign(ffr, net)
+                net -= ffr if net > 0.0 else -ffr
             accel = net / rm / c2p
         delta = (raw - enc.last_raw + 0x8000) % 0x10000 - 0x8000
         pos0, count0 = enc.pos_est, float(enc.count)
@@ -348,14 +349,14 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
         # the tension low-pass, its input held over the tick
         tr_v = tr.v
         v = tr_v if tr_v > planned_still or tr_v < -planned_still else v_pull
-        fric = copysign(ffr, v) + vfs * v if v > still or v < -still else 0.0
+        fric = (ffr if v > 0.0 else -ffr) + vfs * v if v > still or v < -still else 0.0
         raw_t = fpa * i_mean - fric - rm * tr.a
         filtered = raw_t + (obs.filtered - raw_t) * filter_keep
         obs.filtered, obs.tension = filtered, (filtered if filtered > 0.0 else 0.0)
         # the momentum observer, on the PLL's speeds summed over the tick
         if homed and (mode is POSITION or mode is CLOSING) and \
                 (v_pull > still or v_pull < -still):
-            u = fpa * i_mean - (copysign(ffr, v_pull) + vfs * v_pull) - model_t
+            u = fpa * i_mean - ((ffr if v_pull > 0.0 else -ffr) + vfs * v_pull) - model_t
             gain = mom.gain
             p0 = mom.momentum if speed > still or speed < -still else rm * speed
             v_total = vsum * c2p  # m/s: v_1 .. v_n

@@ -36,6 +36,17 @@ def plant_tick(plant: Plant) -> PlantTick:
     string = plant.string
     load_force, taut_onset, contact_step = plant.load_force, plant.taut_onset, \
         plant.contact_step
+    # without food, a pull short of the stops loads the sheet alone (SheetLoad.static_force)
+    sheet_terms = plant.load.sheet.load_terms if plant.food is None else None
+    lim = plant.load.limit()
+
+    def load(dx: float) -> tuple[float, float, float]:
+        """Plant.load_force at ``dx``."""
+        if sheet_terms is not None and dx <= lim:
+            f, k, _ = sheet_terms(dx if dx > 0.0 else 0.0)
+            return f, k, 0.0
+        return load_force(dx)
+
     # the load at the pull the last tick ended on (what Plant.load_force would remember)
     last_dx, last_load = None, (0.0, 0.0, 0.0)
 
@@ -65,7 +76,7 @@ def plant_tick(plant: Plant) -> PlantTick:
                 taut = stretch > 0.0 and tension > 0.0 and dx + delta >= 0.0
             if taut:
                 last_dx = new = dx + delta
-                last_load = load_force(new)
+                last_load = load(new)
                 squeeze = last_load[2]
                 if (squeeze > 0.0) != (squeeze0 > 0.0):  # food touched or let go meanwhile
                     s.dx, s.tension, s.squeeze = contact_step(dx, delta, tension, p_old, p, h)
@@ -77,7 +88,7 @@ def plant_tick(plant: Plant) -> PlantTick:
                 tension = 0.0
                 if not broken and p - new + off > 0.0 and p_old - dx + off <= 0.0:
                     new, tension = taut_onset(dx, g, gk, p_old, p, h)
-                last_dx, last_load = new, load_force(new)
+                last_dx, last_load = new, load(new)
                 s.dx, s.tension, s.squeeze = new, tension, last_load[2]
             s.speed = kick(w_half, torque - s.tension * to_motor, half_h)
         s.current = current_end if enabled else 0.0
