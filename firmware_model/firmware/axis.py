@@ -550,16 +550,17 @@ class Firmware:
             self._raise(FAULT.ENCODER if self._emf_travel > det.config.emf_disagree_travel
                         else FAULT.STRING_BREAK)
             return
-        if self.dx_meas > self.stroke_limit + det.config.stroke_margin:
+        if self.dx_meas > self._stroke_limit + det.config.stroke_margin:
             self._raise(FAULT.STROKE_LIMIT)
             return
         # a tension the sheet model does not explain (an obstacle holding the sheet short,
         # the belief "arrived" on the model's stretch: 2.9 N against a jam left it 108 um
         # past the truth) is no arrival; the obstacle test decides it once settled
         unexplained = self._unexplained_tension()
-        arrived = det.arrival.update(moving and tr.done and not unexplained
+        planned_out = moving and tr.done  # a move whose plan has ended
+        arrived = det.arrival.update(planned_out and not unexplained
                                      and self._arrived(tr.target, v_meas))
-        if det.held_by_obstacle(moving and tr.done and abs(v_meas) < det.config.rest_speed
+        if det.held_by_obstacle(planned_out and abs(v_meas) < det.config.rest_speed
                                 and self._quiet >= det.config.settle_ticks, unexplained):
             # stopped by what the sheet model knows nothing of (a jam met short of the
             # target, not seen as contact on the way: the move stalled there, or "arrived"
@@ -631,7 +632,7 @@ class Firmware:
         self.active_limit = LIMIT.GRIP
         self.depth_loop.trajectory.reset(self.dx_meas)
         self._quiet = 0  # braking the rotor is no planned acceleration: nothing is settled
-        if self.dx_meas > self.stroke_limit:
+        if self.dx_meas > self._stroke_limit:
             self._raise(FAULT.STROKE_LIMIT)
         if self.detectors.jammed(self.tension_est, self.tension_limit(), sheet_force):
             self._raise(FAULT.JAM)
