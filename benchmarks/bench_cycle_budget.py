@@ -8,8 +8,10 @@ is the ceiling no tuning of the 1 kHz parts can pass. 50x real time is 20 us per
 A third run takes the reduced order (``Fidelity(rate="depth")``), split the same way. There
 the 1 kHz parts both fidelities run (the depth task, the link, the scene's recorder) are half
 the tick: they cap the reduced order's speed-up, however cheap its own parts (the plant's
-tick, the closed-form bridge and estimators), and the table gives that ceiling and what its
-own parts may cost for 3x the default.
+tick, :mod:`firmware_model.sim.reduced_plant`, and the closed-form bridge and estimators),
+and the table gives that ceiling and what its own parts may cost for 3x the default. Each
+timed part carries a wrapper's cost (~0.3 us a call), so the ratio printed here runs ~0.2x
+below the one ``kirispoon report speed`` measures on whole scenes.
 
 ``python -m benchmarks.bench_cycle_budget``.
 """
