@@ -26,7 +26,6 @@ from typing import NamedTuple
 from protocol import params as regmap
 from protocol.enums import ActiveLimit, Fault, State, StatusFlag
 
-from .enum_members import members
 from ..errors import IllegalTransition
 from ..sheet.kirigami import DEFAULT_SHEET, Sheet
 from .config import BoardConfig
@@ -34,6 +33,7 @@ from .current_loop import CurrentLoop
 from .detectors import Detectors
 from .depth_loop import DepthLoop, Feedforward
 from .encoder_decoder import EncoderDecoder
+from .enum_members import members
 from .faults import UNHOMING, Action, FaultManager
 from .homing import HomeFailed, HomeFound, Homing
 from .param_store import ParamStore

@@ -36,8 +36,8 @@ from protocol.enums import Fault
 
 from typing import TYPE_CHECKING
 
-from .enum_members import members
 from ..sheet.kirigami import Sheet
+from .enum_members import members
 from .trajectory import Trajectory
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -124,6 +124,7 @@ class HomingPhase(enum.Enum):
 
 #: the phases as plain attributes: homing asks every tick (:mod:`.enum_members`)
 PHASE = members(HomingPhase)
+
 
 @dataclass(frozen=True)
 class HomeFound:

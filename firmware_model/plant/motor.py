@@ -48,9 +48,8 @@ class DCMotor:
         and friction stops a slowing shaft at 0 instead of reversing it."""
         if speed == 0.0:  # at the zero already
             return self.through_zero(speed, torque, dt)
-        # (friction_torque, inline: two kicks a step)
-        new = speed + dt * (torque - (math.copysign(self.coulomb, speed) + self.viscous * speed)
-                            ) / self.inertia
+        friction = math.copysign(self.coulomb, speed) + self.viscous * speed  # (friction_torque)
+        new = speed + dt * (torque - friction) / self.inertia
         if (new > 0.0) != (speed > 0.0):
             return self.through_zero(speed, torque, dt)
         return new

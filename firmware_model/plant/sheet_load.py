@@ -35,11 +35,10 @@ class SheetLoad:
     def static_force(self, dx: float) -> tuple[float, float, float]:
         """``(force, dforce/ddx, width)`` of the sheet at ``dx`` >= 0 (N, N/m, m), stops
         included; the width stops shrinking at the stroke stop."""
-        stop = self.stop_fraction * self.sheet.dx_max  # (limit(), inline: every step asks)
-        lim = stop if self.jam_at is None or self.jam_at >= stop else self.jam_at
+        lim = self.limit()
         if dx <= lim:
             return self.sheet.load_terms(dx if dx > 0.0 else 0.0)
         f, k, ly = self.sheet.load_terms(lim)
-        if lim < stop:  # jammed short of the stop: the sheet still closes
-            ly = self.sheet.load_terms(min(dx, stop))[2]
+        if lim < self.stop:  # jammed short of the stop: the sheet still closes
+            ly = self.sheet.load_terms(min(dx, self.stop))[2]
         return f + (k + self.stop_stiffness) * (dx - lim), k + self.stop_stiffness, ly
