@@ -65,7 +65,7 @@ def plant_tick(plant: Plant) -> PlantTick:
             plant.last_pulley_position = p
             # Plant.string_step: taut (Plant._taut), else slack (or drawn taut, or broken)
             dx = s.dx
-            g, gk, squeeze0 = last_load if dx == last_dx else load_force(dx)
+            g, gk, squeeze0 = last_load if dx == last_dx else load(dx)
             broken = string.broken
             taut = False
             if not broken:
