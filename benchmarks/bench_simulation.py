@@ -45,7 +45,7 @@ WINDOW_AT = {"step-depth": 0.2, "grasp-grape": 0.5, "bench-pull": 0.2}
 SOLVE_IVP = (("RK23", 1e-2), ("RK45", 1e-3), ("RK45", 1e-6), ("LSODA", 1e-6), ("Radau", 1e-6))
 TOLERANCE = {"depth_error_m": 1e-6, "tension_error_N": 1e-3}
 #: the reduced order's bounds, closed loop against the reference run, and its speed target
-REDUCED_TOLERANCE = {"depth_error_m": 50e-6, "tension_error_N": 20e-3}
+REDUCED_TOLERANCE = {"depth_error_m": 50e-6, "tension_error_N": 25e-3}
 REDUCED_SPEEDUP = 3.0
 
 

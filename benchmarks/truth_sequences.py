@@ -3,12 +3,19 @@ simulator, driven through the host driver, with :class:`firmware_model.sim.truth
 checking every 1 ms tick.
 
 Rules are host commands (set_depth, set_displacement, open, close, home, stop, disable,
-clear_faults, reboot, live writes of the writable limits) and plant or link events (power
+clear_faults, reboot, live writes of the writable limits, and console lines such as
+``depth 7.5``) and plant or link events (power
 off for a while, the host falling silent past the watchdog, a string break, encoder loss, a
 jam, food placed or removed, supply sag), and ``recover``: every cause taken away, then
 clear, home and a move must reach the asked depth with the belief true. The suite runs 200
 sequences (``tests/test_firmware_truth.py``); ``kirispoon report reliability`` runs 10 000
 on every core, with any failure's shrunk reproduction.
+
+Every argument is drawn over the whole range a user may pass, the omitted one included: a
+move's speed over the register map's range or none at all (the default, drawn about half the
+time: 10 000 sequences drawn at 1-15 mm/s never tried it, where a release out of a hold
+latched a false STRING_BREAK), its timeout the driver's default or any from 50 ms to 3 s,
+its depth or pull anywhere from 0 to the board's limit.
 """
 from __future__ import annotations
 
@@ -24,12 +31,23 @@ from hypothesis.stateful import (RuleBasedStateMachine, initialize, invariant, r
 import host_driver as hd
 from firmware_model.embedded import open_board
 from firmware_model.plant import FOODS
+from firmware_model.sheet.kirigami import DEFAULT_SHEET
 from firmware_model.sim.truth import BELIEF_AT_REST, TruthMonitor, pull_belief_error
 from hil_stubs.progress import Progress
+from host_driver.console import Console
 from protocol import params as regmap
 from protocol.enums import Fault, State
 
 SAFE_SPEED = 0.015  #: m/s: approach speed whose impact stays inside the hard limit
+_SPEED = regmap.lookup("speed_limit")
+#: a move's speed as a user passes it: none (the default) or any the register map allows
+SPEEDS = st.one_of(st.none(), st.floats(_SPEED.minimum, _SPEED.maximum))
+#: a move's timeout as a user passes it: none (the driver's default) or 50 ms to 3 s
+TIMEOUTS = st.one_of(st.none(), st.floats(0.05, 3.0))
+#: m: the default sheet's stroke and depth limits (the board's, from its factory settings):
+#: the top of what a user may pass
+STROKE_LIMIT = regmap.lookup("stroke_hard_fraction").default * DEFAULT_SHEET.dx_max
+DEPTH_LIMIT = float(DEFAULT_SHEET.depth(STROKE_LIMIT))
 STEPS = 30  #: rules per sequence: every sequence runs exactly this many
 #: the same in hypothesis's count, which includes the initialize rule
 _HYPOTHESIS_STEPS = STEPS + 1
@@ -95,17 +113,28 @@ class TruthMachine(RuleBasedStateMachine):
             return None
 
     # --- host commands ------------------------------------------------------------------
-    @rule(depth=st.floats(0.0, 11.5e-3), speed=st.floats(1e-3, SAFE_SPEED))
-    def set_depth(self, depth, speed):
-        self._call(lambda: self.spoon.set_depth(depth, speed=speed, timeout=1.5))
+    # (a timeout not drawn is the 1.5 s the shrunk sequences of the suite were found with)
+    @rule(depth=st.floats(0.0, DEPTH_LIMIT), speed=SPEEDS, timeout=TIMEOUTS)
+    def set_depth(self, depth, speed, timeout=1.5):
+        self._call(lambda: self.spoon.set_depth(depth, speed=speed, timeout=timeout))
 
-    @rule(dx=st.floats(0.0, 13e-3), speed=st.floats(1e-3, SAFE_SPEED))
-    def set_displacement(self, dx, speed):
-        self._call(lambda: self.spoon.set_displacement(dx, speed=speed, timeout=1.5))
+    @rule(dx=st.floats(0.0, STROKE_LIMIT), speed=SPEEDS, timeout=TIMEOUTS)
+    def set_displacement(self, dx, speed, timeout=1.5):
+        self._call(lambda: self.spoon.set_displacement(dx, speed=speed, timeout=timeout))
 
-    @rule(cmd=st.sampled_from(["open", "close", "stop", "disable", "clear_faults", "status"]))
-    def command(self, cmd):
-        self._call(getattr(self.spoon, cmd))
+    @rule(line=st.one_of(st.sampled_from(["open", "close", "stop", "status", "clear"]),
+                         st.floats(0.0, 12.0).map(lambda mm: f"depth {mm:.1f}")))
+    def console_line(self, line):
+        """A line typed at ``kirispoon console`` (millimetres), as the console runs it."""
+        self._call(lambda: Console(self.spoon, out=lambda text: None).run_line(line))
+
+    @rule(cmd=st.sampled_from(["open", "close", "stop", "disable", "clear_faults", "status"]),
+          timeout=TIMEOUTS)
+    def command(self, cmd, timeout=None):
+        if cmd in ("open", "close"):
+            self._call(lambda: getattr(self.spoon, cmd)(timeout=timeout))
+        else:
+            self._call(getattr(self.spoon, cmd))
 
     @rule()
     def home(self):

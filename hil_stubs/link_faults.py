@@ -85,6 +85,10 @@ class FaultyBoard:
     def time(self) -> float:
         return self.board.time
 
+    @property
+    def period(self) -> float:
+        return self.board.period
+
     def write(self, data: bytes) -> None:
         for chunk in self.to_board.apply(data):
             self.board.write(chunk)

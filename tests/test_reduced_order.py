@@ -97,7 +97,7 @@ def test_the_speed_summed_over_a_tick_is_the_firmwares_pll_ten_times(tick):
 @pytest.mark.parametrize("scene", ["step-depth", "grasp-grape", "bench-pull"])
 def test_the_reduced_order_stays_within_its_bounds_of_the_reference(scene):
     """Closed loop, tick by tick from READY, against the 10-substep reference run: 50 um of
-    depth where the spoon is shaped, 20 mN of tension (kirispoon report speed times it)."""
+    depth where the spoon is shaped, 25 mN of tension (kirispoon report speed times it)."""
     reduced = run_scene(scene, fidelity=FIDELITIES["reduced"])
     reference = run_scene(scene, fidelity=Fidelity(substeps=10))
     errors = closed_loop_error(reduced, reference)

@@ -118,6 +118,9 @@ class Firmware:
         self.detectors = Detectors(c.detectors)
         self._grip_tension = 0.0
         self._grip_until = 0.0  # m: the pull a grip may not pass (the target it met food on)
+        #: m: the least pull the last grip held its food at, until the sheet opens past it
+        #: (the food may then be gone)
+        self._food_pull: float | None = None
         self._move_speed = 0.0  # m/s, the speed the move in progress was asked for
         self._last_count = 0  # the encoder count at the last depth tick
         self._emf_travel = 0.0  # m the back-EMF says was wound since the count last moved
@@ -129,6 +132,8 @@ class Firmware:
         #: food a spring: nothing else changes the tension while it is still)
         self._slip_direction = 1.0
         self._quiet = 0  # depth ticks since the trajectory last planned an acceleration
+        #: depth ticks since it last planned one above ``quiet_accel`` (the break test's)
+        self._steady = 0
         self._new_faults = FAULT.NONE
         self._decim = c.decimation  # (read every cycle: kept at hand)
         self.duty = 0.0
@@ -241,10 +246,15 @@ class Firmware:
             self.current_loop.reset()
         elif self.faults.action is ACTION.HOLD_CAPPED and self.mode is not MODE.OFF:
             self.mode = MODE.POSITION
-            self._quiet = 0
-            self.depth_loop.trajectory.target = self.depth_loop.trajectory.x
+            self._unsettle()
+            self.depth_loop.trajectory.brake()  # (held where full deceleration stops it)
         if self.faults.blocking:
             self._set_state(STATE.FAULT)
+
+    def _unsettle(self) -> None:
+        """Something the estimates must settle from anew (a new move, a hold, a grip's
+        braking): both settling counts start over."""
+        self._quiet = self._steady = 0
 
     def take_new_faults(self) -> Fault:
         """Faults latched since the last call (the endpoint turns them into fault events)."""
@@ -257,12 +267,13 @@ class Firmware:
         (:mod:`.homing`)."""
         self.homed = False
         self.contact = False
+        self._food_pull = None  # (homing opens the sheet all the way)
         self._set_state(STATE.HOMING)
         self.mode = MODE.HOMING
         wound = self.encoder.pulley_position
         self.depth_loop.reset(wound)
         self.homing.start(self.depth_loop.trajectory, wound, self.sheet, self.observer.tau)
-        self._quiet = 0
+        self._unsettle()
         self.detectors.reset_motion()
 
     def move_to(self, dx: float, speed: float, closing: bool = False) -> None:
@@ -278,7 +289,7 @@ class Firmware:
         self.contact = False
         self.mode = MODE.CLOSING if closing else MODE.POSITION
         self.detectors.reset_motion()
-        self._quiet = 0
+        self._unsettle()
         self._set_state(STATE.MOVING)
 
     def stop(self) -> None:
@@ -289,24 +300,29 @@ class Firmware:
         if self.mode is MODE.GRIP:
             self._set_state(STATE.HOLDING)
             return
-        if self.mode in (MODE.POSITION, MODE.CLOSING) and self._unexplained_tension():
+        if self.mode in (MODE.POSITION, MODE.CLOSING) and (
+                self._unexplained_tension()
+                or self._food_pull is not None):
             # pressed against something the sheet model knows nothing of (a jam met too
-            # slowly to show as contact): a position hold would take the stretch from the
-            # model (0.23 N against 2.9 N left the belief 108 um off); it is contact, as the
-            # obstacle test would have found, and the grip holds it
-            self._start_grip(tr.target)
+            # slowly to show as contact), or pulling in on food a grip held before this move
+            # (a stop 20 ms into it, before its contact showed, held 0.86 N of squeeze by the
+            # model's stretch: 53 um of belief): a position hold would take the stretch from
+            # the model (0.23 N against 2.9 N left the belief 108 um off); it is contact, as
+            # the obstacle test would have found, and the grip holds it
+            self._start_grip(max(tr.target, self.dx_meas + self.detectors.config.food_open_margin))
             self._set_state(STATE.HOLDING)
             return
         if self.mode is MODE.OFF:
             self.depth_loop.reset(self.dx_meas)
         else:  # brake along the limiter: the stopping point at full deceleration
-            tr.target = tr.x + math.copysign(tr.v * tr.v / (2.0 * tr.a_max), tr.v)
+            tr.brake()
         self.mode = MODE.POSITION
-        self._quiet = 0  # the estimates settle anew from whatever the last mode drew
+        self._unsettle()  # the estimates settle anew from whatever the last mode drew
         self._set_state(STATE.HOLDING)
 
     def disable(self) -> None:
         self.mode = MODE.OFF
+        self._food_pull = None  # (the sheet relaxes open)
         self.current_loop.reset()
         if self.state is STATE.HOMING:
             self.homed = False
@@ -509,6 +525,9 @@ class Firmware:
         if self._envelope_on and tr.target > tr.x:  # pulling in: inside the impact envelope
             tr.v_max = min(self._move_speed, self.pull_speed_envelope(tr.x))
         det = self.detectors
+        if self._food_pull is not None and \
+                self.dx_meas < self._food_pull - det.config.food_open_margin:
+            self._food_pull = None  # opened past where the grip held the food
         if self._start_wait is not None:  # a move from rest, waiting for still counts
             if self.state is not STATE.MOVING or \
                     self._count_still >= det.config.start_still_ticks or \
@@ -528,6 +547,12 @@ class Firmware:
         moving = self.state is STATE.MOVING
         tr = dl.trajectory
         self._quiet = self._quiet + 1 if tr.a == 0.0 else 0  # ms since the last planned accel
+        # and since the last the rotor must catch up with: the impact envelope's own easing,
+        # 0.013 m/s^2 at 15 mm/s, is none for the break test (with it, a broken string went
+        # unseen for a whole pull), but contact keeps its stricter threshold only after
+        # none at all (the pull-back of a free 16 mm/s pull reaches 0.11 N)
+        quiet_accel = det.config.quiet_accel
+        self._steady = self._steady + 1 if -quiet_accel <= tr.a <= quiet_accel else 0
         # Something pulls back beyond the sheet while pulling in (the plan and the rotor
         # both: a rotor still paying out, a plan reversed onto it or a current limit of 0
         # that cannot follow, reads its own motion as pull-back): the momentum observer's
@@ -542,7 +567,7 @@ class Firmware:
             self._grip_step(v_meas)  # the grip takes over in this very tick (HOLDING once
             return                   # the rotor has come to rest on the food)
         if det.string_broken(model, self.residual, self.tension_est, v_meas, tr.v,
-                             self._quiet, self.config.friction_force, self.i_ref >= i_cap):
+                             self._steady, self.config.friction_force, self.i_ref >= i_cap):
             # Less pull than the sheet needs, and the counts still: either nothing pulls back
             # (the string is gone) or the sheet back-drives a shaft whose counts have frozen.
             # The back-EMF tells them apart: a shaft that turned counts' worth while the
@@ -557,8 +582,11 @@ class Firmware:
         # the belief "arrived" on the model's stretch: 2.9 N against a jam left it 108 um
         # past the truth) is no arrival; the obstacle test decides it once settled
         unexplained = self._unexplained_tension()
-        planned_out = moving and tr.done  # a move whose plan has ended
-        arrived = det.arrival.update(planned_out and not unexplained
+        # a move whose plan has ended, or a position hold (a stop mid-move pressed on food
+        # it had not yet felt as contact: 0.86 N of squeeze held by the model's stretch left
+        # the belief 53 um off)
+        planned_out = tr.done and (moving or self.state is STATE.HOLDING)
+        arrived = det.arrival.update(moving and planned_out and not unexplained
                                      and self._arrived(tr.target, v_meas))
         if det.held_by_obstacle(planned_out and abs(v_meas) < det.config.rest_speed
                                 and self._quiet >= det.config.settle_ticks, unexplained):
@@ -617,6 +645,8 @@ class Firmware:
         sheet_force = self.feedforward.sheet_force(dx)
         want = min(sheet_force + self._grip_force * self._lever(dx), self.tension_limit())
         self._grip_tension = want
+        if self._food_pull is None or self.dx_meas < self._food_pull:
+            self._food_pull = self.dx_meas  # (the least pull the grip has held the food at)
         if abs(v_meas) > 1e-3:
             self._slip_direction = 1.0 if v_meas > 0.0 else -1.0
         if self.detectors.grip_settled.update(self.state is STATE.MOVING and
@@ -631,7 +661,7 @@ class Firmware:
         self.i_ref = max(-self.current_limit(), min(i, self.current_limit()))
         self.active_limit = LIMIT.GRIP
         self.depth_loop.trajectory.reset(self.dx_meas)
-        self._quiet = 0  # braking the rotor is no planned acceleration: nothing is settled
+        self._unsettle()  # braking the rotor is no planned acceleration: nothing is settled
         if self.dx_meas > self._stroke_limit:
             self._raise(FAULT.STROKE_LIMIT)
         if self.detectors.jammed(self.tension_est, self.tension_limit(), sheet_force):

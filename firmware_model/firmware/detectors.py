@@ -17,6 +17,10 @@ from dataclasses import dataclass, field
 class DetectorConfig:
     """Detector thresholds, SI units, each with its reason."""
 
+    #: m/s^2. A planned acceleration this small is none for the settling below: the rotor
+    #: follows it within the PID's error (``m a`` = 0.16 N, which the estimate subtracts
+    #: anyway); the impact envelope eases a pull by ~0.013 m/s^2 as the sheet stiffens
+    quiet_accel: float = 0.05
     #: depth ticks (ms) without a planned acceleration before the current-based estimates
     #: are clean again: 3 time constants of the 5 ms observers
     settle_ticks: int = 15
@@ -39,6 +43,11 @@ class DetectorConfig:
     break_still_ticks: int = 25
     #: m/s. Still by the encoder: a rotor still settling into a hold draws any current
     break_still_speed: float = 2e-3
+    #: depth ticks (ms) the rotor must have been still by that speed before a hold reads
+    #: its estimate: 3 time constants of the 5 ms filter, which until then still carries
+    #: the rotor's own unplanned deceleration (a rotor coming back from an overshoot,
+    #: braking through 2 mm/s, read 0.18 N against a true 1.0 N: a STRING_BREAK)
+    break_still_for: int = 15
     #: N. Holding, an intact string needs the model's force within the +-0.6 N stiction band;
     #: a broken one at most the band. Only a hold whose model force exceeds this shows it
     break_hold_force: float = 1.0
@@ -105,6 +114,11 @@ class DetectorConfig:
     #: depth ticks a move from rest waits for still counts at most: a rotor still turning
     #: (coasting after ``disable()``) starts then, and the PLL tracks its real motion
     start_wait_ticks: int = 20
+    #: m of pull the sheet must open past the least pull a grip held its food at before
+    #: the board forgets the food (a stop pulling in on it grips again till then): a grip
+    #: settles a count or two either side of where it held, and 15 counts open the
+    #: study foods' squeeze is near zero
+    food_open_margin: float = 0.1e-3
     #: m past the stroke limit before STROKE_LIMIT: the string's stretch at the hard limit
     #: (0.2 mm) and the encoder's count with margin
     stroke_margin: float = 0.5e-3
@@ -127,15 +141,25 @@ class Debounce:
 
 @dataclass
 class Detectors:
-    """The detectors' state: one :class:`Debounce` each."""
+    """The detectors' state: one :class:`Debounce` each.
+
+    With :attr:`track` set (a test's or report's truth monitor sets it; the board never
+    does), each test also leaves its statistic in :attr:`ratios` as a fraction of its
+    threshold each tick it runs: 1.0 or more is the test's condition holding this tick (the
+    debounce then asks for more ticks). Its names are ``contact``, ``string_break`` and
+    ``jam``; 0.0 where the test's gates (state, settling, model force) keep it from looking.
+    """
 
     config: DetectorConfig = field(default_factory=DetectorConfig)
+    track: bool = False
+    ratios: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         c = self.config
         self.contact_debounce = Debounce(c.contact_ticks)
         self._pull_backs: deque[float] = deque(maxlen=c.contact_window)
         self.break_debounce = Debounce(c.break_ticks)
+        self.break_still = Debounce(c.break_still_for)
         self.jam_debounce = Debounce(c.jam_ticks)
         self.undervoltage_debounce = Debounce(c.undervoltage_ticks)
         self.arrival = Debounce(c.arrival_ticks)
@@ -153,6 +177,7 @@ class Detectors:
         """A new move or grip: the motion detectors start over."""
         self.contact_debounce.reset()
         self._pull_backs.clear()
+        self.break_still.reset()
         self.jam_debounce.reset()
         self.arrival.reset()
         self.home_rest.reset()
@@ -169,6 +194,10 @@ class Detectors:
         window = self._pull_backs
         window.append(pull_back)
         mean = sum(window) / len(window)
+        if self.track:
+            gated = pulling and frozen_time < c.contact_frozen and mean > 0.0
+            level = threshold if settled else max(threshold, c.contact_unsettled)
+            self.ratios["contact"] = mean / level if gated and level > 0.0 else 0.0
         return self.contact_debounce.update(
             pulling and mean > threshold and frozen_time < c.contact_frozen
             and (settled or mean > c.contact_unsettled))
@@ -183,17 +212,30 @@ class Detectors:
         gear friction at the string, ``capped`` the move's current at its limit this tick
         (then only a rotor faster than ``break_capped_speed`` can tell)."""
         c = self.config
+        still = self.break_still.update(abs(speed) < c.break_still_speed)
         if planned_speed == 0.0:  # holding: the observer is blind (static friction)
             broken = quiet_ticks >= c.break_still_ticks and model > c.break_hold_force and (
-                (abs(speed) < c.break_still_speed
-                 and estimate < model - friction - c.break_hold_margin)
+                (still and estimate < model - friction - c.break_hold_margin)
                 or residual > max(c.break_residual_fraction * model,
                                   c.break_residual_hold_floor))
+            if self.track:
+                gated = quiet_ticks >= c.break_still_ticks and model > c.break_hold_force
+                falls = (model - estimate) / (friction + c.break_hold_margin) if still else 0.0
+                lurch = residual / max(c.break_residual_fraction * model,
+                                       c.break_residual_hold_floor)
+                self.ratios["string_break"] = max(falls, lurch, 0.0) if gated else 0.0
         else:
             broken = (not capped or abs(speed) >= c.break_capped_speed) and \
                 quiet_ticks >= c.settle_ticks and model > c.break_move_force and \
                 residual > max(c.break_residual_fraction * model, c.break_residual_floor) \
                 and estimate < model - c.break_move_margin
+            if self.track:
+                gated = (not capped or abs(speed) >= c.break_capped_speed) and \
+                    quiet_ticks >= c.settle_ticks and model > c.break_move_force
+                ratio = min(residual / max(c.break_residual_fraction * model,
+                                           c.break_residual_floor),
+                            (model - estimate) / c.break_move_margin)
+                self.ratios["string_break"] = max(ratio, 0.0) if gated else 0.0
         return self.break_debounce.update(broken)
 
     def tension_unexplained(self, estimate: float, model: float, friction: float) -> bool:
@@ -218,8 +260,10 @@ class Detectors:
         itself needs (a 0 N limit made the sheet a JAM), and never less than
         ``jam_least_limit``."""
         c = self.config
-        return self.jam_debounce.update(
-            estimate > c.jam_factor * max(tension_limit, sheet_force, c.jam_least_limit))
+        level = c.jam_factor * max(tension_limit, sheet_force, c.jam_least_limit)
+        if self.track:
+            self.ratios["jam"] = estimate / level
+        return self.jam_debounce.update(estimate > level)
 
     def undervoltage(self, supply: float, level: float) -> bool:
         """The ``supply`` (V) below the brown-out ``level`` (V)."""

@@ -20,7 +20,13 @@ class EmbeddedBoard:
 
     @property
     def time(self) -> float:
+        """Board time (s): its cycle counter times :attr:`period`."""
         return self.simulator.time
+
+    @property
+    def period(self) -> float:
+        """s a cycle: :meth:`step` advances whole cycles (the nearest to what it is asked)."""
+        return 1.0 / self.simulator.config.pwm_rate
 
     def write(self, data: bytes) -> None:
         self.simulator.host_send(data)

@@ -16,6 +16,9 @@ checks, every 1 ms tick, against the plant (never against the firmware's own sta
   JAM: the board's contact and JAM share their cause);
 * the plant's tension and current stay within the hard limits.
 
+It also keeps :attr:`TruthMonitor.margins`, how close ordinary use came to each detector's
+threshold (:mod:`.margins`).
+
 A failed check raises :class:`TruthViolation`, out of the simulator's step.
 """
 from __future__ import annotations
@@ -29,6 +32,7 @@ from protocol.enums import Fault
 from ..errors import FirmwareModelError
 from ..firmware.axis import FAULT, STATE
 from ..firmware.config import BoardConfig
+from .margins import DetectorMargins
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..serve.embedded_board import EmbeddedBoard
@@ -146,6 +150,8 @@ class TruthMonitor:
         self._seen = self.sim.firmware.faults.latched
         self._in_contact = self.sim.firmware.contact
         self._causes: deque[Fault] = deque(maxlen=CAUSE_MEMORY)
+        #: the peak of each detector's statistic in ordinary use
+        self.margins = DetectorMargins()
         write = board.write
 
         def write_and_stamp(data: bytes) -> None:
@@ -175,6 +181,7 @@ class TruthMonitor:
             self._in_contact = fw.contact
             return
         self._causes.append(fault_causes(sim, sim.time - self.last_frame))
+        self.margins.update(sim, self._recent)
         latched = fw.faults.latched
         new = Fault(latched & ~self._seen)
         self._seen = latched

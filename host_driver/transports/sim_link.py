@@ -7,9 +7,15 @@ the real serial framing. Waiting steps the simulator instead of sleeping: a call
 simulated time. It steps the board in chunks of up to 10 ms that end at the board's first
 reply, and calls ``tick_hook`` after each (the client's heartbeat, due every 100 ms), so the
 board's watchdog is fed as over a real port.
+
+The board steps whole cycles (``board.period`` s each, 0.1 ms): every duration a step or a
+wait is given ends at the cycle nearest to it (``link.step(0.10003)`` steps 1000 cycles, and
+a remainder under half a cycle is none), so each ends for any non-negative duration.
 """
 from __future__ import annotations
 
+import math
+import numbers
 from importlib.metadata import entry_points
 from typing import Callable
 
@@ -65,15 +71,27 @@ class EmbeddedLink(Link):
         return self.board.time
 
     def step(self, seconds: float) -> None:
-        """Advance the board by ``seconds``, delivering what it sends as it sends it."""
-        end = self.board.time + seconds
-        while self.board.time < end - 1e-12:
+        """Advance the board by ``seconds`` (>= 0), rounded to its nearest whole cycle,
+        delivering what it sends as it sends it."""
+        end = self._end_after(seconds, "step")
+        while self._cycles_to(end) > 0:
             self._advance(end)
+
+    def _end_after(self, seconds: float, what: str) -> float:
+        """Board time (s) ``seconds`` from now, at the nearest whole cycle."""
+        if not (isinstance(seconds, numbers.Real) and 0.0 <= seconds < math.inf):
+            raise InvalidArgument(f"{what} takes a finite duration >= 0 s, not {seconds!r}")
+        period = self.board.period
+        return self.board.time + round(seconds / period) * period
+
+    def _cycles_to(self, end: float) -> int:
+        """Whole board cycles from now to ``end`` (s)."""
+        return round((end - self.board.time) / self.board.period)
 
     def _advance(self, end: float) -> None:
         """Step the board toward ``end`` (s): at most :data:`CHUNK`, and only up to the
         first depth tick at which it has sent something; then deliver that."""
-        self.board.step(min(CHUNK, end - self.board.time),
+        self.board.step(min(CHUNK, self._cycles_to(end) * self.board.period),
                         until=lambda: self.board.pending)
         for chunk in self.board.read():
             for item in self.deframer.feed(chunk):
@@ -85,9 +103,9 @@ class EmbeddedLink(Link):
             self.tick_hook()
 
     def wait(self, ready: Callable[[], bool], timeout: float) -> bool:
-        end = self.board.time + timeout
+        end = self._end_after(timeout, "wait")
         while not ready():
-            if self.closed or self.board.time >= end - 1e-12:
+            if self.closed or self._cycles_to(end) <= 0:
                 return ready()
             self._advance(end)
         return True
