@@ -32,6 +32,7 @@ import host_driver as hd
 from firmware_model.embedded import open_board
 from firmware_model.plant import FOODS
 from firmware_model.sheet.kirigami import DEFAULT_SHEET
+from firmware_model.sim.margins import DetectorMargins
 from firmware_model.sim.truth import BELIEF_AT_REST, TruthMonitor, pull_belief_error
 from hil_stubs.progress import Progress
 from host_driver.console import Console
@@ -82,6 +83,9 @@ class Counts:
     complete = 0
     steps = 0
     current = 0  #: rules the running sequence has run
+    #: the peak of each detector's statistic in ordinary use over the sequences
+    #: (:class:`firmware_model.sim.margins.DetectorMargins`)
+    margins = DetectorMargins()
 
 
 class TruthMachine(RuleBasedStateMachine):
@@ -102,6 +106,7 @@ class TruthMachine(RuleBasedStateMachine):
 
     def teardown(self):
         Counts.complete += Counts.current >= STEPS
+        Counts.margins.merge(self.monitor.margins.peaks)
         self.spoon.disconnect()
 
     def _call(self, fn, *args):
@@ -227,6 +232,7 @@ def run_batch(args: tuple[int, int, str]) -> dict:
     report)."""
     examples, seed_value, fidelity = args
     Counts.sequences = Counts.complete = Counts.steps = 0
+    Counts.margins = DetectorMargins()
     out = io.StringIO()
     # (hypothesis reads the seed off the machine class it runs, not off its TestCase)
     machine = hypothesis_seed(seed_value)(type(f"TruthMachine{seed_value}", (TruthMachine,),
@@ -241,7 +247,7 @@ def run_batch(args: tuple[int, int, str]) -> dict:
             notes = "\n".join(getattr(exc, "__notes__", ()))  # the falsifying steps
             failure = f"{type(exc).__name__}: {exc}\n{notes}\n{out.getvalue()}".strip()
     return {"sequences": Counts.sequences, "complete": Counts.complete, "steps": Counts.steps,
-            "failure": failure, "seed": seed_value}
+            "failure": failure, "seed": seed_value, "margins": Counts.margins.peaks}
 
 
 def run_sequences(total: int, batch: int = 50, workers: int | None = None,
@@ -260,8 +266,11 @@ def run_sequences(total: int, batch: int = 50, workers: int | None = None,
             results.append(r)
             prog.step(f"{sum(x['sequences'] for x in results)} sequences")
     failures = [r for r in results if r["failure"]]
+    margins = DetectorMargins()
+    for r in results:
+        margins.merge(r["margins"])
     return {"sequences": sum(r["sequences"] for r in results),
             "steps": sum(r["steps"] for r in results), "batches": len(jobs),
             "complete": sum(r["complete"] for r in results),
             "failures": [{"seed": r["seed"], "reproduction": r["failure"]} for r in failures],
-            "clean": not failures}
+            "clean": not failures, "margins": margins.peaks}

@@ -151,7 +151,7 @@ class TruthMonitor:
         self._in_contact = self.sim.firmware.contact
         self._causes: deque[Fault] = deque(maxlen=CAUSE_MEMORY)
         #: the peak of each detector's statistic in ordinary use
-        self.margins = DetectorMargins()
+        self.margins = DetectorMargins(belief=BELIEF_AT_REST)
         write = board.write
 
         def write_and_stamp(data: bytes) -> None:
