@@ -331,12 +331,28 @@ def persistence() -> dict:
 TRUTH_SEQUENCES = {"reduced": 10_000, "default": 1_000}
 
 
+def detector_margins(*runs: dict) -> list[dict]:
+    """Each detector's peak statistic in ordinary use over ``runs`` (the move matrix's and
+    the truth sequences' summaries), as a fraction of its threshold, its margin, and its
+    latency on its real fault by case (:mod:`.detector_latency`)."""
+    from firmware_model.sim.margins import DETECTORS
+    from .detector_latency import measure
+    latency = measure()
+    return [{"detector": name, "peak": max(r["margins"][name] for r in runs),
+             "margin": 1.0 - max(r["margins"][name] for r in runs),
+             "latency_s": latency[name]} for name in DETECTORS]
+
+
 def run_all(quick: bool) -> dict:
+    from .move_matrix import SPEEDS, TOP_SPEED, run_all as run_matrix
     from .truth_sequences import run_sequences
     truth = {f"truth_sequences_{fidelity}": run_sequences(
         10 if quick else total, batch=10 if quick else 50, fidelity=fidelity)
         for fidelity, total in TRUTH_SEQUENCES.items()}
-    return {**truth,
+    matrix = run_matrix(points=2, fidelities=("reduced",), speeds=(None, TOP_SPEED)) \
+        if quick else run_matrix(points=6, speeds=SPEEDS)
+    return {**truth, "move_matrix": matrix,
+            "detector_margins": detector_margins(matrix, *truth.values()),
             "lossy_link": lossy_link(1000 if quick else 10_000),
             "lossy_can_link": lossy_can_link(300 if quick else 10_000),
             "wire_fuzz_pty": wire_fuzz(10_000 if quick else 1_000_000),

@@ -23,6 +23,7 @@ import os
 import host_driver as hd
 from firmware_model.embedded import open_board
 from firmware_model.plant import FOODS
+from firmware_model.sim.margins import DetectorMargins
 from firmware_model.sim.truth import TruthMonitor, TruthViolation
 from hil_stubs.progress import Progress
 from protocol import params as regmap
@@ -93,9 +94,11 @@ def run_matrix(fidelity: str = "reduced", food: str | None = None,
                     violations.append(f"{fidelity} food={food} speed={speed} pair "
                                       f"{a * 1e3:.2f}->{b * 1e3:.2f} mm, {step}: "
                                       f"{type(exc).__name__}: {exc}")
-                    return {"moves": moves, "violations": violations,
-                            "ticks": monitor.ticks}
-    return {"moves": moves, "violations": violations, "ticks": monitor.ticks}
+                    break
+            if violations:
+                break
+    return {"moves": moves, "violations": violations, "ticks": monitor.ticks,
+            "margins": monitor.margins.peaks}
 
 
 def _run_job(job: tuple[str, str | None, float | None, int]) -> dict:
@@ -117,5 +120,8 @@ def run_all(points: int = 6, fidelities: tuple[str, ...] = ("reduced", "default"
             results.append(r)
             prog.step(f"{sum(x['moves'] for x in results)} moves")
     violations = [v for r in results for v in r["violations"]]
+    margins = DetectorMargins()
+    for r in results:
+        margins.merge(r["margins"])
     return {"points": points, "runs": len(jobs), "moves": sum(r["moves"] for r in results),
-            "violations": violations, "clean": not violations}
+            "violations": violations, "clean": not violations, "margins": margins.peaks}

@@ -200,6 +200,16 @@ def reliability_report(quick: bool) -> dict:
     return run_all(quick)
 
 
+def print_margins(rows: list[dict]) -> None:
+    """The detector margin table: each detector's peak statistic in ordinary use as a
+    fraction of its threshold, the margin left, and its latency on its real fault."""
+    print(f"{'detector':14s} {'peak':>6s} {'margin':>7s}  latency on its real fault (ms)")
+    for r in rows:
+        cases = ", ".join(f"{case} {s * 1e3:.0f}" for case, s in r["latency_s"].items())
+        flag = "" if r["margin"] >= 0.3 else "  (under 30 %: see protocol/SPEC.md)"
+        print(f"{r['detector']:14s} {r['peak']:6.2f} {r['margin']:7.0%}  {cases}{flag}")
+
+
 def _print(report: dict) -> None:
     if "rows" in report:
         print(f"{'component':24s} {'variant':26s} {'speed':>12s} {'unit':16s} {'error':>10s} unit")
@@ -219,7 +229,9 @@ def _print(report: dict) -> None:
                   f"{r['speed_vs_default']:.2f}x the default (target "
                   f"{t['reduced_speedup']:.0f}x), depth {r['depth_error_m'] * 1e6:.1f} um, "
                   f"tension {r['tension_error_N'] * 1e3:.1f} mN against the reference run "
-                  f"(limits 50 um, 20 mN): {'within' if r['within_tolerance'] else 'OUTSIDE'}")
+                  f"(limits {t['reduced_error']['depth_error_m'] * 1e6:.0f} um, "
+                  f"{t['reduced_error']['tension_error_N'] * 1e3:.0f} mN): "
+                  f"{'within' if r['within_tolerance'] else 'OUTSIDE'}")
         from .bench_cycle_budget import print_table
         print_table(report["budget"])
         for flag in report["flags"]:
@@ -235,5 +247,11 @@ def _print(report: dict) -> None:
             for failure in truth["failures"]:
                 print(f"--- failing batch (hypothesis seed {failure['seed']}):\n"
                       f"{failure['reproduction']}")
+        matrix = report["move_matrix"]
+        print(f"move matrix: {matrix['moves']} moves in {matrix['runs']} runs "
+              f"({matrix['points']} depths), {len(matrix['violations'])} violations")
+        for violation in matrix["violations"]:
+            print(f"--- {violation}")
+        print_margins(report["detector_margins"])
         json.dump(report, sys.stdout, indent=2)
         print()

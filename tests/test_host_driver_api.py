@@ -107,3 +107,32 @@ def test_disconnected_calls_raise_not_connected():
     s.disconnect()
     with pytest.raises(hd.NotConnected):
         s.status()
+
+
+@pytest.mark.parametrize("seconds, cycles", [(0.10003, 1000), (1e-5, 0), (0.0, 0),
+                                             (6e-5, 1), (0.0123456, 123)])
+def test_stepping_simulated_time_ends_for_any_duration(seconds, cycles):
+    """``link.step`` rounds to the board's nearest whole cycle (0.1 ms): a remainder under
+    half a cycle once rounded to no cycle at all and the loop never ended."""
+    with hd.connect("sim:", fidelity="reduced") as spoon:
+        board = spoon.link.board
+        start = board.simulator.cycle
+        spoon.link.step(seconds)
+        assert board.simulator.cycle - start == cycles
+
+
+def test_a_wait_ends_at_a_timeout_that_is_no_whole_number_of_cycles():
+    with hd.connect("sim:", fidelity="reduced") as spoon:
+        board = spoon.link.board
+        start = board.simulator.cycle
+        assert spoon.link.wait(lambda: False, 0.01234) is False
+        assert board.simulator.cycle - start == 123
+        assert spoon.link.wait(lambda: False, 3e-5) is False  # (under half a cycle: none)
+        assert board.simulator.cycle - start == 123
+
+
+@pytest.mark.parametrize("bad", [-1e-3, math.nan, math.inf, "0.1", None])
+def test_a_step_of_no_duration_is_a_named_error(bad):
+    with hd.connect("sim:", fidelity="reduced") as spoon:
+        with pytest.raises(hd.InvalidArgument):
+            spoon.link.step(bad)

@@ -71,6 +71,14 @@ def test_reliability_report_counts():
     assert r["soak_pty"]["telemetry_gaps"] == 0 and r["soak_pty"]["latency_s"]["p99"] < 0.05
     can_ = r["lossy_can_link"]
     assert can_["duplicate_executions"] == 0 and can_["acked"] + can_["timed_out"] == 300
+    matrix = r["move_matrix"]
+    assert matrix["clean"] and matrix["moves"] == matrix["runs"] * 3 * 2  # (2 depths: 2 pairs)
+    margins = {row["detector"]: row for row in r["detector_margins"]}
+    assert set(margins) == {"contact", "string_break", "jam", "encoder", "undervoltage",
+                            "arrival", "grip_settle"}
+    for row in margins.values():  # every detector came short of its threshold, and found
+        assert row["peak"] < 1.0 and row["margin"] == 1.0 - row["peak"], row  # its fault
+        assert all(0.0 < s <= 0.1 for s in row["latency_s"].values()), row
     table = {row["case"]: row for row in r["bad_input"]}
     assert table["set_depth(nan)"]["error"] == "InvalidArgument"
     assert table["set_param(tension_hard_limit, 9 N)"]["error"] == "InvalidArgument"

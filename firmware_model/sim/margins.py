@@ -34,10 +34,11 @@ if TYPE_CHECKING:  # pragma: no cover
     from .simulator import Simulator
 
 #: each detector's name and the fault bits whose presence in the plant makes its statistic
-#: no ordinary use (a contact's cause is food or an obstacle at the sheet: JAM's)
+#: no ordinary use (a contact's cause is food or an obstacle at the sheet: JAM's). A grip on
+#: food is ordinary use for the jam test, which must never read food as rigid
 CAUSES: dict[str, Fault] = {
     "contact": Fault.JAM, "string_break": Fault.STRING_BREAK | Fault.STRING_SLACK,
-    "jam": Fault.JAM, "encoder": Fault.ENCODER, "undervoltage": Fault.UNDERVOLTAGE,
+    "jam": Fault.NONE, "encoder": Fault.ENCODER, "undervoltage": Fault.UNDERVOLTAGE,
     "arrival": Fault.NONE, "grip_settle": Fault.NONE,
 }
 DETECTORS = tuple(CAUSES)

@@ -1,0 +1,124 @@
+"""The moves a user makes at the defaults, held to the plant: the trajectory's end, releases
+out of a hold, a stop on held food, and every detector still finding its real fault.
+
+Found with the driver's defaults (issue #28): ``set_depth(11e-3)`` then ``set_depth(6.7e-3)``
+latched STRING_BREAK with the string intact. The trajectory arrived with up to 24 mm/s of
+speed left at 0.12 m/s and snapped to rest (a 24 m/s^2 step against its 4 m/s^2 limit); the
+rotor overshot the release's target by 0.1 mm, and braking back through 2 mm/s its 5 ms
+tension estimate read 0.18 N against the true 1.0 N, which the hold's break test took for a
+broken string.
+"""
+from __future__ import annotations
+
+import pytest
+from hypothesis import given, settings, strategies as st
+
+import host_driver as hd
+from benchmarks.detector_latency import string_break
+from benchmarks.truth_sequences import assert_holding_at, board_with_monitor
+from firmware_model.firmware.trajectory import Trajectory
+from protocol.enums import State
+
+DT = 1e-3  #: s, the depth tick the trajectory steps at
+
+
+def _run(x0: float, target: float, v_max: float, a_max: float, v0: float = 0.0):
+    tr = Trajectory(x=x0, v=v0, target=target, v_max=v_max, a_max=a_max)
+    steps, passed = [], 0.0
+    while not tr.done:
+        v = tr.v
+        tr.step(DT)
+        steps.append((tr.v - v) / DT)
+        if (tr.x - target) * (x0 - target) < 0.0:
+            passed = max(passed, abs(tr.x - target))
+        assert len(steps) < 200_000
+    return steps, passed
+
+
+@settings(max_examples=300, deadline=None)
+@given(x0=st.floats(0.0, 13.6e-3), target=st.floats(0.0, 13.6e-3),
+       v_max=st.floats(1e-4, 0.25), a_max=st.floats(0.2, 50.0))
+def test_a_move_from_rest_ends_at_its_target_within_its_acceleration_limit(x0, target, v_max,
+                                                                          a_max):
+    """Every move the register map allows, from rest: never past the target, and no step
+    changes the speed by more than ``a_max dt`` (the last one included)."""
+    steps, passed = _run(x0, target, v_max, a_max)
+    assert passed == 0.0
+    assert max((abs(a) for a in steps), default=0.0) <= a_max * (1.0 + 1e-9)
+
+
+def test_a_target_moved_inside_the_braking_distance_is_passed_and_returned_to():
+    """A new target closer than the plan can stop: it runs on at the limit and comes back,
+    never snapping (the old rule stopped a 0.12 m/s plan in one tick)."""
+    tr = Trajectory(v_max=0.12, a_max=4.0, target=10e-3)
+    for _ in range(40):
+        tr.step(DT)
+    tr.target = tr.x + 0.5e-3  # (its braking distance is 1.8 mm)
+    accelerations = []
+    while not tr.done:
+        v = tr.v
+        tr.step(DT)
+        accelerations.append(abs(tr.v - v) / DT)
+    assert max(accelerations) <= 4.0 * (1.0 + 1e-9)
+
+
+def test_brake_stops_where_full_deceleration_ends():
+    tr = Trajectory(v_max=0.12, a_max=4.0, target=10e-3)
+    for _ in range(40):
+        tr.step(DT)
+    x, v = tr.x, tr.v
+    tr.brake()
+    assert tr.target == pytest.approx(x + v * v / 8.0)
+    steps, _ = _run(tr.x, tr.target, tr.v_max, tr.a_max, v0=tr.v)
+    assert max(abs(a) for a in steps) <= 4.0 * (1.0 + 1e-9)
+
+
+@pytest.mark.parametrize("fidelity", ["reduced", "default"])
+@pytest.mark.parametrize("first, then", [(11e-3, 6.7e-3), (11e-3, 8e-3), (8e-3, 6.7e-3)])
+def test_a_release_at_the_default_speed_holds_true(fidelity, first, then):
+    """The issue's moves, at the default speed (no speed passed), under the truth monitor."""
+    board, monitor = board_with_monitor(fidelity=fidelity)
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_depth(first)
+        spoon.set_depth(then)
+        assert_holding_at(spoon, board, then)
+
+
+@pytest.mark.parametrize("food, then", [(None, 10e-3), ("grape", 6.7e-3), ("cheese", 8e-3),
+                                        ("sausage", 6.7e-3), ("almond", 8e-3)])
+def test_close_then_set_depth_at_the_defaults_holds_true(food, then):
+    board, monitor = board_with_monitor(food=food, fidelity="reduced")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.close()
+        st_ = spoon.set_depth(then)
+        assert st_.state is State.HOLDING and not st_.faults, st_
+    assert monitor.worst_rest_error <= 50e-6
+
+
+def test_a_stop_pulling_in_on_food_the_grip_held_grips_again():
+    """Found by the move matrix: from a grip on a sausage, a move a little deeper stopped
+    20 ms in, before its contact showed; the position hold took the stretch from the sheet
+    model with 0.86 N of squeeze on the food, and the belief was 53 um off."""
+    board, monitor = board_with_monitor(food="sausage", fidelity="reduced")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        held = spoon.set_depth(spoon.depth_limit, speed=0.015)
+        assert held.contact
+        spoon.set_depth(held.depth + 0.1e-3, speed=0.015, wait=False)
+        spoon.link.step(0.02)
+        spoon.stop()
+        spoon.link.step(0.3)
+        st_ = spoon.status()
+        assert st_.state is State.HOLDING and st_.contact, st_
+    assert monitor.worst_rest_error <= 50e-6
+
+
+@pytest.mark.parametrize("case", ["hold", "pull", "release", "capped"])
+def test_a_real_break_still_latches_within_100_ms(case):
+    """The fix keeps real breaks found: in a hold, while pulling at the default speed (it
+    took 590 ms before: the impact envelope's easing counted as a planned acceleration, and
+    the moving test never looked), while releasing at the default speed, and under a
+    tension-limit cap (measured: 13, 12, 25 and 13 ms)."""
+    assert string_break(case) <= 0.1
