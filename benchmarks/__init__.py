@@ -1,1 +1,2 @@
-"""Speed-against-error measurements; ``kirispoon report`` assembles them."""
+"""Measurements run from a checkout (``python -m benchmarks.scene_hashes``, ...), not installed:
+what an installed ``kirispoon report`` runs lives in :mod:`hil_stubs.reports`."""

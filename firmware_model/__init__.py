@@ -4,13 +4,15 @@ By role: ``firmware/`` (what would be flashed), ``plant/`` (the physics), ``shee
 paper's force model), ``sim/`` (the runner), ``scenes/`` (what a run does) and ``serve/``
 (the board behind a port).
 
-The names ``../shared/DESIGN.md`` fixes stay importable where tools expect them:
+The names outside tools rely on stay importable where they expect them:
 ``firmware_model.kirigami`` (is :mod:`firmware_model.sheet.kirigami`),
 ``firmware_model.scene_runner`` (:mod:`firmware_model.scenes.runner`),
 ``firmware_model.embedded`` (:mod:`firmware_model.serve.embedded_board`) and
 ``firmware_model.scenes``.
 """
 import sys as _sys
+
+from protocol import __version__
 
 from .scenes import runner as scene_runner
 from .serve import embedded_board as embedded

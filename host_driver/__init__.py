@@ -5,6 +5,7 @@ The same calls work over pyserial (``/dev/ttyACM0``, ``socket://host:port``), py
 """
 from __future__ import annotations
 
+from protocol import __version__
 from protocol.enums import ActiveLimit, Fault, NackReason, State
 
 from .client import DeviceInfo, KiriSpoon, Status, TelemetrySample

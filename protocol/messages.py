@@ -17,7 +17,13 @@ import math
 import operator
 import struct
 from dataclasses import dataclass, fields as dc_fields
-from typing import Callable, ClassVar, Type
+from typing import TYPE_CHECKING, Callable, ClassVar, Type, TypeVar
+
+if TYPE_CHECKING:  # (typing's own from 3.11; the checker's copy of typing_extensions has it)
+    from typing_extensions import dataclass_transform
+else:
+    def dataclass_transform(**_kwargs):
+        return lambda decorator: decorator
 
 from .enums import ActiveLimit, Fault, NackReason, State, StatusFlag
 from .errors import FieldError, LengthError, UnknownMessageError
@@ -224,11 +230,15 @@ class Message:
 _REGISTRY: dict[int, Type[Message]] = {}
 
 
-def message(msg_id: int, *fields: Field, command: bool = False):
+M = TypeVar("M", bound=Message)
+
+
+@dataclass_transform(frozen_default=True)
+def message(msg_id: int, *fields: Field, command: bool = False) -> Callable[[type[M]], type[M]]:
     """Class decorator: register a frozen dataclass as message ``msg_id`` with ``fields``."""
 
-    def wrap(cls):
-        cls = dataclass(frozen=True)(cls)
+    def wrap(cls: type[M]) -> type[M]:
+        cls = dataclass(frozen=True)(cls)  # (the same class, frozen)
         names = tuple(f.name for f in dc_fields(cls))
         if names != tuple(f.name for f in fields):
             raise TypeError(f"{cls.__name__}: dataclass fields {names} != wire fields")

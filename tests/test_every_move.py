@@ -14,8 +14,8 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import host_driver as hd
-from benchmarks.detector_latency import string_break
-from benchmarks.truth_sequences import assert_holding_at, board_with_monitor
+from hil_stubs.reports.detector_latency import string_break
+from hil_stubs.reports.truth_sequences import assert_holding_at, board_with_monitor
 from firmware_model.firmware.trajectory import Trajectory
 from protocol.enums import State
 

@@ -11,7 +11,7 @@ import os
 
 import pytest
 import host_driver as hd
-from benchmarks.truth_sequences import (SAFE_SPEED, STEPS, TruthMachine, assert_holding_at,
+from hil_stubs.reports.truth_sequences import (SAFE_SPEED, STEPS, TruthMachine, assert_holding_at,
                                         board_with_monitor, run_sequences)
 from firmware_model.sim.truth import BELIEF_AT_REST, pull_belief_error
 from protocol.enums import Fault, State
@@ -363,7 +363,7 @@ SEQUENCE_PARTS = 4
 
 @pytest.mark.parametrize("part", range(SEQUENCE_PARTS))
 def test_200_random_sequences_hold_to_the_truth(part):
-    """200 random sequences of 30 commands and events each (benchmarks.truth_sequences),
+    """200 random sequences of 30 commands and events each (hil_stubs.reports.truth_sequences),
     the plant's truth checked every tick, a quarter in each part; seeded (hypothesis seeds
     1000-1007, two batches of 25 a part), so the suite runs the same ones every time
     (``kirispoon report reliability`` draws 11 000 new ones). They check the firmware's

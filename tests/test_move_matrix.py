@@ -1,4 +1,4 @@
-"""Every ordinary move, swept: the move matrix (:mod:`benchmarks.move_matrix`) under the truth.
+"""Every ordinary move, swept: the move matrix (:mod:`hil_stubs.reports.move_matrix`) under the truth.
 
 Every ordered pair of a depth grid from 0 to the depth limit, at speeds from 1 mm/s to the
 register map's maximum and at the default (no speed passed), with no food and with each study
@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import pytest
 
-from benchmarks.move_matrix import FOOD_CHOICES, SPEEDS, TOP_SPEED, run_matrix
+from hil_stubs.reports.move_matrix import FOOD_CHOICES, SPEEDS, TOP_SPEED, run_matrix
 
 SLOW = 1e-3  #: m/s, the slowest speed of the matrix
 REDUCED = [("reduced", food, speed, 3 if speed == SLOW else 4)
@@ -34,7 +34,7 @@ def test_every_ordinary_move_stays_true(fidelity, food, speed, points):
 def test_the_matrix_spans_the_stroke_and_the_speeds_users_pass():
     """The grid reaches both ends of the stroke; the speeds the register map's whole range
     and the default."""
-    from benchmarks.move_matrix import depth_grid
+    from hil_stubs.reports.move_matrix import depth_grid
     grid = depth_grid(12.35e-3, 4)
     assert grid[0] == 0.0 and grid[-1] == 12.35e-3
     assert None in SPEEDS and min(s for s in SPEEDS if s) == 1e-3

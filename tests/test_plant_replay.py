@@ -5,7 +5,7 @@ from concurrent.futures import Executor, Future, ThreadPoolExecutor
 
 import numpy as np
 
-from benchmarks.plant_replay import REFERENCE, compare, record, replay, replay_continuous
+from hil_stubs.reports.plant_replay import REFERENCE, compare, record, replay, replay_continuous
 from firmware_model.plant import Fidelity, Plant
 from firmware_model.scenes.sweep import Sweeper, SweepError
 

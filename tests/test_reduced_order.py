@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from benchmarks.bench_simulation import REDUCED_TOLERANCE, closed_loop_error
+from hil_stubs.reports.bench_simulation import REDUCED_TOLERANCE, closed_loop_error
 from firmware_model.firmware.config import BoardConfig
 from firmware_model.firmware.encoder_decoder import EncoderDecoder
 from firmware_model.firmware.tension_observer import MomentumObserver

@@ -7,7 +7,7 @@ import math
 import pytest
 
 import host_driver as hd
-from benchmarks.bench_reliability import lossy_can_link, lossy_link
+from hil_stubs.reports.bench_reliability import lossy_can_link, lossy_link
 
 
 def test_lossy_link_every_command_once_or_an_error():

@@ -2,7 +2,7 @@
 state on an invalid frame, and answers correctly afterwards."""
 from __future__ import annotations
 
-from benchmarks.bench_reliability import slcan_fuzz, soak, wire_fuzz
+from hil_stubs.reports.bench_reliability import slcan_fuzz, soak, wire_fuzz
 
 
 def test_1e5_random_and_mutated_frames_over_a_pty():

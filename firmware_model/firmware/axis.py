@@ -66,8 +66,8 @@ class Mode(enum.Enum):
 
 #: the members as plain attributes, for the code that runs every tick
 #: (:mod:`.enum_members`: a ``Mode.OFF`` costs ~90 ns in CPython 3.11)
-MODE, STATE, ACTION, LIMIT, FAULT, FLAG = (members(e) for e in (Mode, State, Action,
-                                                                ActiveLimit, Fault, StatusFlag))
+MODE, STATE, ACTION = members(Mode), members(State), members(Action)
+LIMIT, FAULT, FLAG = members(ActiveLimit), members(Fault), members(StatusFlag)
 
 
 class FirmwareHot(NamedTuple):

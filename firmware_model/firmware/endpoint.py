@@ -14,11 +14,13 @@ from typing import Callable
 import protocol as p
 from protocol import params as regmap
 from protocol.enums import Fault, NackReason, State
+from protocol.version import release
 
 from .axis import Firmware
 from .param_store import ParamWriteRefused
 
-FIRMWARE_VERSION = (0, 1, 0)
+#: what Identify reports: the model is this package's firmware, so its version is the package's
+FIRMWARE_VERSION = release()
 #: the broadcast rates' parameter ids (the depth task's broadcasts read them every tick)
 _TELEMETRY_RATE = regmap.BY_NAME["telemetry_rate"].id
 _STATUS_RATE = regmap.BY_NAME["status_rate"].id

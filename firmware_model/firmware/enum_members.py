@@ -9,8 +9,13 @@ compares with the same member objects, only found faster. (3.12 drops the hook.)
 from __future__ import annotations
 
 import enum
+from typing import TypeVar, cast
+
+E = TypeVar("E", bound=enum.Enum)
 
 
-def members(enum_class: type[enum.Enum]) -> type:
-    """A plain class whose attributes are ``enum_class``'s members, by name."""
-    return type(f"{enum_class.__name__}Members", (), dict(enum_class.__members__))
+def members(enum_class: type[E]) -> type[E]:
+    """A plain class whose attributes are ``enum_class``'s members, by name (typed as the enum
+    itself: its attributes are the same member objects)."""
+    return cast("type[E]", type(f"{enum_class.__name__}Members", (),
+                                dict(enum_class.__members__)))

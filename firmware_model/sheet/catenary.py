@@ -7,7 +7,7 @@ Every ribbon of the sheet shares one shape parameter ``u = d / (2a) >= 0``, the 
 ``e`` is passed rather than the ratio itself so that a flat sheet (``e`` ~ 1e-15) keeps its
 digits: ``1 + e`` would round them away.
 
-Three solvers live here, compared by ``benchmarks/bench_catenary.py``:
+Three solvers live here, compared by ``hil_stubs/reports/bench_catenary.py``:
 
 * ``chebyshev`` (default): for ``e <= E_SPLIT`` the root is ``u = sqrt(e * P(e))`` with ``P`` a
   Chebyshev fit of ``u^2/e`` (an analytic function of ``e`` whose nearest singularity sits at
@@ -272,6 +272,6 @@ def shape_parameter(excess, method: Method = "chebyshev"):
 
     ``excess`` must be finite and ``>= 0`` (checked by the caller, :class:`~.kirigami.Sheet`).
     ``method`` picks one of :data:`METHODS`; the default is the fastest one meeting 1e-12
-    relative error (see ``benchmarks/bench_catenary.py``).
+    relative error (see ``hil_stubs/reports/bench_catenary.py``).
     """
     return _SOLVERS[method](excess)

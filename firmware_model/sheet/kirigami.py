@@ -1,6 +1,7 @@
 """The kirigami sheet: the paper's four-bar boundary, catenary ribbons and tensile force.
 
-Paper (``shared/seed``), Sec. 4, as read in ``shared/MODEL.md``. All quantities are SI:
+Keely, Nemlekar, Losey, "Kiri-Spoon: A Soft Shape-Changing Utensil for Robot-Assisted
+Feeding", Sec. 4, as read in ``docs/MODEL.md``. All quantities are SI:
 
 * ``dx``  pull of the slider from rest, metres, ``0 <= dx < dx_max``;
 * ``lx = lx0 + dx`` length along the pull, ``ly`` width along the ribbons;

@@ -4,7 +4,7 @@ python-can's ``slcan`` interface reads its adapter one byte per ``read(1)``, and
 ``read(1)`` is a ``select`` and a ``read`` system call each: a status reply (five frames, ~110
 ASCII bytes) costs the host ~220 system calls and most of a millisecond. This port answers
 ``read(n)`` from a buffer that one system call fills with all that waits, so the same reply costs
-a few calls (``python -m benchmarks.bench_link``: SLCAN round trip). Registered with pyserial
+a few calls (``python -m hil_stubs.reports.bench_link``: SLCAN round trip). Registered with pyserial
 (``serial.protocol_handler_packages``) when :mod:`host_driver.transports.can_link` is imported;
 :class:`~host_driver.transports.can_link.CanLink` hands python-can ``buffered://`` + the
 device path for an ``slcan`` channel that is a plain path.

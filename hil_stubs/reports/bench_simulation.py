@@ -2,7 +2,7 @@
 
 For each scene and fidelity: the real-time factor (simulated s per wall s) and cycles per
 second of the closed-loop scene; the plant's own error, from replaying that run's bridge
-inputs through the reference plant (:mod:`benchmarks.plant_replay`: 10 substeps a cycle,
+inputs through the reference plant (:mod:`hil_stubs.reports.plant_replay`: 10 substeps a cycle,
 itself checked against solve_ivp Radau at rtol 1e-10); and the change in the scene's
 metrics against the reference run closed loop. ``sensor_noise`` changes what the firmware
 sees, not the plant, and ``reduced_order`` steps plant and board once a depth tick (no
@@ -12,7 +12,7 @@ run instead. The reduced order is held to 50 um of depth and 20 mN of tension th
 the per-part path the fused cycle is checked against (same results bit for bit, slower),
 and solve_ivp alone, as a user would integrate the plant, at several tolerances.
 
-``python -m benchmarks.bench_simulation [--quick]``.
+``python -m hil_stubs.reports.bench_simulation [--quick]``.
 """
 from __future__ import annotations
 

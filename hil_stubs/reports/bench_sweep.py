@@ -3,7 +3,7 @@
 Runs the same parameter sets (``grip_force`` and ``seed`` varied) on 1 worker and on every
 core, with each pool started and warmed first (the interpreter start-up is paid once per
 pool, not per sweep), and checks that both give the same metrics.
-``python -m benchmarks.bench_sweep [--runs N]``.
+``python -m hil_stubs.reports.bench_sweep [--runs N]``.
 """
 from __future__ import annotations
 

@@ -19,10 +19,12 @@ its depth or pull anywhere from 0 to the board's limit.
 """
 from __future__ import annotations
 
+import inspect
 import io
 import multiprocessing
 import os
 
+import hypothesis
 from hypothesis import HealthCheck, reporting, seed as hypothesis_seed, settings
 from hypothesis import strategies as st
 from hypothesis.stateful import (RuleBasedStateMachine, initialize, invariant, rule,
@@ -221,6 +223,15 @@ class TruthMachine(RuleBasedStateMachine):
         assert not self.spoon.link.closed
 
 
+#: hypothesis's own floor on the rules a sequence runs (``_min_steps``, private: where the
+#: installed version has none, sequences may run short, which the counts show as incomplete;
+#: the suite's test checks the floor on CI's pinned version)
+_FLOOR = {"_min_steps": _HYPOTHESIS_STEPS} if "_min_steps" in inspect.signature(
+    run_state_machine_as_test).parameters else {}
+#: the version the seeds draw their sequences with (a seed draws the same ones only on it)
+HYPOTHESIS_VERSION = hypothesis.__version__
+
+
 def _settings(examples: int) -> settings:
     return settings(max_examples=examples, stateful_step_count=_HYPOTHESIS_STEPS, deadline=None,
                     database=None, suppress_health_check=list(HealthCheck))
@@ -240,9 +251,7 @@ def run_batch(args: tuple[int, int, str]) -> dict:
     failure = None
     with reporting.with_reporter(lambda text: out.write(f"{text}\n")):
         try:
-            # (``_min_steps``: hypothesis's own floor on the rules a sequence runs, private;
-            # hypothesis is pinned in pyproject.toml, and the suite's test checks the floor)
-            run_state_machine_as_test(machine, settings=_settings(examples), _min_steps=_HYPOTHESIS_STEPS)
+            run_state_machine_as_test(machine, settings=_settings(examples), **_FLOOR)
         except Exception as exc:  # a violation, shrunk: reported, not raised
             notes = "\n".join(getattr(exc, "__notes__", ()))  # the falsifying steps
             failure = f"{type(exc).__name__}: {exc}\n{notes}\n{out.getvalue()}".strip()
@@ -273,4 +282,5 @@ def run_sequences(total: int, batch: int = 50, workers: int | None = None,
             "steps": sum(r["steps"] for r in results), "batches": len(jobs),
             "complete": sum(r["complete"] for r in results),
             "failures": [{"seed": r["seed"], "reproduction": r["failure"]} for r in failures],
-            "clean": not failures, "margins": margins.peaks}
+            "clean": not failures, "margins": margins.peaks,
+            "seeds": [job[1] for job in jobs], "hypothesis": HYPOTHESIS_VERSION}

@@ -1,6 +1,6 @@
 """Forward depth: every catenary root solver, speed against its error versus 50-digit mpmath.
 
-Run ``python -m benchmarks.bench_catenary`` (or see ``kirispoon report speed``). Prints, per
+Run ``python -m hil_stubs.reports.bench_catenary`` (or see ``kirispoon report speed``). Prints, per
 method, evaluations per second (scalar calls, and vectorised over 1e6 pulls uniform over the
 stroke) against the maximum relative depth error on hard cases and a uniform sample.
 """

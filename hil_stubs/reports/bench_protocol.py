@@ -1,6 +1,6 @@
 """Protocol speed: encode+frame and deframe+decode per message, and a 1e6-frame fuzz run.
 
-``python -m benchmarks.bench_protocol [--fuzz N]``. Targets (issue: protocol): <= 5 us each
+``python -m hil_stubs.reports.bench_protocol [--fuzz N]``. Targets (issue: protocol): <= 5 us each
 way per message, >= 100 k decoded messages per second; the fuzz run must never raise anything
 but a ProtocolError.
 """

@@ -13,7 +13,7 @@ and the table gives that ceiling and what its own parts may cost for 3x the defa
 timed part carries a wrapper's cost (~0.3 us a call), so the ratio printed here runs ~0.2x
 below the one ``kirispoon report speed`` measures on whole scenes.
 
-``python -m benchmarks.bench_cycle_budget``.
+``python -m hil_stubs.reports.bench_cycle_budget``.
 """
 from __future__ import annotations
 

@@ -6,7 +6,7 @@
   board must still answer and its state must be unchanged;
 * persistence: a power loss at every byte offset of a parameter save;
 * truth sequences: random command and event sequences on the embedded simulator, the board
-  held to the plant's truth every tick (:mod:`benchmarks.truth_sequences`), with each
+  held to the plant's truth every tick (:mod:`hil_stubs.reports.truth_sequences`), with each
   failure's shrunk reproduction.
 """
 from __future__ import annotations

@@ -243,7 +243,9 @@ def _print(report: dict) -> None:
             print(f"truth sequences, {name.rpartition('_')[2]} fidelity: {truth['complete']} "
                   f"complete sequences of {truth['sequences']} started, {truth['steps']} "
                   f"steps, "
-                  f"{'clean' if truth['clean'] else str(len(truth['failures'])) + ' failing'}")
+                  f"{'clean' if truth['clean'] else str(len(truth['failures'])) + ' failing'} "
+                  f"(seeds {truth['seeds'][0]}-{truth['seeds'][-1]}, hypothesis "
+                  f"{truth['hypothesis']}: a seed draws the same sequences only on it)")
             for failure in truth["failures"]:
                 print(f"--- failing batch (hypothesis seed {failure['seed']}):\n"
                       f"{failure['reproduction']}")

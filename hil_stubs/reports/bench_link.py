@@ -1,7 +1,7 @@
 """Link speed: status round trip to the paced simulator over a pty and over SLCAN, and
 1 kHz telemetry for a while with the gap count.
 
-``python -m benchmarks.bench_link [--requests N] [--telemetry-s S]``. Targets (issue: host
+``python -m hil_stubs.reports.bench_link [--requests N] [--telemetry-s S]``. Targets (issue: host
 driver): pty median <= 0.5 ms and p99 <= 2 ms; SLCAN median <= 1 ms; 60 s of 1 kHz
 telemetry with no sequence gap.
 """
