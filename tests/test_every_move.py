@@ -122,3 +122,20 @@ def test_a_real_break_still_latches_within_100_ms(case):
     the moving test never looked), while releasing at the default speed, and under a
     tension-limit cap (measured: 13, 12, 25 and 13 ms)."""
     assert string_break(case) <= 0.1
+
+
+def test_the_monitor_holds_every_reported_depth_to_the_plant(monkeypatch):
+    """The depths the host receives (status and telemetry) are checked against the truth: a
+    board that reported 1 mm more than it believes is caught."""
+    from firmware_model.firmware.axis import Firmware
+    from firmware_model.sim.truth import TruthViolation
+    board, monitor = board_with_monitor(fidelity="reduced")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.set_telemetry_rate(1000)  # the boot homing streams: unhomed, depth 0, HOMED clear
+        spoon.wait_ready()
+        spoon.set_depth(5e-3)
+        true_belief = Firmware.depth_est.fget
+        monkeypatch.setattr(Firmware, "depth_est",
+                            property(lambda fw: true_belief(fw) + 1e-3))
+        with pytest.raises(TruthViolation, match="reported a depth"):
+            spoon.status()

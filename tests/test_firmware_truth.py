@@ -379,3 +379,16 @@ def test_200_random_sequences_hold_to_the_truth(part):
                       fidelity="reduced")
     assert r["clean"], r["failures"][0]["reproduction"]
     assert r["complete"] >= per_part and r["steps"] >= per_part * STEPS, r
+
+
+def test_the_random_sequences_draw_what_users_call():
+    """The omitted speed and timeout (the defaults), the register map's whole speed range and
+    console lines: 10 000 sequences drawn at 1-15 mm/s never tried the default speed."""
+    from hypothesis import find
+    from hil_stubs.reports.truth_sequences import SPEEDS, TIMEOUTS
+    from protocol import params as regmap
+    speed = regmap.lookup("speed_limit")
+    assert find(SPEEDS, lambda v: v is None) is None
+    assert find(SPEEDS, lambda v: v is not None and v >= speed.maximum) == speed.maximum
+    assert find(SPEEDS, lambda v: v is not None and v <= speed.minimum) == speed.minimum
+    assert find(TIMEOUTS, lambda t: t is None) is None

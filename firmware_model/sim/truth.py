@@ -14,7 +14,10 @@ checks, every 1 ms tick, against the plant (never against the firmware's own sta
 * every contact the board declares, where it can know (homed, its encoder and string
   intact), has food or an obstacle at the sheet, now or within those ticks (the cause of
   JAM: the board's contact and JAM share their cause);
-* the plant's tension and current stay within the hard limits.
+* the plant's tension and current stay within the hard limits;
+* every depth the board reports to the host (``StatusMotion`` and ``Telemetry``, as decoded
+  off the wire) is the true depth within the belief's bound, or, before the home is known,
+  marked not known: 0 with ``HOMED`` clear, as protocol/SPEC.md says.
 
 It also keeps :attr:`TruthMonitor.margins`, how close ordinary use came to each detector's
 threshold (:mod:`.margins`).
@@ -26,8 +29,9 @@ from __future__ import annotations
 from collections import deque
 from typing import TYPE_CHECKING
 
+import protocol as p
 from protocol import params as regmap
-from protocol.enums import Fault
+from protocol.enums import Fault, StatusFlag
 
 from ..errors import FirmwareModelError
 from ..firmware.axis import FAULT, STATE
@@ -123,6 +127,8 @@ BELIEF_AT_REST = 50e-6  #: m: the believed pull at rest, against the true one
 #: stretch out with the model's force; the true tension differs from it by at most the
 #: tension itself (5.25 N / 2.6e4 N/m = 0.2 mm)
 BELIEF_MOVING = BELIEF_AT_REST + 1.05 * HARD_TENSION / BoardConfig().string_stiffness
+#: m: the coarsest depth the wire carries (Telemetry's 0.5 um step)
+REPORT_LSB = 5e-7
 #: ticks a cause is remembered: the slowest detector, a broken string in a hold, waits 25 ms
 #: for its estimate to settle, and a cause may be gone by the time it latches
 CAUSE_MEMORY = 100
@@ -159,6 +165,38 @@ class TruthMonitor:
             write(data)
         board.write = write_and_stamp
         board.on_tick = self
+        self._deframer = p.Deframer()
+        self._at_rest = False
+        read = board.read
+
+        def read_and_check() -> list[bytes]:
+            chunks = read()
+            for chunk in chunks:
+                for item in self._deframer.feed(chunk):
+                    if isinstance(item, (p.StatusMotion, p.Telemetry)):
+                        self._check_reported_depth(item.depth)
+            return chunks
+        board.read = read_and_check
+
+    def _check_reported_depth(self, depth: float) -> None:
+        """A depth (m) the host has just received, against the plant's."""
+        sim = self.sim
+        fw, plant = sim.firmware, sim.plant
+        if not fw.homed:
+            if depth != 0.0 or StatusFlag.HOMED in fw.flags:
+                raise TruthViolation(f"unhomed, the board reported a depth of "
+                                     f"{depth * 1e3:.4f} mm not marked unknown")
+            return
+        if self.home_void or fw.state is STATE.FAULT or plant.string.broken \
+                or plant.encoder.lost or fw.faults.latched & FAULT.ENCODER \
+                or fw.state is STATE.HOMING:
+            return  # (the board cannot know, and says so with a fault)
+        bound = BELIEF_AT_REST if self._at_rest else BELIEF_MOVING
+        pull = true_pull(plant)
+        low, high = fw.depth_at(pull - bound), fw.depth_at(pull + bound)
+        if not low - REPORT_LSB <= depth <= high + REPORT_LSB:
+            raise TruthViolation(f"the board reported a depth of {depth * 1e3:.4f} mm, the "
+                                 f"sheet's is {fw.depth_at(pull) * 1e3:.4f} mm")
 
     def _recent(self) -> Fault:
         """Every cause seen within the last :data:`CAUSE_MEMORY` ticks."""
@@ -199,6 +237,7 @@ class TruthMonitor:
         if fw.state is STATE.HOMING:
             self.home_void = False
         rest_error = self.rest.update(sim)
+        self._at_rest = rest_error is not None
         new_contact = fw.contact and not self._in_contact
         self._in_contact = fw.contact
         if self.home_void or not fw.homed or fw.state is STATE.FAULT or plant.string.broken \
