@@ -167,16 +167,25 @@ class TruthMonitor:
         board.on_tick = self
         self._deframer = p.Deframer()
         self._at_rest = False
+        self._sent_checked = 0  # of the frames waiting for the host, those already checked
+        self._pull_before = 0.0  # m, the true pull at the tick before
         read = board.read
 
-        def read_and_check() -> list[bytes]:
-            chunks = read()
-            for chunk in chunks:
-                for item in self._deframer.feed(chunk):
-                    if isinstance(item, (p.StatusMotion, p.Telemetry)):
-                        self._check_reported_depth(item.depth)
-            return chunks
-        board.read = read_and_check
+        def read_and_restart() -> list[bytes]:
+            self._sent_checked = 0  # (the host takes them all)
+            return read()
+        board.read = read_and_restart
+
+    def _check_sent(self, sim: "Simulator") -> None:
+        """The frames the board has queued for the host since the last tick, decoded as the
+        host will, checked as of the tick that made them."""
+        pending = sim.from_board
+        for chunk in list(pending)[self._sent_checked:]:
+            for item in self._deframer.feed(chunk):
+                if isinstance(item, (p.StatusMotion, p.Telemetry)):
+                    self._check_reported_depth(item.depth)
+        self._sent_checked = len(pending)
+        self._pull_before = true_pull(sim.plant)
 
     def _check_reported_depth(self, depth: float) -> None:
         """A depth (m) the host has just received, against the plant's."""
@@ -192,8 +201,11 @@ class TruthMonitor:
                 or fw.state is STATE.HOMING:
             return  # (the board cannot know, and says so with a fault)
         bound = BELIEF_AT_REST if self._at_rest else BELIEF_MOVING
-        pull = true_pull(plant)
-        low, high = fw.depth_at(pull - bound), fw.depth_at(pull + bound)
+        # (a reply made between ticks carries the belief of the tick before: the truth then
+        # or now, 138 um of pull apart in a 0.14 m/s release)
+        pull, before = true_pull(plant), self._pull_before
+        low = fw.depth_at(min(pull, before) - bound)
+        high = fw.depth_at(max(pull, before) + bound)
         if not low - REPORT_LSB <= depth <= high + REPORT_LSB:
             raise TruthViolation(f"the board reported a depth of {depth * 1e3:.4f} mm, the "
                                  f"sheet's is {fw.depth_at(pull) * 1e3:.4f} mm")
@@ -238,6 +250,7 @@ class TruthMonitor:
             self.home_void = False
         rest_error = self.rest.update(sim)
         self._at_rest = rest_error is not None
+        self._check_sent(sim)
         new_contact = fw.contact and not self._in_contact
         self._in_contact = fw.contact
         if self.home_void or not fw.homed or fw.state is STATE.FAULT or plant.string.broken \
