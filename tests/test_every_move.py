@@ -139,3 +139,19 @@ def test_the_monitor_holds_every_reported_depth_to_the_plant(monkeypatch):
                             property(lambda fw: true_belief(fw) + 1e-3))
         with pytest.raises(TruthViolation, match="reported a depth"):
             spoon.status()
+
+
+@pytest.mark.parametrize("depth", [6e-3, 9e-3, 11.5e-3])
+def test_a_hold_its_tension_limit_cannot_carry_is_no_string_break(depth):
+    """Found by the margins of the truth sequences: a 0 N tension limit written during a hold
+    lets the sheet back-drive the rotor, and the hold's break test came to 0.95 of its
+    threshold (at 9 mm) with the string intact. A capped hold tells a break only by a rotor
+    pulling in."""
+    board, monitor = board_with_monitor(fidelity="reduced")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_depth(depth)
+        spoon.set_param("tension_limit", 0.0)
+        spoon.link.step(1.0)
+        assert spoon.status().faults == 0
+    assert monitor.margins.peaks["string_break"] < 0.5

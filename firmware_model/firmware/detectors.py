@@ -66,11 +66,13 @@ class DetectorConfig:
     #: moving: a rotor creeping below ~2.5 mm/s sticks and slips, and its residual then
     #: swings past 0.5 N at an intact string, while the estimate stays within ~0.05 N
     break_move_margin: float = 0.2
-    #: m/s. A move whose current is at its cap and whose rotor is slower than this tells no
-    #: broken string: the string holds such a rotor back (it decelerates where the plan does
-    #: not, which the plan-based estimate reads as 0 N), and the PLL's ring at a rotor
+    #: m/s. A move or hold whose current is at its cap and whose rotor is not pulling in
+    #: faster than this tells no broken string: the string holds such a rotor back (it
+    #: decelerates where the plan does not, which the plan-based estimate reads as 0 N, or a
+    #: cap below the sheet's force lets the sheet back-drive it: a 0 N tension limit in a
+    #: hold at 9 mm came to 0.95 of the hold's threshold), and the PLL's ring at a rotor
     #: slowing through 1-2 mm/s (a count every 3-6 ms) swings the residual past 0.5 N. A
-    #: rotor the cap drives with nothing pulling back speeds up past it
+    #: rotor the cap drives with nothing pulling back speeds up past it, pulling in
     break_capped_speed: float = 3e-3
     #: ticks the string-break condition must hold
     break_ticks: int = 2
@@ -209,29 +211,30 @@ class Detectors:
         believed pull, ``residual`` (N) the momentum observer's, ``estimate`` (N) the
         low-pass tension estimate, ``speed``/``planned_speed`` (m/s) measured and planned,
         ``quiet_ticks`` the ticks since the last planned acceleration, ``friction`` (N) the
-        gear friction at the string, ``capped`` the move's current at its limit this tick
-        (then only a rotor faster than ``break_capped_speed`` can tell)."""
+        gear friction at the string, ``capped`` the current at its limit this tick (then
+        only a rotor pulling in faster than ``break_capped_speed`` can tell)."""
         c = self.config
         still = self.break_still.update(abs(speed) < c.break_still_speed)
+        free = not capped or speed >= c.break_capped_speed  # (a capped rotor: only pulling in)
         if planned_speed == 0.0:  # holding: the observer is blind (static friction)
-            broken = quiet_ticks >= c.break_still_ticks and model > c.break_hold_force and (
-                (still and estimate < model - friction - c.break_hold_margin)
-                or residual > max(c.break_residual_fraction * model,
-                                  c.break_residual_hold_floor))
+            broken = free and quiet_ticks >= c.break_still_ticks and \
+                model > c.break_hold_force and (
+                    (still and estimate < model - friction - c.break_hold_margin)
+                    or residual > max(c.break_residual_fraction * model,
+                                      c.break_residual_hold_floor))
             if self.track:
-                gated = quiet_ticks >= c.break_still_ticks and model > c.break_hold_force
+                gated = free and quiet_ticks >= c.break_still_ticks and \
+                    model > c.break_hold_force
                 falls = (model - estimate) / (friction + c.break_hold_margin) if still else 0.0
                 lurch = residual / max(c.break_residual_fraction * model,
                                        c.break_residual_hold_floor)
                 self.ratios["string_break"] = max(falls, lurch, 0.0) if gated else 0.0
         else:
-            broken = (not capped or abs(speed) >= c.break_capped_speed) and \
-                quiet_ticks >= c.settle_ticks and model > c.break_move_force and \
+            broken = free and quiet_ticks >= c.settle_ticks and model > c.break_move_force and \
                 residual > max(c.break_residual_fraction * model, c.break_residual_floor) \
                 and estimate < model - c.break_move_margin
             if self.track:
-                gated = (not capped or abs(speed) >= c.break_capped_speed) and \
-                    quiet_ticks >= c.settle_ticks and model > c.break_move_force
+                gated = free and quiet_ticks >= c.settle_ticks and model > c.break_move_force
                 ratio = min(residual / max(c.break_residual_fraction * model,
                                            c.break_residual_floor),
                             (model - estimate) / c.break_move_margin)
