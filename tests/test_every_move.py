@@ -155,3 +155,18 @@ def test_a_hold_its_tension_limit_cannot_carry_is_no_string_break(depth):
         spoon.link.step(1.0)
         assert spoon.status().faults == 0
     assert monitor.margins.peaks["string_break"] < 0.5
+
+
+def test_a_release_its_current_limit_cannot_brake_is_no_string_break():
+    """Found by the truth sequences (seed 19): accel_limit written near its top and
+    current_limit to 0.21 A, a release from 12.7 mm at the default speed ran out to 172 mm/s
+    against its plan's 120, and the residual read the intact string as gone. At either
+    current limit the plan is not in control, and only a rotor pulling in tells a break."""
+    board, monitor = board_with_monitor(fidelity="reduced")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_displacement(12.66e-3)
+        spoon.set_param("accel_limit", 49.9995)  # (the register map's top: 50 m/s^2)
+        spoon.set_param("current_limit", 0.206)
+        spoon.set_displacement(2.2e-5)
+        assert spoon.status().faults == 0

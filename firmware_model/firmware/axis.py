@@ -566,8 +566,12 @@ class Firmware:
             self._start_grip(tr.target)
             self._grip_step(v_meas)  # the grip takes over in this very tick (HOLDING once
             return                   # the rotor has come to rest on the food)
+        # (at either current limit the plan is not in control: a release its current limit
+        # could not brake ran out to 172 mm/s against a plan of 120, and its residual read a
+        # string that was there as gone)
+        capped = self.i_ref >= i_cap or self.i_ref <= -i_limit
         if det.string_broken(model, self.residual, self.tension_est, v_meas, tr.v,
-                             self._steady, self.config.friction_force, self.i_ref >= i_cap):
+                             self._steady, self.config.friction_force, capped):
             # Less pull than the sheet needs, and the counts still: either nothing pulls back
             # (the string is gone) or the sheet back-drives a shaft whose counts have frozen.
             # The back-EMF tells them apart: a shaft that turned counts' worth while the
