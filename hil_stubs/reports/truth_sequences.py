@@ -253,8 +253,11 @@ def run_batch(args: tuple[int, int, str]) -> dict:
         try:
             run_state_machine_as_test(machine, settings=_settings(examples), **_FLOOR)
         except Exception as exc:  # a violation, shrunk: reported, not raised
-            notes = "\n".join(getattr(exc, "__notes__", ()))  # the falsifying steps
-            failure = f"{type(exc).__name__}: {exc}\n{notes}\n{out.getvalue()}".strip()
+            # (several distinct failures come as a group: each with its falsifying steps)
+            failures = getattr(exc, "exceptions", None) or (exc,)
+            failure = "\n\n".join(f"{type(e).__name__}: {e}\n" + "\n".join(
+                getattr(e, "__notes__", ())) for e in failures)
+            failure = f"{failure}\n{out.getvalue()}".strip()
     return {"sequences": Counts.sequences, "complete": Counts.complete, "steps": Counts.steps,
             "failure": failure, "seed": seed_value, "margins": Counts.margins.peaks}
 
