@@ -1,4 +1,5 @@
-"""Every ordinary move, swept: the move matrix (:mod:`hil_stubs.reports.move_matrix`) under the truth.
+"""Every ordinary move, swept: the move matrix (:mod:`hil_stubs.reports.move_matrix`) under
+the truth.
 
 Every ordered pair of a depth grid from 0 to the depth limit, at speeds from 1 mm/s to the
 register map's maximum and at the default (no speed passed), with no food and with each study

@@ -325,9 +325,10 @@ def persistence() -> dict:
 
 
 #: the truth sequences of a full report, by fidelity: the reduced order runs the firmware's
-#: own 1 kHz code at twice the default's speed (10 000 in ~45 min on 2 cores); the default,
-#: 10 kHz current loop and PWM-cycle plant included, catches what only it shows (sequence
-#: 86001's PLL ring was one)
+#: own 1 kHz code at twice the default's speed (10 000 in ~1.5 h on 2 cores: drawn at the
+#: default speeds and timeouts, a sequence runs about twice as long as at 1-15 mm/s); the
+#: default, 10 kHz current loop and PWM-cycle plant included, catches what only it shows
+#: (sequence 86001's PLL ring was one)
 TRUTH_SEQUENCES = {"reduced": 10_000, "default": 1_000}
 
 
