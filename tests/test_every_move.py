@@ -17,6 +17,7 @@ import host_driver as hd
 from hil_stubs.reports.detector_latency import string_break
 from hil_stubs.reports.truth_sequences import assert_holding_at, board_with_monitor
 from firmware_model.firmware.trajectory import Trajectory
+from firmware_model.sim.truth import BELIEF_MOVING, true_pull
 from protocol.enums import State
 
 DT = 1e-3  #: s, the depth tick the trajectory steps at
@@ -153,7 +154,11 @@ def test_a_hold_its_tension_limit_cannot_carry_is_no_string_break(depth):
         spoon.set_depth(depth)
         spoon.set_param("tension_limit", 0.0)
         spoon.link.step(1.0)
-        assert spoon.status().faults == 0
+        st_ = spoon.status()
+        assert st_.faults == 0
+    plant = board.simulator.plant  # the string is there, pulling, where the board says
+    assert not plant.string.broken and plant.state.tension > 0.0
+    assert abs(st_.dx - true_pull(plant)) <= BELIEF_MOVING
     assert monitor.margins.peaks["string_break"] < 0.5
 
 

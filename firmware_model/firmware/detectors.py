@@ -216,29 +216,24 @@ class Detectors:
         c = self.config
         still = self.break_still.update(abs(speed) < c.break_still_speed)
         free = not capped or speed >= c.break_capped_speed  # (a capped rotor: only pulling in)
+        broken = False
+        ratio = 0.0  # (the statistic, for :attr:`track`; 0 where the gates keep it from looking)
         if planned_speed == 0.0:  # holding: the observer is blind (static friction)
-            broken = free and quiet_ticks >= c.break_still_ticks and \
-                model > c.break_hold_force and (
-                    (still and estimate < model - friction - c.break_hold_margin)
-                    or residual > max(c.break_residual_fraction * model,
-                                      c.break_residual_hold_floor))
+            if free and quiet_ticks >= c.break_still_ticks and model > c.break_hold_force:
+                lurch = max(c.break_residual_fraction * model, c.break_residual_hold_floor)
+                broken = (still and estimate < model - friction - c.break_hold_margin) \
+                    or residual > lurch
+                if self.track:
+                    falls = (model - estimate) / (friction + c.break_hold_margin) \
+                        if still else 0.0
+                    ratio = max(falls, residual / lurch, 0.0)
+        elif free and quiet_ticks >= c.settle_ticks and model > c.break_move_force:
+            gone = max(c.break_residual_fraction * model, c.break_residual_floor)
+            broken = residual > gone and estimate < model - c.break_move_margin
             if self.track:
-                gated = free and quiet_ticks >= c.break_still_ticks and \
-                    model > c.break_hold_force
-                falls = (model - estimate) / (friction + c.break_hold_margin) if still else 0.0
-                lurch = residual / max(c.break_residual_fraction * model,
-                                       c.break_residual_hold_floor)
-                self.ratios["string_break"] = max(falls, lurch, 0.0) if gated else 0.0
-        else:
-            broken = free and quiet_ticks >= c.settle_ticks and model > c.break_move_force and \
-                residual > max(c.break_residual_fraction * model, c.break_residual_floor) \
-                and estimate < model - c.break_move_margin
-            if self.track:
-                gated = free and quiet_ticks >= c.settle_ticks and model > c.break_move_force
-                ratio = min(residual / max(c.break_residual_fraction * model,
-                                           c.break_residual_floor),
-                            (model - estimate) / c.break_move_margin)
-                self.ratios["string_break"] = max(ratio, 0.0) if gated else 0.0
+                ratio = max(min(residual / gone, (model - estimate) / c.break_move_margin), 0.0)
+        if self.track:
+            self.ratios["string_break"] = ratio
         return self.break_debounce.update(broken)
 
     def tension_unexplained(self, estimate: float, model: float, friction: float) -> bool:

@@ -27,6 +27,7 @@ A failed check raises :class:`TruthViolation`, out of the simulator's step.
 from __future__ import annotations
 
 from collections import deque
+from itertools import islice
 from typing import TYPE_CHECKING
 
 import protocol as p
@@ -180,7 +181,7 @@ class TruthMonitor:
         """The frames the board has queued for the host since the last tick, decoded as the
         host will, checked as of the tick that made them."""
         pending = sim.from_board
-        for chunk in list(pending)[self._sent_checked:]:
+        for chunk in islice(pending, self._sent_checked, None):
             for item in self._deframer.feed(chunk):
                 if isinstance(item, (p.StatusMotion, p.Telemetry)):
                     self._check_reported_depth(item.depth)

@@ -76,7 +76,7 @@ def run_matrix(fidelity: str = "reduced", food: str | None = None,
         spoon.wait_ready()
         grid = depth_grid(spoon.depth_limit, points)
         timeout = move_timeout(spoon, speed)
-        pairs = [(a, b) for a, b in itertools.permutations(grid, 2)]
+        pairs = list(itertools.permutations(grid, 2))
         for k, (a, b) in enumerate(pairs):
             what = BETWEEN[k % len(BETWEEN)]
             for step, run in ((f"set_depth({a * 1e3:.2f} mm)",
