@@ -77,7 +77,8 @@ def test_reliability_report_counts():
     assert set(margins) == {"contact", "string_break", "jam", "encoder", "undervoltage",
                             "arrival", "grip_settle"}
     for row in margins.values():  # every detector came short of its threshold, and found
-        assert row["peak"] < 1.0 and row["margin"] == 1.0 - row["peak"], row  # its fault
+        assert row["debounced"] <= row["peak"] < 1.0, row  # its fault
+        assert row["margin"] == 1.0 - row["debounced"], row
         assert all(0.0 < s <= 0.1 for s in row["latency_s"].values()), row
     table = {row["case"]: row for row in r["bad_input"]}
     assert table["set_depth(nan)"]["error"] == "InvalidArgument"

@@ -546,7 +546,12 @@ class Firmware:
         model = self.model_tension  # the sheet's force at dx_meas, and its viscous term
         moving = self.state is STATE.MOVING
         tr = dl.trajectory
-        self._quiet = self._quiet + 1 if tr.a == 0.0 else 0  # ms since the last planned accel
+        # ms since the last planned acceleration, or the rotor last ran ahead of a moving
+        # plan (a PID catching up; a rotor behind the plan may be meeting something, which
+        # is what contact is there to see, and a plan at rest has no ahead)
+        ahead = (v_meas - tr.v) * math.copysign(1.0, tr.v) > \
+            det.config.settle_tracking * abs(tr.v) + det.config.settle_tracking_floor
+        self._quiet = self._quiet + 1 if tr.a == 0.0 and (tr.v == 0.0 or not ahead) else 0
         # and since the last the rotor must catch up with: the impact envelope's own easing,
         # 0.013 m/s^2 at 15 mm/s, is none for the break test (with it, a broken string went
         # unseen for a whole pull), but contact keeps its stricter threshold only after
@@ -688,7 +693,8 @@ class Firmware:
         cap = self.homing.current_cap
         # no sheet model before the home: the feedforward gives friction and inertia only
         self.i_ref = dl.update(wound, v_meas, cap, -cap, with_sheet=False)
-        outcome = self.homing.step(tr, wound, v_meas, self.observer.unclamped)
+        outcome = self.homing.step(tr, wound, v_meas, self.observer.unclamped,
+                                   abs(self.i_ref) >= cap)
         if isinstance(outcome, HomeFailed):
             self._raise(outcome.fault)
         elif isinstance(outcome, HomeFound):

@@ -21,9 +21,19 @@ class DetectorConfig:
     #: follows it within the PID's error (``m a`` = 0.16 N, which the estimate subtracts
     #: anyway); the impact envelope eases a pull by ~0.013 m/s^2 as the sheet stiffens
     quiet_accel: float = 0.05
-    #: depth ticks (ms) without a planned acceleration before the current-based estimates
-    #: are clean again: 3 time constants of the 5 ms observers
+    #: depth ticks (ms) without a planned acceleration, and without the rotor running ahead
+    #: of a moving plan, before the current-based estimates are clean again: 3 time
+    #: constants of the 5 ms observers
     settle_ticks: int = 15
+    #: the rotor runs ahead of a moving plan when its measured speed exceeds the planned one,
+    #: in the plan's direction, by this fraction of it plus ``settle_tracking_floor``. A plan the rotor cannot follow
+    #: (an acceleration limit written at 50 m/s^2 steps the plan to 16 mm/s in one tick)
+    #: leaves it catching up for 50 ms, overshooting to 21.8 mm/s; its pull-back read
+    #: 0.104 N of contact's 0.12 N there, with nothing at the sheet. (Behind the plan is no
+    #: test: a rotor meeting food falls behind, and contact must see it)
+    settle_tracking: float = 0.15
+    #: m/s: the PLL's speed ripple at a slow plan (a count every few ms)
+    settle_tracking_floor: float = 1e-3
     #: ms of pull-back beyond the sheet model before contact is declared: the momentum
     #: observer's noise while tracking never stays above the threshold for two ticks
     contact_ticks: int = 2

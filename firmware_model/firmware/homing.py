@@ -75,13 +75,16 @@ class HomingConfig:
     #: speed swings +-0.4 mm/s (the PID and the gear friction), and the PLL's speed ripples
     #: at the count rate (a count every ~0.7 ms at the reel speed) on top
     baseline_speed_ticks: int = 10
-    #: N the baseline's second half may read above its first: more means the string took up
-    #: tension inside it (the release ended on a rotor it could not track, with the sheet
+    #: N the baseline's halves may differ by, either way. Rising more means the string took
+    #: up tension inside it (the release ended on a rotor it could not track, with the sheet
     #: still pulled in: a power cut mid-move boots on a rotor back-driven at 30 mm/s), and
-    #: its mean would bias the home by 170 um; then it pays out again. The rotor's speed
-    #: swings leave the halves within ~5 mN of each other
+    #: its mean would bias the home by 170 um. Falling means the baseline caught the end of
+    #: a transient: a reboot in a 0.12 m/s release starts homing on a rotor still paying out
+    #: at 120 mm/s, the reel-in starts on one that overshoots the reference, and its
+    #: unplanned deceleration read 0.07 N in the first half (a home 260 um off). Either way
+    #: it pays out again. The rotor's speed swings leave the halves within ~5 mN of each other
     baseline_rise: float = 0.02
-    #: times a rising baseline is paid out again before homing gives up (JAM)
+    #: times an unsteady baseline is paid out again before homing gives up (JAM)
     baseline_retries: int = 3
     #: m/s. Slow enough that the estimate's 5 ms lag is 20 um (and corrected), and that the
     #: impact on a jam met while reeling stays at v*sqrt(k*m) ~ 0.9 N
@@ -103,8 +106,9 @@ class HomingConfig:
     #: m of reel-in without tension: more than the release margin and the stroke together with
     #: 13 mm of spare slack; beyond it the string is broken or hopelessly slack
     max_travel: float = 30e-3
-    #: depth ticks without a planned acceleration before the estimate is trusted: 4 time
-    #: constants of the 5 ms estimate
+    #: depth ticks without a planned acceleration, with the rotor tracking the reference
+    #: and the drive below its cap, before the estimate is trusted: 4 time constants of the
+    #: 5 ms estimate
     quiet_ticks: int = 20
     #: m/s^2. What the homing current cap leaves the rotor against the gear friction, with
     #: margin: (1.08 - 0.6) N / 1.9 kg = 0.25 m/s^2. A reference the rotor can follow keeps
@@ -193,14 +197,20 @@ class Homing:
         self._baseline_first = self._baseline_end = 0
 
     def step(self, trajectory: Trajectory, wound: float, speed: float,
-             tension: float) -> HomeFound | HomeFailed | None:
+             tension: float, capped: bool) -> HomeFound | HomeFailed | None:
         """One depth tick, after the trajectory moved: ``wound`` (m) and ``speed`` (m/s) now,
-        ``tension`` (N) the current-based estimate, unclamped (its zero may be off). Plans the
-        next reference; returns the outcome once there is one."""
+        ``tension`` (N) the current-based estimate, unclamped (its zero may be off),
+        ``capped`` the drive at ``current_cap`` this tick. Plans the next reference; returns
+        the outcome once there is one."""
         cfg = self.config
         tr = trajectory
         tracking = abs(speed - tr.v) < cfg.tracking * abs(tr.v) + 1e-3
-        self._quiet = self._quiet + 1 if tr.a == 0.0 and tracking else 0
+        # (a capped drive is one the rotor does not follow: its acceleration is unplanned.
+        # A reboot mid-move homes on a rotor back-driven at 35 mm/s; the capped PID caught
+        # it up through the reference's speed, and its acceleration read -0.43 N with the
+        # string taut at 0.2 N: "slack", and a home 60 um off)
+        steady = tr.a == 0.0 and tracking and not capped
+        self._quiet = self._quiet + 1 if steady else 0
         quiet = self._quiet > cfg.quiet_ticks
         if self.phase is PHASE.RELEASE:
             self._slack = self._slack + 1 if quiet and tension < cfg.slack_tension else 0
@@ -232,7 +242,7 @@ class Homing:
             self._baseline_end = len(self._speeds)
             return None
         if self._zero is None:
-            if self._baseline_rose():
+            if self._baseline_unsteady():
                 return self._slacken_again(tr, wound)
             self._zero = self._baseline_zero()
         tension -= self._zero
@@ -245,22 +255,26 @@ class Homing:
                               f"{cfg.max_travel * 1e3:.0f} mm of reel-in")
         return None
 
-    def _baseline_rose(self) -> bool:
-        """The slack baseline's second half reads ``baseline_rise`` above its first."""
+    def _baseline_unsteady(self) -> bool:
+        """The slack baseline cannot give the zero: too short to take the rotor's own
+        acceleration out of it (a rotor that tracked the reel only late), or its halves
+        differ by more than ``baseline_rise``."""
+        cfg = self.config
+        lag = round(self._lag * self.board.depth_rate)
+        if self._baseline_end - self._baseline_first < 2 * cfg.baseline_speed_ticks + lag:
+            return True
         half = len(self._baseline) // 2
-        if half == 0:
-            return False
         first = sum(self._baseline[:half]) / half
         second = sum(self._baseline[half:]) / (len(self._baseline) - half)
-        return second - first > self.config.baseline_rise
+        return abs(second - first) > cfg.baseline_rise
 
     def _slacken_again(self, trajectory: Trajectory, wound: float) -> HomeFailed | None:
-        """The string went taut inside the baseline: pay out what was reeled in and the slack
-        margin again, and reel in afresh (JAM after ``baseline_retries``)."""
+        """The baseline was unsteady: pay out what was reeled in and the slack margin again,
+        and reel in afresh (JAM after ``baseline_retries``)."""
         cfg = self.config
         self._retries += 1
         if self._retries > cfg.baseline_retries:
-            return HomeFailed(Fault.JAM, "the tension rose inside the slack baseline "
+            return HomeFailed(Fault.JAM, "the slack baseline was unsteady "
                               f"{self._retries} times")
         self.phase = PHASE.SLACKEN
         trajectory.v_max = cfg.release_speed
@@ -278,14 +292,11 @@ class Homing:
         span``, with the speeds taken one estimate lag earlier (the estimate is a low-pass of
         ``m a``). A rotor that happens to slow by 0.4 mm/s over the baseline otherwise biases
         the zero by 4 mN: 25 um of home on the 176 N/m slope the home is read on."""
-        if not self._baseline:
-            return 0.0
-        cfg = self.config
-        n = cfg.baseline_speed_ticks
+        n = self.config.baseline_speed_ticks
         lag = round(self._lag * self.board.depth_rate)
+        # (a steady baseline spans 2 n + lag ticks, and starts past the reel's first quiet
+        # ticks: both windows lie inside it)
         start, end = self._baseline_first - lag, self._baseline_end - lag
-        if start < 0 or end - start < 2 * n:  # too short a baseline to tell: its mean
-            return sum(self._baseline) / len(self._baseline)
         v = self._speeds
         v_start = sum(v[start:start + n]) / n
         v_end = sum(v[end - n:end]) / n

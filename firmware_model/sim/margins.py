@@ -20,14 +20,20 @@ latched: ordinary use. The statistics:
 * ``grip_settle``: at the tick the board declares a grip settled, the true pull speed over
   ``grip_creep_speed`` (a settle declared on a rotor still closing on the food).
 
-The ratio is per tick, before each test's debounce: a single tick past 1.0 is filtered there.
+Each detector has two peaks. :attr:`DetectorMargins.peaks` is per tick, before the test's
+debounce (a single tick past 1.0 is filtered there). :attr:`DetectorMargins.debounced` is
+over the debounce: the least ratio of the test's last ``N`` consecutive ticks (``N`` its
+debounce, :data:`DEBOUNCE`), so 1.0 there is the test latching: the margin against a false
+fault. A detector without a debounce has the same peak in both.
 """
 from __future__ import annotations
 
+from collections import deque
 from typing import TYPE_CHECKING, Callable
 
 from protocol.enums import Fault, State
 
+from ..firmware.detectors import DetectorConfig
 from ..firmware.encoder_decoder import FROZEN_TRIP
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -42,6 +48,10 @@ CAUSES: dict[str, Fault] = {
     "arrival": Fault.NONE, "grip_settle": Fault.NONE,
 }
 DETECTORS = tuple(CAUSES)
+#: the consecutive ticks each debounced test's condition must hold (:class:`DetectorConfig`)
+DEBOUNCE: dict[str, int] = {
+    "contact": DetectorConfig.contact_ticks, "string_break": DetectorConfig.break_ticks,
+    "jam": DetectorConfig.jam_ticks, "undervoltage": DetectorConfig.undervoltage_ticks}
 
 
 class DetectorMargins:
@@ -49,12 +59,34 @@ class DetectorMargins:
 
     def __init__(self, belief: float = 50e-6) -> None:
         self.peaks: dict[str, float] = dict.fromkeys(DETECTORS, 0.0)
+        self.debounced: dict[str, float] = dict.fromkeys(DETECTORS, 0.0)
+        #: where each debounced peak was: the board's state, its planned speed and the true
+        #: pull, at what board time (a thin margin is found again from this)
+        self.where: dict[str, str] = dict.fromkeys(DETECTORS, "")
         self.belief = belief  #: m of pull: the belief's promised error at rest
         self._was_moving = False
+        self._last = {name: deque(maxlen=DEBOUNCE.get(name, 1)) for name in DETECTORS}
 
-    def _note(self, name: str, ratio: float, recent: Callable[[], Fault]) -> None:
-        if ratio > self.peaks[name] and not recent() & CAUSES[name]:
-            self.peaks[name] = ratio
+    def _note(self, name: str, ratio: float, recent: Callable[[], Fault],
+              sim: "Simulator") -> None:
+        last = self._last[name]
+        last.append(ratio)
+        held = min(last) if len(last) == last.maxlen else 0.0
+        if ratio <= self.peaks[name] and held <= self.debounced[name] \
+                or recent() & CAUSES[name]:
+            return
+        self.peaks[name] = max(self.peaks[name], ratio)
+        if held > self.debounced[name]:
+            self.debounced[name] = held
+            fw = sim.firmware
+            self.where[name] = (
+                f"{fw.state.name} planned {fw.depth_loop.trajectory.v * 1e3:.1f} mm/s, pull "
+                f"{sim.plant.state.dx * 1e3:.3f} mm, t={sim.time:.3f} s")
+
+    def _skip(self) -> None:
+        """No ordinary use this tick: the debounced runs start over."""
+        for last in self._last.values():
+            last.clear()
 
     def update(self, sim: "Simulator", recent: Callable[[], Fault]) -> None:
         """One depth tick of a powered board; ``recent()``: every fault cause the plant held
@@ -67,15 +99,19 @@ class DetectorMargins:
         if plant.hbridge.sag > 0.0 or plant.load.jam_at is not None or plant.string.broken \
                 or plant.encoder.lost or fw.faults.latched:
             ratios.clear()
+            self._skip()
             self._was_moving = False
             return
-        for name, ratio in ratios.items():
-            self._note(name, ratio, recent)
+        for name in ("contact", "string_break", "jam"):  # (a test that did not look this
+            if name in ratios:                            # tick breaks its run)
+                self._note(name, ratios[name], recent, sim)
+            else:
+                self._last[name].clear()
         ratios.clear()
         if fw.state is not State.BOOT:
-            self._note("encoder", fw.encoder.frozen_time / FROZEN_TRIP, recent)
+            self._note("encoder", fw.encoder.frozen_time / FROZEN_TRIP, recent, sim)
         nominal, level = plant.hbridge.supply_voltage, fw.config.undervoltage
-        self._note("undervoltage", (nominal - fw.supply) / (nominal - level), recent)
+        self._note("undervoltage", (nominal - fw.supply) / (nominal - level), recent, sim)
         if holding and self._was_moving:
             cfg = det.config
             if det.arrival.count >= cfg.arrival_ticks:
@@ -84,13 +120,35 @@ class DetectorMargins:
                 at = fw.depth_at(target)
                 window = cfg.arrival_depth + max(fw.depth_at(target + spread) - at,
                                                  at - fw.depth_at(target - spread))
-                self._note("arrival", abs(fw.depth_at(plant.state.dx) - at) / window, recent)
+                self._note("arrival", abs(fw.depth_at(plant.state.dx) - at) / window, recent,
+                           sim)
             elif det.grip_settled.count >= cfg.grip_settle_ticks:
                 speed = abs(plant.state.speed) * plant.pulley.radius / plant.gearbox.ratio
-                self._note("grip_settle", speed / cfg.grip_creep_speed, recent)
+                self._note("grip_settle", speed / cfg.grip_creep_speed, recent, sim)
         self._was_moving = fw.state is State.MOVING
 
-    def merge(self, other: dict[str, float]) -> None:
-        """Take the larger of each peak from ``other`` (another run's :attr:`peaks`)."""
-        for name, ratio in other.items():
-            self.peaks[name] = max(self.peaks[name], ratio)
+    def merge(self, other: "DetectorMargins") -> None:
+        """Take the larger of each peak from ``other`` (another run's), with its
+        :attr:`where`."""
+        for name in DETECTORS:
+            self.peaks[name] = max(self.peaks[name], other.peaks[name])
+            if other.debounced[name] > self.debounced[name]:
+                self.debounced[name], self.where[name] = \
+                    other.debounced[name], other.where[name]
+
+    def summary(self, run: str = "") -> dict[str, dict[str, float | str]]:
+        """Each detector's peaks and where, ``run`` naming the run before it: plain data,
+        for a report or a process pool."""
+        return {name: {"peak": self.peaks[name], "debounced": self.debounced[name],
+                       "where": f"{run}{self.where[name]}" if self.where[name] else ""}
+                for name in DETECTORS}
+
+    @classmethod
+    def from_summary(cls, summary: dict[str, dict[str, float | str]]) -> "DetectorMargins":
+        """The margins a :meth:`summary` describes."""
+        margins = cls()
+        for name, row in summary.items():
+            margins.peaks[name] = float(row["peak"])
+            margins.debounced[name] = float(row["debounced"])
+            margins.where[name] = str(row["where"])
+        return margins

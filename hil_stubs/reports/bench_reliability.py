@@ -334,14 +334,20 @@ TRUTH_SEQUENCES = {"reduced": 10_000, "default": 1_000}
 
 def detector_margins(*runs: dict) -> list[dict]:
     """Each detector's peak statistic in ordinary use over ``runs`` (the move matrix's and
-    the truth sequences' summaries), as a fraction of its threshold, its margin, and its
-    latency on its real fault by case (:mod:`.detector_latency`)."""
+    the truth sequences' summaries), as a fraction of its threshold, per tick and over its
+    debounce (:mod:`firmware_model.sim.margins`), its margin (from the debounced peak: the
+    distance to a false fault), where that peak was, and its latency on its real fault by
+    case (:mod:`.detector_latency`)."""
     from firmware_model.sim.margins import DETECTORS
     from .detector_latency import measure
     latency = measure()
-    return [{"detector": name, "peak": max(r["margins"][name] for r in runs),
-             "margin": 1.0 - max(r["margins"][name] for r in runs),
-             "latency_s": latency[name]} for name in DETECTORS]
+    rows = []
+    for name in DETECTORS:
+        top = max((r["margins"][name] for r in runs), key=lambda row: row["debounced"])
+        rows.append({"detector": name, "peak": max(r["margins"][name]["peak"] for r in runs),
+                     "debounced": top["debounced"], "margin": 1.0 - top["debounced"],
+                     "latency_s": latency[name], "where": top["where"]})
+    return rows
 
 
 def run_all(quick: bool) -> dict:

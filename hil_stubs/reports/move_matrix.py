@@ -98,7 +98,8 @@ def run_matrix(fidelity: str = "reduced", food: str | None = None,
             if violations:
                 break
     return {"moves": moves, "violations": violations, "ticks": monitor.ticks,
-            "margins": monitor.margins.peaks}
+            "margins": monitor.margins.summary(f"matrix {fidelity} food={food} "
+                                               f"speed={speed}: ")}
 
 
 def _run_job(job: tuple[str, str | None, float | None, int]) -> dict:
@@ -122,6 +123,6 @@ def run_all(points: int = 6, fidelities: tuple[str, ...] = ("reduced", "default"
     violations = [v for r in results for v in r["violations"]]
     margins = DetectorMargins()
     for r in results:
-        margins.merge(r["margins"])
+        margins.merge(DetectorMargins.from_summary(r["margins"]))
     return {"points": points, "runs": len(jobs), "moves": sum(r["moves"] for r in results),
-            "violations": violations, "clean": not violations, "margins": margins.peaks}
+            "violations": violations, "clean": not violations, "margins": margins.summary()}

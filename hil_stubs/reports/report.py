@@ -202,12 +202,17 @@ def reliability_report(quick: bool) -> dict:
 
 def print_margins(rows: list[dict]) -> None:
     """The detector margin table: each detector's peak statistic in ordinary use as a
-    fraction of its threshold, the margin left, and its latency on its real fault."""
-    print(f"{'detector':14s} {'peak':>6s} {'margin':>7s}  latency on its real fault (ms)")
+    fraction of its threshold, per tick and over its debounce, the margin the debounced
+    peak leaves, and its latency on its real fault; under it, where that peak was."""
+    print(f"{'detector':14s} {'tick':>5s} {'held':>5s} {'margin':>7s}  "
+          "latency on its real fault (ms)")
     for r in rows:
         cases = ", ".join(f"{case} {s * 1e3:.0f}" for case, s in r["latency_s"].items())
         flag = "" if r["margin"] >= 0.3 else "  (under 30 %: see protocol/SPEC.md)"
-        print(f"{r['detector']:14s} {r['peak']:6.2f} {r['margin']:7.0%}  {cases}{flag}")
+        print(f"{r['detector']:14s} {r['peak']:5.2f} {r['debounced']:5.2f} {r['margin']:7.0%}"
+              f"  {cases}{flag}")
+        if r["where"]:
+            print(f"{'':14s}   held peak: {r['where']}")
 
 
 def _print(report: dict) -> None:

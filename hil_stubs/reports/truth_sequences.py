@@ -85,6 +85,7 @@ class Counts:
     complete = 0
     steps = 0
     current = 0  #: rules the running sequence has run
+    seed = 0  #: the hypothesis seed of the batch running
     #: the peak of each detector's statistic in ordinary use over the sequences
     #: (:class:`firmware_model.sim.margins.DetectorMargins`)
     margins = DetectorMargins()
@@ -108,7 +109,8 @@ class TruthMachine(RuleBasedStateMachine):
 
     def teardown(self):
         Counts.complete += Counts.current >= STEPS
-        Counts.margins.merge(self.monitor.margins.peaks)
+        Counts.margins.merge(DetectorMargins.from_summary(self.monitor.margins.summary(
+            f"sequence {Counts.sequences} of seed {Counts.seed}: ")))
         self.spoon.disconnect()
 
     def _call(self, fn, *args):
@@ -243,7 +245,7 @@ def run_batch(args: tuple[int, int, str]) -> dict:
     report)."""
     examples, seed_value, fidelity = args
     Counts.sequences = Counts.complete = Counts.steps = 0
-    Counts.margins = DetectorMargins()
+    Counts.margins, Counts.seed = DetectorMargins(), seed_value
     out = io.StringIO()
     # (hypothesis reads the seed off the machine class it runs, not off its TestCase)
     machine = hypothesis_seed(seed_value)(type(f"TruthMachine{seed_value}", (TruthMachine,),
@@ -259,7 +261,7 @@ def run_batch(args: tuple[int, int, str]) -> dict:
                 getattr(e, "__notes__", ())) for e in failures)
             failure = f"{failure}\n{out.getvalue()}".strip()
     return {"sequences": Counts.sequences, "complete": Counts.complete, "steps": Counts.steps,
-            "failure": failure, "seed": seed_value, "margins": Counts.margins.peaks}
+            "failure": failure, "seed": seed_value, "margins": Counts.margins.summary()}
 
 
 def run_sequences(total: int, batch: int = 50, workers: int | None = None,
@@ -280,10 +282,10 @@ def run_sequences(total: int, batch: int = 50, workers: int | None = None,
     failures = [r for r in results if r["failure"]]
     margins = DetectorMargins()
     for r in results:
-        margins.merge(r["margins"])
+        margins.merge(DetectorMargins.from_summary(r["margins"]))
     return {"sequences": sum(r["sequences"] for r in results),
             "steps": sum(r["steps"] for r in results), "batches": len(jobs),
             "complete": sum(r["complete"] for r in results),
             "failures": [{"seed": r["seed"], "reproduction": r["failure"]} for r in failures],
-            "clean": not failures, "margins": margins.peaks,
+            "clean": not failures, "margins": margins.summary(),
             "seeds": [job[1] for job in jobs], "hypothesis": HYPOTHESIS_VERSION}
