@@ -14,7 +14,7 @@ from pathlib import Path
 
 from firmware_model.firmware.axis import Firmware
 from firmware_model.firmware.config import BoardConfig
-from firmware_model.scene_runner import run_scene
+from firmware_model.scenes.runner import run_scene
 from firmware_model.scenes import Event, Scene
 from hil_stubs.progress import Progress
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 import protocol as p
-from firmware_model.scene_runner import run_scene
+from firmware_model.scenes.runner import run_scene
 from firmware_model.sim.truth import true_pull
 from hil_stubs.progress import Progress
 

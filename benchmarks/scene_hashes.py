@@ -16,7 +16,7 @@ from hil_stubs.progress import Progress
 
 def scene_hash(name: str) -> str:
     """SHA-256 (hex) of scene ``name``'s metrics and trace, on the default fidelity."""
-    from firmware_model.scene_runner import run_scene
+    from firmware_model.scenes.runner import run_scene
     result = run_scene(name)
     h = hashlib.sha256(json.dumps(result.metrics, sort_keys=True, default=repr).encode())
     for key, values in sorted(result.trace.arrays().items()):

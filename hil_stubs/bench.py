@@ -9,7 +9,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from firmware_model.kirigami import Sheet, fit_stiffness, loocv_mae
+from firmware_model.sheet.kirigami import Sheet, fit_stiffness, loocv_mae
 
 from .instruments import DimensionGauge, LoadCell, Stage
 

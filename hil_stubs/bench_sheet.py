@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 
 from firmware_model.sheet import catenary
-from firmware_model.kirigami import Sheet
+from firmware_model.sheet.kirigami import Sheet
 
 
 @dataclass(frozen=True)

@@ -37,7 +37,7 @@ def _instruments(args, sheet):
 
 
 def _run_bench(args) -> int:
-    from firmware_model.kirigami import SHEETS
+    from firmware_model.sheet.kirigami import SHEETS
     from .bench import analyse, default_steps, plot_validation, run_bench
     from .progress import Progress
     names = sorted(SHEETS) if args.all else [args.sheet.upper()]

@@ -29,6 +29,10 @@ class _PtyDevice:
         self._thread.start()
         return self
 
+    def _run(self) -> None:
+        """The device's own loop, in its thread (each device defines it)."""
+        raise NotImplementedError
+
     def write(self, text: str) -> None:
         try:
             os.write(self.master, text.encode())

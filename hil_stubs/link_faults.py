@@ -14,8 +14,14 @@ import select
 import threading
 import tty
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import serial
+
+if TYPE_CHECKING:  # pragma: no cover
+    import can
+
+    from host_driver.transports.can_link import CanBus
 
 
 @dataclass
@@ -110,17 +116,17 @@ class FaultyBoard:
 class FaultyCanBus:
     """Wraps a python-can bus (the host's side) so frames each way pass through a profile."""
 
-    def __init__(self, bus, to_board: FaultProfile, from_board: FaultProfile):
+    def __init__(self, bus: "CanBus", to_board: FaultProfile, from_board: FaultProfile):
         self.bus, self.to_board, self.from_board = bus, to_board, from_board
-        self._pending: list = []
+        self._pending: list["can.Message"] = []
 
-    def send(self, msg, timeout=None) -> None:
+    def send(self, msg: "can.Message", timeout: float | None = None) -> None:
         import can
         for can_id, data in self.to_board.apply_frame((msg.arbitration_id, bytes(msg.data))):
             self.bus.send(can.Message(arbitration_id=can_id, data=data, is_extended_id=False),
                           timeout)
 
-    def recv(self, timeout=None):
+    def recv(self, timeout: float | None = None) -> "can.Message | None":
         import can
         while not self._pending:
             msg = self.bus.recv(timeout)

@@ -17,7 +17,7 @@ import numbers
 import queue
 import threading
 from dataclasses import dataclass
-from typing import Callable, Iterator
+from typing import Callable, Iterator, TypeVar, cast
 
 import protocol as p
 from protocol import params as regmap
@@ -28,6 +28,7 @@ from .errors import (CommandRejected, DeviceFault, InvalidArgument, KiriSpoonErr
 from .transports.base import Link
 
 _REPLIES = (p.Ack, p.Nack, p.ParamValue, p.IdentifyReply)
+R = TypeVar("R", bound=p.Message)  #: the reply type a request expects
 #: s a motion command waits for a homing in progress (the boot homing takes 1.5-2.5 s)
 HOMING_WAIT = 10.0
 
@@ -205,7 +206,10 @@ class KiriSpoon:
             raise NotConnected("the link is closed; call reconnect()")
 
     # --- requests ---------------------------------------------------------------------
-    def _request(self, make: Callable[[int], p.Message], what: str) -> p.Message:
+    def _request(self, make: Callable[[int], p.Message], what: str, expect: type[R]) -> R:
+        """Send ``make(seq)`` and return its reply, of type ``expect``: a nack raises
+        :class:`CommandRejected` (or :class:`ProtocolMismatch` for the version), another
+        reply :class:`ProtocolMismatch`, none :class:`LinkTimeout`."""
         with self._lock:
             self._check_link()
             self._seq = self._seq % 255 + 1
@@ -228,19 +232,18 @@ class KiriSpoon:
                 raise ProtocolMismatch(f"{what}: the board does not speak protocol version "
                                        f"{p.PROTOCOL_VERSION}")
             raise CommandRejected(what, reply.reason)
+        if not isinstance(reply, expect):
+            raise ProtocolMismatch(f"{what}: answered with {reply.name}, not {expect.__name__}")
         return reply
 
-    def _command(self, cls, what: str, *args) -> None:
-        reply = self._request(lambda s: cls(s, *args), what)
-        if not isinstance(reply, p.Ack):
-            raise LinkTimeout(f"{what}: unexpected reply {reply.name}")
+    def _command(self, cls: Callable[..., p.Message], what: str, *args: object) -> None:
+        self._request(lambda s: cls(s, *args), what, p.Ack)
 
     # --- identity -----------------------------------------------------------------------
     def identify(self) -> DeviceInfo:
         """Ask the board who it is; checks the protocol version."""
-        reply = self._request(lambda s: p.Identify(s, p.PROTOCOL_VERSION), "identify")
-        if not isinstance(reply, p.IdentifyReply):
-            raise ProtocolMismatch(f"identify answered with {reply.name}")
+        reply = self._request(lambda s: p.Identify(s, p.PROTOCOL_VERSION), "identify",
+                              p.IdentifyReply)
         if reply.protocol_version != p.PROTOCOL_VERSION:
             raise ProtocolMismatch(f"board speaks protocol {reply.protocol_version}, "
                                    f"driver {p.PROTOCOL_VERSION}", reply.protocol_version)
@@ -251,9 +254,10 @@ class KiriSpoon:
         self.stroke_limit = self.get_param("stroke_limit")
         return self.info
 
-    def handshake(self) -> None:
+    def handshake(self) -> DeviceInfo:
+        """:meth:`identify`; :class:`NoDevice` if nothing answers."""
         try:
-            self.identify()
+            return self.identify()
         except LinkTimeout:
             self._shutdown_link()
             raise NoDevice(f"nothing answered at {getattr(self._link, 'url', '?')}") from None
@@ -276,8 +280,10 @@ class KiriSpoon:
             else:
                 raise LinkTimeout("status: the status group did not arrive whole with its "
                                   f"ack in {self.retries} tries")
-        st, mo, ef, co = (s[p.StatusState], s[p.StatusMotion], s[p.StatusEffort],
-                          s[p.StatusCounts])
+        st, mo, ef, co = (cast(p.StatusState, s[p.StatusState]),
+                          cast(p.StatusMotion, s[p.StatusMotion]),
+                          cast(p.StatusEffort, s[p.StatusEffort]),
+                          cast(p.StatusCounts, s[p.StatusCounts]))  # (keyed by type)
         return Status(st.state, st.faults, st.active_limit, st.flags, mo.depth, mo.dx,
                       ef.tension, ef.current, st.grip_force, co.encoder, co.cycle,
                       co.target_depth, st.temperature_rise)
@@ -404,7 +410,8 @@ class KiriSpoon:
     def get_param(self, name: str | int) -> float:
         """A parameter's value (SI), by name or id."""
         par = self.describe_param(name)
-        reply = self._request(lambda s: p.GetParam(s, par.id), f"get_param {par.name}")
+        reply = self._request(lambda s: p.GetParam(s, par.id), f"get_param {par.name}",
+                              p.ParamValue)
         return float(reply.value)
 
     def set_param(self, name: str | int, value: float) -> float:
@@ -417,7 +424,8 @@ class KiriSpoon:
             v = par.check(value)
         except p.FieldError as exc:
             raise InvalidArgument(str(exc)) from None
-        reply = self._request(lambda s: p.SetParam(s, par.id, v), f"set_param {par.name}")
+        reply = self._request(lambda s: p.SetParam(s, par.id, v), f"set_param {par.name}",
+                              p.ParamValue)
         if par.name in ("depth_limit",):
             self.depth_limit = float(reply.value)
         return float(reply.value)
@@ -504,8 +512,7 @@ class KiriSpoon:
         except KiriSpoonError:
             raise
         self._attach(link)
-        self.handshake()
-        return self.info
+        return self.handshake()
 
     def __enter__(self) -> "KiriSpoon":
         return self

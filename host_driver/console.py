@@ -160,8 +160,10 @@ class Console:
         try:
             if seconds is None:
                 self.out("watching; press Enter or Ctrl-C to stop")
-                threading.Thread(target=lambda: (sys.stdin.readline(), stop.set()),
-                                 daemon=True).start()
+                def stop_on_enter() -> None:
+                    sys.stdin.readline()
+                    stop.set()
+                threading.Thread(target=stop_on_enter, daemon=True).start()
             # the status group at VIEW_STATUS_RATE for the view; else just the time passing
             period = 1.0 / VIEW_STATUS_RATE if view is not None else 0.1
             while not stop.is_set() and (end is None or clock() < end):
@@ -216,7 +218,8 @@ def _interactive(console: Console) -> int:
     completer = NestedCompleter.from_nested_dict({
         **{c: None for c in COMMANDS},
         "param": {"get": names, "set": names, "save": None, "list": None}})
-    session = PromptSession(history=InMemoryHistory(), completer=completer)
+    session: PromptSession[str] = PromptSession(history=InMemoryHistory(),
+                                                completer=completer)
     print("Kiri-Spoon console. Lengths in mm, forces in N. Type help.")
     while True:
         try:

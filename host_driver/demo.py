@@ -24,10 +24,12 @@ def simulator_process(*args: str) -> Iterator[tuple[str, subprocess.Popen]]:
     ``(target, process)``. The process is stopped on exit."""
     proc = subprocess.Popen([sys.executable, "-m", "firmware_model", "sim", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    out, err = proc.stdout, proc.stderr
+    assert out is not None and err is not None  # (both piped)
     try:
-        target = proc.stdout.readline().strip()
+        target = out.readline().strip()
         if not target:
-            raise NoDevice(f"the simulator did not start: {proc.stderr.read()[:2000]}")
+            raise NoDevice(f"the simulator did not start: {err.read()[:2000]}")
         yield target, proc
     finally:
         proc.terminate()
@@ -36,8 +38,8 @@ def simulator_process(*args: str) -> Iterator[tuple[str, subprocess.Popen]]:
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
-        proc.stdout.close()
-        proc.stderr.close()
+        out.close()
+        err.close()
 
 
 def _row(step: str, st: Status, t0: float) -> str:

@@ -25,7 +25,8 @@ class NotConnected(KiriSpoonError):
 
 
 class ProtocolMismatch(KiriSpoonError):
-    """The board speaks another protocol version (``board_version``)."""
+    """The board's answer breaks the protocol: it speaks another version
+    (``board_version``), or answered a command with a reply of the wrong type."""
 
     def __init__(self, message: str, board_version: int | None = None):
         super().__init__(message)

@@ -30,7 +30,8 @@ SOURCE = C_DIR / "kirispoon_protocol.c"
 #: wire kind -> (C type of the raw value, kind code in the field table)
 _C_RAW = {"u8": ("uint8_t", 0), "u16": ("uint16_t", 1), "i16": ("int16_t", 2),
           "u32": ("uint32_t", 3), "f32": ("float", 4)}
-_ENUMS: tuple[type[enum.Enum], ...] = (State, Fault, ActiveLimit, StatusFlag, NackReason)
+_ENUMS: tuple[type[enum.IntEnum] | type[enum.IntFlag], ...] = (
+    State, Fault, ActiveLimit, StatusFlag, NackReason)
 #: the C status codes and the Python error each stands for
 STATUS_CODES = {"KS_ERR_FIELD": (-1, "FieldError"), "KS_ERR_LENGTH": (-2, "LengthError"),
                 "KS_ERR_UNKNOWN_ID": (-3, "UnknownMessageError"),

@@ -42,12 +42,12 @@ class Fault(enum.IntFlag):
     def __str__(self) -> str:
         if self == 0:
             return "NONE"
-        return "|".join(f.name for f in Fault if f and f in self)
+        return "|".join(self.names)
 
     @property
     def names(self) -> list[str]:
         """Member names, in bit order."""
-        return [f.name for f in Fault if f and f in self]
+        return [str(f.name) for f in Fault if f and f in self]  # (members have names)
 
 
 ALL_FAULTS = Fault(sum(f for f in Fault))

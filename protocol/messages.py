@@ -17,7 +17,7 @@ import math
 import operator
 import struct
 from dataclasses import dataclass, fields as dc_fields
-from typing import TYPE_CHECKING, Callable, ClassVar, Type, TypeVar
+from typing import TYPE_CHECKING, Any, Callable, ClassVar, Type, TypeVar, cast
 
 if TYPE_CHECKING:  # (typing's own from 3.11; the checker's copy of typing_extensions has it)
     from typing_extensions import dataclass_transform
@@ -60,8 +60,11 @@ class Field:
     @functools.cached_property
     def _enum_check(self) -> tuple[bool, int, frozenset]:
         """``(is_flag, flag_mask, values)`` of the enum, computed once."""
-        is_flag = issubclass(self.enum, enum.IntFlag)
-        return is_flag, sum(int(m) for m in self.enum), frozenset(int(m) for m in self.enum)
+        members = self.enum
+        if members is None:
+            raise TypeError(f"{self.name} has no enum")
+        values = [int(m) for m in members]
+        return issubclass(members, enum.IntFlag), sum(values), frozenset(values)
 
     @property
     def struct_code(self) -> str:
@@ -190,7 +193,7 @@ class Field:
             if member is not None:
                 return member
             try:
-                return self.enum(raw)
+                return self.enum(int(raw))  # (enum fields are integer kinds)
             except ValueError:
                 raise FieldError(f"{msg}.{self.name} = {raw} is not a {self.enum.__name__}",
                                  field=self.name, msg_id=msg_id, seq=seq) from None
@@ -227,6 +230,19 @@ class Message:
         return type(self).__name__
 
 
+class Command(Message):
+    """Base of the commands (host to board): each carries the ``seq`` its reply echoes."""
+
+    seq: int
+
+
+@dataclass(frozen=True)
+class SeqCommand(Command):
+    """Base of the commands whose payload is only their ``seq`` (most of them)."""
+
+    seq: int
+
+
 _REGISTRY: dict[int, Type[Message]] = {}
 
 
@@ -239,9 +255,11 @@ def message(msg_id: int, *fields: Field, command: bool = False) -> Callable[[typ
 
     def wrap(cls: type[M]) -> type[M]:
         cls = dataclass(frozen=True)(cls)  # (the same class, frozen)
-        names = tuple(f.name for f in dc_fields(cls))
+        names = tuple(f.name for f in dc_fields(cast(Any, cls)))
         if names != tuple(f.name for f in fields):
             raise TypeError(f"{cls.__name__}: dataclass fields {names} != wire fields")
+        if command != issubclass(cls, Command):
+            raise TypeError(f"{cls.__name__}: a command must be a Command, and only one")
         cls.ID, cls.FIELDS, cls.IS_COMMAND = msg_id, tuple(fields), command
         cls._STRUCT = struct.Struct("<" + "".join(f.struct_code for f in fields))
         cls._ENCODERS = tuple(f.encoder for f in fields)
@@ -261,42 +279,39 @@ def _speed() -> Field:
                  doc="trajectory speed cap; 0 = the speed_limit parameter")
 
 
-def _seq_command(msg_id: int, name: str, doc: str) -> Type[Message]:
-    """A command whose payload is only its ``seq`` (most of them)."""
-    cls = type(name, (Message,), {"__doc__": doc, "__annotations__": {"seq": int},
-                                  "__module__": __name__})
-    return message(msg_id, SEQ, command=True)(cls)
-
-
 # ---- commands (host -> board) ----------------------------------------------------------
 @message(0x01, SEQ, Field("protocol_version", "u8", doc="the host's protocol version"),
          command=True)
-class Identify(Message):
+class Identify(Command):
     """Ask who the board is; the board nacks BAD_VERSION if it does not speak the version."""
 
     seq: int
     protocol_version: int
 
 
-Heartbeat = _seq_command(0x02, "Heartbeat", "Feed the watchdog. Not acknowledged.")
+@message(0x02, SEQ, command=True)
+class Heartbeat(SeqCommand):
+    """Feed the watchdog. Not acknowledged."""
 
 
-Home = _seq_command(
-    0x03, "Home",
-    "Re-run homing: reel in at low current until the string takes up tension; dx = 0 there.")
+@message(0x03, SEQ, command=True)
+class Home(SeqCommand):
+    """Re-run homing: reel in at low current until the string takes up tension; dx = 0 there."""
 
 
-Open = _seq_command(0x04, "Open", "Go to the spoon shape (the ``open_depth`` preset).")
+@message(0x04, SEQ, command=True)
+class Open(SeqCommand):
+    """Go to the spoon shape (the ``open_depth`` preset)."""
 
 
-Close = _seq_command(
-    0x05, "Close",
-    "Close toward ``close_depth``; on food contact, hold at the grip-force limit.")
+@message(0x05, SEQ, command=True)
+class Close(SeqCommand):
+    """Close toward ``close_depth``; on food contact, hold at the grip-force limit."""
 
 
 @message(0x06, SEQ, Field("depth", "f32", "m", minimum=0.0, maximum=0.1,
                           doc="central ribbon depth"), _speed(), command=True)
-class SetDepth(Message):
+class SetDepth(Command):
     """Move to a depth (m); the firmware turns it into a pull with the sheet model."""
 
     seq: int
@@ -306,7 +321,7 @@ class SetDepth(Message):
 
 @message(0x07, SEQ, Field("dx", "f32", "m", minimum=0.0, maximum=0.1, doc="string pull"),
          _speed(), command=True)
-class SetDisplacement(Message):
+class SetDisplacement(Command):
     """Move to a raw pull ``dx`` (m)."""
 
     seq: int
@@ -314,19 +329,23 @@ class SetDisplacement(Message):
     speed_limit: float
 
 
-Stop = _seq_command(0x08, "Stop", "Stop where it is and hold.")
+@message(0x08, SEQ, command=True)
+class Stop(SeqCommand):
+    """Stop where it is and hold."""
 
 
-Disable = _seq_command(0x09, "Disable", "Motor off (coast). The sheet relaxes toward flat.")
+@message(0x09, SEQ, command=True)
+class Disable(SeqCommand):
+    """Motor off (coast). The sheet relaxes toward flat."""
 
 
-ClearFaults = _seq_command(
-    0x0A, "ClearFaults",
-    "Clear latched faults whose causes are gone (nack CAUSE_PRESENT otherwise).")
+@message(0x0A, SEQ, command=True)
+class ClearFaults(SeqCommand):
+    """Clear latched faults whose causes are gone (nack CAUSE_PRESENT otherwise)."""
 
 
 @message(0x0B, SEQ, Field("param", "u16", doc="parameter id"), command=True)
-class GetParam(Message):
+class GetParam(Command):
     """Read one parameter; the reply is :class:`ParamValue`."""
 
     seq: int
@@ -335,7 +354,7 @@ class GetParam(Message):
 
 @message(0x0C, SEQ, Field("param", "u16"), Field("value", "f32", doc="SI units"),
          command=True)
-class SetParam(Message):
+class SetParam(Command):
     """Write one parameter (validated against the register map; hard limits never)."""
 
     seq: int
@@ -343,27 +362,29 @@ class SetParam(Message):
     value: float
 
 
-SaveParams = _seq_command(0x0D, "SaveParams", "Write the parameters to the persistent image.")
+@message(0x0D, SEQ, command=True)
+class SaveParams(SeqCommand):
+    """Write the parameters to the persistent image."""
 
 
-LoadDefaults = _seq_command(
-    0x0E, "LoadDefaults",
-    "Reset every writable parameter to its default (not saved until save_params).")
+@message(0x0E, SEQ, command=True)
+class LoadDefaults(SeqCommand):
+    """Reset every writable parameter to its default (not saved until save_params)."""
 
 
-Reboot = _seq_command(
-    0x0F, "Reboot",
-    "Acknowledge, then restart: BOOT, load the saved image, home.")
+@message(0x0F, SEQ, command=True)
+class Reboot(SeqCommand):
+    """Acknowledge, then restart: BOOT, load the saved image, home."""
 
 
-RequestStatus = _seq_command(
-    0x10, "RequestStatus",
-    "Ask for the status group; the four status messages come before the ack.")
+@message(0x10, SEQ, command=True)
+class RequestStatus(SeqCommand):
+    """Ask for the status group; the four status messages come before the ack."""
 
 
 @message(0x11, SEQ, Field("rate", "u16", "Hz", minimum=0, maximum=1000, doc="0 = off"),
          command=True)
-class SetTelemetry(Message):
+class SetTelemetry(Command):
     """Set the telemetry rate (Hz, 0..1000, 0 = off)."""
 
     seq: int

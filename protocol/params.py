@@ -125,9 +125,8 @@ BY_NAME: dict[str, Param] = {p.name: p for p in PARAMS}
 
 def lookup(key: int | str) -> Param:
     """A parameter by id or name; raises :class:`KeyError` naming the key."""
-    table = BY_NAME if isinstance(key, str) else BY_ID
     try:
-        return table[key]
+        return BY_NAME[key] if isinstance(key, str) else BY_ID[key]
     except KeyError:
         raise KeyError(f"no parameter {key!r}") from None
 

@@ -175,3 +175,39 @@ def test_a_release_its_current_limit_cannot_brake_is_no_string_break():
         spoon.set_param("current_limit", 0.206)
         spoon.set_displacement(2.2e-5)
         assert spoon.status().faults == 0
+
+
+def _homing_with_baseline(values: list[float]):
+    from firmware_model.firmware.config import BoardConfig
+    from firmware_model.firmware.homing import Homing
+    from firmware_model.sheet.kirigami import DEFAULT_SHEET
+    homing = Homing(BoardConfig())
+    homing.start(Trajectory(), 0.0, DEFAULT_SHEET, 5e-3)
+    homing._baseline = list(values)
+    homing._baseline_first, homing._baseline_end = 40, 40 + len(values)
+    return homing
+
+
+@pytest.mark.parametrize("values, unsteady", [
+    ([0.005] * 170, False),                       # flat: the estimate's own zero
+    ([0.005] * 85 + [0.03] * 85, True),           # rising: the string went taut inside it
+    ([0.067] * 85 + [0.028] * 85, True),          # falling: a transient's end (seed 106)
+    ([0.005] * 18, True),                         # the rotor tracked the reel only late
+])
+def test_homing_pays_out_again_on_an_unsteady_or_short_baseline(values, unsteady):
+    assert _homing_with_baseline(values)._baseline_unsteady() is unsteady
+
+
+def test_contact_waits_for_a_rotor_that_has_stopped_running_ahead_of_the_plan():
+    """An acceleration limit the rotor cannot follow (50 m/s^2: the plan is at 16 mm/s in one
+    tick) leaves it catching up for 50 ms, overshooting to 21.8 mm/s; read as settled, its
+    pull-back came to 0.87 of contact's threshold in one tick with nothing at the sheet
+    (0.74 now: the count-rate ripple of the steady pull that follows)."""
+    board, monitor = board_with_monitor(fidelity="reduced")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_param("accel_limit", 50.0)
+        spoon.set_depth(9e-3, speed=16e-3, timeout=3.0)
+        assert not board.simulator.firmware.contact
+        assert_holding_at(spoon, board, 9e-3)
+    assert monitor.margins.peaks["contact"] < 0.8, monitor.margins.where["contact"]

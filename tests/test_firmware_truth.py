@@ -222,6 +222,24 @@ SHRUNK = {
         set_depth(depth=0.00785193367112913, speed=0.010773736796797197); home();
         set_depth(depth=0.0, speed=0.012872064028517774); home();
         recover(depth=0.003267626016257921)"""),
+    # a power cut in a hold after a new string was fitted: the board homes on a rotor
+    # back-driven at 35 mm/s; the capped drive caught it up through the plan's speed, its
+    # own acceleration read -0.43 N with the string taut at 0.2 N, the release called that
+    # slack, and the baseline caught the string going taut: a home 60 um off
+    "17": ("reduced", """start(food=None); string_break(); supply_sag(sag=0.0);
+        recover(depth=0.008094071966593732); power_cycle(off=0.17147185332270348);
+        set_depth(depth=0.0, speed=None, timeout=None)"""),
+    # reboots in a 0.12 m/s release: homing starts on a rotor paying out at 120 mm/s, and
+    # the reel-in's baseline caught the end of its transient, 0.07 N in its first half:
+    # a home 260 um off
+    "106": ("default", """start(food=None); set_depth(depth=0.01054, speed=None, timeout=1.244);
+        set_depth(depth=0.01074, speed=None, timeout=0.333); reboot(); reboot();
+        set_depth(depth=0.0, speed=None, timeout=0.461);
+        set_depth(depth=0.0, speed=0.0101, timeout=None);
+        set_depth(depth=0.00389, speed=None, timeout=None); reboot();
+        set_depth(depth=0.01211, speed=0.2459, timeout=None);
+        set_depth(depth=0.0, speed=None, timeout=0.05); reboot(); reboot(); reboot(); reboot();
+        set_depth(depth=0.0, speed=None, timeout=None)"""),
 }
 
 

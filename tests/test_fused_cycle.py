@@ -22,7 +22,7 @@ def _snapshot(sim: Simulator) -> tuple:
             s.squeeze, sim.plant.last_pulley_position, sim.plant.encoder.counter,
             fw.cycle, fw.state, fw.mode, fw.i_ref, fw.i_meas, fw.supply, fw.duty,
             fw.dx_meas, fw.tension_est, fw.contact, fw.faults.latched,
-            enc.count, enc.last_raw, enc.pos_est, enc.vel_est, enc.frozen_time,
+            enc.extended_count, enc.last_raw, enc.pos_est, enc.vel_est, enc.frozen_time,
             enc.home_offset, fw.observer.filtered, fw.observer.tension, fw.momentum.momentum,
             fw.momentum.residual, cl.integrator, cl.thermal.rise, cl.limit, cl.clamped,
             tr.x, tr.v, tr.a, tr.target, fw.depth_loop.integrator, tuple(sim.from_board))

@@ -31,7 +31,7 @@ def test_the_pll_over_a_tick_is_the_firmwares_pll_ten_times(tick, edges):
     ten calls of the firmware's own EncoderDecoder.update agree."""
     enc = EncoderDecoder(BoardConfig())
     enc.update(100, 0.0)  # (the first read only sets the counter: the count is 0)
-    count0 = enc.count
+    count0 = enc.extended_count
     enc.pos_est, enc.vel_est, accel = count0 + 0.3, 450.0, 2.5  # counts, counts/s, m/s^2
     pos0, vel0 = enc.pos_est, enc.vel_est
     for j in range(1, tick.n + 1):
@@ -80,7 +80,7 @@ def test_the_momentum_observer_over_a_tick_is_the_firmwares_ten_times(tick):
 def test_the_speed_summed_over_a_tick_is_the_firmwares_pll_ten_times(tick):
     enc = EncoderDecoder(BoardConfig())
     enc.update(100, 0.0)
-    count0 = enc.count
+    count0 = enc.extended_count
     enc.pos_est, enc.vel_est, accel = count0 + 0.3, 450.0, 2.5
     pos0, vel0 = enc.pos_est, enc.vel_est
     edges, total = (2, 7), 0.0

@@ -711,7 +711,7 @@ class Firmware:
         counts), and the string the back-EMF says the shaft has wound (m, either way):
         counts' worth of it with a still counter is a frozen encoder."""
         c = self.config
-        count = self.encoder.count
+        count = self.encoder.extended_count
         if count != self._last_count:
             self._last_count, self._emf_travel, self._count_still = count, 0.0, 0
             return

@@ -25,7 +25,7 @@ class EncoderError(enum.IntFlag):
 class EncoderHot(NamedTuple):
     """:class:`EncoderDecoder`'s hot state."""
 
-    count: int
+    extended_count: int
     last_raw: int | None
     pos_est: float
     vel_est: float
@@ -43,7 +43,7 @@ class EncoderDecoder:
 
     config: BoardConfig = role.config()
     pll_bandwidth: float = role.config(800.0)
-    count: int = role.hot(0)                   #: extended (unwrapped) count
+    extended_count: int = role.hot(0)          #: the count, extended (unwrapped)
     last_raw: int | None = role.hot(None)      #: the counter's last read (None before the first)
     pos_est: float = role.hot(0.0)             #: counts, PLL estimate
     vel_est: float = role.hot(0.0)             #: counts/s, PLL estimate
@@ -52,14 +52,14 @@ class EncoderDecoder:
     errors: EncoderError = role.config(EncoderError.NONE)
 
     def hot(self) -> EncoderHot:
-        return EncoderHot(self.count, self.last_raw, self.pos_est, self.vel_est,
+        return EncoderHot(self.extended_count, self.last_raw, self.pos_est, self.vel_est,
                           self.frozen_time)
 
-    def load_hot(self, *, count: int, last_raw: int | None, pos_est: float, vel_est: float,
-                 frozen_time: float) -> None:
+    def load_hot(self, *, extended_count: int, last_raw: int | None, pos_est: float,
+                 vel_est: float, frozen_time: float) -> None:
         """Load the fields of an :class:`EncoderHot` (``load_hot(**record._asdict())``)."""
-        self.count, self.last_raw, self.pos_est, self.vel_est, self.frozen_time = \
-            count, last_raw, pos_est, vel_est, frozen_time
+        self.extended_count, self.last_raw, self.pos_est, self.vel_est, self.frozen_time = \
+            extended_count, last_raw, pos_est, vel_est, frozen_time
 
     def update(self, raw: int, emf_speed: float, accel_ref: float = 0.0) -> None:
         """Take one counter read (0..65535), the back-EMF speed estimate (rad/s) and the
@@ -70,13 +70,13 @@ class EncoderDecoder:
         dt = 1.0 / c.pwm_rate
         if self.last_raw is None:
             self.last_raw = raw
-            self.pos_est = float(self.count)
+            self.pos_est = float(self.extended_count)
         delta = (raw - self.last_raw + 0x8000) % 0x10000 - 0x8000
         self.last_raw = raw
-        self.count += delta
+        self.extended_count += delta
         self.pos_est += dt * self.vel_est
         self.vel_est += dt * accel_ref / c.counts_to_pulley
-        err = self.count - self.pos_est
+        err = self.extended_count - self.pos_est
         self.pos_est += 2.0 * self.pll_bandwidth * dt * err
         self.vel_est += self.pll_bandwidth ** 2 * dt * err
         # frozen counts for 5 ms while the motor's EMF implies more than 500 counts/s

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Any, Callable, ClassVar
 
 import protocol as p
 from protocol import params as regmap
@@ -70,7 +70,7 @@ class Endpoint:
         self.rx_frames += 1
         self.fw.watchdog.feed(self.fw.now)
         self._count_params()
-        if not msg.IS_COMMAND:
+        if not isinstance(msg, p.Command):
             return  # a reply or broadcast sent to the board: nothing to do
         if isinstance(msg, p.Heartbeat):
             return
@@ -91,10 +91,10 @@ class Endpoint:
         v[regmap.BY_NAME["rx_errors"].id] = float(self.rx_errors)
 
     # --- execute ------------------------------------------------------------------------
-    def _ack(self, msg: p.Message) -> None:
+    def _ack(self, msg: p.Command) -> None:
         self.outbox.append(p.Ack(msg.seq, msg.ID))
 
-    def _nack(self, msg: p.Message, reason: NackReason) -> None:
+    def _nack(self, msg: p.Command, reason: NackReason) -> None:
         self.outbox.append(p.Nack(msg.seq, msg.ID, reason))
 
     def _motion_refusal(self) -> NackReason | None:
@@ -109,7 +109,7 @@ class Endpoint:
         limit = self.fw.p("speed_limit")
         return limit if requested == 0.0 else min(requested, regmap.BY_NAME["speed_limit"].maximum)
 
-    def _execute(self, msg: p.Message) -> None:
+    def _execute(self, msg: p.Command) -> None:
         if self.on_execute is not None:
             self.on_execute(msg)
         handler = self._HANDLERS.get(type(msg))
@@ -269,7 +269,7 @@ class Endpoint:
                            min(fw.reported_tension, 13.1), max(-3.27, min(fw.i_meas, 3.27)))
 
     #: each command's handler (a message type absent here is nacked UNKNOWN_COMMAND)
-    _HANDLERS = {
+    _HANDLERS: ClassVar[dict[type[p.Command], Callable[["Endpoint", Any], None]]] = {
         p.Identify: _identify, p.Stop: _stop, p.Open: _move, p.Close: _move,
         p.SetDepth: _move, p.SetDisplacement: _move, p.Home: _home, p.Disable: _disable,
         p.ClearFaults: _clear_faults, p.GetParam: _get_param, p.SetParam: _set_param,

@@ -309,6 +309,7 @@ class Homing:
         the sheet needs for it (something stiffer than the sheet)."""
         cfg = self.config
         sheet = self._sheet
+        assert sheet is not None, "homing stepped before it was started"
         t = np.array([s[0] for s in self.samples])
         wound = np.array([s[1] for s in self.samples])
         top = sheet.dx_max * 0.999

@@ -18,11 +18,25 @@ over each cycle (zero-order hold), as the bridge holds a PWM duty.
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from .plant import Plant
+
+
+class _ModeChange:
+    """A :func:`scipy.integrate.solve_ivp` event: ``crossing(t, y)`` through zero in
+    ``direction`` (solve_ivp's sign), ending the integration there."""
+
+    terminal = True
+
+    def __init__(self, crossing: Callable[[float, np.ndarray], float], direction: float):
+        self.crossing, self.direction = crossing, direction
+
+    def __call__(self, t: float, y: np.ndarray) -> float:
+        return self.crossing(t, y)
 
 
 class ContinuousPlant:
@@ -92,15 +106,14 @@ class ContinuousPlant:
         for _ in range(64):  # mode changes within one cycle: a handful at most
             direction = self._mode(y)
             if direction == 0.0:
-                def unstick(_t, yy):
+                def unstick(_t: float, yy: np.ndarray) -> float:
                     return abs(self._torque(yy[0], self._sheet(0.0, yy[2], yy[3])[0])) \
                         - self.plant.motor.coulomb
-                event = unstick
+                event = _ModeChange(unstick, 1.0)
             else:
-                def event(_t, yy, direction=direction):
+                def stops(_t: float, yy: np.ndarray, direction: float = direction) -> float:
                     return yy[1] * direction
-            event.terminal = True
-            event.direction = 1.0 if direction == 0.0 else -1.0
+                event = _ModeChange(stops, -1.0)
             sol = solve_ivp(self._rhs(duty, enabled, direction), (t, dt), y,
                             method=self.method, rtol=self.rtol, atol=self.atol,
                             events=event)

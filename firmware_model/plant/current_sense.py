@@ -19,7 +19,7 @@ class CurrentSense:
     offset: float = 0.0
     noise: float = 0.0
     seed: int = 1
-    _rng: random.Random = field(default=None, init=False, repr=False)
+    _rng: random.Random = field(init=False, repr=False)  # (seeded in __post_init__)
 
     def __post_init__(self) -> None:
         self._rng = random.Random(self.seed)

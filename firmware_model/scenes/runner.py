@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from typing import Callable
+from typing import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -17,7 +17,7 @@ from ..plant import FOODS, Fidelity, Plant, SheetLoad
 from ..plant.current_sense import CurrentSense
 from ..plant.encoder import Encoder
 from ..plant.string import String
-from .catalog import SCENES, Scene
+from .catalog import SCENES, Event, Scene
 from ..sim.simulator import Simulator
 from ..sim.truth import RestBelief
 
@@ -156,7 +156,26 @@ _HOST_COMMANDS = {"open": p.Open, "close": p.Close, "stop": p.Stop, "clear": p.C
                   "home": p.Home, "disable": p.Disable, "reboot": p.Reboot}
 
 
-def _apply(ev, sim: Simulator, host: _Host) -> None:
+#: scene events that change the plant alone (no host, no power)
+PLANT_EVENTS = ("string_break", "encoder_lost", "jam", "supply_sag")
+
+
+def apply_plant_event(ev: Event, plant: Plant) -> None:
+    """Do a :data:`PLANT_EVENTS` event to ``plant`` (a jam's ``value`` None takes it away;
+    a sag's None is none)."""
+    if ev.kind == "string_break":
+        plant.string.broken = True
+    elif ev.kind == "encoder_lost":
+        plant.encoder.lost = True
+    elif ev.kind == "jam":
+        plant.load.jam_at = ev.value
+    elif ev.kind == "supply_sag":
+        plant.hbridge.sag = 0.0 if ev.value is None else ev.value
+    else:
+        raise ValueError(f"{ev.kind!r} is no plant event")
+
+
+def _apply(ev: Event, sim: Simulator, host: _Host) -> None:
     plant = sim.plant
     kind = ev.kind
     if kind == "depth":
@@ -170,14 +189,8 @@ def _apply(ev, sim: Simulator, host: _Host) -> None:
     elif kind == "link_restore":
         host.silent = False
         host.next_heartbeat = sim.time
-    elif kind == "string_break":
-        plant.string.broken = True
-    elif kind == "encoder_lost":
-        plant.encoder.lost = True
-    elif kind == "jam":
-        plant.load.jam_at = ev.value
-    elif kind == "supply_sag":
-        plant.hbridge.sag = ev.value
+    elif kind in PLANT_EVENTS:
+        apply_plant_event(ev, plant)
     elif kind == "power_cycle":
         sim.power_off()
         sim.power_on()
@@ -226,7 +239,7 @@ class Recorder:
 
 
 def compute_metrics(scene: Scene, trace: Trace, event_times: dict, sheet: Sheet,
-                    jams: list[float] = ()) -> dict:
+                    jams: Sequence[float] = ()) -> dict:
     """The scene's metrics (names in ``scene.metrics``), in SI units; ``jams``: the times
     jams were placed (each opens a window for ``jam_peaks_N``)."""
     a = trace.arrays()

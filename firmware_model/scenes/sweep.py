@@ -79,7 +79,7 @@ class Sweeper:
 
     def close(self) -> None:
         """Shut its own pool down (a caller's executor stays the caller's)."""
-        if self._owned:
+        if self._owned and self._pool is not None:
             self._pool.shutdown()
 
     def __enter__(self) -> "Sweeper":

@@ -16,7 +16,11 @@ class EmbeddedBoard:
         self.simulator = simulator
         #: called with the simulator after every depth-loop tick while the board steps (a
         #: test's monitor reads the plant's truth there); it must not change the state
-        self.on_tick: Callable[[Simulator], None] | None = None
+        self.on_tick: Callable[[Simulator], object] | None = None
+        #: called as the host writes to the board, and as it reads what the board sent (a
+        #: monitor stamps the host's frames, and checks each reply once)
+        self.on_host_write: Callable[[], None] | None = None
+        self.on_host_read: Callable[[], None] | None = None
 
     @property
     def time(self) -> float:
@@ -29,9 +33,13 @@ class EmbeddedBoard:
         return 1.0 / self.simulator.config.pwm_rate
 
     def write(self, data: bytes) -> None:
+        if self.on_host_write is not None:
+            self.on_host_write()
         self.simulator.host_send(data)
 
     def read(self) -> list[bytes]:
+        if self.on_host_read is not None:
+            self.on_host_read()
         return self.simulator.host_receive()
 
     @property
@@ -44,14 +52,11 @@ class EmbeddedBoard:
         ``until()`` holds (a link stops at the board's first reply)."""
         sim = self.simulator
         tick = self.on_tick
-        if until is None:
-            on_tick = tick
-        elif tick is None:
+        on_tick: Callable[[Simulator], object] | None = tick
+        if until is not None:
             def on_tick(s: Simulator) -> bool:
-                return until()
-        else:
-            def on_tick(s: Simulator) -> bool:
-                tick(s)
+                if tick is not None:
+                    tick(s)
                 return until()
         sim.step(round(seconds * sim.config.pwm_rate), on_tick=on_tick)
 

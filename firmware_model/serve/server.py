@@ -22,9 +22,9 @@ from ..firmware.param_store import Flash
 from ..sheet.kirigami import SHEETS
 from ..plant import FOODS, Plant, SheetLoad
 from ..scenes.catalog import SCENES
+from ..scenes.runner import PLANT_EVENTS, apply_plant_event
 from ..sim.simulator import Simulator
 
-_PLANT_EVENTS = ("string_break", "encoder_lost", "jam", "supply_sag")
 
 
 @dataclass
@@ -79,7 +79,7 @@ class Server:
         self._poll_window = 0.0 if opts.port == "slcan" else opts.poll_after_rx
         self._pending_power_cycle = False
         self._scene_events = [e for e in (SCENES[opts.scene].events if opts.scene else ())
-                              if e.kind in _PLANT_EVENTS]
+                              if e.kind in PLANT_EVENTS]
         self._ready_at: float | None = None
         self.view = None
         if opts.foxglove is not None:
@@ -134,16 +134,7 @@ class Server:
                 self._ready_at = self.sim.time
             return
         while self._scene_events and self.sim.time - self._ready_at >= self._scene_events[0].at:
-            ev = self._scene_events.pop(0)
-            plant = self.sim.plant
-            if ev.kind == "string_break":
-                plant.string.broken = True
-            elif ev.kind == "encoder_lost":
-                plant.encoder.lost = True
-            elif ev.kind == "jam":
-                plant.load.jam_at = ev.value
-            else:
-                plant.hbridge.sag = ev.value
+            apply_plant_event(self._scene_events.pop(0), self.sim.plant)
 
     def run(self) -> None:
         sim = self.sim

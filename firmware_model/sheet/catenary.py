@@ -52,6 +52,11 @@ def sinh_series_ratio(w):
 
 
 
+def _on_float(ufunc: np.ufunc) -> Callable[[float], float]:
+    """``ufunc`` taking and giving a Python float."""
+    return lambda x: float(ufunc(x))
+
+
 class _ScalarUfuncs:
     """A :mod:`math`-like namespace for Python floats backed by numpy's ufuncs.
 
@@ -61,15 +66,13 @@ class _ScalarUfuncs:
     """
 
     sqrt = staticmethod(math.sqrt)  # correctly rounded in both libraries
+    exp = staticmethod(_on_float(np.exp))
+    log = staticmethod(_on_float(np.log))
+    log1p = staticmethod(_on_float(np.log1p))
+    expm1 = staticmethod(_on_float(np.expm1))
+    tanh = staticmethod(_on_float(np.tanh))
+    atanh = staticmethod(_on_float(np.arctanh))
 
-    @staticmethod
-    def _wrap(ufunc: np.ufunc) -> Callable[[float], float]:
-        return lambda x: float(ufunc(x))
-
-
-for _name, _ufunc in (("exp", np.exp), ("log", np.log), ("log1p", np.log1p),
-                      ("expm1", np.expm1), ("tanh", np.tanh), ("atanh", np.arctanh)):
-    setattr(_ScalarUfuncs, _name, staticmethod(_ScalarUfuncs._wrap(_ufunc)))
 
 #: The namespace every scalar path uses in place of numpy.
 SCALAR = _ScalarUfuncs()
@@ -124,19 +127,7 @@ def _u_newton(e, rtol: float = 2e-16, max_iter: int = 60):
     root from above; a step is also never allowed to more than halve ``u`` (the safeguard).
     """
     if isinstance(e, np.ndarray):
-        t = np.log1p(e)
-        u = np.zeros_like(t, dtype=float)
-        active = t > 0
-        u[active] = _newton_start(t[active], np)
-        for _ in range(max_iter):
-            idx = np.flatnonzero(active)
-            if idx.size == 0:
-                break
-            ua, ta = u[idx], t[idx]
-            new = np.maximum(ua - (log_sinhc(ua) - ta) / coth_minus_inverse(ua), 0.5 * ua)
-            u[idx] = new
-            active[idx[np.abs(new - ua) <= rtol * new]] = False
-        return u
+        return _u_newton_array(e, rtol, max_iter)
     t = SCALAR.log1p(e)
     if t == 0.0:
         return 0.0
@@ -147,6 +138,23 @@ def _u_newton(e, rtol: float = 2e-16, max_iter: int = 60):
         u = new
         if converged:
             break
+    return u
+
+
+def _u_newton_array(e: np.ndarray, rtol: float, max_iter: int) -> np.ndarray:
+    """:func:`_u_newton` on an array: each element iterates until it has converged."""
+    t = np.log1p(e)
+    u = np.zeros_like(t, dtype=float)
+    active = t > 0
+    u[active] = _newton_start(t[active], np)
+    for _ in range(max_iter):
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        ua, ta = u[idx], t[idx]
+        new = np.maximum(ua - (log_sinhc(ua) - ta) / coth_minus_inverse(ua), 0.5 * ua)
+        u[idx] = new
+        active[idx[np.abs(new - ua) <= rtol * new]] = False
     return u
 
 

@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass, field
-from typing import NamedTuple, Union
+from typing import NamedTuple, Union, overload
 
 import numpy as np
 
@@ -107,11 +107,11 @@ class Sheet:
     def __post_init__(self) -> None:
         for attr in ("thickness", "ribbon_width", "lx0", "ly0"):
             v = getattr(self, attr)
-            if not (isinstance(v, numbers.Real) and math.isfinite(v) and v > 0):
+            if not (isinstance(v, numbers.Real) and math.isfinite(v) and float(v) > 0):
                 raise SheetDomainError(f"Sheet.{attr} must be finite and > 0, got {v!r}")
         for attr in ("kx", "ky"):
             v = getattr(self, attr)
-            if not (isinstance(v, numbers.Real) and math.isfinite(v) and v >= 0):
+            if not (isinstance(v, numbers.Real) and math.isfinite(v) and float(v) >= 0):
                 raise SheetDomainError(f"Sheet.{attr} must be finite and >= 0, got {v!r}")
         link = math.hypot(self.lx0 / 2.0, self.ly0 / 2.0)
         object.__setattr__(self, "_link", link)
@@ -149,6 +149,12 @@ class Sheet:
         """numpy for arrays; for floats the ufunc-backed namespace that matches it bit for bit."""
         return np if isinstance(x, np.ndarray) else catenary.SCALAR
 
+    @overload
+    def width(self, dx: float) -> float: ...
+
+    @overload
+    def width(self, dx: np.ndarray) -> np.ndarray: ...
+
     def width(self, dx: FloatOrArray) -> FloatOrArray:
         """Width ``ly`` (m) at pull ``dx`` (m), ``0 <= dx < dx_max``."""
         dx = self._check_dx(dx)
@@ -157,6 +163,12 @@ class Sheet:
     def _depth_from(self, ly, dy, method: catenary.Method, xp) -> FloatOrArray:
         u = catenary.shape_parameter(dy / ly, method)
         return (self.ly0 / 2.0) * xp.tanh(u / 2.0)
+
+    @overload
+    def depth(self, dx: float, method: catenary.Method = ...) -> float: ...
+
+    @overload
+    def depth(self, dx: np.ndarray, method: catenary.Method = ...) -> np.ndarray: ...
 
     def depth(self, dx: FloatOrArray, method: catenary.Method = "chebyshev") -> FloatOrArray:
         """Depth ``lz`` (m) of the central ribbon at pull ``dx`` (m); ``0 <= lz < ly0/2``.
@@ -178,11 +190,23 @@ class Sheet:
     def _force_from(self, dx, ly, dy) -> FloatOrArray:
         return self.kx * dx + self.ky * dy * (self.lx0 + dx) / ly
 
+    @overload
+    def force(self, dx: float) -> float: ...
+
+    @overload
+    def force(self, dx: np.ndarray) -> np.ndarray: ...
+
     def force(self, dx: FloatOrArray) -> FloatOrArray:
         """Tensile force ``Ft`` (N) needed to hold pull ``dx`` (m); grows without bound."""
         dx = self._check_dx(dx)
         ly, dy = self._width_dy(dx, self._xp(dx))
         return self._force_from(dx, ly, dy)
+
+    @overload
+    def force_slope(self, dx: float) -> float: ...
+
+    @overload
+    def force_slope(self, dx: np.ndarray) -> np.ndarray: ...
 
     def force_slope(self, dx: FloatOrArray) -> FloatOrArray:
         """``dFt/ddx`` (N/m) at pull ``dx``: ``kx + ky*(lx^2/ly^2 + dy/ly + dy*lx^2/ly^3)``."""
@@ -243,6 +267,12 @@ class Sheet:
         return np.multiply.outer(lz, np.sqrt((1.0 - s) * (1.0 + s)))
 
     # --- inverses ---------------------------------------------------------------------
+    @overload
+    def dx_for_depth(self, depth: float) -> float: ...
+
+    @overload
+    def dx_for_depth(self, depth: np.ndarray) -> np.ndarray: ...
+
     def dx_for_depth(self, depth: FloatOrArray) -> FloatOrArray:
         """Pull ``dx`` (m) that gives central depth ``depth`` (m), ``0 <= depth < ly0/2``.
 
@@ -262,6 +292,12 @@ class Sheet:
         dx = self.ly0 * shrink * (self.ly0 + ly) / (lx + self.lx0)
         top = math.nextafter(self.dx_max, 0.0)
         return np.minimum(dx, top) if xp is np else min(dx, top)
+
+    @overload
+    def dx_for_force(self, force: float, rtol: float = ...) -> float: ...
+
+    @overload
+    def dx_for_force(self, force: np.ndarray, rtol: float = ...) -> np.ndarray: ...
 
     def dx_for_force(self, force: FloatOrArray, rtol: float = 1e-14) -> FloatOrArray:
         """Pull ``dx`` (m) at which the sheet's own force equals ``force`` (N), ``force >= 0``.
@@ -321,7 +357,7 @@ def _design(sheet: Sheet, dx, force) -> tuple[np.ndarray, np.ndarray]:
         raise FitError(f"need at least 3 points to fit kx, ky, got {dx_arr.size}")
     if not np.all(np.isfinite(f_arr)):
         raise FitError("force must be finite")
-    dx_arr = sheet._check_dx(dx_arr)
+    dx_arr = np.asarray(sheet._check_dx(dx_arr))
     if not np.any(dx_arr > 0):
         raise FitError("every dx is 0: the data carry no information on kx, ky")
     ly, dy = sheet._width_dy(dx_arr, np)

@@ -56,8 +56,8 @@ def _store_firmware(fw: Firmware, *, cycle: int, duty: float, supply: float, i_m
     """Write the loop's firmware locals back into the parts' hot records, by name.
     ``limit`` None: the current loop has not run (its limit stays)."""
     fw.load_hot(cycle=cycle, duty=duty, supply=supply, i_meas=i_meas)
-    fw.encoder.load_hot(count=count, last_raw=last_raw, pos_est=pos_est, vel_est=vel_est,
-                        frozen_time=frozen_time)
+    fw.encoder.load_hot(extended_count=count, last_raw=last_raw, pos_est=pos_est,
+                        vel_est=vel_est, frozen_time=frozen_time)
     fw.observer.load_hot(tension=filtered if filtered > 0.0 else 0.0, filtered=filtered)
     fw.momentum.load_hot(momentum=momentum, residual=residual, residual_sum=residual_sum)
     cl = fw.current_loop
@@ -178,7 +178,7 @@ def run(sim: "Simulator", cycles: int,
     two_lx0 = 2.0 * lx0
     sqrt, floor, pi = math.sqrt, math.floor, math.pi
     has_food = food is not None
-    food_w, food_k = (food.width, food.stiffness) if has_food else (0.0, 0.0)
+    food_w, food_k = (food.width, food.stiffness) if food is not None else (0.0, 0.0)
 
     # noisy sensors draw from their seeded generators: they are asked through their own
     # methods, once a cycle, in the cycle that uses the reading (as plant.sense() is)
@@ -212,7 +212,7 @@ def run(sim: "Simulator", cycles: int,
                 ph.last_pulley_position)
             fh, eh = fw.hot(), fw.encoder.hot()
             fw_cycle, duty_prev, fw_supply, fw_i_meas = fh.cycle, fh.duty, fh.supply, fh.i_meas
-            count, last_raw, pos, vel, frozen = (eh.count, eh.last_raw, eh.pos_est,
+            count, last_raw, pos, vel, frozen = (eh.extended_count, eh.last_raw, eh.pos_est,
                                                  eh.vel_est, eh.frozen_time)
             lp = fw.observer.hot().filtered
             mh, ch = fw.momentum.hot(), fw.current_loop.hot()
@@ -248,7 +248,7 @@ def run(sim: "Simulator", cycles: int,
             if seg > 1 and (frozen + seg * dt > frozen_handover or rise + seg * dt * (
                     c_res * oc_trip * oc_trip * r_th + abs(rise)) / tau_th > rare_rise):
                 seg = 1
-            rare = overcurrent or to_board or rare_fw or i_meas > oc_trip or \
+            rare = overcurrent or bool(to_board) or rare_fw or i_meas > oc_trip or \
                 i_meas < -oc_trip or rise > rare_rise or frozen > frozen_handover
         if at_tick or sim_cycle == end or rare:
             # write the state back: to show it, to end, or to hand the next cycle to the
@@ -269,7 +269,7 @@ def run(sim: "Simulator", cycles: int,
                 continue
             if at_tick:  # the cycle before ended a depth-loop period
                 shown = sim_cycle
-                if on_tick(sim):
+                if on_tick is not None and on_tick(sim):  # (at_tick: it is not None)
                     return  # asked to stop there
             if sim_cycle == end:
                 return
@@ -308,13 +308,14 @@ def run(sim: "Simulator", cycles: int,
                 vel += dt * (net / rm) / c2p
             else:
                 pos += dt * vel
-            delta = (raw - last_raw + 0x8000) % 0x10000 - 0x8000
+            assert last_raw is not None  # (a decoder with no read yet is rare: never here)
+            count_step = (raw - last_raw + 0x8000) % 0x10000 - 0x8000
             last_raw = raw
-            count += delta
+            count += count_step
             err = count - pos
             pos += k_pos * err
             vel += k_vel * err
-            if delta == 0 and active and \
+            if count_step == 0 and active and \
                     abs((duty_prev * supply - c_res * i_meas) / c_ke) * cpr_fw / _TWO_PI > \
                     frozen_emf_rate:
                 frozen += dt  # counts still while the back-EMF says the shaft turns

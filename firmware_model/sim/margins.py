@@ -65,7 +65,8 @@ class DetectorMargins:
         self.where: dict[str, str] = dict.fromkeys(DETECTORS, "")
         self.belief = belief  #: m of pull: the belief's promised error at rest
         self._was_moving = False
-        self._last = {name: deque(maxlen=DEBOUNCE.get(name, 1)) for name in DETECTORS}
+        self._last: dict[str, deque[float]] = {
+            name: deque(maxlen=DEBOUNCE.get(name, 1)) for name in DETECTORS}
 
     def _note(self, name: str, ratio: float, recent: Callable[[], Fault],
               sim: "Simulator") -> None:

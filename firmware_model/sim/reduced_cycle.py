@@ -312,8 +312,10 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
             else:
                 net -= ffr if net > 0.0 else -ffr
             accel = net / rm / c2p
-        delta = (raw - enc.last_raw + 0x8000) % 0x10000 - 0x8000
-        pos0, count0 = enc.pos_est, float(enc.count)
+        last_raw = enc.last_raw
+        assert last_raw is not None  # (eligible: the decoder has read the counter)
+        delta = (raw - last_raw + 0x8000) % 0x10000 - 0x8000
+        pos0, count0 = enc.pos_est, float(enc.extended_count)
         pos = mn0 * pos0 + mn1 * vel0 + pc0 * count0 + pa0 * accel
         vel = mn2 * pos0 + mn3 * vel0 + pc1 * count0 + pa1 * accel
         vsum = vs0 * pos0 + vs1 * vel0 + vs_count * count0 + \
@@ -343,7 +345,7 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
                 enc.errors |= EncoderError.FROZEN
         else:
             frozen = 0.0
-        enc.count += delta
+        enc.extended_count += delta
         enc.last_raw, enc.pos_est, enc.vel_est, enc.frozen_time = raw, pos, vel, frozen
         v_pull = vel * c2p
         # the tension low-pass, its input held over the tick

@@ -159,23 +159,21 @@ class TruthMonitor:
         self._causes: deque[Fault] = deque(maxlen=CAUSE_MEMORY)
         #: the peak of each detector's statistic in ordinary use
         self.margins = DetectorMargins(belief=BELIEF_AT_REST)
-        write = board.write
-
-        def write_and_stamp(data: bytes) -> None:
-            self.last_frame = board.time
-            write(data)
-        board.write = write_and_stamp
+        board.on_host_write = self._stamp
         board.on_tick = self
         self._deframer = p.Deframer()
         self._at_rest = False
         self._sent_checked = 0  # of the frames waiting for the host, those already checked
         self._pull_before = 0.0  # m, the true pull at the tick before
-        read = board.read
+        board.on_host_read = self._restart_sent
 
-        def read_and_restart() -> list[bytes]:
-            self._sent_checked = 0  # (the host takes them all)
-            return read()
-        board.read = read_and_restart
+    def _stamp(self) -> None:
+        """A frame from the host: the watchdog's clock restarts."""
+        self.last_frame = self.board.time
+
+    def _restart_sent(self) -> None:
+        """The host takes every frame waiting for it: none is left to check."""
+        self._sent_checked = 0
 
     def _check_sent(self, sim: "Simulator") -> None:
         """The frames the board has queued for the host since the last tick, decoded as the

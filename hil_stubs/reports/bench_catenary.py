@@ -12,7 +12,7 @@ import time
 import numpy as np
 
 from firmware_model.sheet import catenary
-from firmware_model.kirigami import DEFAULT_SHEET, Sheet
+from firmware_model.sheet.kirigami import DEFAULT_SHEET, Sheet
 
 
 def reference_depth(sheet: Sheet, dx: float):
@@ -38,7 +38,7 @@ def sample_pulls(sheet: Sheet, n: int = 400) -> np.ndarray:
     return np.concatenate([hard, np.linspace(0.0, top, n + 2)[1:-1]])
 
 
-def max_error(sheet: Sheet, method: str, pulls: np.ndarray, refs: list) -> float:
+def max_error(sheet: Sheet, method: catenary.Method, pulls: np.ndarray, refs: list) -> float:
     import mpmath as mp
     got = sheet.depth(pulls, method=method)
     worst = 0.0

@@ -22,7 +22,7 @@ from unittest import mock
 
 from firmware_model.firmware.axis import Firmware
 from firmware_model.plant import FIDELITIES, Fidelity
-from firmware_model.scene_runner import run_scene
+from firmware_model.scenes.runner import run_scene
 from firmware_model.scenes.runner import Recorder
 from firmware_model.sim import reduced_cycle
 from firmware_model.sim.simulator import Simulator
@@ -80,7 +80,7 @@ def _ten_khz_alone(cycles: int = 20_000) -> float:
 
 def _split(scene: str, repeats: int, fidelity: Fidelity) -> dict:
     """The best of ``repeats`` runs of ``scene`` at ``fidelity``, split by part."""
-    best = None
+    best: tuple[float, dict, int] | None = None
     reduced = fidelity.rate == "depth"
     for _ in range(repeats):
         totals = {"depth_task": 0.0, "link_task": 0.0, "plant_tick": 0.0, "__call__": 0.0}
@@ -93,6 +93,7 @@ def _split(scene: str, repeats: int, fidelity: Fidelity) -> dict:
             wall = time.perf_counter() - t0
         if best is None or wall < best[0]:
             best = (wall, totals, result.cycles)
+    assert best is not None  # (repeats >= 1)
     wall, totals, cycles = best
     ms = cycles / 10
     parts = {"depth task (1 kHz)": totals["depth_task"],

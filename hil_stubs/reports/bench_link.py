@@ -9,17 +9,11 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import subprocess
-import sys
 import time
 
 import host_driver as hd
+from host_driver.demo import simulator_process
 from hil_stubs.progress import Progress
-
-
-def _sim(*args: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "firmware_model", "sim", *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
 
 
 def round_trips(target: str, n: int, period: float = 2e-3) -> list[float]:
@@ -42,7 +36,7 @@ def round_trips(target: str, n: int, period: float = 2e-3) -> list[float]:
 def telemetry_gaps(target: str, seconds: float) -> dict:
     with hd.connect(target, reply_timeout=0.2) as spoon:
         spoon.wait_ready()
-        got = []
+        got: list[hd.TelemetrySample] = []
         spoon.on_telemetry(got.append)
         spoon.set_telemetry_rate(1000)
         with Progress("telemetry", int(seconds)) as prog:
@@ -62,9 +56,7 @@ def _pct(xs: list[float], q: float) -> float:
 def measure(requests: int = 500, telemetry_s: float = 60.0) -> dict:
     out = {}
     for kind, args in (("pty", ("--serial",)), ("slcan", ("--slcan",))):
-        proc = _sim(*args)
-        try:
-            target = proc.stdout.readline().strip()
+        with simulator_process(*args) as (target, _proc):
             rt = round_trips(target, requests)
             out[kind] = {"median_ms": statistics.median(rt) * 1e3,
                          "p90_ms": _pct(rt, 0.90) * 1e3, "p99_ms": _pct(rt, 0.99) * 1e3,
@@ -72,10 +64,6 @@ def measure(requests: int = 500, telemetry_s: float = 60.0) -> dict:
                          "requests": requests}
             if kind == "pty" and telemetry_s > 0:
                 out["telemetry"] = telemetry_gaps(target, telemetry_s)
-        finally:
-            proc.terminate()
-            proc.wait(5)
-            proc.stdout.close()
     return out
 
 

@@ -17,7 +17,7 @@ import time
 import host_driver as hd
 from host_driver.demo import simulator_process
 import protocol as p
-from firmware_model.embedded import open_board
+from firmware_model.serve.embedded_board import open_board
 from firmware_model.firmware.param_store import Flash, ParamStore, encode_image
 from hil_stubs.link_faults import FaultProfile, FaultyBoard
 from hil_stubs.progress import Progress
@@ -66,9 +66,10 @@ def _command_run(spoon, endpoint, n: int, clock, label: str) -> dict:
 def lossy_link(n: int = 10_000, seed: int = 7) -> dict:
     """1 % byte corruption, 1 % frame loss and 0.5 % duplication each way on the embedded
     board's serial stream (simulated time)."""
-    prof = dict(corrupt_byte=0.01, drop_frame=0.01, duplicate_frame=0.005)
-    board = FaultyBoard(open_board(), FaultProfile(seed=seed, **prof),
-                        FaultProfile(seed=seed + 1, **prof))
+    def profile(seed: int) -> FaultProfile:
+        return FaultProfile(corrupt_byte=0.01, drop_frame=0.01, duplicate_frame=0.005,
+                            seed=seed)
+    board = FaultyBoard(open_board(), profile(seed), profile(seed + 1))
     spoon = hd.connect("sim:", board=board, retries=4)
     spoon.wait_ready()
     out = _command_run(spoon, board.simulator.endpoint, n, lambda: board.time, "lossy link")
@@ -98,15 +99,17 @@ def lossy_can_link(n: int = 10_000, seed: int = 1) -> dict:
     thread.start()
     try:
         link = CanLink("virtual", channel)
-        prof = dict(corrupt_byte=0.01, drop_frame=0.01, duplicate_frame=0.005,
-                    delay_frame=0.005)
-        link.bus = FaultyCanBus(link.bus, FaultProfile(seed=seed, **prof),
-                                FaultProfile(seed=seed + 1, **prof))
+
+        def profile(seed: int) -> FaultProfile:
+            return FaultProfile(corrupt_byte=0.01, drop_frame=0.01, duplicate_frame=0.005,
+                                delay_frame=0.005, seed=seed)
+        faulty = FaultyCanBus(link.bus, profile(seed), profile(seed + 1))
+        link.bus = faulty
         spoon = KiriSpoon(link, reply_timeout=0.05, retries=4, heartbeat_period=0.02)
         spoon.handshake()
         out = _command_run(spoon, server.sim.endpoint, n, time.monotonic, "lossy CAN link")
-        out["faults_injected"] = {"to_board": link.bus.to_board.counts,
-                                  "from_board": link.bus.from_board.counts}
+        out["faults_injected"] = {"to_board": faulty.to_board.counts,
+                                  "from_board": faulty.from_board.counts}
         spoon.disconnect()
         return out
     finally:
@@ -273,7 +276,8 @@ def bad_input_table() -> list[dict]:
              ("set_param(warp, 1)", "set_param", ("warp", 1.0)),
              ("set_telemetry_rate(5000)", "set_telemetry_rate", (5000,))]
     rows = []
-    with hd.connect("sim:") as spoon:
+    board = open_board()
+    with hd.connect("sim:", board=board) as spoon:
         spoon.wait_ready()
         for label, name, args in cases:
             before = spoon.status()
@@ -286,7 +290,7 @@ def bad_input_table() -> list[dict]:
             rows.append({"case": label, "error": err,
                          "changed": after.state is not before.state or
                          abs(after.dx - before.dx) > 1e-6})
-        sim = spoon.link.board.simulator
+        sim = board.simulator
         sim.plant.string.broken = True
         spoon.set_depth(8e-3, wait=False)
         spoon.link.step(0.8)  # (the break shows once the sheet's model force passes 0.5 N)

@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 from firmware_model.plant import Fidelity
-from firmware_model.scene_runner import SceneResult, run_scene
+from firmware_model.scenes.runner import SceneResult, run_scene
 from hil_stubs.progress import Progress
 
 from .plant_replay import REFERENCE, SHAPED, compare, record, replay, replay_continuous

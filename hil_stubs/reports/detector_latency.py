@@ -21,10 +21,11 @@ the margins.
 """
 from __future__ import annotations
 
+from functools import partial
 from typing import Callable
 
 import host_driver as hd
-from firmware_model.embedded import open_board
+from firmware_model.serve.embedded_board import open_board
 from firmware_model.plant import FOODS
 from firmware_model.sim.truth import TruthMonitor
 from protocol.enums import Fault, State
@@ -158,8 +159,8 @@ def grip_settle(fidelity: str = "reduced") -> float:
 
 #: each detector's cases: name -> (case label, the measurement)
 CASES: dict[str, list[tuple[str, Callable[[], float]]]] = {
-    "contact": [(food, lambda food=food: contact(food)) for food in sorted(FOODS)],
-    "string_break": [(case, lambda case=case: string_break(case))
+    "contact": [(food, partial(contact, food)) for food in sorted(FOODS)],
+    "string_break": [(case, partial(string_break, case))
                      for case in ("hold", "pull", "release", "capped")],
     "jam": [("rigid, 1 N limit", jam)],
     "encoder": [("mid-move", encoder)],

@@ -21,7 +21,7 @@ import multiprocessing
 import os
 
 import host_driver as hd
-from firmware_model.embedded import open_board
+from firmware_model.serve.embedded_board import open_board
 from firmware_model.plant import FOODS
 from firmware_model.sim.margins import DetectorMargins
 from firmware_model.sim.truth import TruthMonitor, TruthViolation

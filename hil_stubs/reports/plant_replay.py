@@ -20,10 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from firmware_model.kirigami import DEFAULT_SHEET, Sheet
+from firmware_model.sheet.kirigami import DEFAULT_SHEET, Sheet
 from firmware_model.plant import Fidelity, Plant
 from firmware_model.plant.continuous import ContinuousPlant
-from firmware_model.scene_runner import SceneResult, build_plant, run_scene
+from firmware_model.scenes.runner import SceneResult, build_plant, run_scene
 from firmware_model.scenes import SCENES
 
 REFERENCE = Fidelity(substeps=10)

@@ -119,7 +119,7 @@ def _feedforward_rows() -> list[dict]:
 
     import numpy as np
 
-    from firmware_model.scene_runner import run_scene
+    from firmware_model.scenes.runner import run_scene
     from firmware_model.scenes import Event, Scene
     ramp = Scene("ramp", "closing ramp to 11 mm", 0.5, (Event(0.1, "depth", 11e-3),), ())
     out = []

@@ -31,7 +31,7 @@ from hypothesis.stateful import (RuleBasedStateMachine, initialize, invariant, r
                                  run_state_machine_as_test)
 
 import host_driver as hd
-from firmware_model.embedded import open_board
+from firmware_model.serve.embedded_board import open_board
 from firmware_model.plant import FOODS
 from firmware_model.sheet.kirigami import DEFAULT_SHEET
 from firmware_model.sim.margins import DetectorMargins
@@ -251,7 +251,9 @@ def run_batch(args: tuple[int, int, str]) -> dict:
     machine = hypothesis_seed(seed_value)(type(f"TruthMachine{seed_value}", (TruthMachine,),
                                                {"fidelity": fidelity}))
     failure = None
-    with reporting.with_reporter(lambda text: out.write(f"{text}\n")):
+    def report(text: object) -> None:
+        out.write(f"{text}\n")
+    with reporting.with_reporter(report):
         try:
             run_state_machine_as_test(machine, settings=_settings(examples), **_FLOOR)
         except Exception as exc:  # a violation, shrunk: reported, not raised

@@ -1,6 +1,8 @@
 """What every transport gives the client: send messages, deliver received ones, wait."""
 from __future__ import annotations
 
+import math
+import numbers
 import threading
 import time
 from abc import ABC, abstractmethod
@@ -8,7 +10,7 @@ from typing import Callable
 
 import protocol as p
 
-from ..errors import LinkLost
+from ..errors import InvalidArgument, LinkLost
 
 
 #: What a port or bus raises when it is gone: pyserial's SerialException is an OSError, and
@@ -28,6 +30,10 @@ class Link(ABC):
 
     kind = "link"
     virtual_time = False
+    #: called after each stretch of simulated time a virtual-time link runs (the client's
+    #: heartbeat there); a link on the wall clock never calls it (the client then runs a
+    #: heartbeat thread)
+    tick_hook: Callable[[], None] | None = None
 
     def __init__(self) -> None:
         self._deliver: Callable[[p.Message | Exception], None] | None = None
@@ -66,6 +72,13 @@ class Link(ABC):
                     return ready()
                 self._cond.wait(min(left, 0.05))
         return True
+
+    def step(self, seconds: float) -> None:
+        """Let ``seconds`` (>= 0) pass on the link's clock while it delivers what arrives:
+        the host waits on the wall clock; a virtual-time link runs the board that long."""
+        if not (isinstance(seconds, numbers.Real) and 0.0 <= seconds < math.inf):
+            raise InvalidArgument(f"step takes a finite duration >= 0 s, not {seconds!r}")
+        self.wait(lambda: self.closed, float(seconds))
 
     def _emit(self, items) -> None:
         """Deliver ``items`` (messages, link errors), then wake the waiters once: a reply

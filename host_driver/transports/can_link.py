@@ -1,6 +1,8 @@
 """CAN transport through python-can: any interface and channel (``virtual``, ``slcan``, ...)."""
 from __future__ import annotations
 
+from typing import Protocol
+
 import can
 import serial
 
@@ -14,7 +16,19 @@ if __package__ not in serial.protocol_handler_packages:  # makes buffered:// kno
     serial.protocol_handler_packages.append(__package__)
 
 
-_BUS_ERRORS = (can.CanError, *LINK_ERRORS)  #: python-can's own, and the port's underneath
+#: python-can's own, and the port's underneath
+_BUS_ERRORS: tuple[type[BaseException], ...] = (can.CanError, *LINK_ERRORS)
+
+
+class CanBus(Protocol):
+    """What the link asks of its bus: python-can's ``BusABC`` has it, and so does a bus
+    wrapped to inject faults (:class:`hil_stubs.link_faults.FaultyCanBus`)."""
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None: ...
+
+    def recv(self, timeout: float | None = None) -> can.Message | None: ...
+
+    def shutdown(self) -> None: ...
 
 
 class CanLink(ThreadedLink):
@@ -33,7 +47,7 @@ class CanLink(ThreadedLink):
         if interface == "slcan" and "://" not in channel:
             channel = BUFFERED + channel  # python-can reads SLCAN a byte a call: buffer it
         try:
-            self.bus = can.Bus(interface=interface, channel=channel, **options)
+            self.bus: CanBus = can.Bus(interface=interface, channel=channel, **options)
         except (can.CanError, OSError, ValueError, ImportError) as exc:
             raise NoDevice(f"cannot open CAN {interface}:{channel}: {exc}") from None
 

@@ -30,7 +30,8 @@ CHUNK = 0.01
 
 
 def load_embedded_factory() -> Callable:
-    """The registered ``kirispoon.embedded`` factory (``firmware_model.embedded:open_board``)."""
+    """The registered ``kirispoon.embedded`` factory
+    (``firmware_model.serve.embedded_board:open_board``)."""
     found = entry_points(group="kirispoon.embedded")
     for ep in found:
         return ep.load()
@@ -60,7 +61,6 @@ class EmbeddedLink(Link):
         self.board = board
         self.url = "sim:"
         self.deframer = p.Deframer()
-        self.tick_hook: Callable[[], None] | None = None
 
     def send(self, msg: p.Message) -> None:
         if self.closed:
