@@ -29,6 +29,10 @@ from .transports.base import Link
 
 _REPLIES = (p.Ack, p.Nack, p.ParamValue, p.IdentifyReply)
 R = TypeVar("R", bound=p.Message)  #: the reply type a request expects
+#: the parameters the board's stroke and depth limits derive from: ``stroke_limit`` is
+#: ``stroke_hard_fraction`` times the sheet's full stroke, which its size sets, and
+#: ``depth_limit`` the depth there
+LIMIT_INPUTS = frozenset({"sheet_lx0", "sheet_ly0", "stroke_hard_fraction"})
 #: s a motion command waits for a homing in progress (the boot homing takes 1.5-2.5 s)
 HOMING_WAIT = 10.0
 
@@ -132,8 +136,10 @@ class KiriSpoon:
         self.telemetry_gaps = 0
         self.fault_events: list[p.FaultEvent] = []
         self.info: DeviceInfo | None = None
-        self.depth_limit = 0.05   #: m, read from the board at connect
-        self.stroke_limit = 0.05  #: m, read from the board at connect
+        #: m: the board's ``depth_limit`` and ``stroke_limit``, read at connect and again
+        #: after every write that changes them (:data:`LIMIT_INPUTS`, ``load_defaults``)
+        self.depth_limit = 0.05
+        self.stroke_limit = 0.05
         self._hb_stop = threading.Event()
         self._hb_thread: threading.Thread | None = None
         self._next_hb = 0.0
@@ -250,9 +256,12 @@ class KiriSpoon:
         self.info = DeviceInfo(reply.protocol_version,
                                (reply.fw_major, reply.fw_minor, reply.fw_patch),
                                chr(reply.sheet), reply.node_id)
+        self._read_limits()
+        return self.info
+
+    def _read_limits(self) -> None:
         self.depth_limit = self.get_param("depth_limit")
         self.stroke_limit = self.get_param("stroke_limit")
-        return self.info
 
     def handshake(self) -> DeviceInfo:
         """:meth:`identify`; :class:`NoDevice` if nothing answers."""
@@ -426,8 +435,8 @@ class KiriSpoon:
             raise InvalidArgument(str(exc)) from None
         reply = self._request(lambda s: p.SetParam(s, par.id, v), f"set_param {par.name}",
                               p.ParamValue)
-        if par.name in ("depth_limit",):
-            self.depth_limit = float(reply.value)
+        if par.name in LIMIT_INPUTS:
+            self._read_limits()
         return float(reply.value)
 
     @staticmethod
@@ -447,6 +456,7 @@ class KiriSpoon:
     def load_defaults(self) -> None:
         """Factory values for every writable parameter (not saved until save_params)."""
         self._command(p.LoadDefaults, "load_defaults")
+        self._read_limits()
 
     def reboot(self, timeout: float = 3.0) -> DeviceInfo:
         """Restart the board and wait until it answers again."""

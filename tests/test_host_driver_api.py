@@ -21,6 +21,20 @@ def test_connect_identifies_and_reads_the_depth_limit(spoon):
     assert 0.01 < spoon.depth_limit < 0.0134
 
 
+@pytest.mark.parametrize("name, value", [("sheet_ly0", 40e-3), ("sheet_lx0", 12e-3)])
+def test_the_cached_limits_follow_a_sheet_write_and_load_defaults(spoon, name, value):
+    """Writing the sheet's size moves the board's stroke and depth limits: the client's copy
+    follows, so it neither refuses a depth the board takes nor passes one it refuses."""
+    before = spoon.depth_limit, spoon.stroke_limit
+    spoon.set_param(name, value)
+    board = spoon.get_param("depth_limit"), spoon.get_param("stroke_limit")
+    assert (spoon.depth_limit, spoon.stroke_limit) == board != before
+    deepest = spoon.set_depth(spoon.depth_limit * 0.99, timeout=6.0)
+    assert deepest.state is hd.State.HOLDING
+    spoon.load_defaults()
+    assert (spoon.depth_limit, spoon.stroke_limit) == before
+
+
 def test_set_depth_reaches_the_target(spoon):
     st = spoon.set_depth(6e-3)
     assert st.state is hd.State.HOLDING
