@@ -37,7 +37,7 @@ class SimStage(Stage):
         target = steps * self.MICROSTEP
         backlash = -self.BACKLASH if target < self._commanded else 0.0
         self._commanded = target
-        top = self.bench.sheet.sheet.dx_max * 0.999
+        top = self.bench.sheet.sheet.model_top
         self.bench.position = min(max(target + backlash, 0.0), top)
 
     def position(self) -> float:

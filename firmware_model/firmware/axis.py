@@ -637,7 +637,7 @@ class Firmware:
 
     def _lever(self, dx: float) -> float:
         """Pull per unit of squeeze, ``lx/ly`` (virtual work through the linkage)."""
-        dx = min(max(dx, 0.0), self.sheet.dx_max * 0.999)
+        dx = min(max(dx, 0.0), self.sheet.model_top)
         return (self.sheet.lx0 + dx) / self.sheet.width(dx)
 
     def _grip_step(self, v_meas: float) -> None:
@@ -650,13 +650,13 @@ class Firmware:
             self.move_to(self._grip_until, self._move_speed)
             self._position_step(v_meas)
             return
-        dx = min(max(self.dx_meas, 0.0), self.sheet.dx_max * 0.999)
+        dx = min(max(self.dx_meas, 0.0), self.sheet.model_top)
         sheet_force = self.feedforward.sheet_force(dx)
         want = min(sheet_force + self._grip_force * self._lever(dx), self.tension_limit())
         self._grip_tension = want
         if self._food_pull is None or self.dx_meas < self._food_pull:
             self._food_pull = self.dx_meas  # (the least pull the grip has held the food at)
-        if abs(v_meas) > 1e-3:
+        if abs(v_meas) > STILL_SPEED:
             self._slip_direction = 1.0 if v_meas > 0.0 else -1.0
         if self.detectors.grip_settled.update(self.state is STATE.MOVING and
                                               abs(v_meas) < self.detectors.config.rest_speed):
@@ -666,7 +666,7 @@ class Firmware:
         # for half a second short of its force
         creep = self.detectors.config.grip_creep_speed
         excess = v_meas - (creep if v_meas > creep else (-creep if v_meas < -creep else v_meas))
-        i = self._static_pull(want) / c.force_per_amp - 60.0 * excess
+        i = self._static_pull(want) / c.force_per_amp - c.grip_damping * excess
         self.i_ref = max(-self.current_limit(), min(i, self.current_limit()))
         self.active_limit = LIMIT.GRIP
         self.depth_loop.trajectory.reset(self.dx_meas)
@@ -738,11 +738,11 @@ class Firmware:
         if self.mode in (MODE.OFF, MODE.BRAKE):
             return self._stretch_tension() if self.homed else 0.0
         if self.mode is MODE.GRIP:
-            if abs(self.encoder.pulley_speed) > 1e-3:
+            if abs(self.encoder.pulley_speed) > STILL_SPEED:
                 return self.tension_est
             return max(0.0, self.tension_est
                        - self._slip_direction * self.config.friction_force)
-        if self.state is STATE.HOLDING or abs(self.encoder.pulley_speed) < 1e-3:
+        if self.state is STATE.HOLDING or abs(self.encoder.pulley_speed) < STILL_SPEED:
             return self._stretch_tension()
         if self.homed and (self.mode is MODE.POSITION or self.mode is MODE.CLOSING):
             # the momentum observer sees the rotor's real acceleration, where the low-pass
@@ -760,7 +760,7 @@ class Firmware:
             if len(self._depths) >= 64:
                 self._depths.clear()
             depth = self._depths[dx] = float(self.sheet.depth(
-                min(max(dx, 0.0), math.nextafter(self.sheet.dx_max, 0.0))))
+                min(max(dx, 0.0), self.sheet.last_pull)))
         return depth
 
     @property
@@ -774,7 +774,7 @@ class Firmware:
         force, through the linkage (``lx/ly``); 0 without contact."""
         if not self.contact:
             return 0.0
-        dx = min(max(self.dx_meas, 0.0), self.sheet.dx_max * 0.999)
+        dx = min(max(self.dx_meas, 0.0), self.sheet.model_top)
         residual = self.reported_tension - self.feedforward.sheet_force(dx)
         return max(0.0, residual / self._lever(dx))
 

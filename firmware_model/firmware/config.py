@@ -36,6 +36,10 @@ class BoardConfig:
     adc_bits: int = 12
     overcurrent_trip: float = 1.8    #: A, 1.5x the current hard limit: a hardware comparator
     undervoltage: float = 4.5        #: V
+    #: A per m/s of a grip's rotor speed past its creep speed: 1.1 kN s/m at the string, which
+    #: brakes the 1.9 kg rotor's impact on food with a 1.8 ms time constant, stable at the
+    #: 1 ms depth tick (0.56 of the speed taken out a tick)
+    grip_damping: float = 60.0
     homing: HomingConfig = field(default_factory=HomingConfig)
     detectors: DetectorConfig = field(default_factory=DetectorConfig)
 

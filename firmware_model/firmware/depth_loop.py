@@ -37,7 +37,7 @@ class Feedforward:
         if self._forces_sheet is not sheet or len(forces) >= 64:
             forces.clear()
             self._forces_sheet = sheet
-            self._top = sheet.dx_max * 0.999
+            self._top = sheet.model_top
         force = forces.get(dx)
         if force is None:
             top = self._top

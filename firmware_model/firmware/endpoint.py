@@ -26,6 +26,21 @@ _TELEMETRY_RATE = regmap.BY_NAME["telemetry_rate"].id
 _STATUS_RATE = regmap.BY_NAME["status_rate"].id
 
 
+def _saturate(message: type[p.Message], name: str) -> Callable[[float], float]:
+    """A value held to ``message.name``'s physical range (``Field.physical_range``): what
+    the board sends of one past it."""
+    lo, hi = next(f for f in message.FIELDS if f.name == name).physical_range()
+    return lambda value: lo if value < lo else (hi if value > hi else value)
+
+
+_STATUS_GRIP = _saturate(p.StatusState, "grip_force")
+_STATUS_RISE = _saturate(p.StatusState, "temperature_rise")
+_STATUS_TARGET = _saturate(p.StatusCounts, "target_depth")
+_TELEMETRY_DEPTH = _saturate(p.Telemetry, "depth")
+_TELEMETRY_TENSION = _saturate(p.Telemetry, "tension")
+_TELEMETRY_CURRENT = _saturate(p.Telemetry, "current")
+
+
 @dataclass
 class Endpoint:
     """Turns received messages into firmware calls and queues replies in :attr:`outbox`."""
@@ -227,11 +242,11 @@ class Endpoint:
         target = fw.depth_at(min(fw.depth_loop.trajectory.target, fw.stroke_limit))
         return [
             p.StatusState(fw.state, fw.faults.latched, fw.active_limit, fw.flags,
-                          min(fw.grip_force_est, 6.5), min(round(fw.current_loop.thermal.rise),
-                                                           255)),
+                          _STATUS_GRIP(fw.grip_force_est),
+                          _STATUS_RISE(round(fw.current_loop.thermal.rise))),
             p.StatusMotion(fw.depth_est, fw.dx_meas),
             p.StatusEffort(fw.reported_tension, fw.i_meas),
-            p.StatusCounts(fw.encoder.last_raw or 0, cycle, min(target, 0.065)),
+            p.StatusCounts(fw.encoder.last_raw or 0, cycle, _STATUS_TARGET(target)),
         ]
 
     def periodic(self) -> None:
@@ -265,8 +280,9 @@ class Endpoint:
         """What a telemetry frame would say now, under the last frame's counter (a viewer
         reads it without making a gap in the host's stream)."""
         fw = self.fw
-        return p.Telemetry(self._telemetry_counter, min(max(fw.depth_est, 0.0), 0.0327),
-                           min(fw.reported_tension, 13.1), max(-3.27, min(fw.i_meas, 3.27)))
+        return p.Telemetry(self._telemetry_counter, _TELEMETRY_DEPTH(fw.depth_est),
+                           _TELEMETRY_TENSION(fw.reported_tension),
+                           _TELEMETRY_CURRENT(fw.i_meas))
 
     #: each command's handler (a message type absent here is nacked UNKNOWN_COMMAND)
     _HANDLERS: ClassVar[dict[type[p.Command], Callable[["Endpoint", Any], None]]] = {

@@ -115,9 +115,11 @@ class HomingConfig:
     #: the estimate's acceleration term (the planned one) true
     accel: float = 0.2
     #: the estimate is read only while the measured speed is within this fraction of the
-    #: reference's (plus 1 mm/s, the encoder's count-rate ripple at the reel speed): a rotor
-    #: that lags or overtakes it accelerates unplanned
+    #: reference's, plus ``tracking_floor``: a rotor that lags or overtakes it accelerates
+    #: unplanned
     tracking: float = 0.15
+    #: m/s: the encoder's count-rate ripple at the reel speed
+    tracking_floor: float = 1e-3
 
 
 class HomingPhase(enum.Enum):
@@ -204,7 +206,7 @@ class Homing:
         the outcome once there is one."""
         cfg = self.config
         tr = trajectory
-        tracking = abs(speed - tr.v) < cfg.tracking * abs(tr.v) + 1e-3
+        tracking = abs(speed - tr.v) < cfg.tracking * abs(tr.v) + cfg.tracking_floor
         # (a capped drive is one the rotor does not follow: its acceleration is unplanned.
         # A reboot mid-move homes on a rotor back-driven at 35 mm/s; the capped PID caught
         # it up through the reference's speed, and its acceleration read -0.43 N with the
@@ -312,7 +314,7 @@ class Homing:
         assert sheet is not None, "homing stepped before it was started"
         t = np.array([s[0] for s in self.samples])
         wound = np.array([s[1] for s in self.samples])
-        top = sheet.dx_max * 0.999
+        top = sheet.model_top
         # a jolt (a jam met while reeling) can put a sample past the stroke, where the model
         # has no force: clamp it there, and let the travel test tell
         dx_true = np.minimum(sheet.dx_for_force(np.minimum(t, float(sheet.force(top))))

@@ -39,7 +39,7 @@ TRUTH_SCHEMA = {
 def truth_json(sim: "Simulator") -> dict:
     """The plant's own state, as :data:`TRUTH_SCHEMA` describes it."""
     s = sim.plant.state
-    top = sim.sheet.dx_max * 0.999
+    top = sim.sheet.model_top
     depth = float(sim.sheet.depth(min(max(s.dx, 0.0), top)))
     return {"dx": s.dx, "depth": depth, "tension": s.tension, "squeeze": s.squeeze,
             "current": s.current}

@@ -233,7 +233,7 @@ class Recorder:
         if self.rows:
             (tr.t, tr.dx, tr.tension, tr.current, tr.squeeze, tr.state, tr.contact,
              tr.faults, tr.dx_ref) = (list(col) for col in zip(*self.rows))
-            dx = np.clip(np.asarray(tr.dx), 0.0, math.nextafter(sheet.dx_max, 0.0))
+            dx = np.clip(np.asarray(tr.dx), 0.0, sheet.last_pull)
             tr.depth = sheet.depth(dx).tolist()
         return tr
 

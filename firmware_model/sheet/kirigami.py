@@ -130,6 +130,19 @@ class Sheet:
         return 2.0 * self._gap0
 
     @property
+    def last_pull(self) -> float:
+        """The largest pull (m) in the model's domain (``dx_max`` itself is outside it),
+        where the depth is still defined."""
+        return math.nextafter(self.dx_max, 0.0)
+
+    @property
+    def model_top(self) -> float:
+        """The largest pull (m) the firmware evaluates the force and the width at: 0.1 %
+        short of the stroke's end, where the width goes to 0 and the force without bound
+        (the stroke limit is 95 %, so only an estimate out of bounds reaches it)."""
+        return self.dx_max * 0.999
+
+    @property
     def depth_max(self) -> float:
         """Depth limit ``ly0/2`` (exclusive), metres, approached as ``dx -> dx_max``."""
         return self.ly0 / 2.0
@@ -290,7 +303,7 @@ class Sheet:
         ly = self.ly0 * (1.0 - shrink)
         lx = 2.0 * xp.sqrt((self._link - ly / 2.0) * (self._link + ly / 2.0))
         dx = self.ly0 * shrink * (self.ly0 + ly) / (lx + self.lx0)
-        top = math.nextafter(self.dx_max, 0.0)
+        top = self.last_pull
         return np.minimum(dx, top) if xp is np else min(dx, top)
 
     @overload
@@ -310,7 +323,7 @@ class Sheet:
         scalar = not isinstance(f, np.ndarray)
         target = np.atleast_1d(np.asarray(f, dtype=float))
         lo = np.zeros_like(target)
-        hi = np.full_like(target, math.nextafter(self.dx_max, 0.0))
+        hi = np.full_like(target, self.last_pull)
         x = np.minimum(target / max(self.kx + self.ky * (self.lx0 / self.ly0) ** 2, 1e-300),
                        0.5 * hi)
         for _ in range(200):

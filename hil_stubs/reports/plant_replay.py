@@ -14,7 +14,6 @@ earlier or later); the error over the whole run is reported beside it, with the 
 """
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 
@@ -91,7 +90,7 @@ def replay_continuous(scene: str, inputs: Inputs, start: int, stop: int,
 
 
 def _depth(sheet: Sheet, dx: np.ndarray) -> np.ndarray:
-    return sheet.depth(np.clip(dx, 0.0, math.nextafter(sheet.dx_max, 0.0)))
+    return sheet.depth(np.clip(dx, 0.0, sheet.last_pull))
 
 
 def compare(a: Trajectory, ref: Trajectory, sheet: Sheet = DEFAULT_SHEET) -> dict:
