@@ -15,17 +15,15 @@ from firmware_model.sim.simulator import Simulator
 
 
 def _snapshot(sim: Simulator) -> tuple:
-    """Everything either path writes: plant, firmware parts, link, clocks."""
-    fw, s = sim.firmware, sim.plant.state
-    enc, cl, tr = fw.encoder, fw.current_loop, fw.depth_loop.trajectory
-    return (sim.cycle, s.current, s.speed, s.angle, s.output_angle, s.dx, s.tension,
-            s.squeeze, sim.plant.last_pulley_position, sim.plant.encoder.counter,
-            fw.cycle, fw.state, fw.mode, fw.i_ref, fw.i_meas, fw.supply, fw.duty,
-            fw.dx_meas, fw.tension_est, fw.contact, fw.faults.latched,
-            enc.extended_count, enc.last_raw, enc.pos_est, enc.vel_est, enc.frozen_time,
-            enc.home_offset, fw.observer.filtered, fw.observer.tension, fw.momentum.momentum,
-            fw.momentum.residual, cl.integrator, cl.thermal.rise, cl.limit, cl.clamped,
-            tr.x, tr.v, tr.a, tr.target, fw.depth_loop.integrator, tuple(sim.from_board))
+    """Everything either path writes: every part's hot record (what the fused cycle carries),
+    and what the depth task writes beside them (state, plan, estimates, the link's queue)."""
+    fw = sim.firmware
+    tr, cl = fw.depth_loop.trajectory, fw.current_loop
+    records = (sim.plant.hot(), sim.plant.encoder.hot(), fw.hot(), fw.encoder.hot(),
+               fw.observer.hot(), fw.momentum.hot(), cl.hot(), cl.thermal.hot())
+    return records + (sim.cycle, fw.state, fw.mode, fw.i_ref, fw.dx_meas, fw.tension_est,
+                      fw.contact, fw.faults.latched, fw.encoder.home_offset, tr.x, tr.v, tr.a,
+                      tr.target, fw.depth_loop.integrator, tuple(sim.from_board))
 
 
 @pytest.mark.parametrize("name", sorted(SCENES))

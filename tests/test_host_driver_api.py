@@ -6,6 +6,7 @@ import math
 import pytest
 
 import host_driver as hd
+import protocol as p
 from protocol import params as regmap
 
 
@@ -50,8 +51,7 @@ def test_bad_depth_is_a_named_error_and_sends_nothing(spoon, bad):
     with pytest.raises(hd.InvalidArgument) as exc:
         spoon.set_depth(bad)
     assert isinstance(exc.value, hd.KiriSpoonError) and isinstance(exc.value, ValueError)
-    assert not [m for m in sent if not isinstance(m, hd.connect.__globals__["KiriSpoon"]
-                                                  .__init__.__globals__["p"].Heartbeat)]
+    assert not [m for m in sent if not isinstance(m, p.Heartbeat)]
 
 
 def test_open_close_and_grasp_on_a_grape():
