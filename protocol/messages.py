@@ -193,7 +193,8 @@ class Field:
             if member is not None:
                 return member
             try:
-                return self.enum(int(raw))  # (enum fields are integer kinds)
+                # (a raw value that is no member, a float among them, is a ValueError)
+                return self.enum(cast(int, raw))
             except ValueError:
                 raise FieldError(f"{msg}.{self.name} = {raw} is not a {self.enum.__name__}",
                                  field=self.name, msg_id=msg_id, seq=seq) from None
