@@ -67,7 +67,11 @@ def assert_holding_at(spoon: hd.KiriSpoon, board, depth: float) -> None:
     st_ = spoon.status()
     assert st_.state is State.HOLDING and st_.faults == Fault.NONE, st_
     target, count = fw.sheet.dx_for_depth(depth), fw.config.counts_to_pulley
-    window = max(fw.detectors.config.arrival_depth,  # or one count of pull either side
+    # (or one count of pull either side, as the board arrives, and a hundredth of one: the
+    # belief reads the PLL's position, which still settles after the arrival tick, 8 nm
+    # seen at 0.5 mm of depth, where the count is the window; deeper, the 20 um of depth is)
+    count *= 1.01
+    window = max(fw.detectors.config.arrival_depth,
                  fw.depth_at(target + count) - fw.depth_at(target),
                  fw.depth_at(target) - fw.depth_at(target - count))
     assert abs(st_.depth - depth) <= window + 1e-9, (st_.depth, depth)
