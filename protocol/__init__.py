@@ -11,7 +11,8 @@ from .errors import (CrcError, FieldError, FrameError, LengthError, ProtocolErro
 from .framing import (CRC_CHECK, MAX_ENCODED, PROTOCOL_VERSION, Deframer, crc16, decode_body,
                       encode, encode_raw)
 from .messages import *  # noqa: F401,F403  (the message classes)
-from .messages import STATUS_GROUP, Message, decode_payload, encode_payload, message_types
+from .messages import (STATUS_GROUP, Message, as_float32, decode_payload, encode_payload,
+                       message_types)
 from .version import __version__
 
 DBC_PATH = __import__("pathlib").Path(__file__).with_name("kirispoon.dbc")

@@ -39,6 +39,12 @@ _KINDS = {  # struct code, raw min, raw max
 }
 
 
+def as_float32(value: float) -> float:
+    """``value`` as a float32 field carries it (rounded to nearest): a limit the board
+    reports is this, and a host that sends it back sends this."""
+    return struct.unpack("<f", struct.pack("<f", value))[0]
+
+
 @dataclass(frozen=True)
 class Field:
     """One signal: wire ``kind``, physical = raw * ``scale`` + ``offset``, in ``unit``.
@@ -92,7 +98,7 @@ class Field:
         lo_p = self.minimum if self.minimum is not None else lo * self.scale + self.offset
         hi_p = self.maximum if self.maximum is not None else hi * self.scale + self.offset
         if self.is_float:  # the bounds as float32 holds them, so a decoded bound is in range
-            lo_p, hi_p = (struct.unpack("<f", struct.pack("<f", v))[0] for v in (lo_p, hi_p))
+            lo_p, hi_p = as_float32(lo_p), as_float32(hi_p)
         return lo_p, hi_p
 
     def to_raw(self, value: object, msg: str) -> int | float:

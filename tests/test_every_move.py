@@ -116,6 +116,41 @@ def test_a_stop_pulling_in_on_food_the_grip_held_grips_again():
     assert monitor.worst_rest_error <= 50e-6
 
 
+def test_the_limits_the_driver_reads_are_moves_the_board_takes():
+    """``spoon.stroke_limit`` as read over the wire is the float32 nearest the board's limit,
+    13.574936 mm rounded up: the board refused it as OUT_OF_RANGE. It takes its limit as the
+    wire carries it, and moves to the limit itself."""
+    board, monitor = board_with_monitor(fidelity="reduced")
+    fw = board.simulator.firmware
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        assert spoon.stroke_limit > fw.stroke_limit  # (the case: the float32 is above)
+        spoon.set_displacement(spoon.stroke_limit, wait=False)
+        assert fw.depth_loop.trajectory.target == fw.stroke_limit
+        spoon.set_depth(spoon.depth_limit, wait=False)
+        assert fw.depth_loop.trajectory.target <= fw.stroke_limit
+        with pytest.raises(hd.InvalidArgument):
+            spoon.set_displacement(spoon.stroke_limit * (1.0 + 1e-6))
+
+
+@pytest.mark.parametrize("food", ["grape", "cheese", "sausage", "almond"])
+@pytest.mark.parametrize("deeper", [0.13e-3, 1e-3])
+def test_a_move_deeper_into_the_food_the_grip_holds_stays_a_grip(food, deeper):
+    """Found by the 10 000 truth sequences (seeds 136 and 194): from a grip on a grape, a move
+    a little deeper at the default speed became a position move, whose stretch came from the
+    sheet model at once, 1.5 N short of the squeeze: the belief jumped 57 um ahead of the
+    sheet and the move "arrived" 54 um short of its target, past the belief's 50 um."""
+    board, monitor = board_with_monitor(food=food, fidelity="reduced")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        held = spoon.set_displacement(spoon.stroke_limit)
+        assert held.contact, held
+        st_ = spoon.set_displacement(held.dx + deeper)
+        assert st_.state is State.HOLDING and st_.contact and not st_.faults, st_
+        spoon.link.step(0.3)
+    assert monitor.worst_rest_error <= 50e-6, monitor.worst_rest_error
+
+
 @pytest.mark.parametrize("case", ["hold", "pull", "release", "capped"])
 def test_a_real_break_still_latches_within_100_ms(case):
     """The fix keeps real breaks found: in a hold, while pulling at the default speed (it

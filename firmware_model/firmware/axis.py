@@ -279,6 +279,15 @@ class Firmware:
     def move_to(self, dx: float, speed: float, closing: bool = False) -> None:
         """Start a move to pull ``dx`` (m) at up to ``speed`` (m/s); validated by the caller."""
         tr = self.depth_loop.trajectory
+        if self.mode is MODE.GRIP and dx > self.dx_meas:
+            # deeper into the food the grip holds: the grip goes on, now toward ``dx`` (a
+            # position move from here took the stretch from the sheet model at once, 1.5 N
+            # short of a grape's squeeze: the belief jumped 57 um ahead of the sheet, and
+            # the move "arrived" 54 um short of its target)
+            self._grip_until = dx
+            self._move_speed = speed
+            self._set_state(STATE.MOVING)
+            return
         if self.mode not in (MODE.POSITION, MODE.CLOSING, MODE.GRIP):
             self.depth_loop.reset(self.dx_meas)
         # from rest, the move waits for still counts (DetectorConfig.start_still_ticks)

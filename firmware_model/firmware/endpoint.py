@@ -159,12 +159,14 @@ class Endpoint:
             dx, speed, closing = fw.sheet.dx_for_depth(min(
                 fw.p("close_depth"), fw.depth_limit)), fw.p("close_speed"), True
         elif isinstance(msg, p.SetDepth):
-            if not 0.0 <= msg.depth <= fw.depth_limit:
+            # (up to the limit as the wire carries it: a host that passes the limit it read
+            # sends the float32 nearest, which may be above: the move is then to the limit)
+            if not 0.0 <= msg.depth <= max(fw.depth_limit, p.as_float32(fw.depth_limit)):
                 return self._nack(msg, NackReason.OUT_OF_RANGE)
-            dx, speed, closing = fw.sheet.dx_for_depth(msg.depth), \
+            dx, speed, closing = fw.sheet.dx_for_depth(min(msg.depth, fw.depth_limit)), \
                 self._speed(msg.speed_limit), False
         else:
-            if not 0.0 <= msg.dx <= fw.stroke_limit:
+            if not 0.0 <= msg.dx <= max(fw.stroke_limit, p.as_float32(fw.stroke_limit)):
                 return self._nack(msg, NackReason.OUT_OF_RANGE)
             dx, speed, closing = msg.dx, self._speed(msg.speed_limit), False
         fw.move_to(min(dx, fw.stroke_limit), speed, closing)

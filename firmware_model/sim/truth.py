@@ -64,34 +64,48 @@ def fault_causes(sim: "Simulator", host_silent_for: float = 0.0) -> Fault:
     """The faults whose physical cause is in the plant now (a fault may latch only when its
     bit is here). ``host_silent_for`` (s): how long no frame has reached the board, which
     only the host side knows."""
+    return Fault(_cause_bits(sim, host_silent_for))
+
+
+#: the fault bits as plain ints: the monitor asks every tick, and an operation on a Flag
+#: member costs a microsecond or two (a quarter of a truth sequence's time went to them)
+_BREAK, _SLACK, _ENCODER, _JAM, _WATCHDOG, _UNDERVOLTAGE, _OVERCURRENT, _STROKE, \
+    _OVERTEMP, _PARAMS = (int(f) for f in (
+        FAULT.STRING_BREAK, FAULT.STRING_SLACK, FAULT.ENCODER, FAULT.JAM, FAULT.WATCHDOG,
+        FAULT.UNDERVOLTAGE, FAULT.OVERCURRENT, FAULT.STROKE_LIMIT, FAULT.OVERTEMP,
+        FAULT.PARAMS_CORRUPT))
+
+
+def _cause_bits(sim: "Simulator", host_silent_for: float) -> int:
+    """:func:`fault_causes` as the int of its bits."""
     plant, fw = sim.plant, sim.firmware
     s = plant.state
-    causes = FAULT.NONE
+    causes = 0
     # the string does not pull the sheet: broken, or slack (a string refitted short of it),
     # which the board cannot tell from broken
     if plant.string.broken or (s.tension == 0.0 and true_pull(plant) < s.dx - 50e-6):
-        causes |= FAULT.STRING_BREAK | FAULT.STRING_SLACK
+        causes |= _BREAK | _SLACK
     homing = fw.homing.config
     if plant.string_offset < -(homing.max_travel - homing.slack_margin):
-        causes |= FAULT.STRING_SLACK  # slacker than homing reels in
+        causes |= _SLACK  # slacker than homing reels in
     if plant.encoder.lost:
-        causes |= FAULT.ENCODER
+        causes |= _ENCODER
     load = plant.load
     if (load.jam_at is not None and s.dx >= load.jam_at - 50e-6) or s.dx >= load.stop \
             or s.squeeze > 0.0:
-        causes |= FAULT.JAM  # against an obstruction: a jam, the end stop, or food
+        causes |= _JAM  # against an obstruction: a jam, the end stop, or food
     if host_silent_for > fw.watchdog.timeout - 2e-4:  # (the board takes a frame at its next
-        causes |= FAULT.WATCHDOG                      # cycle, 0.1 ms after it was sent)
+        causes |= _WATCHDOG                           # cycle, 0.1 ms after it was sent)
     if plant.hbridge.supply(s.current) < fw.config.undervoltage:
-        causes |= FAULT.UNDERVOLTAGE
+        causes |= _UNDERVOLTAGE
     if abs(s.current) > fw.config.overcurrent_trip:
-        causes |= FAULT.OVERCURRENT
+        causes |= _OVERCURRENT
     if s.dx > fw.stroke_limit:
-        causes |= FAULT.STROKE_LIMIT
+        causes |= _STROKE
     if fw.current_loop.thermal.rise >= fw.current_loop.thermal.fault_level:
-        causes |= FAULT.OVERTEMP  # the winding's I2t is the board's own model of the cause
+        causes |= _OVERTEMP  # the winding's I2t is the board's own model of the cause
     if fw.store.active_slot is None:
-        causes |= FAULT.PARAMS_CORRUPT
+        causes |= _PARAMS
     return causes
 
 
@@ -156,7 +170,7 @@ class TruthMonitor:
         self.home_void = False
         self._seen = self.sim.firmware.faults.latched
         self._in_contact = self.sim.firmware.contact
-        self._causes: deque[Fault] = deque(maxlen=CAUSE_MEMORY)
+        self._causes: deque[int] = deque(maxlen=CAUSE_MEMORY)  # (fault bits)
         #: the peak of each detector's statistic in ordinary use
         self.margins = DetectorMargins(belief=BELIEF_AT_REST)
         board.on_host_write = self._stamp
@@ -211,10 +225,10 @@ class TruthMonitor:
 
     def _recent(self) -> Fault:
         """Every cause seen within the last :data:`CAUSE_MEMORY` ticks."""
-        recent = FAULT.NONE
+        recent = 0
         for cause in self._causes:
             recent |= cause
-        return recent
+        return Fault(recent)
 
     @property
     def worst_rest_error(self) -> float:
@@ -229,10 +243,10 @@ class TruthMonitor:
             self._seen = FAULT.NONE
             self._in_contact = fw.contact
             return
-        self._causes.append(fault_causes(sim, sim.time - self.last_frame))
+        self._causes.append(_cause_bits(sim, sim.time - self.last_frame))
         self.margins.update(sim, self._recent)
         latched = fw.faults.latched
-        new = Fault(latched & ~self._seen)
+        new = Fault(latched & ~self._seen) if latched != self._seen else FAULT.NONE
         self._seen = latched
         if new:
             recent = self._recent()
