@@ -9,8 +9,21 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 
 
+@pytest.hookimpl(tryfirst=True)  # (before pytest-xdist reads the groups)
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The ``long`` tests first: the longest first is the order that leaves the two cores
+    the least unequal at the end (with them last, one core ran a minute alone). The tests
+    that take :func:`scene_results` are one xdist group."""
+    for item in items:
+        if "scene_results" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group("scenes"))
+    items.sort(key=lambda item: item.get_closest_marker("long") is None)
+
+
 @pytest.fixture(scope="session")
 def scene_results():
+    """Every scene run once (the tests that take it share an xdist_group, so one worker
+    runs them all and the scenes once)."""
     from firmware_model.scene_runner import run_scene
     from firmware_model.scenes import SCENES
     return {name: run_scene(name) for name in SCENES}

@@ -379,6 +379,7 @@ def test_a_jam_is_gripped_and_the_next_move_is_true_once_it_is_gone():
 SEQUENCE_PARTS = 4
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("part", range(SEQUENCE_PARTS))
 def test_200_random_sequences_hold_to_the_truth(part):
     """200 random sequences of 30 commands and events each (hil_stubs.reports.truth_sequences),

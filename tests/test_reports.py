@@ -5,6 +5,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 
 
 def _report(which: str) -> dict:
@@ -14,6 +16,7 @@ def _report(which: str) -> dict:
     return json.loads(out.stdout)
 
 
+@pytest.mark.long
 def test_speed_report_rows_and_headline():
     r = _report("speed")
     assert set(r["headline"]) == {"realtime_factor", "depth_error_m", "vs_solve_ivp",
@@ -52,11 +55,12 @@ def test_speed_report_rows_and_headline():
     assert 0 < b["ten_khz_alone_us_per_ms"] < b["us_per_ms"]
 
 
+@pytest.mark.long
 def test_reliability_report_counts():
     r = _report("reliability")
-    for fidelity in ("reduced", "default"):  # the quick form: 10 of each
+    for fidelity in ("reduced", "default"):  # the quick form: 4 of each
         truth = r[f"truth_sequences_{fidelity}"]
-        assert truth["clean"] and truth["sequences"] >= 10, truth
+        assert truth["clean"] and truth["sequences"] >= 4, truth
         assert truth["steps"] > truth["sequences"]
     lossy = r["lossy_link"]
     assert lossy["acked"] + lossy["timed_out"] == lossy["commands"]

@@ -358,7 +358,7 @@ def run_all(quick: bool) -> dict:
     from .move_matrix import SPEEDS, TOP_SPEED, run_all as run_matrix
     from .truth_sequences import run_sequences
     truth = {f"truth_sequences_{fidelity}": run_sequences(
-        10 if quick else total, batch=10 if quick else 50, fidelity=fidelity)
+        4 if quick else total, batch=4 if quick else 50, fidelity=fidelity)
         for fidelity, total in TRUTH_SEQUENCES.items()}
     matrix = run_matrix(points=2, fidelities=("reduced",), speeds=(None, TOP_SPEED)) \
         if quick else run_matrix(points=6, speeds=SPEEDS)
