@@ -233,8 +233,8 @@ def test_the_motor_never_pulls_more_than_static_friction_leaves_room_for(sim):
     tension. So the pull stops at hard limit - friction, whatever tension is asked for."""
     fw = sim.firmware
     hard, ff = regmap.lookup("tension_hard_limit").default, fw.config.friction_force
-    assert fw._static_pull(1.0) == pytest.approx(1.0 + ff)  # far from the limit: as asked
-    assert fw._static_pull(hard) + ff <= hard  # at the limit: room for reversed friction
+    assert fw.static_pull(1.0) == pytest.approx(1.0 + ff)  # far from the limit: as asked
+    assert fw.static_pull(hard) + ff <= hard  # at the limit: room for reversed friction
     fw.store.values[regmap.BY_NAME["tension_limit"].id] = hard
     fw.apply_params()
-    assert fw._tension_current_cap() * fw.config.force_per_amp + ff <= hard + 1e-12
+    assert fw.tension_current_cap() * fw.config.force_per_amp + ff <= hard + 1e-12

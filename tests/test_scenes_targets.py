@@ -114,17 +114,17 @@ def test_peak_tension_within_hard_limit(scene_results):
 def test_only_legal_state_transitions_occur():
     seen: set = set()
     for name in ("step-depth", "grasp-grape", "string-break", "link-loss", "boot-slack"):
-        original = Firmware._set_state
+        original = Firmware.set_state
 
         def spy(self, new, _orig=original):
             if new is not self.state:
                 seen.add((self.state, new))
             _orig(self, new)
-        Firmware._set_state = spy
+        Firmware.set_state = spy
         try:
             run_scene(name)
         finally:
-            Firmware._set_state = original
+            Firmware.set_state = original
     assert seen and seen <= LEGAL_TRANSITIONS, seen - LEGAL_TRANSITIONS
 
 

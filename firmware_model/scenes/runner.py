@@ -10,7 +10,7 @@ import numpy as np
 import protocol as p
 
 from ..errors import SceneError
-from ..firmware.axis import STATE
+from ..firmware.modes import STATE
 from ..firmware.config import BoardConfig
 from ..sheet.kirigami import DEFAULT_SHEET, Sheet
 from ..plant import FOODS, Fidelity, Plant, SheetLoad

@@ -22,9 +22,10 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, Callable, NamedTuple
 
-from ..firmware.axis import MODE, STATE, Firmware
+from ..firmware.axis import Firmware
 from ..firmware.current_loop import MIN_SUPPLY
 from ..firmware.encoder_decoder import FROZEN_EMF_RATE, FROZEN_TRIP
+from ..firmware.modes import MODE, STATE
 from ..firmware.tension_observer import PLANNED_STILL_SPEED, STILL_SPEED
 from ..plant import Plant, SensorReadings
 

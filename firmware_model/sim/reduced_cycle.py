@@ -31,7 +31,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, Callable
 
-from ..firmware.axis import MODE, STATE
+from ..firmware.modes import MODE, STATE
 from ..firmware.current_loop import MIN_SUPPLY
 from ..firmware.encoder_decoder import FROZEN_EMF_RATE, FROZEN_TRIP, EncoderError
 from ..firmware.tension_observer import PLANNED_STILL_SPEED, STILL_SPEED

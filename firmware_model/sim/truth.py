@@ -35,7 +35,7 @@ from protocol import params as regmap
 from protocol.enums import Fault, StatusFlag
 
 from ..errors import FirmwareModelError
-from ..firmware.axis import FAULT, STATE
+from ..firmware.modes import FAULT, STATE
 from ..firmware.config import BoardConfig
 from .margins import DetectorMargins
 

@@ -1,0 +1,67 @@
+"""What the board does on a fault: the motor action each latched fault takes
+(:data:`.faults.ACTIONS`), which causes are still present, and what clearing them leaves."""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from protocol.enums import Fault
+
+from .faults import UNHOMING
+from .modes import ACTION, FAULT, MODE, STATE
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .axis import Firmware
+
+
+def raise_fault(fw: Firmware, fault: Fault) -> None:
+    new = fw.faults.raise_(fault)
+    if not new:
+        return
+    fw.new_faults |= new
+    if fw.faults.action in (ACTION.COAST, ACTION.BRAKE):
+        fw.mode = MODE.OFF if fw.faults.action is ACTION.COAST else MODE.BRAKE
+        fw.current_loop.reset()
+    elif fw.faults.action is ACTION.HOLD_CAPPED and not fw.homed:
+        # no shape to hold before the home is known: brake, and let the sheet relax
+        fw.mode = MODE.BRAKE
+        fw.current_loop.reset()
+    elif fw.faults.action is ACTION.HOLD_CAPPED and fw.mode is not MODE.OFF:
+        fw.mode = MODE.POSITION
+        fw.unsettle()
+        fw.depth_loop.trajectory.brake()  # (held where full deceleration stops it)
+    if fw.faults.blocking:
+        fw.set_state(STATE.FAULT)
+
+
+def causes_present(fw: Firmware) -> Fault:
+    """Latched faults whose cause is still there (clear_faults refuses while any is)."""
+    present = FAULT.NONE
+    latched = fw.faults.latched
+    if FAULT.OVERCURRENT in latched and abs(fw.i_meas) > fw.config.overcurrent_trip:
+        present |= FAULT.OVERCURRENT
+    if FAULT.OVERTEMP in latched and \
+            fw.current_loop.thermal.rise > fw.current_loop.thermal.foldback_start:
+        present |= FAULT.OVERTEMP
+    if FAULT.UNDERVOLTAGE in latched and fw.supply < fw.config.undervoltage + 0.2:
+        present |= FAULT.UNDERVOLTAGE
+    if FAULT.STROKE_LIMIT in latched and fw.dx_meas > fw.stroke_limit:
+        present |= FAULT.STROKE_LIMIT
+    if FAULT.PARAMS_CORRUPT in latched and fw.store.active_slot is None:
+        present |= FAULT.PARAMS_CORRUPT
+    return present
+
+
+def clear_faults(fw: Firmware) -> None:
+    """Clear every latched fault (the caller checked :meth:`causes_present`)."""
+    latched = fw.faults.latched
+    # a watchdog hold keeps its shape (HOLDING); anything else, or a hold before the home
+    # was known (braked), clears to READY
+    was_holding = fw.faults.action is ACTION.HOLD_CAPPED and \
+        fw.mode not in (MODE.OFF, MODE.BRAKE)
+    fw.faults.clear()
+    if latched & UNHOMING:
+        fw.homed = False
+    fw.current_loop.errors = type(fw.current_loop.errors).NONE
+    fw.encoder.errors = type(fw.encoder.errors).NONE
+    if fw.state is STATE.FAULT:
+        fw.set_state(STATE.HOLDING if was_holding else STATE.READY)

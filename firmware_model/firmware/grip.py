@@ -1,0 +1,77 @@
+"""Grip force control: contact met, the sheet held on food at the grip force through the
+linkage, damped, never past the move's own target, and the static pull that holds a tension
+against the gear friction within the hard limit."""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from .modes import FAULT, LIMIT, MODE, STATE
+from .tension_observer import STILL_SPEED
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .axis import Firmware
+
+
+def start_grip(fw: Firmware, target: float) -> None:
+    """Contact, met while pulling in toward pull ``target`` (m): force control from
+    here, never past ``target``."""
+    fw.contact = True
+    fw.mode = MODE.GRIP
+    fw.grip_until = target  # a grip never pulls past the move's own target
+    fw.slip_direction = 1.0  # met while pulling in
+    fw.detectors.reset_motion()
+
+
+def grip_step(fw: Firmware, v_meas: float) -> None:
+    """Force control: tension = sheet force + grip force through the linkage, damped."""
+    c = fw.config
+    if fw.dx_meas >= fw.grip_until:
+        # it crept to the move's target: nothing held it short (no food, or a contact
+        # the residual misread near the stiff end of the stroke, where an ungripped grip
+        # used to creep on into STROKE_LIMIT): the move ends at its target
+        fw.move_to(fw.grip_until, fw.move_speed)
+        fw.position_step(v_meas)
+        return
+    dx = min(max(fw.dx_meas, 0.0), fw.sheet.model_top)
+    sheet_force = fw.feedforward.sheet_force(dx)
+    want = min(sheet_force + fw.grip_force * fw.lever(dx), fw.tension_limit())
+    fw.grip_tension = want
+    if fw.food_pull is None or fw.dx_meas < fw.food_pull:
+        fw.food_pull = fw.dx_meas  # (the least pull the grip has held the food at)
+    if abs(v_meas) > STILL_SPEED:
+        fw.slip_direction = 1.0 if v_meas > 0.0 else -1.0
+    if fw.detectors.grip_settled.update(fw.state is STATE.MOVING and
+                                          abs(v_meas) < fw.detectors.config.rest_speed):
+        fw.set_state(STATE.HOLDING)  # settled on the food: the grip holds
+    # brake the rotor's impact, not its creep: below 1.5 mm/s (a count every 4 ms) the
+    # PLL's speed is one count's blip, and braking on it makes the grip stick and slip
+    # for half a second short of its force
+    creep = fw.detectors.config.grip_creep_speed
+    excess = v_meas - (creep if v_meas > creep else (-creep if v_meas < -creep else v_meas))
+    i = fw.static_pull(want) / c.force_per_amp - c.grip_damping * excess
+    fw.i_ref = max(-fw.current_limit(), min(i, fw.current_limit()))
+    fw.active_limit = LIMIT.GRIP
+    fw.depth_loop.trajectory.reset(fw.dx_meas)
+    fw.unsettle()  # braking the rotor is no planned acceleration: nothing is settled
+    if fw.dx_meas > fw.stroke_limit:
+        fw.raise_fault(FAULT.STROKE_LIMIT)
+    if fw.detectors.jammed(fw.tension_est, fw.tension_limit(), sheet_force):
+        fw.raise_fault(FAULT.JAM)
+
+
+def lever(fw: Firmware, dx: float) -> float:
+    """Pull per unit of squeeze, ``lx/ly`` (virtual work through the linkage)."""
+    dx = min(max(dx, 0.0), fw.sheet.model_top)
+    return (fw.sheet.lx0 + dx) / fw.sheet.width(dx)
+
+
+def static_pull(fw: Firmware, tension: float) -> float:
+    """The motor's pull on the string (N) that holds ``tension`` (N) against the gear
+    friction, never more than the hard limit allows with the friction reversed.
+
+    Standing still, static friction takes anything within +-``friction_force``: the same
+    pull leaves the string anywhere in ``pull +- friction``. A pull of ``tension +
+    friction`` reaches ``tension`` moving in; the hard limit must hold when the friction
+    turns round (food pushing back), so the pull stops at ``hard - friction``."""
+    ff = fw.config.friction_force
+    return min(tension + ff, fw.hard_tension - ff)

@@ -1,0 +1,73 @@
+"""The parameters in force and the limits derived from them: every command and every tick
+reads its limits here, never above the hard ones (:class:`~.axis.Firmware` binds these)."""
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+from protocol import params as regmap
+
+from ..sheet.kirigami import Sheet
+from .modes import ACTION, MODE, STATE
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .axis import Firmware
+
+
+def p(fw: Firmware, name: str) -> float:
+    return fw.store.values[regmap.BY_NAME[name].id]
+
+
+def apply_params(fw: Firmware) -> None:
+    """Push parameter values into the parts (after boot, set_param, load_defaults)."""
+    fw.current_loop.kp = fw.p("current_kp")
+    fw.current_loop.ki = fw.p("current_ki")
+    dl = fw.depth_loop
+    dl.kp, dl.ki, dl.kd = fw.p("depth_kp"), fw.p("depth_ki"), fw.p("depth_kd")
+    fw.feedforward.enabled = bool(fw.p("feedforward"))
+    fw.watchdog.timeout = fw.p("watchdog_timeout")
+    if not (fw.state is STATE.HOMING and not fw.homed):  # homing plans its own
+        dl.trajectory.a_max = fw.p("accel_limit")  # (a write mid-homing made it 4 m/s^2
+        # from 0.2: the reel reversed faster than the rotor, which read as a stall: JAM)
+    sheet = Sheet(fw.sheet.name, fw.sheet.material, fw.sheet.thickness,
+                  fw.sheet.ribbon_width, fw.p("sheet_lx0"), fw.p("sheet_ly0"),
+                  fw.p("sheet_kx"), fw.p("sheet_ky"))
+    if sheet != fw.sheet:
+        fw.sheet = fw.feedforward.sheet = sheet
+        fw.depth_memo.clear()
+    # the limits in force, read every depth tick: kept here, where every parameter
+    # change passes (a set_param, a restore, load_defaults, boot)
+    fw.stroke_limit = fw.p("stroke_hard_fraction") * fw.sheet.dx_max  # (of dx_max)
+    c = fw.config
+    fw.impact_impedance = math.sqrt(c.string_stiffness * c.reflected_mass)  # N s/m
+    fw.current_limit_set = min(fw.p("current_limit"), fw.p("current_hard_limit"))
+    cap = fw.p("tension_limit")
+    fw.hard_tension = fw.p("tension_hard_limit")
+    fw.tension_limit_set = min(cap, fw.hard_tension)
+    fw.hold_tension_limit_set = min(cap, fw.p("hold_tension_limit"), fw.hard_tension)
+    fw.contact_threshold = fw.p("contact_threshold")
+    fw.grip_force = fw.p("grip_force")
+    fw.envelope_on = bool(fw.p("impact_envelope"))
+    fw.store.values[regmap.BY_NAME["stroke_limit"].id] = fw.stroke_limit
+    fw.store.values[regmap.BY_NAME["depth_limit"].id] = fw.depth_limit
+
+
+def depth_limit(fw: Firmware) -> float:
+    """Largest depth (m) any command may reach: the depth at :attr:`stroke_limit`."""
+    return fw.sheet.depth(fw.stroke_limit)
+
+
+def current_limit(fw: Firmware) -> float:
+    """The current clamp in force (A): never above the hard limit. Homing drives at its
+    own cap (60 mA, ~1.1 N at the string) whatever ``current_limit`` says: a limit written
+    to 0 must not leave the board unable to find its home."""
+    if fw.mode is MODE.HOMING and not fw.homed:
+        return fw.homing.current_cap
+    return fw.current_limit_set
+
+
+def tension_limit(fw: Firmware) -> float:
+    """The tension cap in force (N): never above the hard limit; after a watchdog trip,
+    never above the hold cap either."""
+    return fw.hold_tension_limit_set if fw.faults.action is ACTION.HOLD_CAPPED \
+        else fw.tension_limit_set

@@ -1,0 +1,178 @@
+"""Position supervision in the depth task: the impact envelope, the PID under its caps, and
+the detectors a move and a hold answer to (contact, string break, stroke, arrival, an obstacle
+the model does not know), and the homing task's glue."""
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+from .homing import HomeFailed, HomeFound
+from .modes import FAULT, LIMIT, MODE, STATE
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .axis import Firmware
+
+
+def position_step(fw: Firmware, v_meas: float) -> None:
+    dl = fw.depth_loop
+    tr = dl.trajectory
+    if fw.envelope_on and tr.target > tr.x:  # pulling in: inside the impact envelope
+        tr.v_max = min(fw.move_speed, fw.pull_speed_envelope(tr.x))
+    det = fw.detectors
+    if fw.food_pull is not None and \
+            fw.dx_meas < fw.food_pull - det.config.food_open_margin:
+        fw.food_pull = None  # opened past where the grip held the food
+    if fw.start_wait is not None:  # a move from rest, waiting for still counts
+        if fw.state is not STATE.MOVING or \
+                fw.count_still >= det.config.start_still_ticks or \
+                fw.start_wait >= det.config.start_wait_ticks:
+            fw.start_wait = None
+        else:
+            fw.start_wait += 1
+    i_limit = fw.current_limit()
+    i_cap = min(i_limit, fw.tension_current_cap())
+    fw.i_ref = dl.update(fw.dx_meas, v_meas, i_cap, -i_limit,
+                           advance=fw.start_wait is None)
+    if fw.i_ref >= i_cap:
+        fw.active_limit = LIMIT.TENSION if i_cap < i_limit else LIMIT.CURRENT
+    elif abs(dl.trajectory.v) >= dl.trajectory.v_max > 0:
+        fw.active_limit = LIMIT.SPEED
+    model = fw.model_tension  # the sheet's force at dx_meas, and its viscous term
+    moving = fw.state is STATE.MOVING
+    tr = dl.trajectory
+    # ms since the last planned acceleration, or the rotor last ran ahead of a moving
+    # plan (a PID catching up; a rotor behind the plan may be meeting something, which
+    # is what contact is there to see, and a plan at rest has no ahead)
+    ahead = (v_meas - tr.v) * math.copysign(1.0, tr.v) > \
+        det.config.settle_tracking * abs(tr.v) + det.config.settle_tracking_floor
+    fw.quiet_ticks = fw.quiet_ticks + 1 if tr.a == 0.0 and (tr.v == 0.0 or not ahead) else 0
+    # and since the last the rotor must catch up with: the impact envelope's own easing,
+    # 0.013 m/s^2 at 15 mm/s, is none for the break test (with it, a broken string went
+    # unseen for a whole pull), but contact keeps its stricter threshold only after
+    # none at all (the pull-back of a free 16 mm/s pull reaches 0.11 N)
+    quiet_accel = det.config.quiet_accel
+    fw.steady_ticks = fw.steady_ticks + 1 if -quiet_accel <= tr.a <= quiet_accel else 0
+    # Something pulls back beyond the sheet while pulling in (the plan and the rotor
+    # both: a rotor still paying out, a plan reversed onto it or a current limit of 0
+    # that cannot follow, reads its own motion as pull-back): the momentum observer's
+    # residual goes negative. That is contact (food, anything in the way): hold it at the
+    # grip force. If what was met is rigid, the grip step sees the tension pass the limit
+    # and latches JAM. Set_depth into food therefore grips too, like close.
+    if det.contact(-fw.residual, fw.contact_threshold,
+                   fw.mode in (MODE.CLOSING, MODE.POSITION) and moving and tr.v > 0.0
+                   and v_meas > 0.0,
+                   fw.quiet_ticks >= det.config.settle_ticks, fw.encoder.frozen_time):
+        fw.start_grip(tr.target)
+        fw.grip_step(v_meas)  # the grip takes over in this very tick (HOLDING once
+        return                   # the rotor has come to rest on the food)
+    # (at either current limit the plan is not in control: a release its current limit
+    # could not brake ran out to 172 mm/s against a plan of 120, and its residual read a
+    # string that was there as gone)
+    capped = fw.i_ref >= i_cap or fw.i_ref <= -i_limit
+    if det.string_broken(model, fw.residual, fw.tension_est, v_meas, tr.v,
+                         fw.steady_ticks, fw.config.friction_force, capped):
+        # Less pull than the sheet needs, and the counts still: either nothing pulls back
+        # (the string is gone) or the sheet back-drives a shaft whose counts have frozen.
+        # The back-EMF tells them apart: a shaft that turned counts' worth while the
+        # counter did not move is the encoder's fault.
+        fw.raise_fault(FAULT.ENCODER if fw.emf_travel > det.config.emf_disagree_travel
+                    else FAULT.STRING_BREAK)
+        return
+    if fw.dx_meas > fw.stroke_limit + det.config.stroke_margin:
+        fw.raise_fault(FAULT.STROKE_LIMIT)
+        return
+    # a tension the sheet model does not explain (an obstacle holding the sheet short,
+    # the belief "arrived" on the model's stretch: 2.9 N against a jam left it 108 um
+    # past the truth) is no arrival; the obstacle test decides it once settled
+    unexplained = fw.unexplained_tension()
+    # a move whose plan has ended, or a position hold (a stop mid-move pressed on food
+    # it had not yet felt as contact: 0.86 N of squeeze held by the model's stretch left
+    # the belief 53 um off)
+    planned_out = tr.done and (moving or fw.state is STATE.HOLDING)
+    arrived = det.arrival.update(moving and planned_out and not unexplained
+                                 and fw.arrived(tr.target, v_meas))
+    if det.held_by_obstacle(planned_out and abs(v_meas) < det.config.rest_speed
+                            and fw.quiet_ticks >= det.config.settle_ticks, unexplained):
+        # stopped by what the sheet model knows nothing of (a jam met short of the
+        # target, not seen as contact on the way: the move stalled there, or "arrived"
+        # by a stretch 1.3 N short, 59 um of belief): that is contact, and the grip's
+        # stretch comes from the estimate
+        fw.start_grip(tr.target)
+        return
+    if arrived:
+        fw.set_state(STATE.HOLDING)
+
+
+def arrived(fw: Firmware, target: float, v_meas: float) -> bool:
+    """At rest within the arrival window of pull ``target`` (m): ``arrival_depth`` of
+    depth, or one encoder count of pull where a count is more depth than that (below
+    ~1 mm of depth, where depth grows as the square root of the pull)."""
+    cfg = fw.detectors.config
+    if abs(v_meas) >= cfg.rest_speed:
+        return False
+    if abs(fw.dx_meas - target) <= fw.config.counts_to_pulley:
+        return True
+    return fw.dx_meas > 0.0 and \
+        abs(fw.depth_at(fw.dx_meas) - fw.depth_at(target)) <= cfg.arrival_depth
+
+
+def unexplained_tension(fw: Firmware) -> bool:
+    """Something the sheet model knows nothing of holds the sheet
+    (:meth:`Detectors.tension_unexplained`, on this tick's estimate and model)."""
+    return fw.detectors.tension_unexplained(fw.tension_est, fw.model_tension,
+                                              fw.config.friction_force)
+
+
+def tension_current_cap(fw: Firmware) -> float:
+    """Current (A) at which the static string tension reaches the tension limit."""
+    c = fw.config
+    a = fw.depth_loop.trajectory.a
+    return (fw.static_pull(fw.tension_limit())
+            + c.reflected_mass * (a if a > 0.0 else 0.0)) / c.force_per_amp
+
+
+def pull_speed_envelope(fw: Firmware, dx: float) -> float:
+    """The fastest pulling speed (m/s) at pull ``dx`` (m) whose impact on anything rigid
+    stays inside the hard tension limit.
+
+    A pulling rotor that meets an obstruction brings its momentum into the string before
+    any controller can act: about ``v sqrt(k m)`` of tension on top of what the motor
+    pulls already (the sheet's force and the gear friction), with ``k`` the string's
+    stiffness (a rigid obstacle behind it is the stiffest series) and ``m`` the rotor's
+    reflected mass. So ``v <= (F_hard - F_sheet(dx) - F_friction) / sqrt(k m)``, from the
+    board's own sheet, string and gear: 19.7 mm/s at rest, 11 mm/s at 10 mm of pull for
+    sheet E. Never below 1 mm/s (an impact of 0.2 N), so a move always ends."""
+    margin = fw.hard_tension - fw.feedforward.sheet_force(dx) - \
+        fw.config.friction_force
+    return max(margin / fw.impact_impedance, 1e-3)
+
+
+def homing_step(fw: Firmware, v_meas: float) -> None:
+    """Homing (:mod:`.homing`) on the wound coordinate, at its current cap; once the home
+    is found, back to ``dx = 0`` under position control, then READY."""
+    dl = fw.depth_loop
+    tr = dl.trajectory
+    if fw.homed:  # returning to dx = 0 after calibration
+        fw.position_step(v_meas)
+        det = fw.detectors
+        if det.home_rest.update(tr.done and abs(v_meas) < det.config.rest_speed):
+            fw.mode = MODE.OFF
+            fw.i_ref = 0.0
+            fw.set_state(STATE.READY)
+        return
+    wound = fw.encoder.pulley_position
+    cap = fw.homing.current_cap
+    # no sheet model before the home: the feedforward gives friction and inertia only
+    fw.i_ref = dl.update(wound, v_meas, cap, -cap, with_sheet=False)
+    outcome = fw.homing.step(tr, wound, v_meas, fw.observer.unclamped,
+                               abs(fw.i_ref) >= cap)
+    if isinstance(outcome, HomeFailed):
+        fw.raise_fault(outcome.fault)
+    elif isinstance(outcome, HomeFound):
+        fw.encoder.home_offset = outcome.home_offset
+        fw.homed = True
+        fw.dx_meas = fw.encoder.pull(fw.stretch_tension())
+        dl.reset(fw.dx_meas)
+        tr.target = 0.0
+        tr.v_max = 2.0 * fw.homing.config.reel_speed
+        tr.a_max = fw.p("accel_limit")

@@ -1,0 +1,98 @@
+"""The PWM-rate interrupt: measure (the ADC's zero in BOOT, then current, the encoder's PLL
+and the observers) and drive (the current loop's duty), and the counts' motion the depth task
+watches for a frozen encoder."""
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+from protocol.enums import Fault
+
+from .modes import MODE, STATE
+from .tension_observer import STILL_SPEED
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .axis import Firmware
+
+
+def measure(fw: Firmware, encoder_raw: int, current_adc: int, supply: float) -> bool:
+    """The PWM interrupt's first half, on this cycle's samples: the ADC zero calibration
+    in BOOT (returns False: the bridge stays open); otherwise current, encoder PLL and
+    the observers. ``supply`` in V."""
+    c = fw.config
+    fw.cycle += 1
+    fw.supply = supply
+    if fw.state is STATE.BOOT:
+        fw.calibrate_adc(current_adc)
+        return False
+    fw.i_meas = fw.current_loop.adc_to_amps(current_adc)
+    emf_speed = (fw.duty * supply - c.resistance * fw.i_meas) / c.ke
+    tr = fw.depth_loop.trajectory
+    active = fw.mode not in (MODE.OFF, MODE.BRAKE)
+    speed = fw.encoder.pulley_speed
+    # the PLL predicts the acceleration the measured current should give against the
+    # model's load, so its speed estimate does not lag a speed change
+    net = c.force_per_amp * fw.i_meas - fw.model_tension
+    if abs(speed) > STILL_SPEED:
+        net -= math.copysign(c.friction_force, speed) + c.viscous_force_per_speed * speed
+    elif abs(net) <= c.friction_force:
+        net = 0.0  # at rest and inside the stiction band: nothing accelerates
+    else:
+        net -= math.copysign(c.friction_force, net)
+    accel = net / c.reflected_mass if active and fw.homed else 0.0
+    fw.encoder.update(encoder_raw, emf_speed if active else 0.0, accel)
+    speed = fw.encoder.pulley_speed
+    fw.observer.update(fw.i_meas, speed, tr.v, tr.a)
+    if fw.homed and fw.mode in (MODE.POSITION, MODE.CLOSING):
+        fw.momentum.update(fw.i_meas, speed, fw.model_tension)
+    else:
+        fw.momentum.reset(speed)
+    return True
+
+
+def drive(fw: Firmware) -> tuple[float, bool]:
+    """The PWM interrupt's second half: part errors, then the current loop's duty.
+    Returns ``(duty, bridge_enabled)``."""
+    fw.collect_part_errors()
+    if fw.mode is MODE.OFF or fw.mode is MODE.BRAKE:
+        fw.duty = 0.0
+        return 0.0, fw.mode is MODE.BRAKE
+    cl = fw.current_loop
+    cl.limit = fw.current_limit()
+    duty = cl.update(fw.i_ref, fw.i_meas, fw.encoder.motor_speed, fw.supply)
+    fw.collect_part_errors()
+    if fw.mode is MODE.OFF or fw.mode is MODE.BRAKE:
+        duty = 0.0
+    fw.duty = duty
+    return duty, fw.mode is not MODE.OFF
+
+
+def calibrate_adc(fw: Firmware, code: int) -> None:
+    """BOOT: average the current ADC for 20 ms with the bridge open (zero current), as
+    motor drives do at power-up; the mean is the amplifier's offset. Then home."""
+    fw.adc_samples.append(code)
+    if len(fw.adc_samples) >= fw.config.pwm_rate // 50:
+        fw.current_loop.zero_code = sum(fw.adc_samples) / len(fw.adc_samples)
+        fw.start_homing()
+
+
+def collect_part_errors(fw: Firmware) -> None:
+    if not (fw.current_loop.errors or fw.encoder.errors):
+        return  # the common case, kept cheap: no enum arithmetic every cycle
+    errs = Fault(int(fw.current_loop.errors) | int(fw.encoder.errors))
+    if errs & ~fw.faults.latched:
+        fw.raise_fault(errs)
+
+
+def track_count_motion(fw: Firmware) -> None:
+    """Since the counter last moved: the depth ticks (a move from rest waits for still
+    counts), and the string the back-EMF says the shaft has wound (m, either way):
+    counts' worth of it with a still counter is a frozen encoder."""
+    c = fw.config
+    count = fw.encoder.extended_count
+    if count != fw.last_count:
+        fw.last_count, fw.emf_travel, fw.count_still = count, 0.0, 0
+        return
+    fw.count_still += 1
+    emf = (fw.duty * fw.supply - c.resistance * fw.i_meas) / c.ke  # rad/s
+    fw.emf_travel += abs(emf) * c.pulley_radius / c.gear_ratio / c.depth_rate

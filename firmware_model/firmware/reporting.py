@@ -1,0 +1,103 @@
+"""What the board reports, and what it knows of its own pull: the tension that takes the
+string's stretch out, the reported tension, depth and squeeze estimates (``protocol/SPEC.md``
+gives each one's error), and the status flags."""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from protocol.enums import StatusFlag
+
+from .modes import FLAG, MODE, STATE
+from .tension_observer import STILL_SPEED
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .axis import Firmware
+
+
+def stretch_tension(fw: Firmware) -> float:
+    """The tension (N) used to take the string's stretch out of the pull.
+
+    The sheet model's force at the wound length, not the current-based estimate: static
+    friction makes the latter wander by +-0.6 N while holding, which through the stretch
+    would move ``dx`` by 25 um and make the loop hunt. While gripping food (the food adds
+    to what the model knows, and force control does not hunt) the current-based estimate:
+    held still it is the motor's pull, the middle of the +-0.6 N band static friction
+    leaves the true tension in, so the stretch errs by at most 23 um (an impact can leave
+    the tension 1.2 N past the grip's command, 46 um of stretch)."""
+    if fw.mode is MODE.GRIP:
+        return fw.tension_est
+    return fw.feedforward.sheet_force(fw.encoder.pull(0.0)) if fw.homed else 0.0
+
+
+def now(fw: Firmware) -> float:
+    """Board time (s) from its cycle counter."""
+    return fw.cycle / fw.config.pwm_rate
+
+
+def reported_tension(fw: Firmware) -> float:
+    """Tension for the status (N), an estimate (``protocol/SPEC.md`` gives each error).
+    Moving under position control: the sheet model's force less the momentum observer's
+    residual (what pulls back beyond the model); homing: the current-based low-pass
+    estimate; still or holding without food: the model's, since static friction then
+    hides the truth (and a rotor settling into a hold draws braking current that is no
+    tension); gripping food: the current-based estimate, and held still the motor's pull
+    less the friction the way the rotor last slipped (the model knows nothing of the
+    food)."""
+    if fw.mode in (MODE.OFF, MODE.BRAKE):
+        return fw.stretch_tension() if fw.homed else 0.0
+    if fw.mode is MODE.GRIP:
+        if abs(fw.encoder.pulley_speed) > STILL_SPEED:
+            return fw.tension_est
+        return max(0.0, fw.tension_est
+                   - fw.slip_direction * fw.config.friction_force)
+    if fw.state is STATE.HOLDING or abs(fw.encoder.pulley_speed) < STILL_SPEED:
+        return fw.stretch_tension()
+    if fw.homed and (fw.mode is MODE.POSITION or fw.mode is MODE.CLOSING):
+        # the momentum observer sees the rotor's real acceleration, where the low-pass
+        # estimate subtracts the planned one: 0.07 N median error moving, not 0.4 N
+        return max(0.0, fw.model_tension - fw.residual)
+    return fw.tension_est
+
+
+def depth_at(fw: Firmware, dx: float) -> float:
+    """The sheet's depth (m) at pull ``dx`` (m), clamped into the model's domain.
+
+    Remembered per pull (64 at most): a status reports the same target, and while holding
+    the same pull, many times over; a catenary solve costs ~3 us."""
+    depth = fw.depth_memo.get(dx)
+    if depth is None:
+        if len(fw.depth_memo) >= 64:
+            fw.depth_memo.clear()
+        depth = fw.depth_memo[dx] = float(fw.sheet.depth(
+            min(max(dx, 0.0), fw.sheet.last_pull)))
+    return depth
+
+
+def depth_est(fw: Firmware) -> float:
+    """The believed depth (m); 0 until homed (the pull means nothing before the home)."""
+    return fw.depth_at(fw.dx_meas) if fw.homed else 0.0
+
+
+def grip_force_est(fw: Firmware) -> float:
+    """Squeeze on food (N), an estimate: the reported tension less the sheet model's
+    force, through the linkage (``lx/ly``); 0 without contact."""
+    if not fw.contact:
+        return 0.0
+    dx = min(max(fw.dx_meas, 0.0), fw.sheet.model_top)
+    residual = fw.reported_tension - fw.feedforward.sheet_force(dx)
+    return max(0.0, residual / fw.lever(dx))
+
+
+def flags(fw: Firmware) -> StatusFlag:
+    f = FLAG.NONE
+    if fw.homed:
+        f |= FLAG.HOMED
+    if fw.contact:
+        f |= FLAG.CONTACT
+    if fw.mode is not MODE.OFF:
+        f |= FLAG.MOTOR_ENABLED
+    if fw.feedforward.enabled:
+        f |= FLAG.FEEDFORWARD
+    if fw.store.dirty:
+        f |= FLAG.PARAMS_DIRTY
+    return f
