@@ -231,10 +231,12 @@ def test_the_motor_never_pulls_more_than_static_friction_leaves_room_for(sim):
     """Standing still, the same motor pull leaves the string anywhere in pull +- friction
     (0.6 N): after an overshoot backdrives the rotor, friction turns round and adds to the
     tension. So the pull stops at hard limit - friction, whatever tension is asked for."""
+    from firmware_model.firmware.grip import static_pull
+    from firmware_model.firmware.motion import tension_current_cap
     fw = sim.firmware
     hard, ff = regmap.lookup("tension_hard_limit").default, fw.config.friction_force
-    assert fw.static_pull(1.0) == pytest.approx(1.0 + ff)  # far from the limit: as asked
-    assert fw.static_pull(hard) + ff <= hard  # at the limit: room for reversed friction
+    assert static_pull(fw, 1.0) == pytest.approx(1.0 + ff)  # far from the limit: as asked
+    assert static_pull(fw, hard) + ff <= hard  # at the limit: room for reversed friction
     fw.store.values[regmap.BY_NAME["tension_limit"].id] = hard
     fw.apply_params()
-    assert fw.tension_current_cap() * fw.config.force_per_amp + ff <= hard + 1e-12
+    assert tension_current_cap(fw) * fw.config.force_per_amp + ff <= hard + 1e-12

@@ -145,15 +145,25 @@ class Firmware:
         self.cycle, self.duty, self.supply, self.i_meas = cycle, duty, supply, i_meas
 
     # --- parameters -----------------------------------------------------------------
-    p = limits.p
-    apply_params = limits.apply_params
+    def p(self, name: str) -> float:
+        """The value (SI) of parameter ``name`` (:func:`.limits.p`)."""
+        return limits.p(self, name)
+
+    def apply_params(self) -> None:
+        """Push the parameters into the parts and the limits (:func:`.limits.apply_params`)."""
+        limits.apply_params(self)
 
     @property
     def depth_limit(self) -> float:
         return limits.depth_limit(self)
 
-    current_limit = limits.current_limit
-    tension_limit = limits.tension_limit
+    def current_limit(self) -> float:
+        """The current clamp in force, A (:func:`.limits.current_limit`)."""
+        return limits.current_limit(self)
+
+    def tension_limit(self) -> float:
+        """The tension cap in force, N (:func:`.limits.tension_limit`)."""
+        return limits.tension_limit(self)
 
     # --- lifecycle ------------------------------------------------------------------
     def reboot(self) -> None:
@@ -165,10 +175,10 @@ class Firmware:
         self.faults = FaultManager()
         self.set_state(STATE.BOOT)
         ok = self.store.boot()
-        self.apply_params()
+        limits.apply_params(self)
         if not ok:
-            self.raise_fault(FAULT.PARAMS_CORRUPT)
-        self.watchdog = Watchdog(timeout=self.p("watchdog_timeout"))
+            fault_actions.raise_fault(self, FAULT.PARAMS_CORRUPT)
+        self.watchdog = Watchdog(timeout=limits.p(self, "watchdog_timeout"))
         self.adc_samples: list[int] = []  # BOOT calibrates the current sense's zero first
 
     def set_state(self, new: State) -> None:
@@ -178,8 +188,6 @@ class Firmware:
                 raise IllegalTransition(f"{self.state} -> {new} is not a legal transition")
             self.transitions.append((self.state, new))
             self.state = new
-
-    raise_fault = fault_actions.raise_fault
 
     def unsettle(self) -> None:
         """Something the estimates must settle from anew (a new move, a hold, a grip's
@@ -224,7 +232,7 @@ class Firmware:
         self.start_wait = 0 if self.state is not STATE.MOVING and tr.v == 0.0 else None
         tr.target = dx
         tr.v_max = self.move_speed = speed
-        tr.a_max = self.p("accel_limit")  # (a homing that failed left its own 0.2 m/s^2)
+        tr.a_max = limits.p(self, "accel_limit")  # (a homing that failed left its own 0.2 m/s^2)
         self.contact = False
         self.mode = MODE.CLOSING if closing else MODE.POSITION
         self.detectors.reset_motion()
@@ -240,7 +248,7 @@ class Firmware:
             self.set_state(STATE.HOLDING)
             return
         if self.mode in (MODE.POSITION, MODE.CLOSING) and (
-                self.unexplained_tension()
+                motion.unexplained_tension(self)
                 or self.food_pull is not None):
             # pressed against something the sheet model knows nothing of (a jam met too
             # slowly to show as contact), or pulling in on food a grip held before this move
@@ -248,7 +256,7 @@ class Firmware:
             # model's stretch: 53 um of belief): a position hold would take the stretch from
             # the model (0.23 N against 2.9 N left the belief 108 um off); it is contact, as
             # the obstacle test would have found, and the grip holds it
-            self.start_grip(max(tr.target, self.dx_meas + self.detectors.config.food_open_margin))
+            grip.start_grip(self, max(tr.target, self.dx_meas + self.detectors.config.food_open_margin))
             self.set_state(STATE.HOLDING)
             return
         if self.mode is MODE.OFF:
@@ -268,11 +276,18 @@ class Firmware:
         if self.state in (STATE.MOVING, STATE.HOLDING, STATE.HOMING):
             self.set_state(STATE.READY)
 
-    causes_present = fault_actions.causes_present
-    clear_faults = fault_actions.clear_faults
+    def causes_present(self) -> Fault:
+        """Latched faults whose cause is still there (:func:`.fault_actions.causes_present`)."""
+        return fault_actions.causes_present(self)
+
+    def clear_faults(self) -> None:
+        """Clear every latched fault (:func:`.fault_actions.clear_faults`)."""
+        fault_actions.clear_faults(self)
 
     # --- the timer interrupt --------------------------------------------------------
-    measure = pwm_task.measure
+    def measure(self, encoder_raw: int, current_adc: int, supply: float) -> bool:
+        """The PWM interrupt's first half (:func:`.pwm_task.measure`)."""
+        return pwm_task.measure(self, encoder_raw, current_adc, supply)
 
     def depth_task_if_due(self) -> None:
         """Every ``pwm_rate/depth_rate`` cycles: the depth-loop task, on this cycle's
@@ -280,9 +295,9 @@ class Firmware:
         if self.cycle % self.decimation == 0:
             self.depth_task()
 
-    drive = pwm_task.drive
-    calibrate_adc = pwm_task.calibrate_adc
-    collect_part_errors = pwm_task.collect_part_errors
+    def drive(self) -> tuple[float, bool]:
+        """The PWM interrupt's second half: ``(duty, bridge_enabled)`` (:func:`.pwm_task.drive`)."""
+        return pwm_task.drive(self)
 
     # --- the depth-loop task ----------------------------------------------------------
     def depth_task(self) -> None:
@@ -292,7 +307,7 @@ class Firmware:
         off = mode is MODE.OFF or mode is MODE.BRAKE
         self.tension_est = 0.0 if off else self.observer.tension
         self.residual = self.momentum.take_mean(self.decimation)
-        self.dx_meas = dx = enc.pull(self.stretch_tension())
+        self.dx_meas = dx = enc.pull(reporting.stretch_tension(self))
         v_meas = enc.vel_est * c.counts_to_pulley  # (enc.pulley_speed)
         # The load the PLL's acceleration and the momentum observer expect (unhomed, the pull
         # means nothing yet, and neither uses it). Gripping, the food pulls back too: the
@@ -304,11 +319,11 @@ class Firmware:
         else:
             self.model_tension = 0.0
         if self.detectors.undervoltage(self.supply, c.undervoltage):
-            self.raise_fault(FAULT.UNDERVOLTAGE)
-        self.track_count_motion()
+            fault_actions.raise_fault(self, FAULT.UNDERVOLTAGE)
+        pwm_task.track_count_motion(self)
         if self.watchdog.expired(self.cycle / c.pwm_rate) and \
                 FAULT.WATCHDOG not in self.faults.latched:
-            self.raise_fault(FAULT.WATCHDOG)
+            fault_actions.raise_fault(self, FAULT.WATCHDOG)
         self.active_limit = LIMIT.HOLD_CAP if \
             self.faults.action is ACTION.HOLD_CAPPED else LIMIT.NONE
         mode = self.mode  # (a fault just raised may have stopped the motor)
@@ -316,26 +331,16 @@ class Firmware:
             self.i_ref = 0.0
             return
         if mode is MODE.HOMING:
-            self.homing_step(v_meas)
+            motion.homing_step(self, v_meas)
             return
         if mode is MODE.GRIP:
-            self.grip_step(v_meas)
+            grip.grip_step(self, v_meas)
             return
-        self.position_step(v_meas)
+        motion.position_step(self, v_meas)
 
-    # the depth task's steps, each in the module of its concern
-    position_step = motion.position_step  # (and what a move or a hold answers to)
-    homing_step = motion.homing_step
-    grip_step = grip.grip_step
-    track_count_motion = pwm_task.track_count_motion
-    stretch_tension = reporting.stretch_tension
-    tension_current_cap = motion.tension_current_cap
-    pull_speed_envelope = motion.pull_speed_envelope
-    unexplained_tension = motion.unexplained_tension
-    arrived = motion.arrived
-    start_grip = grip.start_grip
-    static_pull = grip.static_pull
-    lever = grip.lever
+    def pull_speed_envelope(self, dx: float) -> float:
+        """The fastest safe pulling speed at pull ``dx``, m/s (:func:`.motion.pull_speed_envelope`)."""
+        return motion.pull_speed_envelope(self, dx)
 
     # --- what the status messages report -----------------------------------------------
     @property
@@ -346,7 +351,9 @@ class Firmware:
     def reported_tension(self) -> float:
         return reporting.reported_tension(self)
 
-    depth_at = reporting.depth_at
+    def depth_at(self, dx: float) -> float:
+        """The sheet's depth (m) at pull ``dx`` (:func:`.reporting.depth_at`)."""
+        return reporting.depth_at(self, dx)
 
     @property
     def depth_est(self) -> float:

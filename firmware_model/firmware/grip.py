@@ -8,6 +8,8 @@ from typing import TYPE_CHECKING
 from .modes import FAULT, LIMIT, MODE, STATE
 from .tension_observer import STILL_SPEED
 
+from . import fault_actions, limits, motion
+
 if TYPE_CHECKING:  # pragma: no cover
     from .axis import Firmware
 
@@ -30,11 +32,11 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
         # the residual misread near the stiff end of the stroke, where an ungripped grip
         # used to creep on into STROKE_LIMIT): the move ends at its target
         fw.move_to(fw.grip_until, fw.move_speed)
-        fw.position_step(v_meas)
+        motion.position_step(fw, v_meas)
         return
     dx = min(max(fw.dx_meas, 0.0), fw.sheet.model_top)
     sheet_force = fw.feedforward.sheet_force(dx)
-    want = min(sheet_force + fw.grip_force * fw.lever(dx), fw.tension_limit())
+    want = min(sheet_force + fw.grip_force * lever(fw, dx), limits.tension_limit(fw))
     fw.grip_tension = want
     if fw.food_pull is None or fw.dx_meas < fw.food_pull:
         fw.food_pull = fw.dx_meas  # (the least pull the grip has held the food at)
@@ -48,15 +50,15 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
     # for half a second short of its force
     creep = fw.detectors.config.grip_creep_speed
     excess = v_meas - (creep if v_meas > creep else (-creep if v_meas < -creep else v_meas))
-    i = fw.static_pull(want) / c.force_per_amp - c.grip_damping * excess
-    fw.i_ref = max(-fw.current_limit(), min(i, fw.current_limit()))
+    i = static_pull(fw, want) / c.force_per_amp - c.grip_damping * excess
+    fw.i_ref = max(-limits.current_limit(fw), min(i, limits.current_limit(fw)))
     fw.active_limit = LIMIT.GRIP
     fw.depth_loop.trajectory.reset(fw.dx_meas)
     fw.unsettle()  # braking the rotor is no planned acceleration: nothing is settled
     if fw.dx_meas > fw.stroke_limit:
-        fw.raise_fault(FAULT.STROKE_LIMIT)
-    if fw.detectors.jammed(fw.tension_est, fw.tension_limit(), sheet_force):
-        fw.raise_fault(FAULT.JAM)
+        fault_actions.raise_fault(fw, FAULT.STROKE_LIMIT)
+    if fw.detectors.jammed(fw.tension_est, limits.tension_limit(fw), sheet_force):
+        fault_actions.raise_fault(fw, FAULT.JAM)
 
 
 def lever(fw: Firmware, dx: float) -> float:

@@ -20,34 +20,34 @@ def p(fw: Firmware, name: str) -> float:
 
 def apply_params(fw: Firmware) -> None:
     """Push parameter values into the parts (after boot, set_param, load_defaults)."""
-    fw.current_loop.kp = fw.p("current_kp")
-    fw.current_loop.ki = fw.p("current_ki")
+    fw.current_loop.kp = p(fw, "current_kp")
+    fw.current_loop.ki = p(fw, "current_ki")
     dl = fw.depth_loop
-    dl.kp, dl.ki, dl.kd = fw.p("depth_kp"), fw.p("depth_ki"), fw.p("depth_kd")
-    fw.feedforward.enabled = bool(fw.p("feedforward"))
-    fw.watchdog.timeout = fw.p("watchdog_timeout")
+    dl.kp, dl.ki, dl.kd = p(fw, "depth_kp"), p(fw, "depth_ki"), p(fw, "depth_kd")
+    fw.feedforward.enabled = bool(p(fw, "feedforward"))
+    fw.watchdog.timeout = p(fw, "watchdog_timeout")
     if not (fw.state is STATE.HOMING and not fw.homed):  # homing plans its own
-        dl.trajectory.a_max = fw.p("accel_limit")  # (a write mid-homing made it 4 m/s^2
+        dl.trajectory.a_max = p(fw, "accel_limit")  # (a write mid-homing made it 4 m/s^2
         # from 0.2: the reel reversed faster than the rotor, which read as a stall: JAM)
     sheet = Sheet(fw.sheet.name, fw.sheet.material, fw.sheet.thickness,
-                  fw.sheet.ribbon_width, fw.p("sheet_lx0"), fw.p("sheet_ly0"),
-                  fw.p("sheet_kx"), fw.p("sheet_ky"))
+                  fw.sheet.ribbon_width, p(fw, "sheet_lx0"), p(fw, "sheet_ly0"),
+                  p(fw, "sheet_kx"), p(fw, "sheet_ky"))
     if sheet != fw.sheet:
         fw.sheet = fw.feedforward.sheet = sheet
         fw.depth_memo.clear()
     # the limits in force, read every depth tick: kept here, where every parameter
     # change passes (a set_param, a restore, load_defaults, boot)
-    fw.stroke_limit = fw.p("stroke_hard_fraction") * fw.sheet.dx_max  # (of dx_max)
+    fw.stroke_limit = p(fw, "stroke_hard_fraction") * fw.sheet.dx_max  # (of dx_max)
     c = fw.config
     fw.impact_impedance = math.sqrt(c.string_stiffness * c.reflected_mass)  # N s/m
-    fw.current_limit_set = min(fw.p("current_limit"), fw.p("current_hard_limit"))
-    cap = fw.p("tension_limit")
-    fw.hard_tension = fw.p("tension_hard_limit")
+    fw.current_limit_set = min(p(fw, "current_limit"), p(fw, "current_hard_limit"))
+    cap = p(fw, "tension_limit")
+    fw.hard_tension = p(fw, "tension_hard_limit")
     fw.tension_limit_set = min(cap, fw.hard_tension)
-    fw.hold_tension_limit_set = min(cap, fw.p("hold_tension_limit"), fw.hard_tension)
-    fw.contact_threshold = fw.p("contact_threshold")
-    fw.grip_force = fw.p("grip_force")
-    fw.envelope_on = bool(fw.p("impact_envelope"))
+    fw.hold_tension_limit_set = min(cap, p(fw, "hold_tension_limit"), fw.hard_tension)
+    fw.contact_threshold = p(fw, "contact_threshold")
+    fw.grip_force = p(fw, "grip_force")
+    fw.envelope_on = bool(p(fw, "impact_envelope"))
     fw.store.values[regmap.BY_NAME["stroke_limit"].id] = fw.stroke_limit
     fw.store.values[regmap.BY_NAME["depth_limit"].id] = fw.depth_limit
 

@@ -9,6 +9,8 @@ from typing import TYPE_CHECKING
 from .homing import HomeFailed, HomeFound
 from .modes import FAULT, LIMIT, MODE, STATE
 
+from . import fault_actions, grip, limits, reporting
+
 if TYPE_CHECKING:  # pragma: no cover
     from .axis import Firmware
 
@@ -17,7 +19,7 @@ def position_step(fw: Firmware, v_meas: float) -> None:
     dl = fw.depth_loop
     tr = dl.trajectory
     if fw.envelope_on and tr.target > tr.x:  # pulling in: inside the impact envelope
-        tr.v_max = min(fw.move_speed, fw.pull_speed_envelope(tr.x))
+        tr.v_max = min(fw.move_speed, pull_speed_envelope(fw, tr.x))
     det = fw.detectors
     if fw.food_pull is not None and \
             fw.dx_meas < fw.food_pull - det.config.food_open_margin:
@@ -29,8 +31,8 @@ def position_step(fw: Firmware, v_meas: float) -> None:
             fw.start_wait = None
         else:
             fw.start_wait += 1
-    i_limit = fw.current_limit()
-    i_cap = min(i_limit, fw.tension_current_cap())
+    i_limit = limits.current_limit(fw)
+    i_cap = min(i_limit, tension_current_cap(fw))
     fw.i_ref = dl.update(fw.dx_meas, v_meas, i_cap, -i_limit,
                            advance=fw.start_wait is None)
     if fw.i_ref >= i_cap:
@@ -62,8 +64,8 @@ def position_step(fw: Firmware, v_meas: float) -> None:
                    fw.mode in (MODE.CLOSING, MODE.POSITION) and moving and tr.v > 0.0
                    and v_meas > 0.0,
                    fw.quiet_ticks >= det.config.settle_ticks, fw.encoder.frozen_time):
-        fw.start_grip(tr.target)
-        fw.grip_step(v_meas)  # the grip takes over in this very tick (HOLDING once
+        grip.start_grip(fw, tr.target)
+        grip.grip_step(fw, v_meas)  # the grip takes over in this very tick (HOLDING once
         return                   # the rotor has come to rest on the food)
     # (at either current limit the plan is not in control: a release its current limit
     # could not brake ran out to 172 mm/s against a plan of 120, and its residual read a
@@ -75,31 +77,31 @@ def position_step(fw: Firmware, v_meas: float) -> None:
         # (the string is gone) or the sheet back-drives a shaft whose counts have frozen.
         # The back-EMF tells them apart: a shaft that turned counts' worth while the
         # counter did not move is the encoder's fault.
-        fw.raise_fault(FAULT.ENCODER if fw.emf_travel > det.config.emf_disagree_travel
+        fault_actions.raise_fault(fw, FAULT.ENCODER if fw.emf_travel > det.config.emf_disagree_travel
                     else FAULT.STRING_BREAK)
         return
     if fw.dx_meas > fw.stroke_limit + det.config.stroke_margin:
-        fw.raise_fault(FAULT.STROKE_LIMIT)
+        fault_actions.raise_fault(fw, FAULT.STROKE_LIMIT)
         return
     # a tension the sheet model does not explain (an obstacle holding the sheet short,
     # the belief "arrived" on the model's stretch: 2.9 N against a jam left it 108 um
     # past the truth) is no arrival; the obstacle test decides it once settled
-    unexplained = fw.unexplained_tension()
+    unexplained = unexplained_tension(fw)
     # a move whose plan has ended, or a position hold (a stop mid-move pressed on food
     # it had not yet felt as contact: 0.86 N of squeeze held by the model's stretch left
     # the belief 53 um off)
     planned_out = tr.done and (moving or fw.state is STATE.HOLDING)
-    arrived = det.arrival.update(moving and planned_out and not unexplained
-                                 and fw.arrived(tr.target, v_meas))
+    done = det.arrival.update(moving and planned_out and not unexplained
+                              and arrived(fw, tr.target, v_meas))
     if det.held_by_obstacle(planned_out and abs(v_meas) < det.config.rest_speed
                             and fw.quiet_ticks >= det.config.settle_ticks, unexplained):
         # stopped by what the sheet model knows nothing of (a jam met short of the
         # target, not seen as contact on the way: the move stalled there, or "arrived"
         # by a stretch 1.3 N short, 59 um of belief): that is contact, and the grip's
         # stretch comes from the estimate
-        fw.start_grip(tr.target)
+        grip.start_grip(fw, tr.target)
         return
-    if arrived:
+    if done:
         fw.set_state(STATE.HOLDING)
 
 
@@ -113,7 +115,7 @@ def arrived(fw: Firmware, target: float, v_meas: float) -> bool:
     if abs(fw.dx_meas - target) <= fw.config.counts_to_pulley:
         return True
     return fw.dx_meas > 0.0 and \
-        abs(fw.depth_at(fw.dx_meas) - fw.depth_at(target)) <= cfg.arrival_depth
+        abs(reporting.depth_at(fw, fw.dx_meas) - reporting.depth_at(fw, target)) <= cfg.arrival_depth
 
 
 def unexplained_tension(fw: Firmware) -> bool:
@@ -127,7 +129,7 @@ def tension_current_cap(fw: Firmware) -> float:
     """Current (A) at which the static string tension reaches the tension limit."""
     c = fw.config
     a = fw.depth_loop.trajectory.a
-    return (fw.static_pull(fw.tension_limit())
+    return (grip.static_pull(fw, limits.tension_limit(fw))
             + c.reflected_mass * (a if a > 0.0 else 0.0)) / c.force_per_amp
 
 
@@ -153,7 +155,7 @@ def homing_step(fw: Firmware, v_meas: float) -> None:
     dl = fw.depth_loop
     tr = dl.trajectory
     if fw.homed:  # returning to dx = 0 after calibration
-        fw.position_step(v_meas)
+        position_step(fw, v_meas)
         det = fw.detectors
         if det.home_rest.update(tr.done and abs(v_meas) < det.config.rest_speed):
             fw.mode = MODE.OFF
@@ -167,12 +169,12 @@ def homing_step(fw: Firmware, v_meas: float) -> None:
     outcome = fw.homing.step(tr, wound, v_meas, fw.observer.unclamped,
                                abs(fw.i_ref) >= cap)
     if isinstance(outcome, HomeFailed):
-        fw.raise_fault(outcome.fault)
+        fault_actions.raise_fault(fw, outcome.fault)
     elif isinstance(outcome, HomeFound):
         fw.encoder.home_offset = outcome.home_offset
         fw.homed = True
-        fw.dx_meas = fw.encoder.pull(fw.stretch_tension())
+        fw.dx_meas = fw.encoder.pull(reporting.stretch_tension(fw))
         dl.reset(fw.dx_meas)
         tr.target = 0.0
         tr.v_max = 2.0 * fw.homing.config.reel_speed
-        tr.a_max = fw.p("accel_limit")
+        tr.a_max = limits.p(fw, "accel_limit")

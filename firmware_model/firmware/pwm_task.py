@@ -11,6 +11,8 @@ from protocol.enums import Fault
 from .modes import MODE, STATE
 from .tension_observer import STILL_SPEED
 
+from . import fault_actions, limits
+
 if TYPE_CHECKING:  # pragma: no cover
     from .axis import Firmware
 
@@ -23,7 +25,7 @@ def measure(fw: Firmware, encoder_raw: int, current_adc: int, supply: float) -> 
     fw.cycle += 1
     fw.supply = supply
     if fw.state is STATE.BOOT:
-        fw.calibrate_adc(current_adc)
+        calibrate_adc(fw, current_adc)
         return False
     fw.i_meas = fw.current_loop.adc_to_amps(current_adc)
     emf_speed = (fw.duty * supply - c.resistance * fw.i_meas) / c.ke
@@ -53,14 +55,14 @@ def measure(fw: Firmware, encoder_raw: int, current_adc: int, supply: float) -> 
 def drive(fw: Firmware) -> tuple[float, bool]:
     """The PWM interrupt's second half: part errors, then the current loop's duty.
     Returns ``(duty, bridge_enabled)``."""
-    fw.collect_part_errors()
+    collect_part_errors(fw)
     if fw.mode is MODE.OFF or fw.mode is MODE.BRAKE:
         fw.duty = 0.0
         return 0.0, fw.mode is MODE.BRAKE
     cl = fw.current_loop
-    cl.limit = fw.current_limit()
+    cl.limit = limits.current_limit(fw)
     duty = cl.update(fw.i_ref, fw.i_meas, fw.encoder.motor_speed, fw.supply)
-    fw.collect_part_errors()
+    collect_part_errors(fw)
     if fw.mode is MODE.OFF or fw.mode is MODE.BRAKE:
         duty = 0.0
     fw.duty = duty
@@ -81,7 +83,7 @@ def collect_part_errors(fw: Firmware) -> None:
         return  # the common case, kept cheap: no enum arithmetic every cycle
     errs = Fault(int(fw.current_loop.errors) | int(fw.encoder.errors))
     if errs & ~fw.faults.latched:
-        fw.raise_fault(errs)
+        fault_actions.raise_fault(fw, errs)
 
 
 def track_count_motion(fw: Firmware) -> None:

@@ -10,6 +10,8 @@ from protocol.enums import StatusFlag
 from .modes import FLAG, MODE, STATE
 from .tension_observer import STILL_SPEED
 
+from . import grip
+
 if TYPE_CHECKING:  # pragma: no cover
     from .axis import Firmware
 
@@ -44,14 +46,14 @@ def reported_tension(fw: Firmware) -> float:
     less the friction the way the rotor last slipped (the model knows nothing of the
     food)."""
     if fw.mode in (MODE.OFF, MODE.BRAKE):
-        return fw.stretch_tension() if fw.homed else 0.0
+        return stretch_tension(fw) if fw.homed else 0.0
     if fw.mode is MODE.GRIP:
         if abs(fw.encoder.pulley_speed) > STILL_SPEED:
             return fw.tension_est
         return max(0.0, fw.tension_est
                    - fw.slip_direction * fw.config.friction_force)
     if fw.state is STATE.HOLDING or abs(fw.encoder.pulley_speed) < STILL_SPEED:
-        return fw.stretch_tension()
+        return stretch_tension(fw)
     if fw.homed and (fw.mode is MODE.POSITION or fw.mode is MODE.CLOSING):
         # the momentum observer sees the rotor's real acceleration, where the low-pass
         # estimate subtracts the planned one: 0.07 N median error moving, not 0.4 N
@@ -75,7 +77,7 @@ def depth_at(fw: Firmware, dx: float) -> float:
 
 def depth_est(fw: Firmware) -> float:
     """The believed depth (m); 0 until homed (the pull means nothing before the home)."""
-    return fw.depth_at(fw.dx_meas) if fw.homed else 0.0
+    return depth_at(fw, fw.dx_meas) if fw.homed else 0.0
 
 
 def grip_force_est(fw: Firmware) -> float:
@@ -85,7 +87,7 @@ def grip_force_est(fw: Firmware) -> float:
         return 0.0
     dx = min(max(fw.dx_meas, 0.0), fw.sheet.model_top)
     residual = fw.reported_tension - fw.feedforward.sheet_force(dx)
-    return max(0.0, residual / fw.lever(dx))
+    return max(0.0, residual / grip.lever(fw, dx))
 
 
 def flags(fw: Firmware) -> StatusFlag:
