@@ -128,6 +128,36 @@ def test_only_legal_state_transitions_occur():
     assert seen and seen <= LEGAL_TRANSITIONS, seen - LEGAL_TRANSITIONS
 
 
+def test_the_mode_changes_only_as_its_table_allows():
+    """``mode`` has the same guard as ``state``: nothing to grip with the motor off, and no
+    close taken while homing; the firmware's own changes over the scenes pass it."""
+    from firmware_model.errors import IllegalTransition
+    from firmware_model.firmware.modes import LEGAL_MODE_CHANGES, Mode
+    fw = Firmware()
+    assert fw.mode is Mode.OFF
+    for bad in (Mode.GRIP,):
+        with pytest.raises(IllegalTransition, match="mode OFF -> GRIP"):
+            fw.set_mode(bad)
+        assert fw.mode is Mode.OFF
+    fw.set_mode(Mode.HOMING)
+    with pytest.raises(IllegalTransition):
+        fw.set_mode(Mode.CLOSING)
+    seen: set = set()
+    original = Firmware.set_mode
+
+    def spy(self, new, _orig=original):
+        if new is not self.mode:
+            seen.add((self.mode, new))
+        _orig(self, new)
+    Firmware.set_mode = spy
+    try:
+        for name in ("grasp-grape", "string-break", "link-loss", "jam"):
+            run_scene(name)
+    finally:
+        Firmware.set_mode = original
+    assert (Mode.CLOSING, Mode.GRIP) in seen and seen <= LEGAL_MODE_CHANGES
+
+
 def test_feedforward_cuts_closing_ramp_tracking_error_threefold():
     ramp = Scene("ramp", "closing ramp to 11 mm", 1.3, (Event(0.1, "depth", 11e-3),), ())
     rms = {}

@@ -39,7 +39,7 @@ from .depth_loop import DepthLoop, Feedforward
 from .encoder_decoder import EncoderDecoder
 from .faults import FaultManager
 from .homing import Homing
-from .modes import ACTION, FAULT, LIMIT, MODE, STATE
+from .modes import ACTION, FAULT, LEGAL_MODE_CHANGES, LIMIT, MODE, STATE, Mode
 from .param_store import ParamStore
 from .tension_observer import MomentumObserver, TensionObserver
 from .watchdog import Watchdog
@@ -181,6 +181,14 @@ class Firmware:
         self.watchdog = Watchdog(timeout=limits.p(self, "watchdog_timeout"))
         self.adc_samples: list[int] = []  # BOOT calibrates the current sense's zero first
 
+    def set_mode(self, new: Mode) -> None:
+        """The one place the mode changes; it enforces :data:`.modes.LEGAL_MODE_CHANGES`."""
+        if new is not self.mode:
+            if (self.mode, new) not in LEGAL_MODE_CHANGES:
+                raise IllegalTransition(f"mode {self.mode.name} -> {new.name} is not a legal "
+                                        f"change")
+            self.mode = new
+
     def set_state(self, new: State) -> None:
         """The one place the state changes; it enforces :data:`LEGAL_TRANSITIONS`."""
         if new is not self.state:
@@ -207,7 +215,7 @@ class Firmware:
         self.contact = False
         self.food_pull = None  # (homing opens the sheet all the way)
         self.set_state(STATE.HOMING)
-        self.mode = MODE.HOMING
+        self.set_mode(MODE.HOMING)
         wound = self.encoder.pulley_position
         self.depth_loop.reset(wound)
         self.homing.start(self.depth_loop.trajectory, wound, self.sheet, self.observer.tau)
@@ -218,10 +226,10 @@ class Firmware:
         """Start a move to pull ``dx`` (m) at up to ``speed`` (m/s); validated by the caller."""
         tr = self.depth_loop.trajectory
         if self.mode is MODE.GRIP and dx > self.dx_meas:
-            # deeper into the food the grip holds: the grip goes on, now toward ``dx`` (a
-            # position move from here took the stretch from the sheet model at once, 1.5 N
-            # short of a grape's squeeze: the belief jumped 57 um ahead of the sheet, and
-            # the move "arrived" 54 um short of its target)
+            # deeper into the food the grip holds: the grip goes on, now toward ``dx``. The
+            # food still squeezes, so the stretch must keep coming from the estimate: a
+            # position move takes it from the sheet model, short by the squeeze (1.5 N on a
+            # grape is 57 um of belief). tests/test_every_move.py guards it
             self.grip_until = dx
             self.move_speed = speed
             self.set_state(STATE.MOVING)
@@ -232,9 +240,10 @@ class Firmware:
         self.start_wait = 0 if self.state is not STATE.MOVING and tr.v == 0.0 else None
         tr.target = dx
         tr.v_max = self.move_speed = speed
-        tr.a_max = limits.p(self, "accel_limit")  # (a homing that failed left its own 0.2 m/s^2)
+        tr.a_max = limits.p(self, "accel_limit")  # (every move plans at the limit; homing
+        # plans at its own, and a homing that failed leaves it)
         self.contact = False
-        self.mode = MODE.CLOSING if closing else MODE.POSITION
+        self.set_mode(MODE.CLOSING if closing else MODE.POSITION)
         self.detectors.reset_motion()
         self.unsettle()
         self.set_state(STATE.MOVING)
@@ -242,7 +251,7 @@ class Firmware:
     def stop(self) -> None:
         """Stop where it is and hold. A grip stays a grip: the food is still in the spoon,
         and holding it by position would take the string's stretch from the sheet model
-        alone (a cheese's 1.9 N more made the belief 73 um wrong)."""
+        alone, short by the squeeze (1.9 N on a cheese is 73 um of belief)."""
         tr = self.depth_loop.trajectory
         if self.mode is MODE.GRIP:
             self.set_state(STATE.HOLDING)
@@ -252,23 +261,23 @@ class Firmware:
                 or self.food_pull is not None):
             # pressed against something the sheet model knows nothing of (a jam met too
             # slowly to show as contact), or pulling in on food a grip held before this move
-            # (a stop 20 ms into it, before its contact showed, held 0.86 N of squeeze by the
-            # model's stretch: 53 um of belief): a position hold would take the stretch from
-            # the model (0.23 N against 2.9 N left the belief 108 um off); it is contact, as
-            # the obstacle test would have found, and the grip holds it
-            grip.start_grip(self, max(tr.target, self.dx_meas + self.detectors.config.food_open_margin))
+            # (stopped before its contact showed): a position hold would take the stretch
+            # from the model, short by what presses (each newton is 38 um of belief); it is
+            # contact, as the obstacle test would have found, and the grip holds it
+            opened = self.dx_meas + self.detectors.config.food_open_margin
+            grip.start_grip(self, max(tr.target, opened))
             self.set_state(STATE.HOLDING)
             return
         if self.mode is MODE.OFF:
             self.depth_loop.reset(self.dx_meas)
         else:  # brake along the limiter: the stopping point at full deceleration
             tr.brake()
-        self.mode = MODE.POSITION
+        self.set_mode(MODE.POSITION)
         self.unsettle()  # the estimates settle anew from whatever the last mode drew
         self.set_state(STATE.HOLDING)
 
     def disable(self) -> None:
-        self.mode = MODE.OFF
+        self.set_mode(MODE.OFF)
         self.food_pull = None  # (the sheet relaxes open)
         self.current_loop.reset()
         if self.state is STATE.HOMING:
@@ -296,7 +305,8 @@ class Firmware:
             self.depth_task()
 
     def drive(self) -> tuple[float, bool]:
-        """The PWM interrupt's second half: ``(duty, bridge_enabled)`` (:func:`.pwm_task.drive`)."""
+        """The PWM interrupt's second half: ``(duty, bridge_enabled)``
+        (:func:`.pwm_task.drive`)."""
         return pwm_task.drive(self)
 
     # --- the depth-loop task ----------------------------------------------------------
@@ -339,7 +349,8 @@ class Firmware:
         motion.position_step(self, v_meas)
 
     def pull_speed_envelope(self, dx: float) -> float:
-        """The fastest safe pulling speed at pull ``dx``, m/s (:func:`.motion.pull_speed_envelope`)."""
+        """The fastest safe pulling speed (m/s) at pull ``dx`` (m)
+        (:func:`.motion.pull_speed_envelope`)."""
         return motion.pull_speed_envelope(self, dx)
 
     # --- what the status messages report -----------------------------------------------

@@ -19,14 +19,14 @@ def raise_fault(fw: Firmware, fault: Fault) -> None:
         return
     fw.new_faults |= new
     if fw.faults.action in (ACTION.COAST, ACTION.BRAKE):
-        fw.mode = MODE.OFF if fw.faults.action is ACTION.COAST else MODE.BRAKE
+        fw.set_mode(MODE.OFF if fw.faults.action is ACTION.COAST else MODE.BRAKE)
         fw.current_loop.reset()
     elif fw.faults.action is ACTION.HOLD_CAPPED and not fw.homed:
         # no shape to hold before the home is known: brake, and let the sheet relax
-        fw.mode = MODE.BRAKE
+        fw.set_mode(MODE.BRAKE)
         fw.current_loop.reset()
     elif fw.faults.action is ACTION.HOLD_CAPPED and fw.mode is not MODE.OFF:
-        fw.mode = MODE.POSITION
+        fw.set_mode(MODE.POSITION)
         fw.unsettle()
         fw.depth_loop.trajectory.brake()  # (held where full deceleration stops it)
     if fw.faults.blocking:

@@ -18,7 +18,7 @@ def start_grip(fw: Firmware, target: float) -> None:
     """Contact, met while pulling in toward pull ``target`` (m): force control from
     here, never past ``target``."""
     fw.contact = True
-    fw.mode = MODE.GRIP
+    fw.set_mode(MODE.GRIP)
     fw.grip_until = target  # a grip never pulls past the move's own target
     fw.slip_direction = 1.0  # met while pulling in
     fw.detectors.reset_motion()
@@ -29,8 +29,8 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
     c = fw.config
     if fw.dx_meas >= fw.grip_until:
         # it crept to the move's target: nothing held it short (no food, or a contact
-        # the residual misread near the stiff end of the stroke, where an ungripped grip
-        # used to creep on into STROKE_LIMIT): the move ends at its target
+        # the residual misread near the stiff end of the stroke): the move ends at its
+        # target, and a grip never creeps past it toward the stroke limit
         fw.move_to(fw.grip_until, fw.move_speed)
         motion.position_step(fw, v_meas)
         return

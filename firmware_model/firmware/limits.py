@@ -26,9 +26,10 @@ def apply_params(fw: Firmware) -> None:
     dl.kp, dl.ki, dl.kd = p(fw, "depth_kp"), p(fw, "depth_ki"), p(fw, "depth_kd")
     fw.feedforward.enabled = bool(p(fw, "feedforward"))
     fw.watchdog.timeout = p(fw, "watchdog_timeout")
-    if not (fw.state is STATE.HOMING and not fw.homed):  # homing plans its own
-        dl.trajectory.a_max = p(fw, "accel_limit")  # (a write mid-homing made it 4 m/s^2
-        # from 0.2: the reel reversed faster than the rotor, which read as a stall: JAM)
+    # homing plans at its own acceleration, which the reel's reversal needs (the rotor
+    # cannot follow a faster one, and a reference run ahead of it reads as a stall: JAM)
+    if not (fw.state is STATE.HOMING and not fw.homed):
+        dl.trajectory.a_max = p(fw, "accel_limit")
     sheet = Sheet(fw.sheet.name, fw.sheet.material, fw.sheet.thickness,
                   fw.sheet.ribbon_width, p(fw, "sheet_lx0"), p(fw, "sheet_ly0"),
                   p(fw, "sheet_kx"), p(fw, "sheet_ky"))

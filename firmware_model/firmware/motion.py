@@ -33,8 +33,7 @@ def position_step(fw: Firmware, v_meas: float) -> None:
             fw.start_wait += 1
     i_limit = limits.current_limit(fw)
     i_cap = min(i_limit, tension_current_cap(fw))
-    fw.i_ref = dl.update(fw.dx_meas, v_meas, i_cap, -i_limit,
-                           advance=fw.start_wait is None)
+    fw.i_ref = dl.update(fw.dx_meas, v_meas, i_cap, -i_limit, advance=fw.start_wait is None)
     if fw.i_ref >= i_cap:
         fw.active_limit = LIMIT.TENSION if i_cap < i_limit else LIMIT.CURRENT
     elif abs(dl.trajectory.v) >= dl.trajectory.v_max > 0:
@@ -49,9 +48,9 @@ def position_step(fw: Firmware, v_meas: float) -> None:
         det.config.settle_tracking * abs(tr.v) + det.config.settle_tracking_floor
     fw.quiet_ticks = fw.quiet_ticks + 1 if tr.a == 0.0 and (tr.v == 0.0 or not ahead) else 0
     # and since the last the rotor must catch up with: the impact envelope's own easing,
-    # 0.013 m/s^2 at 15 mm/s, is none for the break test (with it, a broken string went
-    # unseen for a whole pull), but contact keeps its stricter threshold only after
-    # none at all (the pull-back of a free 16 mm/s pull reaches 0.11 N)
+    # 0.013 m/s^2 at 15 mm/s, is none for the break test (which must look during a whole
+    # pull), but contact keeps its stricter threshold only after none at all (the
+    # pull-back of a free 16 mm/s pull reaches 0.11 N)
     quiet_accel = det.config.quiet_accel
     fw.steady_ticks = fw.steady_ticks + 1 if -quiet_accel <= tr.a <= quiet_accel else 0
     # Something pulls back beyond the sheet while pulling in (the plan and the rotor
@@ -66,10 +65,10 @@ def position_step(fw: Firmware, v_meas: float) -> None:
                    fw.quiet_ticks >= det.config.settle_ticks, fw.encoder.frozen_time):
         grip.start_grip(fw, tr.target)
         grip.grip_step(fw, v_meas)  # the grip takes over in this very tick (HOLDING once
-        return                   # the rotor has come to rest on the food)
-    # (at either current limit the plan is not in control: a release its current limit
-    # could not brake ran out to 172 mm/s against a plan of 120, and its residual read a
-    # string that was there as gone)
+        return                      # the rotor has come to rest on the food)
+    # (at either current limit the plan is not in control, and the residual, which reads
+    # the rotor against the plan, cannot tell a missing string: only a capped rotor that
+    # pulls in can, Detectors.string_broken)
     capped = fw.i_ref >= i_cap or fw.i_ref <= -i_limit
     if det.string_broken(model, fw.residual, fw.tension_est, v_meas, tr.v,
                          fw.steady_ticks, fw.config.friction_force, capped):
@@ -77,28 +76,27 @@ def position_step(fw: Firmware, v_meas: float) -> None:
         # (the string is gone) or the sheet back-drives a shaft whose counts have frozen.
         # The back-EMF tells them apart: a shaft that turned counts' worth while the
         # counter did not move is the encoder's fault.
-        fault_actions.raise_fault(fw, FAULT.ENCODER if fw.emf_travel > det.config.emf_disagree_travel
-                    else FAULT.STRING_BREAK)
+        frozen = fw.emf_travel > det.config.emf_disagree_travel
+        fault_actions.raise_fault(fw, FAULT.ENCODER if frozen else FAULT.STRING_BREAK)
         return
     if fw.dx_meas > fw.stroke_limit + det.config.stroke_margin:
         fault_actions.raise_fault(fw, FAULT.STROKE_LIMIT)
         return
-    # a tension the sheet model does not explain (an obstacle holding the sheet short,
-    # the belief "arrived" on the model's stretch: 2.9 N against a jam left it 108 um
-    # past the truth) is no arrival; the obstacle test decides it once settled
+    # a tension the sheet model does not explain (an obstacle holding the sheet short: the
+    # belief would arrive on the model's stretch, short by that tension, 38 um a newton)
+    # is no arrival; the obstacle test decides it once settled
     unexplained = unexplained_tension(fw)
-    # a move whose plan has ended, or a position hold (a stop mid-move pressed on food
-    # it had not yet felt as contact: 0.86 N of squeeze held by the model's stretch left
-    # the belief 53 um off)
+    # a move whose plan has ended, or a position hold (a stop mid-move may press on food
+    # not yet felt as contact)
     planned_out = tr.done and (moving or fw.state is STATE.HOLDING)
     done = det.arrival.update(moving and planned_out and not unexplained
                               and arrived(fw, tr.target, v_meas))
     if det.held_by_obstacle(planned_out and abs(v_meas) < det.config.rest_speed
                             and fw.quiet_ticks >= det.config.settle_ticks, unexplained):
         # stopped by what the sheet model knows nothing of (a jam met short of the
-        # target, not seen as contact on the way: the move stalled there, or "arrived"
-        # by a stretch 1.3 N short, 59 um of belief): that is contact, and the grip's
-        # stretch comes from the estimate
+        # target, not seen as contact on the way: the move stalls there, or would arrive
+        # on a stretch short by what presses): that is contact, and the grip's stretch
+        # comes from the estimate
         grip.start_grip(fw, tr.target)
         return
     if done:
@@ -115,14 +113,15 @@ def arrived(fw: Firmware, target: float, v_meas: float) -> bool:
     if abs(fw.dx_meas - target) <= fw.config.counts_to_pulley:
         return True
     return fw.dx_meas > 0.0 and \
-        abs(reporting.depth_at(fw, fw.dx_meas) - reporting.depth_at(fw, target)) <= cfg.arrival_depth
+        abs(reporting.depth_at(fw, fw.dx_meas) - reporting.depth_at(fw, target)) \
+        <= cfg.arrival_depth
 
 
 def unexplained_tension(fw: Firmware) -> bool:
     """Something the sheet model knows nothing of holds the sheet
     (:meth:`Detectors.tension_unexplained`, on this tick's estimate and model)."""
     return fw.detectors.tension_unexplained(fw.tension_est, fw.model_tension,
-                                              fw.config.friction_force)
+                                            fw.config.friction_force)
 
 
 def tension_current_cap(fw: Firmware) -> float:
@@ -158,7 +157,7 @@ def homing_step(fw: Firmware, v_meas: float) -> None:
         position_step(fw, v_meas)
         det = fw.detectors
         if det.home_rest.update(tr.done and abs(v_meas) < det.config.rest_speed):
-            fw.mode = MODE.OFF
+            fw.set_mode(MODE.OFF)
             fw.i_ref = 0.0
             fw.set_state(STATE.READY)
         return
@@ -166,8 +165,7 @@ def homing_step(fw: Firmware, v_meas: float) -> None:
     cap = fw.homing.current_cap
     # no sheet model before the home: the feedforward gives friction and inertia only
     fw.i_ref = dl.update(wound, v_meas, cap, -cap, with_sheet=False)
-    outcome = fw.homing.step(tr, wound, v_meas, fw.observer.unclamped,
-                               abs(fw.i_ref) >= cap)
+    outcome = fw.homing.step(tr, wound, v_meas, fw.observer.unclamped, abs(fw.i_ref) >= cap)
     if isinstance(outcome, HomeFailed):
         fault_actions.raise_fault(fw, outcome.fault)
     elif isinstance(outcome, HomeFound):
