@@ -242,9 +242,9 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
                 total = n * i_inf + (i0 - i_inf) * k.decay_sum  # i_0 .. i_(n-1)
                 i_mean = (2.0 * total - i0 + i_end) / (2 * n)
             else:
-                cl.limit = fw.current_limit()
+                limit = fw.current_limit()  # (the parts' drive sets it again if they run)
                 rise = thermal.rise
-                lim = cl.limit * (1.0 if rise <= fold_start else thermal.foldback())
+                lim = limit * (1.0 if rise <= fold_start else thermal.foldback())
                 i_ref = fw.i_ref
                 cmd = lim if i_ref > lim else (-lim if i_ref < -lim else i_ref)
                 w_est = enc.vel_est * _TWO_PI / cpr_fw
@@ -267,10 +267,10 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
                 else:
                     total = sn0 * i0 + sn1 * integ + tn0 * b0 + tn1 * b1
                     i_mean = (2.0 * total - i0 + i_end) / (2 * n)
-                    cl.clamped = i_ref > lim or i_ref < -lim
-                    cl.integrator = integ_end
-                    thermal.rise = rise + tick_dt * (c_res * i_mean * i_mean * r_th - rise) \
-                        / tau_th  # (ThermalModel.update)
+                    cl.load_hot(limit=limit, integrator=integ_end,
+                                clamped=i_ref > lim or i_ref < -lim)
+                    thermal.load_hot(rise=rise + tick_dt * (c_res * i_mean * i_mean * r_th
+                                                            - rise) / tau_th)  # (its update)
                     duty = v_last / vmax
         if not routine:  # through the parts, one PWM period
             frames = True  # (it serves the link itself)
@@ -345,8 +345,8 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
                 enc.errors |= EncoderError.FROZEN
         else:
             frozen = 0.0
-        enc.extended_count += delta
-        enc.last_raw, enc.pos_est, enc.vel_est, enc.frozen_time = raw, pos, vel, frozen
+        enc.load_hot(extended_count=enc.extended_count + delta, last_raw=raw, pos_est=pos,
+                     vel_est=vel, frozen_time=frozen)
         v_pull = vel * c2p
         # the tension low-pass, its input held over the tick
         tr_v = tr.v
@@ -354,7 +354,7 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
         fric = (ffr if v > 0.0 else -ffr) + vfs * v if v > still or v < -still else 0.0
         raw_t = fpa * i_mean - fric - rm * tr.a
         filtered = raw_t + (obs.filtered - raw_t) * filter_keep
-        obs.filtered, obs.tension = filtered, (filtered if filtered > 0.0 else 0.0)
+        obs.load_hot(tension=filtered if filtered > 0.0 else 0.0, filtered=filtered)
         # the momentum observer, on the PLL's speeds summed over the tick
         if homed and (mode is POSITION or mode is CLOSING) and \
                 (v_pull > still or v_pull < -still):
@@ -366,12 +366,12 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
             drive = u + gain * rm * v_before
             p_end = mom_keep * p0 + mom_const * drive
             p_total = mom_sum_keep * p0 + mom_sum_const * drive
-            mom.momentum, mom.residual = p_end, gain * (rm * v_pull - p_end)
-            mom.residual_sum += gain * (rm * v_total - p_total)
-        else:
-            mom.momentum, mom.residual = rm * v_pull, 0.0  # (MomentumObserver.reset)
-        fw.cycle += n
-        fw.duty, fw.supply, fw.i_meas = (duty if active else 0.0), supply, i_meas
+            mom.load_hot(momentum=p_end, residual=gain * (rm * v_pull - p_end),
+                         residual_sum=mom.residual_sum + gain * (rm * v_total - p_total))
+        else:  # (MomentumObserver.reset)
+            mom.load_hot(momentum=rm * v_pull, residual=0.0, residual_sum=mom.residual_sum)
+        fw.load_hot(cycle=fw.cycle + n, duty=duty if active else 0.0, supply=supply,
+                    i_meas=i_meas)
         # --- the board's 1 kHz code, through its own methods ----------------------------
         if sim.to_board:
             frames = True
