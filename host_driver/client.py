@@ -12,7 +12,6 @@
 """
 from __future__ import annotations
 
-import math
 import numbers
 import queue
 import threading
@@ -23,6 +22,7 @@ import protocol as p
 from protocol import params as regmap
 from protocol.enums import ActiveLimit, Fault, NackReason, State, StatusFlag
 
+from .commands import make_set_depth, make_set_displacement, motion_timeout
 from .errors import (CommandRejected, DeviceFault, InvalidArgument, KiriSpoonError, LinkLost,
                      LinkTimeout, NoDevice, NotConnected, ProtocolMismatch)
 from .transports.base import Link
@@ -100,16 +100,6 @@ class TelemetrySample:
     def message(self) -> p.Telemetry:
         """The telemetry frame this sample was read from (to log or to view)."""
         return p.Telemetry(self.counter, self.depth, self.tension, self.current)
-
-
-def _real(value, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise InvalidArgument(f"{name} must be a real number in metres, got "
-                              f"{type(value).__name__}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise InvalidArgument(f"{name} must be finite, got {v!r}")
-    return v
 
 
 class KiriSpoon:
@@ -319,28 +309,20 @@ class KiriSpoon:
             self._link.wait(lambda: False, 0.01)
 
     # --- motion -------------------------------------------------------------------------
-    def _motion_timeout(self, timeout: float | None) -> float:
-        if timeout is None:
-            return 3.0
-        t = _real(timeout, "timeout")
-        if t <= 0:
-            raise InvalidArgument(f"timeout must be > 0 s, got {t!r}")
-        return t
-
-    def _motion(self, cls, what: str, *args) -> None:
-        """Send a motion command. Sent while the board is still homing (BOOT or HOMING: at
-        power-up, after a reboot), it waits for the homing to end (up to
+    def _motion(self, make: Callable[[int], p.Command], what: str) -> None:
+        """Send the motion command ``make(seq)`` builds. Sent while the board is still homing
+        (BOOT or HOMING: at power-up, after a reboot), it waits for the homing to end (up to
         :data:`HOMING_WAIT` s), then runs; a fault during homing raises
         :class:`DeviceFault`. NOT_HOMED on a board that is not homing (``home()`` first)
         raises as it comes."""
         try:
-            self._command(cls, what, *args)
+            self._request(make, what, p.Ack)
         except CommandRejected as exc:
             if exc.reason is not NackReason.NOT_HOMED or \
                     self.status().state not in (State.BOOT, State.HOMING):
                 raise
             self._wait_state((State.READY, State.HOLDING), HOMING_WAIT, what)
-            self._command(cls, what, *args)
+            self._request(make, what, p.Ack)
 
     def set_depth(self, depth: float, wait: bool = True, timeout: float | None = None,
                   speed: float | None = None) -> Status | None:
@@ -354,39 +336,26 @@ class KiriSpoon:
 
         A ``set_depth`` that meets food grips it at the grip force, as :meth:`close` does
         (squeeze 0.61-0.77 N on the study foods at the defaults)."""
-        z = _real(depth, "depth")
-        if not 0.0 <= z <= self.depth_limit:
-            raise InvalidArgument(f"depth = {z!r} m is outside [0, {self.depth_limit:.6g}] m")
-        v = self._speed(speed)
-        t = self._motion_timeout(timeout)
-        self._motion(p.SetDepth, "set_depth", z, v)
+        limit = self.depth_limit
+        make_set_depth(0, depth, limit, speed)  # (validated before anything is sent)
+        t = motion_timeout(timeout)
+        self._motion(lambda seq: make_set_depth(seq, depth, limit, speed), "set_depth")
         return self._wait_state((State.HOLDING,), t, "set_depth") if wait else None
 
     def set_displacement(self, dx: float, wait: bool = True, timeout: float | None = None,
                          speed: float | None = None) -> Status | None:
         """Move to a raw pull ``dx`` (m), ``0 <= dx <= stroke_limit`` (the board's, read at
         connect)."""
-        x = _real(dx, "dx")
-        if not 0.0 <= x <= self.stroke_limit:
-            raise InvalidArgument(f"dx = {x!r} m is outside [0, {self.stroke_limit:.6g}] m")
-        v = self._speed(speed)
-        t = self._motion_timeout(timeout)
-        self._motion(p.SetDisplacement, "set_displacement", x, v)
+        limit = self.stroke_limit
+        make_set_displacement(0, dx, limit, speed)  # (validated before anything is sent)
+        t = motion_timeout(timeout)
+        self._motion(lambda seq: make_set_displacement(seq, dx, limit, speed),
+                     "set_displacement")
         return self._wait_state((State.HOLDING,), t, "set_displacement") if wait else None
-
-    @staticmethod
-    def _speed(speed) -> float:
-        if speed is None:
-            return 0.0
-        v = _real(speed, "speed")
-        top = regmap.lookup("speed_limit").maximum  # the register map's bound on any speed
-        if not 0.0 < v <= top:
-            raise InvalidArgument(f"speed = {v!r} m/s is outside (0, {top:g}] m/s")
-        return v
 
     def open(self, wait: bool = True, timeout: float | None = None) -> Status | None:
         """Go to the spoon shape (``open_depth``)."""
-        t = self._motion_timeout(timeout)
+        t = motion_timeout(timeout)
         self._motion(p.Open, "open")
         return self._wait_state((State.HOLDING,), t, "open") if wait else None
 
@@ -394,7 +363,7 @@ class KiriSpoon:
         """Close toward ``close_depth`` at ``close_speed`` (0.015 m/s, inside the impact
         envelope); on food contact hold at the grip force (the study foods settle at
         0.61-0.77 N of squeeze for the 0.6 N default; the estimate in ``grip_force``)."""
-        t = self._motion_timeout(timeout)
+        t = motion_timeout(timeout)
         self._motion(p.Close, "close")
         return self._wait_state((State.HOLDING,), t, "close") if wait else None
 

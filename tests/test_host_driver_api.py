@@ -150,3 +150,24 @@ def test_a_step_of_no_duration_is_a_named_error(bad):
     with hd.connect("sim:", fidelity="reduced") as spoon:
         with pytest.raises(hd.InvalidArgument):
             spoon.link.step(bad)
+
+
+def test_the_motion_builders_are_pure_and_check_what_they_build():
+    """``make_set_depth`` / ``make_set_displacement`` build the message a call sends, with
+    no link: the bytes on the wire, and the named errors before anything is sent."""
+    from host_driver.commands import (DEFAULT_MOTION_TIMEOUT, make_set_depth,
+                                      make_set_displacement, motion_timeout)
+    msg = make_set_depth(7, 8e-3, 12e-3)
+    assert msg == p.SetDepth(7, 8e-3, 0.0)  # (no speed: 0, the board's speed_limit)
+    assert p.encode(msg) == p.encode(p.SetDepth(7, 8e-3, 0.0))
+    assert make_set_displacement(3, 1e-3, 13e-3, speed=0.02) == \
+        p.SetDisplacement(3, 1e-3, 0.02)
+    for bad, match in [((7, 13e-3, 12e-3), "outside"), ((7, math.nan, 12e-3), "finite"),
+                       ((7, "8", 12e-3), "real number in metres")]:
+        with pytest.raises(hd.InvalidArgument, match=match):
+            make_set_depth(*bad)
+    with pytest.raises(hd.InvalidArgument, match="outside"):
+        make_set_displacement(1, 1e-3, 13e-3, speed=1.0)  # (past the register map's 0.25)
+    with pytest.raises(hd.InvalidArgument, match="real number in s"):
+        motion_timeout("1")
+    assert motion_timeout(None) == DEFAULT_MOTION_TIMEOUT

@@ -76,6 +76,11 @@ class Firmware:
     sheet: Sheet = DEFAULT_SHEET
 
     def __post_init__(self) -> None:
+        self.power_up()
+
+    def power_up(self) -> None:
+        """RAM as at power-up or after a reset: every part built anew from the config (the
+        flash, ``store``, is kept), then :meth:`boot`."""
         c = self.config
         self.encoder = EncoderDecoder(c)
         self.current_loop = CurrentLoop(c)
@@ -168,7 +173,7 @@ class Firmware:
     # --- lifecycle ------------------------------------------------------------------
     def reboot(self) -> None:
         """Restart as after a reset: fresh RAM (every part rebuilt), the flash kept."""
-        self.__post_init__()
+        self.power_up()
 
     def boot(self) -> None:
         """Power-up or reboot: load the image, then home."""
