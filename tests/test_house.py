@@ -90,3 +90,28 @@ def test_the_root_is_laid_out_by_role():
     assert modules == ["__init__.py", "__main__.py", "cli.py", "errors.py", "hot_state.py"]
     for role in ("firmware", "plant", "sheet", "sim", "scenes", "serve"):
         assert (root / role / "__init__.py").is_file(), role
+
+
+def test_every_hot_copy_of_a_formula_names_its_one_definition():
+    """One definition per formula: the PLL's load model, the back-EMF speed and the supply's
+    sag are defined once (``encoder_decoder.pll_net_force``, ``back_emf_speed``,
+    ``HBridge.supply``); the firmware and the reduced cycle call them. The fused cycle's
+    per-cycle loop keeps inline copies (a call per 0.1 ms cycle is what it exists to save,
+    until the compiled build), each marked ``(copy of <definition>)``: every marker names a
+    definition that exists, and no other module carries a copy."""
+    import re
+    copies = {}
+    for path, _ in _sources().items():
+        for name in re.findall(r"\(copy of ([A-Za-z_.]+)\)", path.read_text()):
+            copies.setdefault(path.relative_to(ROOT).as_posix(), set()).add(name)
+    assert set(copies) == {"firmware_model/sim/fused_cycle.py"}, copies
+    found = set()
+    for module in pkgutil.walk_packages([str(ROOT / "firmware_model")], "firmware_model."):
+        mod = importlib.import_module(module.name)
+        for name in copies["firmware_model/sim/fused_cycle.py"]:
+            owner, attr = name.rsplit(".", 1)
+            if module.name.rsplit(".", 1)[-1] == owner and callable(getattr(mod, attr, None)) \
+                    or callable(getattr(getattr(mod, owner, None), attr, None)):
+                found.add(name)
+    assert found == copies["firmware_model/sim/fused_cycle.py"] == {
+        "HBridge.supply", "encoder_decoder.pll_net_force", "encoder_decoder.back_emf_speed"}

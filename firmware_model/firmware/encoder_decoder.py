@@ -10,11 +10,33 @@ from protocol.enums import Fault
 
 from .. import hot_state as role
 from .config import BoardConfig
+from .tension_observer import STILL_SPEED
 
 #: counts/s of shaft speed, by the back-EMF, above which still counts mean a frozen encoder
 FROZEN_EMF_RATE = 500.0
 #: s of still counts at that speed before ENCODER latches
 FROZEN_TRIP = 5e-3
+
+
+def back_emf_speed(c: BoardConfig, duty: float, supply: float, current: float) -> float:
+    """The motor shaft's speed (rad/s) the back-EMF gives: the applied voltage
+    (``duty`` x ``supply`` V) less the winding's drop at ``current`` (A), over ``ke``. What
+    the PLL takes beside the counts, and what tells a frozen counter from a still shaft."""
+    return (duty * supply - c.resistance * current) / c.ke
+
+
+def pll_net_force(c: BoardConfig, current: float, load: float, speed: float) -> float:
+    """The net force (N, at the string) the measured ``current`` (A) gives against the
+    model's ``load`` (N) at pull ``speed`` (m/s): the PLL's predicted acceleration is this
+    over the reflected mass, so its speed does not lag a speed change. Moving, less the gear
+    friction the way it turns and the viscous drag; at rest inside the stiction band, none
+    (nothing accelerates); at rest beyond it, what the friction leaves."""
+    net = c.force_per_amp * current - load
+    if abs(speed) > STILL_SPEED:
+        return net - (math.copysign(c.friction_force, speed) + c.viscous_force_per_speed * speed)
+    if abs(net) <= c.friction_force:
+        return 0.0
+    return net - math.copysign(c.friction_force, net)
 
 
 class EncoderError(enum.IntFlag):

@@ -3,15 +3,13 @@ and the observers) and drive (the current loop's duty), and the counts' motion t
 watches for a frozen encoder."""
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING
 
 from protocol.enums import Fault
 
-from .modes import MODE, STATE
-from .tension_observer import STILL_SPEED
-
 from . import fault_actions, limits
+from .encoder_decoder import back_emf_speed, pll_net_force
+from .modes import MODE, STATE
 
 if TYPE_CHECKING:  # pragma: no cover
     from .axis import Firmware
@@ -28,20 +26,13 @@ def measure(fw: Firmware, encoder_raw: int, current_adc: int, supply: float) -> 
         calibrate_adc(fw, current_adc)
         return False
     fw.i_meas = fw.current_loop.adc_to_amps(current_adc)
-    emf_speed = (fw.duty * supply - c.resistance * fw.i_meas) / c.ke
+    emf_speed = back_emf_speed(c, fw.duty, supply, fw.i_meas)
     tr = fw.depth_loop.trajectory
     active = fw.mode not in (MODE.OFF, MODE.BRAKE)
-    speed = fw.encoder.pulley_speed
     # the PLL predicts the acceleration the measured current should give against the
     # model's load, so its speed estimate does not lag a speed change
-    net = c.force_per_amp * fw.i_meas - fw.model_tension
-    if abs(speed) > STILL_SPEED:
-        net -= math.copysign(c.friction_force, speed) + c.viscous_force_per_speed * speed
-    elif abs(net) <= c.friction_force:
-        net = 0.0  # at rest and inside the stiction band: nothing accelerates
-    else:
-        net -= math.copysign(c.friction_force, net)
-    accel = net / c.reflected_mass if active and fw.homed else 0.0
+    accel = pll_net_force(c, fw.i_meas, fw.model_tension, fw.encoder.pulley_speed) \
+        / c.reflected_mass if active and fw.homed else 0.0
     fw.encoder.update(encoder_raw, emf_speed if active else 0.0, accel)
     speed = fw.encoder.pulley_speed
     fw.observer.update(fw.i_meas, speed, tr.v, tr.a)
@@ -96,5 +87,5 @@ def track_count_motion(fw: Firmware) -> None:
         fw.last_count, fw.emf_travel, fw.count_still = count, 0.0, 0
         return
     fw.count_still += 1
-    emf = (fw.duty * fw.supply - c.resistance * fw.i_meas) / c.ke  # rad/s
+    emf = back_emf_speed(c, fw.duty, fw.supply, fw.i_meas)  # rad/s
     fw.emf_travel += abs(emf) * c.pulley_radius / c.gear_ratio / c.depth_rate

@@ -189,8 +189,7 @@ def run(sim: "Simulator", cycles: int,
 
     def sample(angle: float, current: float) -> tuple[int, int, float]:
         """``plant.sense()``: encoder counter, current ADC code, supply (V)."""
-        supply = v_nom - sag - r_src * abs(current)
-        supply = supply if supply > 0.0 else 0.0
+        supply = hb.supply(current)
         if noisy:
             return enc_counts(angle), adc_read(current), supply
         code = int(current / lsb + mid + 0.5)
@@ -286,6 +285,7 @@ def run(sim: "Simulator", cycles: int,
                     code = int(current / lsb + mid + 0.5)
                     code = 0 if code < 0 else (top_code if code > top_code else code)
                     raw = floor(angle * cpr / _TWO_PI) & wrap
+                # (copy of HBridge.supply)
                 supply = v_nom - sag - r_src * (current if current > 0.0 else -current)
                 supply = supply if supply > 0.0 else 0.0
                 i_meas = (code - zero_code) * k_adc
@@ -298,7 +298,7 @@ def run(sim: "Simulator", cycles: int,
             # --- Firmware.measure: PLL with the model's acceleration, observers ---------
             if accel_on:
                 v_pull = vel * c2p
-                net = fpa * i_meas - model_t
+                net = fpa * i_meas - model_t  # (copy of encoder_decoder.pll_net_force)
                 if v_pull > still or v_pull < -still:
                     net -= (ff if v_pull > 0.0 else -ff) + vfs * v_pull
                 elif -ff <= net <= ff:
@@ -316,6 +316,7 @@ def run(sim: "Simulator", cycles: int,
             err = count - pos
             pos += k_pos * err
             vel += k_vel * err
+            # the back-EMF speed (copy of encoder_decoder.back_emf_speed)
             if count_step == 0 and active and \
                     abs((duty_prev * supply - c_res * i_meas) / c_ke) * cpr_fw / _TWO_PI > \
                     frozen_emf_rate:
@@ -381,6 +382,7 @@ def run(sim: "Simulator", cycles: int,
             # --- Plant.step: kick, drift (R-L step meanwhile), string, kick; per substep -
             for sub in substeps:
                 if sub:  # the bridge's supply under the current the substep starts with
+                    # (copy of HBridge.supply)
                     supply = v_nom - sag - r_src * (current if current > 0.0 else -current)
                     supply = supply if supply > 0.0 else 0.0
                 if not enabled:

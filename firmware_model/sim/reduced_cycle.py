@@ -33,7 +33,8 @@ from typing import TYPE_CHECKING, Callable
 
 from ..firmware.modes import MODE, STATE
 from ..firmware.current_loop import MIN_SUPPLY
-from ..firmware.encoder_decoder import FROZEN_EMF_RATE, FROZEN_TRIP, EncoderError
+from ..firmware.encoder_decoder import (FROZEN_EMF_RATE, FROZEN_TRIP, EncoderError,
+                                        back_emf_speed, pll_net_force)
 from ..firmware.tension_observer import PLANNED_STILL_SPEED, STILL_SPEED
 from .fused_cycle import THERMAL_MARGIN
 from .reduced_plant import plant_tick
@@ -167,7 +168,6 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
     plant = sim.plant
     s, m, encoder, sense = plant.state, plant.motor, plant.encoder, plant.current_sense
     hb = plant.hbridge
-    v_nom, sag, r_src = hb.supply_voltage, hb.sag, hb.source_resistance  # (HBridge.supply)
     # the shaft, string and sheet's tick: fused, or the parts' own (the reference)
     step_with_current = plant_tick(plant) if sim.fused else plant.step_with_current
     per_rad = encoder.counts_per_rev / _TWO_PI
@@ -256,7 +256,7 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
                 integ_end = an2 * i0 + an3 * integ + sn2 * b0 + sn3 * b1
                 i_last = al0 * i0 + al1 * integ + sl0 * b0 + sl1 * b1
                 integ_last = al2 * i0 + al3 * integ + sl2 * b0 + sl3 * b1
-                supply = v_nom - sag - r_src * (i0 if i0 > 0.0 else -i0)
+                supply = hb.supply(i0)
                 vmax = supply if supply > MIN_SUPPLY else MIN_SUPPLY  # (MIN_SUPPLY > 0)
                 v_first = cl.kp * (cmd - i0) + integ + ff
                 v_last = cl.kp * (cmd - i_last) + integ_last + ff
@@ -291,9 +291,7 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
             code = 0 if code < 0 else (top_code if code > top_code else code)
             raw = floor(s.angle * per_rad) & wrap
             encoder.counter = raw
-            i_now = s.current
-            supply = v_nom - sag - r_src * (i_now if i_now > 0.0 else -i_now)
-            supply = supply if supply > 0.0 else 0.0
+            supply = hb.supply(s.current)
         i_meas = (code - cl.zero_code) * k_adc
         # --- the estimators over the tick, in closed form -----------------------------
         tr = tr_of.trajectory
@@ -302,16 +300,8 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
         model_t = fw.model_tension
         vel0 = enc.vel_est
         speed = vel0 * c2p
-        accel = 0.0  # the PLL's: what the mean current should give against the model's load
-        if active and homed:
-            net = fpa * i_mean - model_t
-            if speed > still or speed < -still:
-                net -= (ffr if speed > 0.0 else -ffr) + vfs * speed
-            elif -ffr <= net <= ffr:
-                net = 0.0
-            else:
-                net -= ffr if net > 0.0 else -ffr
-            accel = net / rm / c2p
+        # the PLL's acceleration: what the mean current should give against the model's load
+        accel = pll_net_force(c, i_mean, model_t, speed) / rm / c2p if active and homed else 0.0
         last_raw = enc.last_raw
         assert last_raw is not None  # (eligible: the decoder has read the counter)
         delta = (raw - last_raw + 0x8000) % 0x10000 - 0x8000
@@ -338,7 +328,7 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
                 vel += sign * step_from[j][1]
                 vsum += sign * vsum_from[j]
         frozen = enc.frozen_time
-        emf_speed = (duty * supply - c_res * i_meas) / c_ke if active else 0.0
+        emf_speed = back_emf_speed(c, duty, supply, i_meas) if active else 0.0
         if delta == 0 and abs(emf_speed) * cpr_fw / _TWO_PI > FROZEN_EMF_RATE:
             frozen += tick_dt
             if frozen > FROZEN_TRIP:
