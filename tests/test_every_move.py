@@ -133,6 +133,22 @@ def test_the_limits_the_driver_reads_are_moves_the_board_takes():
             spoon.set_displacement(spoon.stroke_limit * (1.0 + 1e-6))
 
 
+def test_a_pull_that_meets_food_as_its_plan_ends_grips_it():
+    """Found this session: a pull to 11.63 mm at 0.243 m/s met an almond at 11.55 mm while its
+    plan braked, too late for contact (which looks only while the plan moves). The rotor
+    stalled on the almond, and the PLL, predicting motion from the current the model did
+    not explain, read 1.2-1.8 mm/s of a rotor that was still: the obstacle test never saw
+    it at rest, and the move stayed MOVING for good (the driver's wait timed out) with the
+    belief 70 um off. At rest is also counts still for the settling time."""
+    board, monitor = board_with_monitor(food="almond", fidelity="reduced")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        st_ = spoon.set_displacement(11.633e-3, speed=0.243)
+        assert st_.state is State.HOLDING and st_.contact and not st_.faults, st_
+        spoon.link.step(0.3)
+    assert monitor.worst_rest_error <= 50e-6, monitor.worst_rest_error
+
+
 @pytest.mark.parametrize("food", ["grape", "cheese", "sausage", "almond"])
 @pytest.mark.parametrize("deeper", [0.13e-3, 1e-3])
 def test_a_move_deeper_into_the_food_the_grip_holds_stays_a_grip(food, deeper):

@@ -117,6 +117,7 @@ class Firmware:
         self.last_count = 0  # the encoder count at the last depth tick
         self.emf_travel = 0.0  # m the back-EMF says was wound since the count last moved
         self.count_still = 0  # depth ticks since the count last moved
+        self.since_paid_out = 0  # depth ticks since the count last moved outward
         self.start_wait: int | None = None  # ticks a move from rest has waited, or None
         #: +1 or -1: which way the rotor last slipped while gripping. A rotor that stopped
         #: moving in was held back by the gear friction: the string pulls its motor's pull

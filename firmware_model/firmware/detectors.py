@@ -63,6 +63,12 @@ class DetectorConfig:
     break_hold_force: float = 1.0
     #: N below the model force less friction that the held estimate must fall to mean "gone"
     break_hold_margin: float = 0.2
+    #: depth ticks (ms) since the rotor last paid out before a hold reads its estimate: a
+    #: rotor the string pulled out has a string, and one that creeps out in stick-slip
+    #: while the PID winds its current down to let it (a release ending past its target)
+    #: draws less than the sheet's force without any break (0.92 of the threshold at a
+    #: count every ~30 ms). A broken string's rotor only pulls in
+    break_paid_out_ticks: int = 50
     #: Moving, the momentum observer's residual approaches the model force once nothing pulls
     #: back; this fraction of it (and at least ``break_residual_floor``) means broken
     break_residual_fraction: float = 0.7
@@ -216,15 +222,17 @@ class Detectors:
 
     def string_broken(self, model: float, residual: float, estimate: float, speed: float,
                       planned_speed: float, quiet_ticks: int, friction: float,
-                      capped: bool) -> bool:
+                      capped: bool, since_paid_out: int) -> bool:
         """The string no longer pulls the sheet: ``model`` (N) the sheet's force at the
         believed pull, ``residual`` (N) the momentum observer's, ``estimate`` (N) the
         low-pass tension estimate, ``speed``/``planned_speed`` (m/s) measured and planned,
         ``quiet_ticks`` the ticks since the last planned acceleration, ``friction`` (N) the
         gear friction at the string, ``capped`` the current at its limit this tick (then
-        only a rotor pulling in faster than ``break_capped_speed`` can tell)."""
+        only a rotor pulling in faster than ``break_capped_speed`` can tell),
+        ``since_paid_out`` the ticks since the counter last moved outward."""
         c = self.config
-        still = self.break_still.update(abs(speed) < c.break_still_speed)
+        still = self.break_still.update(abs(speed) < c.break_still_speed
+                                        and since_paid_out >= c.break_paid_out_ticks)
         free = not capped or speed >= c.break_capped_speed  # (a capped rotor: only pulling in)
         broken = False
         ratio = 0.0  # (the statistic, for :attr:`track`; 0 where the gates keep it from looking)

@@ -71,7 +71,8 @@ def position_step(fw: Firmware, v_meas: float) -> None:
     # pulls in can, Detectors.string_broken)
     capped = fw.i_ref >= i_cap or fw.i_ref <= -i_limit
     if det.string_broken(model, fw.residual, fw.tension_est, v_meas, tr.v,
-                         fw.steady_ticks, fw.config.friction_force, capped):
+                         fw.steady_ticks, fw.config.friction_force, capped,
+                         fw.since_paid_out):
         # Less pull than the sheet needs, and the counts still: either nothing pulls back
         # (the string is gone) or the sheet back-drives a shaft whose counts have frozen.
         # The back-EMF tells them apart: a shaft that turned counts' worth while the
@@ -91,8 +92,12 @@ def position_step(fw: Firmware, v_meas: float) -> None:
     planned_out = tr.done and (moving or fw.state is STATE.HOLDING)
     done = det.arrival.update(moving and planned_out and not unexplained
                               and arrived(fw, tr.target, v_meas))
-    if det.held_by_obstacle(planned_out and abs(v_meas) < det.config.rest_speed
-                            and fw.quiet_ticks >= det.config.settle_ticks, unexplained):
+    # at rest: by the PLL's speed, or by counts still for the settling time (pressed on
+    # what the model does not know, the PLL's predicted acceleration reads the extra
+    # current as motion: 1.2-1.8 mm/s of a rotor stalled on an almond)
+    at_rest = abs(v_meas) < det.config.rest_speed or fw.count_still >= det.config.settle_ticks
+    if det.held_by_obstacle(planned_out and at_rest and fw.quiet_ticks >= det.config.settle_ticks,
+                            unexplained):
         # stopped by what the sheet model knows nothing of (a jam met short of the
         # target, not seen as contact on the way: the move stalls there, or would arrive
         # on a stretch short by what presses): that is contact, and the grip's stretch
