@@ -39,10 +39,12 @@ class DetectorConfig:
     contact_ticks: int = 2
     #: depth ticks the pull-back is averaged over before the threshold: the PLL's speed
     #: ripples at the count rate, and with ``K m`` of the momentum observer that is +-0.2 N
-    #: at 2 mm/s (a count every 3.2 ms). Over 3 ms the worst of two ticks on a free pull is
-    #: 0.05 N at every speed from 1 to 15 mm/s (0.16 N read once a tick, 0.12 N over 1 ms);
-    #: it costs 1 ms of latency
-    contact_window: int = 3
+    #: at 2 mm/s (a count every 3.2 ms). A free pull of 4 mm from rest, 1 or 3 mm at 10 to
+    #: 20 mm/s and the default: over 3 ms the worst of two ticks came to 0.81 of the
+    #: 0.12 N threshold (16.5 mm/s), over 4 ms 0.65, over 5 ms 0.56. Over 4 the contact
+    #: latency on the study foods is as over 3 (almond 10, cheese 14, grape 21, sausage
+    #: 24 ms); over 5 it is 1 ms later, and the cheese's grip peaks 10 % over its force
+    contact_window: int = 4
     #: N of pull-back that counts as contact even while the trajectory accelerates (its
     #: residual then carries the planned acceleration's error, up to ~0.3 N at 4 m/s^2)
     contact_unsettled: float = 0.4
