@@ -5,10 +5,9 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from . import fault_actions, limits, motion
 from .modes import FAULT, LIMIT, MODE, STATE
 from .tension_observer import STILL_SPEED
-
-from . import fault_actions, limits, motion
 
 if TYPE_CHECKING:  # pragma: no cover
     from .axis import Firmware

@@ -1,5 +1,5 @@
 """The parameters in force and the limits derived from them: every command and every tick
-reads its limits here, never above the hard ones (:class:`~.axis.Firmware` binds these)."""
+reads its limits here, never above the hard ones (:class:`~.axis.Firmware` calls these)."""
 from __future__ import annotations
 
 import math
@@ -15,6 +15,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
 
 def p(fw: Firmware, name: str) -> float:
+    """The value (SI) of parameter ``name`` as the parameter store holds it."""
     return fw.store.values[regmap.BY_NAME[name].id]
 
 

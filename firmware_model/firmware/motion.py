@@ -6,10 +6,9 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
+from . import fault_actions, grip, limits, reporting
 from .homing import HomeFailed, HomeFound
 from .modes import FAULT, LIMIT, MODE, STATE
-
-from . import fault_actions, grip, limits, reporting
 
 if TYPE_CHECKING:  # pragma: no cover
     from .axis import Firmware

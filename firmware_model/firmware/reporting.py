@@ -7,10 +7,9 @@ from typing import TYPE_CHECKING
 
 from protocol.enums import StatusFlag
 
+from . import grip
 from .modes import FLAG, MODE, STATE
 from .tension_observer import STILL_SPEED
-
-from . import grip
 
 if TYPE_CHECKING:  # pragma: no cover
     from .axis import Firmware
