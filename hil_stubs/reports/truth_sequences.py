@@ -239,8 +239,13 @@ HYPOTHESIS_VERSION = hypothesis.__version__
 
 
 def _settings(examples: int) -> settings:
+    """``print_blob``: a failure's report carries hypothesis's exact choice sequence
+    (``@reproduce_failure``), since its printed steps alone have not always replayed: the
+    shrunk sequences of seeds 62 and 132 ran clean when replayed step by step (hypothesis
+    goes on generating for 10 s of wall clock after a first failure and shrinks for at most
+    300 s, so what it reports depends on the machine's speed)."""
     return settings(max_examples=examples, stateful_step_count=_HYPOTHESIS_STEPS, deadline=None,
-                    database=None, suppress_health_check=list(HealthCheck))
+                    database=None, suppress_health_check=list(HealthCheck), print_blob=True)
 
 
 def run_batch(args: tuple[int, int, str]) -> dict:
