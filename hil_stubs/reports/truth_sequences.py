@@ -214,7 +214,10 @@ class TruthMachine(RuleBasedStateMachine):
         plant.load.jam_at = None
         plant.hbridge.sag = 0.0
         plant.food = None
-        self.spoon.link.step(0.05)  # (the board reads its sensors again)
+        # the board sees what changed first: every detector latches within 100 ms (a new
+        # string fitted slack in a hold 12 ms after the rotor last paid out read as a break
+        # 52 ms later; a recover that cleared after 50 ms found it latched at home)
+        self.spoon.link.step(0.1)
         self.spoon.clear_faults()
         self._call(self.spoon.stop)  # (a slow move may still run; not homed: refused)
         self.spoon.load_defaults()  # (a written limit may make any move slow)
