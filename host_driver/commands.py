@@ -51,21 +51,23 @@ def motion_timeout(timeout: object) -> float:
     return t
 
 
+def _within(value: object, name: str, limit: float) -> float:
+    """``value`` (m) as a float in ``[0, limit]``; :class:`InvalidArgument` naming ``name``."""
+    v = real(value, name, "metres")
+    if not 0.0 <= v <= limit:
+        raise InvalidArgument(f"{name} = {v!r} m is outside [0, {limit:.6g}] m")
+    return v
+
+
 def make_set_depth(seq: int, depth: object, depth_limit: float,
                    speed: object = None) -> p.SetDepth:
     """``SetDepth`` to ``depth`` (m, ``0 <= depth <= depth_limit``) at ``speed``
     (:func:`motion_speed`)."""
-    z = real(depth, "depth", "metres")
-    if not 0.0 <= z <= depth_limit:
-        raise InvalidArgument(f"depth = {z!r} m is outside [0, {depth_limit:.6g}] m")
-    return p.SetDepth(seq, z, motion_speed(speed))
+    return p.SetDepth(seq, _within(depth, "depth", depth_limit), motion_speed(speed))
 
 
 def make_set_displacement(seq: int, dx: object, stroke_limit: float,
                           speed: object = None) -> p.SetDisplacement:
     """``SetDisplacement`` to pull ``dx`` (m, ``0 <= dx <= stroke_limit``) at ``speed``
     (:func:`motion_speed`)."""
-    x = real(dx, "dx", "metres")
-    if not 0.0 <= x <= stroke_limit:
-        raise InvalidArgument(f"dx = {x!r} m is outside [0, {stroke_limit:.6g}] m")
-    return p.SetDisplacement(seq, x, motion_speed(speed))
+    return p.SetDisplacement(seq, _within(dx, "dx", stroke_limit), motion_speed(speed))

@@ -146,6 +146,10 @@ def test_a_pull_that_meets_food_as_its_plan_ends_grips_it():
         st_ = spoon.set_displacement(11.633e-3, speed=0.243)
         assert st_.state is State.HOLDING and st_.contact and not st_.faults, st_
         spoon.link.step(0.3)
+        st_ = spoon.status()
+    plant = board.simulator.plant  # on the almond truly, and believed where the sheet is
+    assert plant.state.squeeze > 0.0
+    assert abs(st_.dx - true_pull(plant)) <= 50e-6 + 6.5e-6, (st_.dx, true_pull(plant))
     assert monitor.worst_rest_error <= 50e-6, monitor.worst_rest_error
 
 
@@ -164,6 +168,10 @@ def test_a_move_deeper_into_the_food_the_grip_holds_stays_a_grip(food, deeper):
         st_ = spoon.set_displacement(held.dx + deeper)
         assert st_.state is State.HOLDING and st_.contact and not st_.faults, st_
         spoon.link.step(0.3)
+        st_ = spoon.status()
+    plant = board.simulator.plant  # the food truly squeezed, where the board says it holds
+    assert plant.state.squeeze > 0.0
+    assert abs(st_.dx - true_pull(plant)) <= 50e-6 + 6.5e-6, (st_.dx, true_pull(plant))
     assert monitor.worst_rest_error <= 50e-6, monitor.worst_rest_error
 
 

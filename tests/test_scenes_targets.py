@@ -111,20 +111,27 @@ def test_peak_tension_within_hard_limit(scene_results):
         assert res.metrics.get("peak_tension_N", 0) <= 1.05 * HARD_TENSION, name
 
 
-def test_only_legal_state_transitions_occur():
+def _changes_in_scenes(setter: str, attr: str, scenes: tuple[str, ...]) -> set:
+    """Every ``(old, new)`` that ``Firmware.<setter>`` made of ``<attr>`` over ``scenes``."""
     seen: set = set()
-    for name in ("step-depth", "grasp-grape", "string-break", "link-loss", "boot-slack"):
-        original = Firmware.set_state
+    original = getattr(Firmware, setter)
 
-        def spy(self, new, _orig=original):
-            if new is not self.state:
-                seen.add((self.state, new))
-            _orig(self, new)
-        Firmware.set_state = spy
-        try:
+    def spy(self, new, _orig=original):
+        if new is not getattr(self, attr):
+            seen.add((getattr(self, attr), new))
+        _orig(self, new)
+    setattr(Firmware, setter, spy)
+    try:
+        for name in scenes:
             run_scene(name)
-        finally:
-            Firmware.set_state = original
+    finally:
+        setattr(Firmware, setter, original)
+    return seen
+
+
+def test_only_legal_state_transitions_occur():
+    seen = _changes_in_scenes("set_state", "state", ("step-depth", "grasp-grape",
+                                                     "string-break", "link-loss", "boot-slack"))
     assert seen and seen <= LEGAL_TRANSITIONS, seen - LEGAL_TRANSITIONS
 
 
@@ -142,19 +149,8 @@ def test_the_mode_changes_only_as_its_table_allows():
     fw.set_mode(Mode.HOMING)
     with pytest.raises(IllegalTransition):
         fw.set_mode(Mode.CLOSING)
-    seen: set = set()
-    original = Firmware.set_mode
-
-    def spy(self, new, _orig=original):
-        if new is not self.mode:
-            seen.add((self.mode, new))
-        _orig(self, new)
-    Firmware.set_mode = spy
-    try:
-        for name in ("grasp-grape", "string-break", "link-loss", "jam"):
-            run_scene(name)
-    finally:
-        Firmware.set_mode = original
+    seen = _changes_in_scenes("set_mode", "mode", ("grasp-grape", "string-break", "link-loss",
+                                                   "jam"))
     assert (Mode.CLOSING, Mode.GRIP) in seen and seen <= LEGAL_MODE_CHANGES
 
 
