@@ -3,12 +3,18 @@
 A refactor that must leave the behaviour bit-identical (the fused cycle, the layout) prints
 these before and after: one SHA-256 per scene over its metrics and every trace column's
 bytes. Equal hashes mean equal runs, bit for bit.
+
+``--against-pure`` checks the compiled build (:mod:`firmware_model.compiled`) against the
+pure modules: every scene on both fidelities, here and in a child with ``KIRISPOON_PURE=1``,
+a table of both, and exit status 1 on any difference (``.ci/run`` runs it).
 """
 from __future__ import annotations
 
 import argparse
 import hashlib
 import json
+import os
+import subprocess
 import sys
 
 from hil_stubs.progress import Progress
@@ -37,12 +43,40 @@ def all_hashes(progress: bool = True, fidelity: str = "default") -> dict[str, st
     return out
 
 
+def against_pure() -> int:
+    """Compiled against pure, every scene on both fidelities: 0 when all are identical."""
+    import firmware_model
+    if not firmware_model.COMPILED:
+        print(f"no compiled build runs here ({firmware_model.compiled.REASON}): nothing to "
+              "compare", file=sys.stderr)
+        return 1
+    mismatches = 0
+    for fidelity in ("default", "reduced"):
+        compiled = all_hashes(fidelity=fidelity)
+        child = subprocess.run(
+            [sys.executable, "-m", "benchmarks.scene_hashes", "--json", "--fidelity", fidelity],
+            capture_output=True, text=True, check=True, env={**os.environ, "KIRISPOON_PURE": "1"})
+        pure = json.loads(child.stdout)
+        print(f"{'scene':24s} {'fidelity':8s} {'compiled':16s} {'pure':16s}")
+        for name in sorted(set(compiled) | set(pure)):
+            same = compiled.get(name) == pure.get(name)
+            mismatches += not same
+            print(f"{name:24s} {fidelity:8s} {compiled.get(name, '-')[:16]:16s} "
+                  f"{pure.get(name, '-')[:16]:16s}{'' if same else '  DIFFERENT'}")
+    print(f"compiled against pure: {mismatches} scene runs differ")
+    return 1 if mismatches else 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="one JSON object on stdout")
     ap.add_argument("--fidelity", default="default", choices=("default", "reduced"),
                     help="the plant's fidelity (the reduced order runs its own cycle)")
+    ap.add_argument("--against-pure", action="store_true",
+                    help="compare the compiled build with the pure modules, both fidelities")
     args = ap.parse_args(argv)
+    if args.against_pure:
+        return against_pure()
     hashes = all_hashes(fidelity=args.fidelity)
     if args.json:
         json.dump(hashes, sys.stdout, indent=1)

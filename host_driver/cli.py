@@ -13,8 +13,9 @@ from protocol import __version__
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="kirispoon", description="Kiri-Spoon tools")
+    builds = "".join(f"; {ep.load()()}" for ep in entry_points(group="kirispoon.build"))
     parser.add_argument("--version", action="version", version=f"kirispoon {__version__} "
-                        f"(wire protocol {p.PROTOCOL_VERSION})")
+                        f"(wire protocol {p.PROTOCOL_VERSION}{builds})")
     sub = parser.add_subparsers(dest="command", required=True)
     c = sub.add_parser("console", help="interactive console (reads a script from a pipe)")
     c.add_argument("target", help="as printed by `kirispoon sim`, e.g. /dev/pts/3")

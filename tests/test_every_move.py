@@ -116,6 +116,25 @@ def test_a_stop_pulling_in_on_food_the_grip_held_grips_again():
     assert monitor.worst_rest_error <= 50e-6
 
 
+
+@pytest.mark.parametrize("fidelity", ["reduced", "default"])
+def test_a_stop_after_the_food_is_taken_from_a_grip_is_no_contact(fidelity):
+    """Seed 28 of the 10 000 (and seed 62 before it): a close on an almond, the almond taken
+    away, then a stop: the grip had crept on to its target, but the pull it last held the
+    food at was kept, and the stop declared contact with nothing at the sheet."""
+    board, monitor = board_with_monitor(food="almond", fidelity=fidelity)
+    plant = board.simulator.plant
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        assert spoon.close().contact
+        plant.food = None
+        spoon.link.step(0.1)
+        spoon.stop()
+        spoon.link.step(0.3)
+        st_ = spoon.status()
+        assert st_.state is State.HOLDING and not st_.contact, st_
+        assert monitor.worst_rest_error <= 50e-6  # (a contact with no cause raises at once)
+
 def test_the_limits_the_driver_reads_are_moves_the_board_takes():
     """``spoon.stroke_limit`` as read over the wire is the float32 nearest the board's limit,
     13.574936 mm rounded up: the board refused it as OUT_OF_RANGE. It takes its limit as the
@@ -184,6 +203,7 @@ def test_a_real_break_still_latches_within_100_ms(case):
     assert string_break(case) <= 0.1
 
 
+@pytest.mark.pure_modules
 def test_the_monitor_holds_every_reported_depth_to_the_plant(monkeypatch):
     """The depths the host receives (status and telemetry) are checked against the truth: a
     board that reported 1 mm more than it believes is caught."""

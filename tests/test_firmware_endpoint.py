@@ -112,6 +112,7 @@ def test_garbage_and_corrupt_frames_change_nothing(sim):
     assert h.request(p.Identify, p.PROTOCOL_VERSION).node_id == 1  # still answers
 
 
+@pytest.mark.pure_modules
 def test_a_retried_command_executes_once(sim):
     h = Host(sim)
     first = h.request(p.SetParam, regmap.lookup("grip_force").id, 0.4, seq=77)

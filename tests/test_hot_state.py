@@ -44,6 +44,7 @@ def _hot_names(part_class: type) -> list[str]:
     return names
 
 
+@pytest.mark.pure_modules
 @pytest.mark.parametrize("part_class, record, make", PARTS, ids=lambda x: getattr(x, "__name__", ""))
 def test_every_field_is_marked_and_the_record_is_the_hot_fields(part_class, record, make):
     roles = hot_state.roles(part_class)
@@ -59,7 +60,9 @@ def test_every_field_is_marked_and_the_record_is_the_hot_fields(part_class, reco
 @pytest.mark.parametrize("part_class, record, make", PARTS, ids=lambda x: getattr(x, "__name__", ""))
 def test_load_then_store_gives_the_record_back_field_by_field(part_class, record, make):
     part = make()
-    values = record(*(1000 + k for k in range(len(record._fields))))  # all different
+    # all different from each other and from the defaults (a flag set, as its type is)
+    values = record(*(True if record.__annotations__[name] in ("bool", bool) else 1000 + k
+                      for k, name in enumerate(record._fields)))
     part.load_hot(**values._asdict())
     assert part.hot() == values
     for name, value in values._asdict().items():  # each field landed on its own name

@@ -87,7 +87,8 @@ def test_the_root_is_laid_out_by_role():
     """The package root holds its packages by role and only the package-wide modules."""
     root = ROOT / "firmware_model"
     modules = sorted(p.name for p in root.glob("*.py"))
-    assert modules == ["__init__.py", "__main__.py", "cli.py", "errors.py", "hot_state.py"]
+    assert modules == ["__init__.py", "__main__.py", "cli.py", "compiled.py", "errors.py",
+                       "hot_state.py"]
     for role in ("firmware", "plant", "sheet", "sim", "scenes", "serve"):
         assert (root / role / "__init__.py").is_file(), role
 

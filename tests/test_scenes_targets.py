@@ -129,12 +129,14 @@ def _changes_in_scenes(setter: str, attr: str, scenes: tuple[str, ...]) -> set:
     return seen
 
 
+@pytest.mark.pure_modules
 def test_only_legal_state_transitions_occur():
     seen = _changes_in_scenes("set_state", "state", ("step-depth", "grasp-grape",
                                                      "string-break", "link-loss", "boot-slack"))
     assert seen and seen <= LEGAL_TRANSITIONS, seen - LEGAL_TRANSITIONS
 
 
+@pytest.mark.pure_modules
 def test_the_mode_changes_only_as_its_table_allows():
     """``mode`` has the same guard as ``state``: nothing to grip with the motor off, and no
     close taken while homing; the firmware's own changes over the scenes pass it."""

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 from ..errors import ConfigError
 from .detectors import DetectorConfig
-from .homing import HomingConfig
+from .homing_config import HomingConfig
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,8 @@ class BoardConfig:
         if self.pwm_rate % self.depth_rate:
             raise ConfigError(f"pwm_rate {self.pwm_rate} Hz must be a multiple of depth_rate "
                               f"{self.depth_rate} Hz")
-        derived = {
+        # (object: a float-typed dict would hold the int decimation as a float, compiled)
+        derived: dict[str, object] = {
             "decimation": self.pwm_rate // self.depth_rate,
             "counts_to_pulley": 2.0 * math.pi * r / (self.counts_per_motor_rev * n),
             "force_per_amp": self.kt * n * eta / r,

@@ -30,6 +30,11 @@ class Feedforward:
     _forces_sheet: Sheet | None = field(default=None, init=False, repr=False)
     _top: float = field(default=0.0, init=False, repr=False)  #: m, the domain's top (clamp)
 
+    def __post_init__(self) -> None:
+        # (set here, not by the fields' defaults alone: a compiled dataclass leaves a field
+        # with init=False unset)
+        self._forces, self._forces_sheet, self._top = {}, None, 0.0
+
     def sheet_force(self, dx: float) -> float:
         """The sheet's own force (N) at pull ``dx``, clamped into the model's domain."""
         forces = self._forces

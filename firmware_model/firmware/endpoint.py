@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from dataclasses import dataclass, field
-from typing import Any, Callable, ClassVar
+from typing import Any, Callable
 
 import protocol as p
 from protocol import params as regmap
@@ -39,6 +39,11 @@ _STATUS_TARGET = _saturate(p.StatusCounts, "target_depth")
 _TELEMETRY_DEPTH = _saturate(p.Telemetry, "depth")
 _TELEMETRY_TENSION = _saturate(p.Telemetry, "tension")
 _TELEMETRY_CURRENT = _saturate(p.Telemetry, "current")
+
+
+#: the parameters that make the sheet model: refused while a move runs on it
+_SHEET_PARAMS = frozenset(regmap.BY_NAME[n].id for n in
+                          ("sheet_lx0", "sheet_ly0", "sheet_kx", "sheet_ky"))
 
 
 @dataclass
@@ -127,12 +132,12 @@ class Endpoint:
     def _execute(self, msg: p.Command) -> None:
         if self.on_execute is not None:
             self.on_execute(msg)
-        handler = self._HANDLERS.get(type(msg))
+        handler = HANDLERS.get(type(msg))
         if handler is None:  # a command id this firmware does not implement
             return self._nack(msg, NackReason.UNKNOWN_COMMAND)
         handler(self, msg)
 
-    # --- one handler per command; _HANDLERS maps the message type to it ----------------
+    # --- one handler per command; HANDLERS maps the message type to it ----------------
     def _identify(self, msg: p.Identify) -> None:
         if msg.protocol_version != p.PROTOCOL_VERSION:
             return self._nack(msg, NackReason.BAD_VERSION)
@@ -218,12 +223,9 @@ class Endpoint:
         self.fw.store.values[regmap.BY_NAME["telemetry_rate"].id] = float(msg.rate)
         self._ack(msg)
 
-    _SHEET_PARAMS = frozenset(regmap.BY_NAME[n].id for n in
-                              ("sheet_lx0", "sheet_ly0", "sheet_kx", "sheet_ky"))
-
     def _set_param(self, msg: p.SetParam) -> None:
         fw = self.fw
-        if msg.param in self._SHEET_PARAMS and fw.state is State.MOVING:
+        if msg.param in _SHEET_PARAMS and fw.state is State.MOVING:
             return self._nack(msg, NackReason.BUSY)
         old = dict(fw.store.values)
         try:
@@ -286,11 +288,15 @@ class Endpoint:
                            _TELEMETRY_TENSION(fw.reported_tension),
                            _TELEMETRY_CURRENT(fw.i_meas))
 
-    #: each command's handler (a message type absent here is nacked UNKNOWN_COMMAND)
-    _HANDLERS: ClassVar[dict[type[p.Command], Callable[["Endpoint", Any], None]]] = {
-        p.Identify: _identify, p.Stop: _stop, p.Open: _move, p.Close: _move,
-        p.SetDepth: _move, p.SetDisplacement: _move, p.Home: _home, p.Disable: _disable,
-        p.ClearFaults: _clear_faults, p.GetParam: _get_param, p.SetParam: _set_param,
-        p.SaveParams: _save_params, p.LoadDefaults: _load_defaults, p.Reboot: _reboot,
-        p.RequestStatus: _request_status, p.SetTelemetry: _set_telemetry,
-    }
+
+#: each command's handler (a message type absent here is nacked UNKNOWN_COMMAND); a table
+#: after the class, not in its body, since a compiled class's methods exist once it does
+HANDLERS: dict[type[p.Command], Callable[[Endpoint, Any], None]] = {
+    p.Identify: Endpoint._identify, p.Stop: Endpoint._stop, p.Open: Endpoint._move,
+    p.Close: Endpoint._move, p.SetDepth: Endpoint._move, p.SetDisplacement: Endpoint._move,
+    p.Home: Endpoint._home, p.Disable: Endpoint._disable,
+    p.ClearFaults: Endpoint._clear_faults, p.GetParam: Endpoint._get_param,
+    p.SetParam: Endpoint._set_param, p.SaveParams: Endpoint._save_params,
+    p.LoadDefaults: Endpoint._load_defaults, p.Reboot: Endpoint._reboot,
+    p.RequestStatus: Endpoint._request_status, p.SetTelemetry: Endpoint._set_telemetry,
+}

@@ -29,7 +29,10 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
     if fw.dx_meas >= fw.grip_until:
         # it crept to the move's target: nothing held it short (no food, or a contact
         # the residual misread near the stiff end of the stroke): the move ends at its
-        # target, and a grip never creeps past it toward the stroke limit
+        # target, and a grip never creeps past it toward the stroke limit; nor is there
+        # food where it held (a stop then is no contact: it was, found by the truth
+        # sequences, after a close on an almond that was then taken away)
+        fw.food_pull = None
         fw.move_to(fw.grip_until, fw.move_speed)
         motion.position_step(fw, v_meas)
         return

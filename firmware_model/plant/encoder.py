@@ -43,6 +43,7 @@ class Encoder:
         self.counter = counter
 
     def __post_init__(self) -> None:
+        self.counter = 0  # (a compiled dataclass leaves a field with init=False unset)
         self._rng = random.Random(self.seed)
 
     @property

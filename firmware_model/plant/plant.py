@@ -182,6 +182,9 @@ class Plant:
         self.current_decay_factor = self.motor.current_decay(self.substep_dt)
         self.tension_to_torque = self.pulley.radius / (self.gearbox.ratio * self.gearbox.efficiency)
         self.last_pulley_position = self.pulley_position
+        # (set here, not by the field's default alone: a compiled dataclass leaves a field
+        # with init=False unset)
+        self._load_key, self._load_terms = None, (0.0, 0.0, 0.0)
 
     # --- the load seen through the string -----------------------------------------------
     def load_force(self, dx: float) -> tuple[float, float, float]:

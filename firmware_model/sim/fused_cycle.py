@@ -229,7 +229,7 @@ def run(sim: "Simulator", cycles: int,
                 rare_fw = (st.limit, st.kp, st.k_int, st.zero_code, st.rare_rise, st.k_pos,
                            st.k_vel, st.k_filter, st.gain, st.r_th, st.tau_th, st.rare)
             accel_on = active and homed
-            limit_set = None
+            limit_set: float | None = None
         # --- between segments: the state after ``sim_cycle`` cycles ----------------------
         if not mom_on:  # (the observer tracks the rotor's momentum: set it for the parts)
             mom, res = rm * (vel * c2p), 0.0

@@ -48,10 +48,13 @@ CAUSES: dict[str, Fault] = {
     "arrival": Fault.NONE, "grip_settle": Fault.NONE,
 }
 DETECTORS = tuple(CAUSES)
+#: the factory detector settings (an instance's: a compiled dataclass's class attribute is
+#: its field's descriptor, not its default)
+_FACTORY = DetectorConfig()
 #: the consecutive ticks each debounced test's condition must hold (:class:`DetectorConfig`)
 DEBOUNCE: dict[str, int] = {
-    "contact": DetectorConfig.contact_ticks, "string_break": DetectorConfig.break_ticks,
-    "jam": DetectorConfig.jam_ticks, "undervoltage": DetectorConfig.undervoltage_ticks}
+    "contact": _FACTORY.contact_ticks, "string_break": _FACTORY.break_ticks,
+    "jam": _FACTORY.jam_ticks, "undervoltage": _FACTORY.undervoltage_ticks}
 
 
 class DetectorMargins:

@@ -13,13 +13,23 @@ and the table gives that ceiling and what its own parts may cost for 3x the defa
 timed part carries a wrapper's cost (~0.3 us a call), so the ratio printed here runs ~0.2x
 below the one ``kirispoon report speed`` measures on whole scenes.
 
-``python -m hil_stubs.reports.bench_cycle_budget``.
+On the compiled build (:mod:`firmware_model.compiled`) the parts' methods are native and
+cannot be wrapped, so the split is taken on the pure modules, in a child process with
+``KIRISPOON_PURE=1``, and the compiled build's whole millisecond (both fidelities, and the
+scene recorder, which stays pure) is given beside it.
+
+``python -m hil_stubs.reports.bench_cycle_budget [--json]``.
 """
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
 import time
 from unittest import mock
 
+import firmware_model
 from firmware_model.firmware.axis import Firmware
 from firmware_model.plant import FIDELITIES, Fidelity
 from firmware_model.scenes.runner import run_scene
@@ -111,9 +121,31 @@ def _split(scene: str, repeats: int, fidelity: Fidelity) -> dict:
             "shared_us_per_ms": shared / ms * 1e6}
 
 
+def _compiled_totals(scene: str, repeats: int) -> dict:
+    """The compiled build's whole millisecond of ``scene`` at both fidelities (best of
+    ``repeats``), and the scene recorder's share (pure Python, so it can be timed)."""
+    out = {}
+    for name, fidelity in (("default", Fidelity()), ("reduced", FIDELITIES["reduced"])):
+        split = _split(scene, repeats, fidelity)
+        recorder = next(r for r in split["rows"] if r["part"].startswith("scene recorder"))
+        out[name] = {"us_per_ms": split["us_per_ms"],
+                     "realtime_factor": split["realtime_factor"],
+                     "recorder_us_per_ms": recorder["us_per_ms"]}
+    return out
+
+
 def measure(scene: str = "step-depth", repeats: int = 3) -> dict:
     """The best of ``repeats`` runs of ``scene``, split by part, at the default fidelity and
-    at the reduced order; and the 10 kHz ceiling."""
+    at the reduced order; and the 10 kHz ceiling. On the compiled build: that split on the
+    pure modules (a child process), with the compiled build's totals under ``compiled``."""
+    if firmware_model.COMPILED:
+        child = subprocess.run(
+            [sys.executable, "-m", "hil_stubs.reports.bench_cycle_budget", "--json",
+             "--scene", scene, "--repeats", str(repeats)], capture_output=True, text=True,
+            check=True, env={**os.environ, "KIRISPOON_PURE": "1"})
+        pure = json.loads(child.stdout)
+        return {**pure, "build": "pure (the split), compiled (totals)",
+                "compiled": _compiled_totals(scene, repeats)}
     default = _split(scene, repeats, Fidelity())
     reduced = _split(scene, repeats, FIDELITIES["reduced"])
     alone = _ten_khz_alone()
@@ -126,10 +158,11 @@ def measure(scene: str = "step-depth", repeats: int = 3) -> dict:
             "reduced_speedup_ceiling": default["us_per_ms"] / reduced["shared_us_per_ms"],
             # what the reduced order's own parts may cost for 3x the default
             "reduced_own_budget_3x_us_per_ms": default["us_per_ms"] / 3.0
-            - reduced["shared_us_per_ms"]}
+            - reduced["shared_us_per_ms"], "build": "pure"}
 
 
 def print_table(out: dict) -> None:
+    print(f"cycle budget on the {out['build']} build")
     print(f"{out['scene']}: {out['us_per_ms']:.1f} us per simulated ms = "
           f"{out['realtime_factor']:.1f}x real time (50x: {out['budget_50x_us_per_ms']:.0f} us)")
     print(f"  {'part':36s} {'us/ms':>7s} {'share':>6s}")
@@ -148,10 +181,26 @@ def print_table(out: dict) -> None:
     print(f"  the parts both run ({red['shared_us_per_ms']:.1f} us/ms) cap the speed-up at "
           f"{out['reduced_speedup_ceiling']:.1f}x; for 3x the reduced order's own parts "
           f"({own:.1f} us/ms) must cost {out['reduced_own_budget_3x_us_per_ms']:.1f}")
+    for name, row in out.get("compiled", {}).items():
+        print(f"compiled, {name}: {row['us_per_ms']:.1f} us per simulated ms = "
+              f"{row['realtime_factor']:.1f}x real time, of it the scene recorder (pure) "
+              f"{row['recorder_us_per_ms']:.1f}; the "
+              f"compiled methods cannot be wrapped, so their split is the pure one above")
 
 
-def main() -> None:
-    print_table(measure())
+def main(argv: list[str] | None = None) -> None:
+    import argparse
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    ap.add_argument("--scene", default="step-depth")
+    ap.add_argument("--repeats", type=int, default=3)
+    args = ap.parse_args(argv)
+    out = measure(args.scene, args.repeats)
+    if args.json:
+        json.dump(out, sys.stdout)
+        print()
+    else:
+        print_table(out)
 
 
 if __name__ == "__main__":
