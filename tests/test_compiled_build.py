@@ -99,3 +99,19 @@ def test_the_compiled_build_runs_what_the_pure_modules_run():
                            check=True, cwd=PACKAGE.parent,
                            env={**os.environ, "KIRISPOON_PURE": "1"}).stdout.split()
     assert child == ["False", here["default"], here["reduced"]]
+
+
+def test_the_random_truth_sequences_draw_and_end_the_same_on_both_builds():
+    """Hypothesis draws from the seed alone (not from the literals of the modules it finds
+    source for, which the compiled ones lack): the same sequences, counts and margins."""
+    from hil_stubs.reports.truth_sequences import run_batch
+    here = run_batch((5, 1, "reduced"))
+    code = ("import json; from hil_stubs.reports.truth_sequences import run_batch; "
+            "print(json.dumps(run_batch((5, 1, 'reduced'))))")
+    child = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           check=True, cwd=PACKAGE.parent,
+                           env={**os.environ, "KIRISPOON_PURE": "1"})
+    pure = json.loads(child.stdout)
+    assert here["failure"] is None and pure["failure"] is None
+    assert {k: here[k] for k in ("sequences", "complete", "steps", "margins")} == \
+        {k: pure[k] for k in ("sequences", "complete", "steps", "margins")}

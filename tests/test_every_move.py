@@ -18,7 +18,7 @@ from hil_stubs.reports.detector_latency import string_break
 from hil_stubs.reports.truth_sequences import assert_holding_at, board_with_monitor
 from firmware_model.firmware.trajectory import Trajectory
 from firmware_model.sim.truth import BELIEF_MOVING, true_pull
-from protocol.enums import State
+from protocol.enums import Fault, State
 
 DT = 1e-3  #: s, the depth tick the trajectory steps at
 
@@ -134,6 +134,29 @@ def test_a_stop_after_the_food_is_taken_from_a_grip_is_no_contact(fidelity):
         st_ = spoon.status()
         assert st_.state is State.HOLDING and not st_.contact, st_
         assert monitor.worst_rest_error <= 50e-6  # (a contact with no cause raises at once)
+
+
+@pytest.mark.parametrize("lost_for", [0.003, 0.006, 0.009, 0.015])
+def test_a_close_whose_encoder_drops_out_briefly_may_read_as_contact(lost_for):
+    """Found by the suite's sequences: the counts of a close at 15 mm/s froze for 15 ms (too
+    briefly for ENCODER) and the board read the stalled counts as contact; the monitor
+    holds a contact to its cause, and a frozen encoder is one (the counts of a rotor stopped
+    by food look the same). What it may not do: latch a fault without its cause, or believe
+    a wrong pull at rest once the counts are back."""
+    board, monitor = board_with_monitor(fidelity="reduced")
+    plant = board.simulator.plant
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.close(wait=False)
+        spoon.link.step(0.2)
+        plant.encoder.lost = True
+        spoon.link.step(lost_for)
+        plant.encoder.lost = False
+        spoon.link.step(3.0)  # (a grip with nothing to hold creeps on to the target)
+        st_ = spoon.status()
+        assert (st_.state, st_.faults) in ((State.HOLDING, Fault.NONE),
+                                           (State.FAULT, Fault.ENCODER)), st_
+    assert monitor.worst_rest_error <= 50e-6
 
 def test_the_limits_the_driver_reads_are_moves_the_board_takes():
     """``spoon.stroke_limit`` as read over the wire is the float32 nearest the board's limit,

@@ -43,7 +43,7 @@ if TYPE_CHECKING:  # pragma: no cover
 #: no ordinary use (a contact's cause is food or an obstacle at the sheet: JAM's). A grip on
 #: food is ordinary use for the jam test, which must never read food as rigid
 CAUSES: dict[str, Fault] = {
-    "contact": Fault.JAM, "string_break": Fault.STRING_BREAK | Fault.STRING_SLACK,
+    "contact": Fault.JAM | Fault.ENCODER, "string_break": Fault.STRING_BREAK | Fault.STRING_SLACK,
     "jam": Fault.NONE, "encoder": Fault.ENCODER, "undervoltage": Fault.UNDERVOLTAGE,
     "arrival": Fault.NONE, "grip_settle": Fault.NONE,
 }

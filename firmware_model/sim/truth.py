@@ -13,7 +13,8 @@ checks, every 1 ms tick, against the plant (never against the firmware's own sta
   or within the last :data:`CAUSE_MEMORY` ticks;
 * every contact the board declares, where it can know (homed, its encoder and string
   intact), has food or an obstacle at the sheet, now or within those ticks (the cause of
-  JAM: the board's contact and JAM share their cause);
+  JAM: the board's contact and JAM share their cause), or an encoder lost within them (its
+  frozen counts are a stalled rotor's);
 * the plant's tension and current stay within the hard limits;
 * every depth the board reports to the host (``StatusMotion`` and ``Telemetry``, as decoded
   off the wire) is the true depth within the belief's bound, or, before the home is known,
@@ -269,7 +270,10 @@ class TruthMonitor:
         if self.home_void or not fw.homed or fw.state is STATE.FAULT or plant.string.broken \
                 or plant.encoder.lost or latched & FAULT.ENCODER:
             return  # (the board cannot know, and says so with a fault, or has no home yet)
-        if new_contact and not self._recent() & FAULT.JAM:
+        # (a rotor whose counts froze looks stalled, as against food: an encoder lost within
+        # the memory, too briefly for its fault, explains a contact; found by the suite's
+        # sequences, a close whose encoder was lost for 15 ms at 15 mm/s and came back)
+        if new_contact and not self._recent() & (FAULT.JAM | FAULT.ENCODER):
             raise TruthViolation(
                 f"contact declared in {fw.state} with nothing at the sheet (plant: "
                 f"dx={s.dx:.6f} m T={s.tension:.3f} N)")

@@ -19,10 +19,13 @@ its depth or pull anywhere from 0 to the board's limit.
 """
 from __future__ import annotations
 
+import contextlib
 import inspect
 import io
 import multiprocessing
 import os
+from typing import Iterator
+from unittest import mock
 
 import hypothesis
 from hypothesis import HealthCheck, reporting, seed as hypothesis_seed, settings
@@ -251,6 +254,32 @@ def _settings(examples: int) -> settings:
                     database=None, suppress_health_check=list(HealthCheck), print_blob=True)
 
 
+@contextlib.contextmanager
+def _seed_alone() -> Iterator[None]:
+    """Draw from the seed and hypothesis's version alone. Hypothesis (6.131 on) also draws
+    floats and integers from a pool of the literals in the source of every local module
+    imported (``hypothesis.internal.constants_ast``): the compiled build's modules have no
+    source, an installed package counts as none (site-packages), and any edit to a literal
+    anywhere changes the pool, so a seed drew other sequences on each build and after each
+    edit (seed 1, example 3: ``dx=0.0003`` pure, ``0.011`` compiled, the boards identical
+    tick for tick until then). Here the pool is empty (a private hook: where a version has
+    none, nothing is patched and the pool stays as it was)."""
+    try:
+        from hypothesis.internal.conjecture import providers
+        from hypothesis.internal.constants_ast import Constants
+    except ImportError:  # pragma: no cover  (a version without the pool)
+        yield
+        return
+    if not hasattr(providers, "_get_local_constants"):  # pragma: no cover
+        yield
+        return
+    cache = getattr(providers, "CONSTANTS_CACHE", None)
+    with mock.patch.object(providers, "_get_local_constants", Constants):
+        if cache is not None:  # (what an earlier pool put there)
+            cache.cache.clear()
+        yield
+
+
 def run_batch(args: tuple[int, int, str]) -> dict:
     """``examples`` sequences from hypothesis seed ``seed`` on boards of ``fidelity``, in
     this process: counts, and the first failure's shrunk reproduction (hypothesis's own
@@ -265,7 +294,7 @@ def run_batch(args: tuple[int, int, str]) -> dict:
     failure = None
     def report(text: object) -> None:
         out.write(f"{text}\n")
-    with reporting.with_reporter(report):
+    with reporting.with_reporter(report), _seed_alone():
         try:
             run_state_machine_as_test(machine, settings=_settings(examples), **_FLOOR)
         except Exception as exc:  # a violation, shrunk: reported, not raised
