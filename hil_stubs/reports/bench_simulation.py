@@ -4,10 +4,11 @@ For each scene and fidelity: the real-time factor (simulated s per wall s) and c
 second of the closed-loop scene; the plant's own error, from replaying that run's bridge
 inputs through the reference plant (:mod:`hil_stubs.reports.plant_replay`: 10 substeps a cycle,
 itself checked against solve_ivp Radau at rtol 1e-10); and the change in the scene's
-metrics against the reference run closed loop. ``sensor_noise`` changes what the firmware
-sees, not the plant, and ``reduced_order`` steps plant and board once a depth tick (no
-bridge inputs to replay), so their error is the closed-loop deviation from the reference
-run instead. The reduced order is held to 50 um of depth and 20 mN of tension there, and to
+metrics against the reference run closed loop. Every row's error is the closed-loop
+deviation from the reference run of the same scene (what leaving friction out, or the
+string's stretch, costs the whole run); the plant-replay error rides beside it as
+``replay_*`` (``sensor_noise`` changes what the firmware sees, not the plant, and
+``reduced_order`` steps plant and board once a depth tick: neither has inputs to replay). The reduced order is held to 50 um of depth and 20 mN of tension there, and to
 3x the default's speed in the same run. Two more row kinds:
 the per-part path the fused cycle is checked against (same results bit for bit, slower),
 and solve_ivp alone, as a user would integrate the plant, at several tolerances.
@@ -76,8 +77,11 @@ def _row(scene: str, variant: str, result: SceneResult, wall: float, errors: dic
            "metrics": result.metrics,
            "metric_change": {k: v - ref_metrics[k] for k, v in result.metrics.items()
                              if isinstance(v, float) and isinstance(ref_metrics.get(k), float)}}
+    # (the default's bounds are on its plant's own error, its inputs replayed: closed loop a
+    # count's flip anywhere in the run moves the whole trace)
     bounds = REDUCED_TOLERANCE if variant == "reduced_order" else TOLERANCE
-    row["within_tolerance"] = all(row[k] <= tol for k, tol in bounds.items())
+    prefix = "" if variant in CLOSED_LOOP or "replay_depth_error_m" not in row else "replay_"
+    row["within_tolerance"] = all(row[prefix + k] <= tol for k, tol in bounds.items())
     return row
 
 
@@ -100,13 +104,15 @@ def measure(scenes=SCENES, variants=None, window_cycles: int = 1000,
         for name, fid in variants.items():
             result, wall = _timed(scene, fid)
             runs[name] = result
-            if name in CLOSED_LOOP:
-                errors, how = closed_loop_error(result, ref_run), "reference run, closed loop"
-            else:
+            # what the simplification costs, closed loop: the run against the reference
+            # run of the same scene (the firmware reacts to what each plant does); beside
+            # it, where inputs can be replayed, the plant's own error on the same inputs
+            errors, how = closed_loop_error(result, ref_run), "reference run, closed loop"
+            if name not in CLOSED_LOOP:
                 inputs, _ = record(scene, fid)
                 own, _ = replay(scene, inputs, fid)
                 ref, _ = replay(scene, inputs, REFERENCE)
-                errors, how = compare(own, ref), "its inputs replayed, 10x finer plant step"
+                errors.update({f"replay_{k}": v for k, v in compare(own, ref).items()})
             rows.append(_row(scene, name, result, wall, errors, how, ref_run.metrics))
             tick(f"{scene} {name}")
         default = next(r for r in rows if r["scene"] == scene and r["variant"] == "default")
@@ -118,8 +124,8 @@ def measure(scenes=SCENES, variants=None, window_cycles: int = 1000,
         same = per_part.metrics == fused["metrics"] and all(
             np.array_equal(a, b) for a, b in zip(per_part.trace.arrays().values(),
                                                   runs["default"].trace.arrays().values()))
-        errors = {k: fused[k] if same else float("nan") for k in
-                  ("depth_error_m", "depth_error_raw_m", "pull_error_m", "tension_error_N")}
+        errors = {k: fused[k] if same else float("nan") for k in fused
+                  if k.endswith(("_error_m", "_error_raw_m", "_error_N"))}
         rows.append({**_row(scene, "per-part path", per_part, wall, errors,
                             "as default: the same trajectory, bit for bit" if same
                             else "NOT the fused cycle's trajectory", ref_run.metrics),

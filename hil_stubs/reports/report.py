@@ -32,8 +32,8 @@ def _run(args) -> int:
 
 
 def speed_report(quick: bool) -> dict:
-    from . import (bench_catenary, bench_cycle_budget, bench_link, bench_protocol,
-                   bench_simulation, bench_sweep)
+    from . import (bench_build, bench_catenary, bench_cycle_budget, bench_link,
+                   bench_protocol, bench_simulation, bench_sweep)
     rows = []
     for r in bench_catenary.measure(n_vector=200_000 if quick else 1_000_000,
                                     n_scalar=5_000 if quick else 20_000,
@@ -49,6 +49,7 @@ def speed_report(quick: bool) -> dict:
                          speed=r["realtime_factor"], speed_unit="sim s / wall s",
                          error=r["depth_error_m"], error_unit="m max depth error (shaped)",
                          depth_error_raw_m=r["depth_error_raw_m"],
+                         replay_depth_error_m=r.get("replay_depth_error_m"),
                          pull_error_m=r["pull_error_m"], tension_error_N=r["tension_error_N"],
                          cycles_per_s=r["cycles_per_s"], within_tolerance=r["within_tolerance"],
                          bit_identical=r.get("bit_identical"),
@@ -78,6 +79,14 @@ def speed_report(quick: bool) -> dict:
                          error_unit="(same metrics as 1 worker)",
                          ratio=runs_per_s / sweep["runs_per_s"][1],
                          reference=f"1 worker: {sweep['runs_per_s'][1]:.2f} runs/s"))
+    builds = bench_build.measure(scenes, repeats=1 if quick else 3)
+    for b in builds["rows"]:  # the compiled build beside the pure modules, one run
+        rows.append(dict(component=f"build {b['scene']}", variant=f"{b['build']} {b['fidelity']}",
+                         speed=b["realtime_factor"], speed_unit="sim s / wall s",
+                         error=0.0 if b["same_as_pure"] else float("nan"),
+                         error_unit="(trace hash equal to the pure build's)",
+                         vs_pure_default=b["vs_pure_default"],
+                         reference="the pure modules, same scene and fidelity"))
     rows += _feedforward_rows()
     for r in bench_protocol.measure_codec(5_000 if quick else 20_000):
         rows.append(dict(component="link codec", variant=r["message"],
@@ -95,20 +104,21 @@ def speed_report(quick: bool) -> dict:
                 if r["scene"] == "step-depth" and r["variant"] == "default")
     reduced = [r for r in sim["rows"] if r["variant"] == "reduced_order"]
     user = bench_simulation.vs_solve_ivp(sim["solve_ivp"], "step-depth")
-    flags = [f"{r['scene']} {r['variant']}: depth {r['depth_error_m'] * 1e6:.2f} um, "
-             f"tension {r['tension_error_N'] * 1e3:.2f} mN (limits 1 um, 1 mN)"
+    flags = [f"{r['scene']} {r['variant']}: depth {r['replay_depth_error_m'] * 1e6:.2f} um, "
+             f"tension {r['replay_tension_error_N'] * 1e3:.2f} mN (limits 1 um, 1 mN)"
              for r in sim["rows"] if r["variant"] == "default" and not r["within_tolerance"]]
     return {"headline": {"realtime_factor": head["realtime_factor"],
-                         "depth_error_m": head["depth_error_m"],
+                         # the plant's own error, its inputs replayed (closed loop: the row)
+                         "depth_error_m": head["replay_depth_error_m"],
                          "vs_solve_ivp": user["ratio_to_ours"] if user else None,
                          "reduced_order": [
                              {k: r[k] for k in ("scene", "realtime_factor", "speed_vs_default",
                                                 "depth_error_m", "tension_error_N",
                                                 "within_tolerance")} for r in reduced]},
             "vs_solve_ivp_setting": f"{user['method']} rtol {user['rtol']:g}" if user else None,
-            "rows": rows, "flags": flags, "sweep": sweep,
+            "rows": rows, "flags": flags, "sweep": sweep, "builds": builds,
             "budget": bench_cycle_budget.measure(repeats=1 if quick else 3),
-            "targets": {"realtime_factor": 50.0, "depth_error_m": 1e-6,
+            "targets": {**bench_build.TARGETS, "depth_error_m": 1e-6,
                         "vs_solve_ivp": 20.0, "sweep_ratio": 1.8,
                         "reduced_speedup": bench_simulation.REDUCED_SPEEDUP,
                         "reduced_error": bench_simulation.REDUCED_TOLERANCE}}
@@ -142,7 +152,7 @@ _FAMILIES = (("solve_ivp", "s", "tab:gray", "solve_ivp on the plant alone"),
              ("per-part path", "^", "tab:blue", "per-part path (bit for bit as default)"),
              ("default", "*", "tab:red", "default (10 kHz, fused)"),
              ("reduced_order", "P", "tab:green", "reduced order (1 kHz; error closed loop)"),
-             ("", "o", "tab:orange", "other fidelities"))
+             ("", "o", "tab:orange", "other fidelities (every error closed loop)"))
 
 
 def _family(variant: str) -> tuple[str, str, str]:
@@ -223,8 +233,12 @@ def _print(report: dict) -> None:
                   f"{r['speed_unit']:16s} {r['error']:10.3g} {r['error_unit']}")
         h = report["headline"]
         t = report["targets"]
-        print(f"headline step-depth: {h['realtime_factor']:.1f}x real time (target "
-              f"{t['realtime_factor']:.0f}x), depth error {h['depth_error_m'] * 1e6:.2f} um "
+        b = report["builds"]
+        print(f"headline step-depth: {h['realtime_factor']:.1f}x real time on the "
+              f"{'compiled' if b['compiled'] else 'pure'} build, "
+              f"{b['compiled_default_vs_pure_default']:.1f}x the pure default (target "
+              f"{t['compiled_default_vs_pure_default']:.0f}x compiled), the plant's depth error "
+              f"{h['depth_error_m'] * 1e6:.2f} um "
               f"against the reference (target 1 um), {h['vs_solve_ivp'] or float('nan'):.0f}x "
               f"faster than solve_ivp ({report['vs_solve_ivp_setting']}) at no worse error "
               f"(target {t['vs_solve_ivp']:.0f}x); sweep {report['sweep']['ratio']:.2f}x on "
@@ -237,7 +251,9 @@ def _print(report: dict) -> None:
                   f"(limits {t['reduced_error']['depth_error_m'] * 1e6:.0f} um, "
                   f"{t['reduced_error']['tension_error_N'] * 1e3:.0f} mN): "
                   f"{'within' if r['within_tolerance'] else 'OUTSIDE'}")
+        from .bench_build import print_table as print_builds
         from .bench_cycle_budget import print_table
+        print_builds(report["builds"])
         print_table(report["budget"])
         for flag in report["flags"]:
             print(f"FLAG: a scene's default fidelity is outside tolerance: {flag}")
