@@ -72,8 +72,9 @@ def wanted() -> bool:
 def extensions() -> list:
     from mypyc.build import mypycify
     paths = [str(Path(*m.split(".")).with_suffix(".py")) for m in BUILD["HOT_MODULES"]]
-    # (the build environment has none of the runtime dependencies: numpy's types are Any
-    # there, which compiles to the same generic calls as its stubs would)
+    # (the build environment has numpy, for its types, and none of the other runtime
+    # dependencies, which the sources only call: their types are Any)
+    import numpy  # noqa: F401  (fails here, not in a compiled module, if it is missing)
     exts = mypycify(["--ignore-missing-imports", *paths], opt_level="3",
                     group_name="firmware_model", target_dir=str(Path("build") / "mypyc"))
     for ext in exts:
