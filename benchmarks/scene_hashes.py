@@ -11,7 +11,6 @@ a table of both, and exit status 1 on any difference (``.ci/run`` runs it).
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
 import subprocess
@@ -25,12 +24,8 @@ def scene_hash(name: str, fidelity: str = "default") -> str:
     (:data:`firmware_model.plant.FIDELITIES`)."""
     from firmware_model.plant import FIDELITIES
     from firmware_model.scenes.runner import run_scene
-    result = run_scene(name, fidelity=FIDELITIES[fidelity])
-    h = hashlib.sha256(json.dumps(result.metrics, sort_keys=True, default=repr).encode())
-    for key, values in sorted(result.trace.arrays().items()):
-        h.update(key.encode())
-        h.update(values.tobytes())
-    return h.hexdigest()
+    from hil_stubs.reports.bench_build import trace_hash
+    return trace_hash(run_scene(name, fidelity=FIDELITIES[fidelity]))
 
 
 def all_hashes(progress: bool = True, fidelity: str = "default") -> dict[str, str]:

@@ -29,7 +29,9 @@ TARGETS = {"compiled_default_vs_pure_default": 3.0, "compiled_reduced_vs_pure_de
 FIDELITY_NAMES = ("default", "reduced")
 
 
-def _hash(result: SceneResult) -> str:
+def trace_hash(result: SceneResult) -> str:
+    """SHA-256 (hex) of a run's metrics and every trace column's bytes: equal hashes, equal
+    runs bit for bit (``benchmarks.scene_hashes`` hashes every scene with it)."""
     h = hashlib.sha256(json.dumps(result.metrics, sort_keys=True, default=repr).encode())
     for key, values in sorted(result.trace.arrays().items()):
         h.update(key.encode())
@@ -50,7 +52,7 @@ def time_here(scenes: tuple[str, ...], repeats: int) -> dict:
             assert result is not None  # (repeats >= 1)
             out.setdefault(scene, {})[name] = {
                 "wall_s": best, "realtime_factor": result.cycles / 10_000 / best,
-                "hash": _hash(result)}
+                "hash": trace_hash(result)}
     return out
 
 
