@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import subprocess
 import sys
 
 from hil_stubs.progress import Progress
@@ -48,10 +46,8 @@ def against_pure() -> int:
     mismatches = 0
     for fidelity in ("default", "reduced"):
         compiled = all_hashes(fidelity=fidelity)
-        child = subprocess.run(
-            [sys.executable, "-m", "benchmarks.scene_hashes", "--json", "--fidelity", fidelity],
-            capture_output=True, text=True, check=True, env={**os.environ, "KIRISPOON_PURE": "1"})
-        pure = json.loads(child.stdout)
+        pure = firmware_model.compiled.run_pure("benchmarks.scene_hashes", "--json",
+                                                "--fidelity", fidelity)
         print(f"{'scene':24s} {'fidelity':8s} {'compiled':16s} {'pure':16s}")
         for name in sorted(set(compiled) | set(pure)):
             same = compiled.get(name) == pure.get(name)

@@ -25,11 +25,12 @@ import importlib.machinery
 import importlib.util
 import json
 import os
+import subprocess
 import sys
 import warnings
 from pathlib import Path
 from types import ModuleType
-from typing import Sequence
+from typing import Any, Sequence
 
 #: the modules the build compiles, by dotted name: every module the 10 kHz and 1 kHz loops
 #: run (what a scene's tick costs), and nothing that only sets up, reports or serves. A
@@ -111,10 +112,9 @@ def select(package_dir: Path) -> bool:
     if not manifest_path.exists():
         return COMPILED
     manifest = json.loads(manifest_path.read_text())
-    stale = stale_modules(package_dir, manifest)
     if os.environ.get("KIRISPOON_PURE") == "1":
         REASON = "pure Python: KIRISPOON_PURE=1 (a compiled build is installed)"
-    elif stale:
+    elif stale := stale_modules(package_dir, manifest):
         REASON = (f"pure Python: the compiled build is stale ({len(stale)} of "
                   f"{len(HOT_MODULES)} modules edited or missing since it was built)")
         warnings.warn(f"{REASON}: {', '.join(stale[:3])}{' ...' if len(stale) > 3 else ''}; "
@@ -126,6 +126,20 @@ def select(package_dir: Path) -> bool:
         return COMPILED
     sys.meta_path.insert(0, PureFinder(package_dir))
     return COMPILED
+
+
+def pure_environment() -> dict[str, str]:
+    """This process's environment with ``KIRISPOON_PURE=1``: a child run in it imports the
+    pure modules."""
+    return {**os.environ, "KIRISPOON_PURE": "1"}
+
+
+def run_pure(module: str, *args: str) -> Any:
+    """``python -m module *args`` in a child on the pure modules; its standard output, read
+    as JSON (a benchmark's ``--json`` form, to set beside this process's run)."""
+    child = subprocess.run([sys.executable, "-m", module, *args], capture_output=True,
+                           text=True, check=True, env=pure_environment())
+    return json.loads(child.stdout)
 
 
 def describe() -> str:

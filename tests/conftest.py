@@ -1,7 +1,6 @@
 """Shared fixtures. Scene results are computed once per session (simulated time)."""
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -34,7 +33,7 @@ def pytest_pyfunc_call(pyfuncitem: pytest.Function) -> bool | None:
     child = subprocess.run(
         [sys.executable, "-m", "pytest", "-q", "-n", "0", "-p", "no:cacheprovider",
          pyfuncitem.nodeid], cwd=pyfuncitem.config.rootpath, capture_output=True, text=True,
-        env={**os.environ, "KIRISPOON_PURE": "1"}, timeout=600)
+        env=firmware_model.compiled.pure_environment(), timeout=600)
     assert child.returncode == 0, f"on the pure modules:\n{child.stdout[-4000:]}"
     return True
 

@@ -97,7 +97,7 @@ def test_the_compiled_build_runs_what_the_pure_modules_run():
             "'reduced')))")
     child = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                            check=True, cwd=PACKAGE.parent,
-                           env={**os.environ, "KIRISPOON_PURE": "1"}).stdout.split()
+                           env=firmware_model.compiled.pure_environment()).stdout.split()
     assert child == ["False", here["default"], here["reduced"]]
 
 
@@ -110,7 +110,7 @@ def test_the_random_truth_sequences_draw_and_end_the_same_on_both_builds():
             "print(json.dumps(run_batch((5, 1, 'reduced'))))")
     child = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                            check=True, cwd=PACKAGE.parent,
-                           env={**os.environ, "KIRISPOON_PURE": "1"})
+                           env=firmware_model.compiled.pure_environment())
     pure = json.loads(child.stdout)
     assert here["failure"] is None and pure["failure"] is None
     assert {k: here[k] for k in ("sequences", "complete", "steps", "margins")} == \

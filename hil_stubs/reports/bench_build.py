@@ -14,8 +14,6 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-import os
-import subprocess
 import sys
 import time
 
@@ -60,11 +58,8 @@ def measure(scenes: tuple[str, ...] = ("step-depth",), repeats: int = 3) -> dict
     """Both builds' times and hashes, the speed-ups against the pure default, the targets."""
     here = time_here(scenes, repeats)
     if firmware_model.COMPILED:
-        child = subprocess.run(
-            [sys.executable, "-m", "hil_stubs.reports.bench_build", "--here", "--json",
-             "--repeats", str(repeats), *scenes], capture_output=True, text=True, check=True,
-            env={**os.environ, "KIRISPOON_PURE": "1"})
-        pure = json.loads(child.stdout)
+        pure = firmware_model.compiled.run_pure("hil_stubs.reports.bench_build", "--here",
+                                                "--json", "--repeats", str(repeats), *scenes)
     else:
         pure = here
     rows = []

@@ -23,8 +23,6 @@ scene recorder, which stays pure) is given beside it.
 from __future__ import annotations
 
 import json
-import os
-import subprocess
 import sys
 import time
 from unittest import mock
@@ -139,11 +137,9 @@ def measure(scene: str = "step-depth", repeats: int = 3) -> dict:
     at the reduced order; and the 10 kHz ceiling. On the compiled build: that split on the
     pure modules (a child process), with the compiled build's totals under ``compiled``."""
     if firmware_model.COMPILED:
-        child = subprocess.run(
-            [sys.executable, "-m", "hil_stubs.reports.bench_cycle_budget", "--json",
-             "--scene", scene, "--repeats", str(repeats)], capture_output=True, text=True,
-            check=True, env={**os.environ, "KIRISPOON_PURE": "1"})
-        pure = json.loads(child.stdout)
+        pure = firmware_model.compiled.run_pure("hil_stubs.reports.bench_cycle_budget",
+                                                "--json", "--scene", scene,
+                                                "--repeats", str(repeats))
         return {**pure, "build": "pure (the split), compiled (totals)",
                 "compiled": _compiled_totals(scene, repeats)}
     default = _split(scene, repeats, Fidelity())
