@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 
 from .errors import FieldError
+from .messages import as_float32
 
 
 class Access(enum.Enum):
@@ -51,7 +52,14 @@ class Param:
             raise FieldError(f"{self.name} must be finite, got {v!r}", field=self.name)
         if self.kind is not Kind.FLOAT and v != int(v):
             raise FieldError(f"{self.name} must be an integer, got {v!r}", field=self.name)
-        if not self.minimum <= v <= self.maximum:
+        lo, hi = self.minimum, self.maximum
+        # a bound as the wire's float32 carries it is the bound (float32(1.2) is 1.2000000477:
+        # writing the documented maximum current was refused as OUT_OF_RANGE)
+        if self.kind is Kind.FLOAT and v != hi and v == as_float32(hi):
+            v = hi
+        elif self.kind is Kind.FLOAT and v != lo and v == as_float32(lo):
+            v = lo
+        if not lo <= v <= hi:
             raise FieldError(f"{self.name} = {v!r} {self.unit} is outside "
                              f"[{self.minimum!r}, {self.maximum!r}]", field=self.name)
         return v

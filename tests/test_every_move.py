@@ -15,7 +15,8 @@ from hypothesis import given, settings, strategies as st
 
 import host_driver as hd
 from hil_stubs.reports.detector_latency import string_break
-from hil_stubs.reports.truth_sequences import assert_holding_at, board_with_monitor
+from hil_stubs.reports.truth_sequences import TruthMachine, assert_holding_at, board_with_monitor
+from firmware_model.firmware.modes import MODE
 from firmware_model.firmware.trajectory import Trajectory
 from firmware_model.sim.truth import BELIEF_MOVING, true_pull
 from protocol.enums import Fault, State
@@ -215,6 +216,101 @@ def test_a_move_deeper_into_the_food_the_grip_holds_stays_a_grip(food, deeper):
     assert plant.state.squeeze > 0.0
     assert abs(st_.dx - true_pull(plant)) <= 50e-6 + 6.5e-6, (st_.dx, true_pull(plant))
     assert monitor.worst_rest_error <= 50e-6, monitor.worst_rest_error
+
+
+@pytest.mark.parametrize("food", ["grape", "cheese", "sausage", "almond"])
+def test_a_watchdog_hold_on_a_strong_grip_clears_where_the_cap_left_it(food):
+    """Found by the 10 000 (seed 76): a grip at 2.6 N whose host fell silent tripped the
+    watchdog; its capped position hold (1.5 N) let the food push the rotor back out, and
+    clearing the fault let the PID pull it straight back in, at 20 mm/s outside any move, to
+    1.1 N of squeeze on a grape held by position: the belief, on the model's stretch, 73 um
+    short of the sheet. The hold now stays where the cap left it."""
+    board, monitor = board_with_monitor(food=food, fidelity="reduced")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_param("grip_force", 2.6)
+        assert spoon.close().contact
+        board.step(0.8)  # (beside the link: no heartbeat)
+        assert spoon.status().faults == Fault.WATCHDOG
+        capped = board.simulator.plant.state.dx
+        spoon.clear_faults()
+        spoon.link.step(0.5)
+        st_ = spoon.status()
+    plant = board.simulator.plant
+    assert st_.state is State.HOLDING and not st_.faults, st_
+    assert abs(plant.state.dx - capped) < 20e-6, (plant.state.dx, capped)
+    assert abs(st_.dx - true_pull(plant)) <= 50e-6, (st_.dx, true_pull(plant))
+    assert monitor.worst_rest_error <= 50e-6, monitor.worst_rest_error
+
+
+def test_a_move_the_watchdog_cuts_short_on_food_becomes_a_grip():
+    """Seed 76's other shrunk case, replayed: a move toward 6 mm on a grape whose host fell
+    silent (its reply waited 0.19 s) ended pressed on the grape at 3.3 N under the
+    watchdog's cap, never felt as contact, held by position; cleared, a HOLDING whose belief
+    was 73 um short. The obstacle test now looks in the capped hold too, and the grip holds
+    it (the monitor checks every tick)."""
+    machine = TruthMachine76()
+    machine.start(food="grape")
+    try:
+        machine.home()
+        machine.write_limit(fraction=7.495037832617594e-135, name="grip_force")
+        machine.write_limit(fraction=0.8735577247530413, name="grip_force")
+        machine.home()
+        machine.console_line(line="depth 12.0")
+        machine.host_silent(silence=0.82431118510253)
+        for silence in (None, 0.6, None):
+            machine.home() if silence is None else machine.host_silent(silence=silence)
+        machine.write_limit(fraction=0.5568356122480608, name="hold_tension_limit")
+        machine.host_silent(silence=1.2408969943630441)
+        machine.home()
+        machine.set_depth(depth=0.006012689293149019, speed=None, timeout=0.19208394387512406)
+        machine.host_silent(silence=1.1497223492122655)
+        fw, plant = machine.sim.firmware, machine.sim.plant
+        assert fw.faults.latched == Fault.WATCHDOG and plant.state.squeeze > 0.5
+        assert fw.mode is MODE.GRIP  # (the capped hold found what presses)
+        machine.console_line(line="open")
+        machine.command(cmd="clear_faults", timeout=None)
+        machine.host_silent(silence=0.6)
+        assert abs(fw.dx_meas - true_pull(plant)) <= 50e-6
+        assert machine.monitor.worst_rest_error <= 50e-6
+    finally:
+        machine.teardown()
+
+
+class TruthMachine76(TruthMachine):
+    fidelity = "reduced"
+
+
+@pytest.mark.parametrize("current", [1.0, 1.19, 0.3])
+def test_a_plan_accelerates_only_as_fast_as_the_drive_can_follow(current):
+    """``accel_limit`` is the host's; the plan takes at most what the current limit gives the
+    rotor past the sheet at the stroke limit and friction (``accel_current_share`` of it),
+    and at least ``least_accel``. Found by the 10 000: at 34 m/s^2 a release from 12 mm left
+    the rotor behind, then ahead (-151 mm/s against -112), a STRING_BREAK (seed 196); 6.8
+    m/s^2 written mid-move came to 0.94 of contact's threshold (seed 91)."""
+    board, monitor = board_with_monitor(fidelity="reduced")
+    fw = board.simulator.firmware
+    c = fw.config
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_param("current_limit", current)
+        spoon.set_param("accel_limit", 50.0)
+        drive = c.accel_current_share * (current * c.force_per_amp - fw.feedforward.sheet_force(
+            fw.stroke_limit) - c.friction_force) / c.reflected_mass
+        assert fw.depth_loop.trajectory.a_max == pytest.approx(max(drive, c.least_accel))
+        assert spoon.get_param("accel_limit") == 50.0  # (the register keeps what was written)
+        spoon.set_displacement(12.0e-3)
+        spoon.set_depth(6.2e-3, speed=0.112)
+        assert_holding_at(spoon, board, 6.2e-3)
+        spoon.set_param("accel_limit", 1e-3)
+        spoon.set_depth(8e-3, wait=False)
+        spoon.link.step(0.3)
+        spoon.set_param("accel_limit", 6.82)  # (mid-move)
+        st_ = spoon.set_depth(8e-3)
+        assert not st_.contact and not st_.faults, st_
+    assert monitor.margins.debounced["contact"] < 0.7, monitor.margins.where["contact"]
+    assert monitor.margins.debounced["string_break"] < 0.7, monitor.margins.where["string_break"]
+    assert fw.depth_loop.trajectory.a_max <= 6.82
 
 
 @pytest.mark.parametrize("case", ["hold", "pull", "release", "capped"])

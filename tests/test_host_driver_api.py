@@ -75,6 +75,20 @@ def test_parameters_round_trip_and_validate(spoon):
         spoon.get_param("warp_drive")
 
 
+@pytest.mark.parametrize("name", [q.name for q in regmap.PARAMS
+                                  if q.access is regmap.Access.RW and q.kind is regmap.Kind.FLOAT])
+def test_every_register_takes_its_documented_bounds(spoon, name):
+    """The register map's minimum and maximum, written as documented, are taken: the wire
+    carries float32, and float32(1.2) is 1.2000000477, which the board refused for
+    ``current_limit`` (OUT_OF_RANGE) until a bound as the wire rounds it became the bound."""
+    par = regmap.lookup(name)
+    restore = spoon.get_param(name)
+    for bound in (par.minimum, par.maximum):
+        assert spoon.set_param(name, bound) == pytest.approx(bound, rel=1e-6)
+        assert spoon.link.board.simulator.firmware.store.get(name) == bound
+    spoon.set_param(name, restore)
+
+
 def test_faults_surface_as_named_device_faults(spoon):
     spoon.set_depth(8e-3)
     spoon.link.board.simulator.plant.string.broken = True

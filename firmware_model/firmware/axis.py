@@ -246,7 +246,7 @@ class Firmware:
         self.start_wait = 0 if self.state is not STATE.MOVING and tr.v == 0.0 else None
         tr.target = dx
         tr.v_max = self.move_speed = speed
-        tr.a_max = limits.p(self, "accel_limit")  # (every move plans at the limit; homing
+        tr.a_max = limits.accel_limit(self)  # (every move plans at the limit; homing
         # plans at its own, and a homing that failed leaves it)
         self.contact = False
         self.set_mode(MODE.CLOSING if closing else MODE.POSITION)

@@ -40,6 +40,17 @@ class BoardConfig:
     #: brakes the 1.9 kg rotor's impact on food with a 1.8 ms time constant, stable at the
     #: 1 ms depth tick (0.56 of the speed taken out a tick)
     grip_damping: float = 60.0
+    #: The share of what the current limit gives past the sheet's force at the stroke limit
+    #: and the gear friction that a plan's acceleration may take: the rest is the PID's to
+    #: correct with. A plan the drive cannot follow leaves the rotor behind, and the PID,
+    #: wound up, then throws it ahead (34 m/s^2 on a release from 12 mm: -151 mm/s against
+    #: a plan of -112, whose residual read as a STRING_BREAK; 6.8 m/s^2 written mid-move,
+    #: 0.94 of contact's threshold). 0.6 of the factory 1 A is 4.4 m/s^2, above the factory
+    #: ``accel_limit`` of 4
+    accel_current_share: float = 0.6
+    #: m/s^2: the least a plan accelerates at whatever the current limit (one too low to
+    #: move the sheet at the stroke limit leaves a slow plan, not none)
+    least_accel: float = 0.5
     homing: HomingConfig = field(default_factory=HomingConfig)
     detectors: DetectorConfig = field(default_factory=DetectorConfig)
 

@@ -63,5 +63,12 @@ def clear_faults(fw: Firmware) -> None:
         fw.homed = False
     fw.current_loop.errors = type(fw.current_loop.errors).NONE
     fw.encoder.errors = type(fw.encoder.errors).NONE
+    if was_holding and fw.mode is MODE.POSITION:
+        # the hold stays where the cap left the sheet: food that pushed a capped rotor
+        # back out would otherwise be squeezed again by the PID alone, outside any move's
+        # speed limit and contact test (a grape was, at 20 mm/s to 1.1 N, its belief
+        # then 73 um short on the model's stretch)
+        fw.depth_loop.reset(fw.dx_meas)
+        fw.unsettle()
     if fw.state is STATE.FAULT:
         fw.set_state(STATE.HOLDING if was_holding else STATE.READY)

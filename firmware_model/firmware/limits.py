@@ -27,10 +27,6 @@ def apply_params(fw: Firmware) -> None:
     dl.kp, dl.ki, dl.kd = p(fw, "depth_kp"), p(fw, "depth_ki"), p(fw, "depth_kd")
     fw.feedforward.enabled = bool(p(fw, "feedforward"))
     fw.watchdog.timeout = p(fw, "watchdog_timeout")
-    # homing plans at its own acceleration, which the reel's reversal needs (the rotor
-    # cannot follow a faster one, and a reference run ahead of it reads as a stall: JAM)
-    if not (fw.state is STATE.HOMING and not fw.homed):
-        dl.trajectory.a_max = p(fw, "accel_limit")
     sheet = Sheet(fw.sheet.name, fw.sheet.material, fw.sheet.thickness,
                   fw.sheet.ribbon_width, p(fw, "sheet_lx0"), p(fw, "sheet_ly0"),
                   p(fw, "sheet_kx"), p(fw, "sheet_ky"))
@@ -50,6 +46,11 @@ def apply_params(fw: Firmware) -> None:
     fw.contact_threshold = p(fw, "contact_threshold")
     fw.grip_force = p(fw, "grip_force")
     fw.envelope_on = bool(p(fw, "impact_envelope"))
+    # (after the stroke and current limits it is taken from) homing plans at its own
+    # acceleration, which the reel's reversal needs (the rotor cannot follow a faster one,
+    # and a reference run ahead of it reads as a stall: JAM)
+    if not (fw.state is STATE.HOMING and not fw.homed):
+        dl.trajectory.a_max = accel_limit(fw)
     fw.store.values[regmap.BY_NAME["stroke_limit"].id] = fw.stroke_limit
     fw.store.values[regmap.BY_NAME["depth_limit"].id] = fw.depth_limit
 
@@ -57,6 +58,19 @@ def apply_params(fw: Firmware) -> None:
 def depth_limit(fw: Firmware) -> float:
     """Largest depth (m) any command may reach: the depth at :attr:`stroke_limit`."""
     return fw.sheet.depth(fw.stroke_limit)
+
+
+def accel_limit(fw: Firmware) -> float:
+    """The acceleration (m/s^2) a plan takes: ``accel_limit``, never more than the drive
+    gives the reflected mass with ``accel_current_share`` of what the current limit pulls
+    past the sheet's force at the stroke limit and the gear friction (4.4 m/s^2 at the
+    factory 1 A, 5.6 at the hard 1.2 A), and never less than ``least_accel`` (or the
+    register, if lower)."""
+    c = fw.config
+    spare = fw.current_limit_set * c.force_per_amp - \
+        fw.feedforward.sheet_force(fw.stroke_limit) - c.friction_force
+    drive = c.accel_current_share * spare / c.reflected_mass
+    return min(p(fw, "accel_limit"), max(drive, c.least_accel))
 
 
 def current_limit(fw: Firmware) -> float:

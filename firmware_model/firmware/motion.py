@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 from . import fault_actions, grip, limits, reporting
 from .homing import HomeFailed, HomeFound
-from .modes import FAULT, LIMIT, MODE, STATE
+from .modes import ACTION, FAULT, LIMIT, MODE, STATE
 
 if TYPE_CHECKING:  # pragma: no cover
     from .axis import Firmware
@@ -87,8 +87,11 @@ def position_step(fw: Firmware, v_meas: float) -> None:
     # is no arrival; the obstacle test decides it once settled
     unexplained = unexplained_tension(fw)
     # a move whose plan has ended, or a position hold (a stop mid-move may press on food
-    # not yet felt as contact)
-    planned_out = tr.done and (moving or fw.state is STATE.HOLDING)
+    # not yet felt as contact), or a watchdog's capped hold (a move cut short pressing on
+    # food it never felt: held by position, the belief took the stretch from the model,
+    # 73 um short on a grape at 3.3 N, and clearing the fault made it a HOLDING)
+    planned_out = tr.done and (moving or fw.state is STATE.HOLDING or
+                               fw.faults.action is ACTION.HOLD_CAPPED)
     done = det.arrival.update(moving and planned_out and not unexplained
                               and arrived(fw, tr.target, v_meas))
     # at rest: by the PLL's speed, or by counts still for the settling time (pressed on
@@ -179,4 +182,4 @@ def homing_step(fw: Firmware, v_meas: float) -> None:
         dl.reset(fw.dx_meas)
         tr.target = 0.0
         tr.v_max = 2.0 * fw.homing.config.reel_speed
-        tr.a_max = limits.p(fw, "accel_limit")
+        tr.a_max = limits.accel_limit(fw)
