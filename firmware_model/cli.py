@@ -83,29 +83,24 @@ def _run_scene(args) -> int:
     from .sheet.kirigami import SHEETS
     from .scenes.runner import run_scene
     from .scenes.catalog import SCENES
+    from .scenes.runner import contributed_scenes
+    contributed = contributed_scenes()
     if args.list or not args.name:
         for s in SCENES.values():
             print(f"{s.name:14s} {s.description}")
+        for name, c in contributed.items():
+            print(f"{name:14s} {c.description}")
         return 0
-    if args.name not in SCENES:
+    if args.name in contributed:  # (the user study's: on the embedded board, reduced order)
+        result = contributed[args.name].run(args.name, fidelity=args.fidelity or "reduced",
+                                            mcap=args.mcap)
+        if args.mcap:
+            print(f"wrote {args.mcap}", file=sys.stderr)
+    elif args.name not in SCENES:
         print(f"unknown scene {args.name!r}; see kirispoon scene --list", file=sys.stderr)
         return 2
-    from .plant import FIDELITIES
-    trace = None
-    if args.mcap:
-        from .scenes.mcap_trace import McapTrace
-        trace = McapTrace(args.mcap, args.name)
-    try:
-        result = run_scene(args.name, sheet=SHEETS[args.sheet.upper()], seed=args.seed,
-                           feedforward=not args.no_feedforward,
-                           fidelity=FIDELITIES[args.fidelity] if args.fidelity else None,
-                           observe=trace)
-    finally:
-        if trace is not None:
-            trace.close()
-    if trace is not None:
-        print(f"wrote {args.mcap}: " + ", ".join(f"{t} {n}" for t, n in trace.counts.items()),
-              file=sys.stderr)
+    else:
+        result = _run_catalog_scene(args, run_scene, SHEETS)
     if args.plot:
         from .scenes.plots import plot_trace
         plot_trace(result.trace.arrays(), args.plot, title=f"scene {args.name}")
@@ -116,6 +111,26 @@ def _run_scene(args) -> int:
         for k, v in result.metrics.items():
             print(f"  {k:18s} {v}")
     return 0
+
+
+def _run_catalog_scene(args, run_scene, sheets):
+    from .plant import FIDELITIES
+    trace = None
+    if args.mcap:
+        from .scenes.mcap_trace import McapTrace
+        trace = McapTrace(args.mcap, args.name)
+    try:
+        result = run_scene(args.name, sheet=sheets[args.sheet.upper()], seed=args.seed,
+                           feedforward=not args.no_feedforward,
+                           fidelity=FIDELITIES[args.fidelity] if args.fidelity else None,
+                           observe=trace)
+    finally:
+        if trace is not None:
+            trace.close()
+    if trace is not None:
+        print(f"wrote {args.mcap}: " + ", ".join(f"{t} {n}" for t, n in trace.counts.items()),
+              file=sys.stderr)
+    return result
 
 
 def add_sheet_plot_command(sub: argparse._SubParsersAction) -> None:

@@ -11,3 +11,7 @@ class InstrumentError(HilError):
     def __init__(self, instrument: str, message: str):
         super().__init__(f"{instrument}: {message}")
         self.instrument = instrument
+
+
+class StudyError(HilError, ValueError):
+    """A study scene asked for what it does not have (a utensil, a food, a scene)."""

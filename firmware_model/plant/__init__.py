@@ -5,7 +5,7 @@ encoder and the current sense. :class:`~.plant.Plant` steps them once per cycle.
 """
 from .current_sense import CurrentSense
 from .encoder import Encoder
-from .food import FOODS, FoodItem
+from .food import BULK_FOODS, FOODS, BulkFood, FoodItem
 from .gearbox import Gearbox
 from .hbridge import HBridge
 from .motor import DCMotor
@@ -14,5 +14,5 @@ from .pulley import Pulley
 from .sheet_load import SheetLoad
 from .string import String
 
-__all__ = ["CurrentSense", "DCMotor", "Encoder", "FIDELITIES", "FOODS", "Fidelity", "FoodItem", "Gearbox",
+__all__ = ["BULK_FOODS", "BulkFood", "CurrentSense", "DCMotor", "Encoder", "FIDELITIES", "FOODS", "Fidelity", "FoodItem", "Gearbox",
            "HBridge", "Plant", "PlantState", "Pulley", "SheetLoad", "String"]

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from typing import Callable, Sequence
+from typing import Callable, NamedTuple, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -102,6 +102,11 @@ def run_scene(name_or_scene: str | Scene, *, sheet: Sheet = DEFAULT_SHEET,
     ``input_log``, a list, collects the plant's inputs (:attr:`Plant.input_log`);
     ``string_stiffness`` (N/m) builds the board with another string (plant and firmware);
     ``observe(sim)`` runs at every depth tick after the trace's sample (to read, not change)."""
+    if isinstance(name_or_scene, str) and name_or_scene not in SCENES:
+        contributed = contributed_scenes()
+        if name_or_scene not in contributed:
+            raise SceneError(f"unknown scene {name_or_scene!r}")
+        return contributed[name_or_scene].run(name_or_scene, **params)
     scene = SCENES[name_or_scene] if isinstance(name_or_scene, str) else name_or_scene
     fid = fidelity or scene.fidelity
     # another string is hardware the board is built for: its firmware knows the stiffness
@@ -149,6 +154,25 @@ def run_scene(name_or_scene: str | Scene, *, sheet: Sheet = DEFAULT_SHEET,
     if "belief_error_m" in scene.metrics:
         metrics["belief_error_m"] = recorder.rest_belief.worst
     return SceneResult(scene.name, metrics, trace, sim.cycle, recorder.event_times)
+
+
+class ContributedScene(NamedTuple):
+    """A scene another package runs (``kirispoon.scenes`` entry point): its ``description``
+    and ``run(name, *, fidelity=None, mcap=None, **params) -> SceneResult``."""
+
+    description: str
+    run: Callable[..., SceneResult]
+
+
+def contributed_scenes() -> dict[str, ContributedScene]:
+    """The scenes other packages contribute through the ``kirispoon.scenes`` entry point
+    (each a callable returning ``{name: ContributedScene}``): the user study's
+    (``hil_stubs.study``), which carries the spoon on a simulated arm."""
+    from importlib.metadata import entry_points
+    found: dict[str, ContributedScene] = {}
+    for ep in entry_points(group="kirispoon.scenes"):
+        found.update(ep.load()())
+    return found
 
 
 #: scene events that are a host command without arguments

@@ -12,15 +12,21 @@ from pathlib import Path
 
 
 def add_report_command(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("report", help="speed-against-error or reliability report")
-    p.add_argument("which", choices=["speed", "reliability"])
+    p = sub.add_parser("report", help="speed-against-error, reliability, the user study "
+                       "(Kiri-Spoon against a rigid spoon), a food's grip window")
+    p.add_argument("which", choices=["speed", "reliability", "study", "grip"])
     p.add_argument("--json", action="store_true")
     p.add_argument("--quick", action="store_true", help="smaller runs (under 2 minutes)")
-    p.add_argument("--plot", type=Path, help="speed report: log-log speed vs error PNG")
+    p.add_argument("--plot", type=Path, help="speed: log-log speed vs error PNG; study: "
+                   "carried and spilled mass per food, both utensils (PNG)")
+    p.add_argument("--food", default="grape", help="grip: the carry food (grape, cheese, "
+                   "sausage, almond)")
     p.set_defaults(func=_run)
 
 
 def _run(args) -> int:
+    if args.which in ("study", "grip"):
+        return _run_study(args)
     report = speed_report(args.quick) if args.which == "speed" else reliability_report(args.quick)
     if args.plot and args.which == "speed":
         plot_pareto(report["rows"], args.plot)
@@ -28,6 +34,33 @@ def _run(args) -> int:
         print(json.dumps(report))
     else:
         _print(report)
+    return 0
+
+
+def _run_study(args) -> int:
+    from . import study
+    from ..errors import StudyError
+    try:
+        if args.which == "grip":
+            report = study.grip_report(args.food)
+        else:
+            report = study.study_report()
+            if not args.quick:
+                report["depths"] = study.depth_report()
+    except StudyError as exc:
+        print(f"kirispoon report: {exc}", file=sys.stderr)
+        return 2
+    if args.plot and args.which == "study":
+        study.plot_study(report, args.plot)
+        print(f"wrote {args.plot}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(report))
+    elif args.which == "grip":
+        study.print_grip(report)
+    else:
+        study.print_study(report)
+        if "depths" in report:
+            study.print_depths(report["depths"])
     return 0
 
 
