@@ -10,9 +10,13 @@ finished whatever ends the recording: ``--seconds``, Ctrl-C, or a link that drop
 """
 from __future__ import annotations
 
+import contextlib
 import json
+import signal
 import sys
+import threading
 from pathlib import Path
+from typing import Iterator
 
 from mcap.writer import Writer
 
@@ -36,6 +40,7 @@ class McapLog:
                                                 "protocol": str(p.PROTOCOL_VERSION)})
         self._channels: dict[type, int] = {}
         self.counts: dict[str, int] = {}
+        self.gaps = 0  #: telemetry samples the link lost (by their sequence numbers)
 
     def log(self, msg: p.Message, stamp_ns: int) -> None:
         cls = type(msg)
@@ -54,6 +59,26 @@ class McapLog:
         self._file.close()
 
 
+@contextlib.contextmanager
+def _ctrl_c_as_flag() -> Iterator[list[bool]]:
+    """Ctrl-C sets ``flag[0]`` instead of raising, so the recording ends between two
+    messages: a KeyboardInterrupt raised inside the MCAP writer's ``add_message`` left a
+    chunk half written, and the finished file ended short (found under load by the suite).
+    Outside the main thread, where no handler can be set, Ctrl-C raises as before."""
+    flag = [False]
+    if threading.current_thread() is not threading.main_thread():
+        yield flag
+        return
+
+    def handler(signum: int, frame: object) -> None:
+        flag[0] = True
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield flag
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def record(target: str, out: Path | str, rate: int = 1000, seconds: float | None = None,
            status_rate: float = 10.0, progress: bool = True, spoon: KiriSpoon | None = None
            ) -> dict:
@@ -63,29 +88,12 @@ def record(target: str, out: Path | str, rate: int = 1000, seconds: float | None
     own = spoon is None
     spoon = spoon or connect(target)
     log = McapLog(out, target)
-    gaps = 0
-    ended = "time"
     clock = spoon.link.now
     t0 = clock()
-    next_status = next_report = t0
     try:
-        spoon.set_telemetry_rate(rate)
-        for sample in spoon.telemetry(timeout=1.0):
-            now = clock()
-            gaps += sample.gap
-            log.log(sample.message(), round(sample.time * 1e9))
-            if now >= next_status and status_rate > 0:
-                for msg in spoon.status().messages():
-                    log.log(msg, round(clock() * 1e9))
-                next_status = now + 1.0 / status_rate
-            if progress and now >= next_report:
-                done = log.counts.get(topic(p.Telemetry), 0)
-                sys.stderr.write(f"record: {now - t0:6.1f} s, {done} telemetry, {gaps} gaps\n")
-                next_report = now + 1.0
-            if seconds is not None and now - t0 >= seconds:
-                break
-        else:
-            ended = "silence"  # (no telemetry for a second)
+        with _ctrl_c_as_flag() as interrupted:
+            ended = _record_loop(spoon, log, rate, seconds, status_rate, progress,
+                                 interrupted)
     except KeyboardInterrupt:
         ended = "interrupted"
     except KiriSpoonError as exc:
@@ -98,10 +106,38 @@ def record(target: str, out: Path | str, rate: int = 1000, seconds: float | None
             except KiriSpoonError:
                 pass  # (the link is gone: nothing to switch off)
             spoon.disconnect()
-    summary = {"counts": log.counts, "telemetry_gaps": gaps, "seconds": clock() - t0,
+    summary = {"counts": log.counts, "telemetry_gaps": log.gaps, "seconds": clock() - t0,
                "ended": ended}
     if progress:
         sys.stderr.write(f"record: wrote {out} in {summary['seconds']:.1f} s ({ended}): "
                          + ", ".join(f"{t} {n}" for t, n in log.counts.items())
-                         + f"; {gaps} telemetry gaps\n")
+                         + f"; {log.gaps} telemetry gaps\n")
     return summary
+
+
+def _record_loop(spoon: KiriSpoon, log: McapLog, rate: int, seconds: float | None,
+                 status_rate: float, progress: bool, interrupted: list[bool]) -> str:
+    """Log telemetry and status until ``seconds``, Ctrl-C (``interrupted[0]``) or a second
+    without telemetry; returns how it ended."""
+    clock = spoon.link.now
+    t0 = clock()
+    next_status = next_report = t0
+    spoon.set_telemetry_rate(rate)
+    for sample in spoon.telemetry(timeout=1.0):
+        if interrupted[0]:
+            return "interrupted"
+        now = clock()
+        log.gaps += sample.gap
+        log.log(sample.message(), round(sample.time * 1e9))
+        if now >= next_status and status_rate > 0:
+            for msg in spoon.status().messages():
+                log.log(msg, round(clock() * 1e9))
+            next_status = now + 1.0 / status_rate
+        if progress and now >= next_report:
+            done = log.counts.get(topic(p.Telemetry), 0)
+            sys.stderr.write(f"record: {now - t0:6.1f} s, {done} telemetry, "
+                             f"{log.gaps} gaps\n")
+            next_report = now + 1.0
+        if seconds is not None and now - t0 >= seconds:
+            return "time"
+    return "interrupted" if interrupted[0] else "silence"  # (no telemetry for a second)

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from firmware_model.plant import FOODS
 from protocol import params as regmap
 
 from ..errors import StudyError
@@ -64,6 +65,7 @@ def grip_report(food: str, progress: bool = True) -> dict:
         not r["damaged"] for r in rows if r["grip_force_N"] <= g)), None)
     default = regmap.lookup("grip_force").default
     return {"food": food, "rows": rows, "least_carrying_N": least,
+            "crush_N": FOODS[food].crush,
             "greatest_undamaged_N": greatest, "default_N": default,
             "default_inside": least is not None and greatest is not None
             and least <= default <= greatest,
@@ -105,9 +107,13 @@ def print_grip(report: dict) -> None:
         margin = "locked" if r["hold_margin"] is None else f"{r['hold_margin']:.2f}"
         print(f"{r['grip_force_N']:7.2f} {str(r['dropped']):>7s} {r['peak_squeeze_N']:9.2f} "
               f"{str(r['damaged']):>7s} {margin:>11s}{mark}")
-    print(f"window: carries from {report['least_carrying_N']} N, undamaged up to "
-          f"{report['greatest_undamaged_N']} N; the default {report['default_N']} N is "
+    top = report["greatest_undamaged_N"]
+    print(f"window: carries from {report['least_carrying_N']} N, undamaged up to {top} N"
+          f"{' (the register maximum: no grip damages it)' if top == GRIPS[-1] else ''}; "
+          f"the default {report['default_N']} N is "
           f"{'inside' if report['default_inside'] else 'OUTSIDE'}")
+    print(f"peak squeeze over the sweep: {max(r['peak_squeeze_N'] for r in report['rows']):.2f} N "
+          f"(crush {report['crush_N']} N)")
 
 
 def print_depths(report: dict) -> None:
