@@ -277,6 +277,30 @@ def test_a_move_the_watchdog_cuts_short_on_food_becomes_a_grip():
         machine.teardown()
 
 
+def test_a_grip_found_in_a_watchdog_hold_that_creeps_to_its_target_stays_held():
+    """The 10 000 on this session's firmware (seed 42), replayed: a jam 0.2 mm ahead of a
+    hold at 0 mm, two opens pressing on it, the host silent: the watchdog's capped hold found
+    the jam and gripped it; the jam taken away, the grip crept to its target and started a
+    move, FAULT -> MOVING: the firmware raised IllegalTransition out of the simulator. It
+    now holds there by position until the fault is cleared."""
+    machine = TruthMachine76()
+    machine.start(food=None)
+    try:
+        machine.recover(depth=0.003568616576549064)
+        machine.home()
+        machine.set_depth(depth=1.175494351e-38, speed=None, timeout=None)
+        machine.jam(beyond=0.0002)
+        machine.command(cmd="open", timeout=2.898413599339043)
+        machine.command(cmd="open", timeout=2.724952080529846)
+        machine.host_silent(silence=1.4528137134650576)
+        fw = machine.sim.firmware
+        assert fw.faults.latched == Fault.WATCHDOG and fw.mode is MODE.GRIP
+        machine.recover(depth=0.005723126903471588)
+        assert fw.state is State.HOLDING and not fw.faults.latched
+    finally:
+        machine.teardown()
+
+
 class TruthMachine76(TruthMachine):
     fidelity = "reduced"
 

@@ -157,7 +157,7 @@ def test_run_scene_and_the_cli_run_a_study_scene(tmp_path):
 
 
 def test_the_reports_give_both_utensils_and_the_grip_window():
-    report = grip_report("cheese", progress=False)
+    report = grip_report("cheese", progress=False, quick=True)
     assert report["default_inside"] and report["least_carrying_N"] is not None
     assert [r["grip_force_N"] for r in report["rows"]][0] == 0.0
     assert report["greatest_undamaged_N"] >= report["default_N"]

@@ -33,7 +33,12 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
         # food where it held (a stop then is no contact: it was, found by the truth
         # sequences, after a close on an almond that was then taken away)
         fw.food_pull = None
-        fw.move_to(fw.grip_until, fw.move_speed)
+        if fw.state is STATE.FAULT:  # a watchdog's capped hold: held by position, no move
+            fw.set_mode(MODE.POSITION)  # (a move from FAULT is no transition: the 10 000's
+            fw.depth_loop.reset(fw.dx_meas)  # seed 42, a jam taken from the grip it made)
+            fw.unsettle()
+        else:
+            fw.move_to(fw.grip_until, fw.move_speed)
         motion.position_step(fw, v_meas)
         return
     dx = min(max(fw.dx_meas, 0.0), fw.sheet.model_top)

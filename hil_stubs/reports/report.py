@@ -42,7 +42,7 @@ def _run_study(args) -> int:
     from ..errors import StudyError
     try:
         if args.which == "grip":
-            report = study.grip_report(args.food)
+            report = study.grip_report(args.food, quick=args.quick)
         else:
             report = study.study_report()
             if not args.quick:

@@ -24,6 +24,7 @@ from ..study.scenes import STUDY_SCENES, UTENSILS, run_study
 
 #: N of grip swept (the register's range, denser where the study foods' window opens)
 GRIPS = (0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0, 1.5, 2.0, 2.5, 3.0)
+QUICK_GRIPS = (0.0, 0.3, 0.6, 1.5, 3.0)  #: N, ``--quick``
 #: m of depth a bowl food is scooped and carried at
 DEPTHS = (1e-3, 2e-3, 3e-3, 4e-3, 6e-3, 8e-3, 10e-3, 12e-3)
 _ROW_KEYS = ("dropped", "carried_g", "spilled_g", "peak_squeeze_N", "damaged", "hold_margin")
@@ -44,24 +45,25 @@ def study_report(progress: bool = True) -> dict:
     return {"rows": rows, "totals": totals}
 
 
-def grip_report(food: str, progress: bool = True) -> dict:
-    """``carry-<food>`` at every grip of :data:`GRIPS`: the window of grips that carry it
-    across undamaged."""
+def grip_report(food: str, progress: bool = True, quick: bool = False) -> dict:
+    """``carry-<food>`` at every grip of :data:`GRIPS` (``quick``: :data:`QUICK_GRIPS`): the
+    window of grips that carry it across undamaged."""
+    grips = QUICK_GRIPS if quick else GRIPS
     name = f"carry-{food}"
     if name not in STUDY_SCENES:
         foods = ", ".join(s.food for s in STUDY_SCENES.values() if not s.scoop)
         raise StudyError(f"no carry for {food!r}; the carry foods: {foods}")
     rows = []
-    with Progress(f"grip sweep {food}", len(GRIPS), enabled=progress) as prog:
-        for grip in GRIPS:
+    with Progress(f"grip sweep {food}", len(grips), enabled=progress) as prog:
+        for grip in grips:
             m = run_study(name, grip_force=grip).metrics
             rows.append({"grip_force_N": grip, **{k: m[k] for k in _ROW_KEYS}})
             prog.step(f"{grip:.2f} N")
     carries = [r["grip_force_N"] for r in rows if not r["dropped"]]
-    least = next((g for g in GRIPS if all(
+    least = next((g for g in grips if all(
         not r["dropped"] for r in rows if r["grip_force_N"] >= g)), None)
     undamaged = [r["grip_force_N"] for r in rows if not r["damaged"]]
-    greatest = next((g for g in reversed(GRIPS) if all(
+    greatest = next((g for g in reversed(grips) if all(
         not r["damaged"] for r in rows if r["grip_force_N"] <= g)), None)
     default = regmap.lookup("grip_force").default
     return {"food": food, "rows": rows, "least_carrying_N": least,

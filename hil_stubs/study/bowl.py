@@ -28,9 +28,9 @@ import numpy as np
 
 from firmware_model.sheet.kirigami import Sheet
 
-GRID = 41  #: grid points across each axis of the rim
-RIM = 120  #: points round the rim
-TILT_STEP = math.radians(0.1)  #: rad: the tilts a capacity is evaluated at
+GRID = 31  #: grid points across each axis of the rim
+RIM = 96  #: points round the rim
+TILT_STEP = math.radians(0.25)  #: rad: the tilts a capacity is evaluated at
 
 
 class Bowl(NamedTuple):
