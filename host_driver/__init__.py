@@ -10,7 +10,7 @@ from protocol.enums import ActiveLimit, Fault, NackReason, State
 
 from .client import DeviceInfo, KiriSpoon, Status, TelemetrySample
 from .errors import (CommandRejected, DeviceFault, InvalidArgument, KiriSpoonError, LinkLost,
-                     LinkTimeout, NoDevice, NotConnected, ProtocolMismatch)
+                     LinkTimeout, MoveTimeout, NoDevice, NotConnected, ProtocolMismatch)
 from .transports.target import open_link, parse_target
 
 _CLIENT_OPTIONS = ("reply_timeout", "retries", "heartbeat_period")
@@ -40,5 +40,5 @@ def connect(target: str, **options) -> KiriSpoon:
 
 __all__ = ["ActiveLimit", "CommandRejected", "DeviceFault", "DeviceInfo", "Fault",
            "InvalidArgument", "KiriSpoon", "KiriSpoonError", "LinkLost", "LinkTimeout",
-           "NackReason", "NoDevice", "NotConnected", "ProtocolMismatch", "State", "Status",
-           "TelemetrySample", "connect", "parse_target"]
+           "MoveTimeout", "NackReason", "NoDevice", "NotConnected", "ProtocolMismatch", "State",
+           "Status", "TelemetrySample", "connect", "parse_target"]

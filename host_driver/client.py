@@ -24,7 +24,7 @@ from protocol.enums import ActiveLimit, Fault, NackReason, State, StatusFlag
 
 from .commands import make_set_depth, make_set_displacement, motion_timeout
 from .errors import (CommandRejected, DeviceFault, InvalidArgument, KiriSpoonError, LinkLost,
-                     LinkTimeout, NoDevice, NotConnected, ProtocolMismatch)
+                     LinkTimeout, MoveTimeout, NoDevice, NotConnected, ProtocolMismatch)
 from .transports.base import Link
 
 _REPLIES = (p.Ack, p.Nack, p.ParamValue, p.IdentifyReply)
@@ -305,7 +305,10 @@ class KiriSpoon:
             if st.state in states:
                 return st
             if self._link.now() >= end:
-                raise LinkTimeout(f"{what}: still {st.state} after {timeout} s")
+                held = "" if st.active_limit is ActiveLimit.NONE else \
+                    f", held by the {st.active_limit} limit"
+                raise MoveTimeout(f"{what}: still {st.state} after {timeout} s at "
+                                  f"{st.depth * 1e3:.2f} mm deep{held}", st)
             self._link.wait(lambda: False, 0.01)
 
     # --- motion -------------------------------------------------------------------------

@@ -1,7 +1,12 @@
 """Every error the driver raises derives from :class:`KiriSpoonError`."""
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from protocol.enums import Fault, NackReason
+
+if TYPE_CHECKING:
+    from .client import Status
 
 
 class KiriSpoonError(Exception):
@@ -14,6 +19,18 @@ class NoDevice(KiriSpoonError):
 
 class LinkTimeout(KiriSpoonError):
     """A request got no reply within its timeout, after its retries."""
+
+
+class MoveTimeout(KiriSpoonError, TimeoutError):
+    """The board answered throughout, but did not reach the awaited state within the
+    call's timeout: a move a limit holds short of its target (a ``tension_limit`` below
+    what the sheet needs there keeps it MOVING at the cap), or one slower than the timeout
+    allows. ``status`` is the last status read; its ``active_limit`` names what held the
+    move. Not a link failure: the link is fine, and the board goes on as commanded."""
+
+    def __init__(self, message: str, status: "Status"):
+        super().__init__(message)
+        self.status = status
 
 
 class LinkLost(KiriSpoonError):

@@ -7,6 +7,7 @@ import pytest
 
 import host_driver as hd
 import protocol as p
+from firmware_model.sim.truth import true_pull
 from protocol import params as regmap
 
 
@@ -185,3 +186,22 @@ def test_the_motion_builders_are_pure_and_check_what_they_build():
     with pytest.raises(hd.InvalidArgument, match="real number in s"):
         motion_timeout("1")
     assert motion_timeout(None) == DEFAULT_MOTION_TIMEOUT
+
+
+def test_a_move_a_limit_holds_short_is_a_move_timeout_not_a_link_timeout():
+    """A ``tension_limit`` below what the sheet needs at the close depth (2.2 N at the
+    11 mm preset) stops ``close()`` short, MOVING at the cap: the call raises
+    :class:`MoveTimeout` with the last status, naming the limit, and the plant stands where
+    that status says (the link was fine all along; it once raised ``LinkTimeout``)."""
+    with hd.connect("sim:", fidelity="reduced") as spoon:
+        spoon.wait_ready()
+        spoon.set_param("tension_limit", 1.0)
+        with pytest.raises(hd.MoveTimeout, match="TENSION") as caught:
+            spoon.close(timeout=1.0)
+        assert not isinstance(caught.value, hd.LinkTimeout)
+        st = caught.value.status
+        assert st.state is hd.State.MOVING and st.active_limit is hd.ActiveLimit.TENSION
+        sim = spoon.link.board.simulator
+        assert 5e-3 < st.depth < 9e-3  # (7.6 mm: where the sheet's force meets 1 N)
+        assert st.depth == pytest.approx(sim.firmware.depth_at(true_pull(sim.plant)),
+                                         abs=0.1e-3)

@@ -82,7 +82,7 @@ def string_break(case: str, fidelity: str = "reduced") -> float:
         spoon.set_param("tension_limit", 0.8)
         try:
             spoon.set_depth(9e-3, speed=0.01, timeout=0.5)
-        except hd.LinkTimeout:
+        except hd.MoveTimeout:
             pass  # (the cap stalls it short of its target, MOVING: the case)
     else:
         raise ValueError(f"no string-break case {case!r}")
