@@ -24,16 +24,22 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..sim.simulator import Simulator
 
 TRUTH_TOPIC = "/truth/plant"
-TRUTH_SCHEMA = {
-    "title": "kirispoon.PlantTruth", "type": "object",
-    "description": "the simulated plant's own state (what the board estimates)",
-    "properties": {
-        "dx": {"type": "number", "description": "true pull [m]"},
-        "depth": {"type": "number", "description": "true depth of the sheet [m]"},
-        "tension": {"type": "number", "description": "true string tension [N]"},
-        "squeeze": {"type": "number", "description": "squeeze on the food [N]"},
-        "current": {"type": "number", "description": "true motor current [A]"}},
-    "required": ["dx", "depth", "tension", "squeeze", "current"]}
+def object_schema(title: str, description: str, numbers: dict[str, str],
+                  booleans: tuple[str, ...] = ()) -> dict:
+    """A JSON schema of an object of ``numbers`` (name: description with its unit) and
+    ``booleans``, every one required, in that order."""
+    properties: dict[str, dict] = {name: {"type": "number", "description": text}
+                                   for name, text in numbers.items()}
+    properties.update({name: {"type": "boolean"} for name in booleans})
+    return {"title": title, "type": "object", "description": description,
+            "properties": properties, "required": list(properties)}
+
+
+TRUTH_SCHEMA = object_schema(
+    "kirispoon.PlantTruth", "the simulated plant's own state (what the board estimates)",
+    {"dx": "true pull [m]", "depth": "true depth of the sheet [m]",
+     "tension": "true string tension [N]", "squeeze": "squeeze on the food [N]",
+     "current": "true motor current [A]"})
 
 
 def truth_json(sim: "Simulator") -> dict:

@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from firmware_model.scenes.mcap_trace import McapTrace
+from firmware_model.scenes.mcap_trace import McapTrace, object_schema
 
 from .arm import SpoonGravity
 
@@ -15,24 +15,18 @@ if TYPE_CHECKING:  # pragma: no cover
     from firmware_model.sim.simulator import Simulator
 
 GRAVITY_TOPIC, FOOD_TOPIC = "/truth/gravity", "/truth/food"
-GRAVITY_SCHEMA = {
-    "title": "kirispoon.SpoonGravity", "type": "object",
-    "description": "the effective gravity (g less the arm's acceleration) in the spoon's frame",
-    "properties": {
-        "out": {"type": "number", "description": "along the axis out of the opening [m/s^2]"},
-        "side_x": {"type": "number", "description": "in the rim's plane, along the pull [m/s^2]"},
-        "side_y": {"type": "number", "description": "in the rim's plane, along the ribbons [m/s^2]"},
-        "tilt": {"type": "number", "description": "from the axis into the bowl [rad]"},
-        "pitch": {"type": "number", "description": "the arm's pitch [rad]"}},
-    "required": ["out", "side_x", "side_y", "tilt", "pitch"]}
-FOOD_SCHEMA = {
-    "title": "kirispoon.FoodState", "type": "object",
-    "description": "the food in the spoon: what it still holds and how near it came to losing it",
-    "properties": {
-        "held": {"type": "number", "description": "kg of an item, or m^3 of a scoop, still held"},
-        "hold_margin": {"type": "number", "description": "least ratio of holding to needed so far"},
-        "dropped": {"type": "boolean"}},
-    "required": ["held", "hold_margin", "dropped"]}
+GRAVITY_SCHEMA = object_schema(
+    "kirispoon.SpoonGravity",
+    "the effective gravity (g less the arm's acceleration) in the spoon's frame",
+    {"out": "along the axis out of the opening [m/s^2]",
+     "side_x": "in the rim's plane, along the pull [m/s^2]",
+     "side_y": "in the rim's plane, along the ribbons [m/s^2]",
+     "tilt": "from the axis into the bowl [rad]", "pitch": "the arm's pitch [rad]"})
+FOOD_SCHEMA = object_schema(
+    "kirispoon.FoodState",
+    "the food in the spoon: what it still holds and how near it came to losing it",
+    {"held": "kg of an item, or m^3 of a scoop, still held",
+     "hold_margin": "least ratio of holding to needed so far"}, booleans=("dropped",))
 
 
 class StudyTrace(McapTrace):
