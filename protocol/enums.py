@@ -75,10 +75,10 @@ class ActiveLimit(_Named):
 
     NONE = 0
     CURRENT = 1       #: the commanded current is clamped to ``current_limit``
-    TENSION = 2       #: the tension limit caps the pull
+    TENSION = 2       #: the tension limit caps the pull (a grip's too: its force out of reach)
     STROKE = 3        #: the target was clamped to the stroke limit
     SPEED = 4         #: the trajectory limiter holds the speed
-    GRIP = 5          #: holding food at the grip-force limit
+    GRIP = 5          #: holding food at the grip force
     THERMAL = 6       #: I2t foldback reduced the current limit
     HOLD_CAP = 7      #: watchdog safe hold: tension capped at ``hold_tension_limit``
 

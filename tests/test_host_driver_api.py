@@ -65,6 +65,20 @@ def test_open_close_and_grasp_on_a_grape():
         assert 0 < squeeze <= 1.1 * regmap.lookup("grip_force").default
 
 
+def test_a_grip_the_tension_limit_holds_short_names_the_tension_limit():
+    # grip_force 3 N on a grape asks for more tension than the factory 4 N limit: the grip
+    # holds what the limit allows, and says so; the board's grip is the plant's squeeze
+    with hd.connect("sim:?food=grape") as s:
+        s.wait_ready()
+        s.set_param("grip_force", 3.0)
+        st = s.close()
+        squeeze = s.link.board.simulator.plant.state.squeeze
+        assert st.contact and st.active_limit is hd.ActiveLimit.TENSION
+        assert squeeze < 2.0 and st.grip_force == pytest.approx(squeeze, abs=0.1)
+        s.set_param("grip_force", 0.6)
+        assert s.close().active_limit is hd.ActiveLimit.GRIP
+
+
 def test_parameters_round_trip_and_validate(spoon):
     assert spoon.set_param("grip_force", 0.4) == pytest.approx(0.4)
     assert spoon.get_param("grip_force") == pytest.approx(0.4)

@@ -161,6 +161,12 @@ def test_the_reports_give_both_utensils_and_the_grip_window():
     assert report["default_inside"] and report["least_carrying_N"] is not None
     assert [r["grip_force_N"] for r in report["rows"]][0] == 0.0
     assert report["greatest_undamaged_N"] >= report["default_N"]
+    # the default grip holds at its force; 3 N on cheese is past what the 4 N tension limit
+    # carries, and the board says so, the squeeze short of the grip asked for
+    held = {r["grip_force_N"]: r for r in report["rows"]}
+    assert held[report["default_N"]]["grip_limit"] == "GRIP"
+    assert held[3.0]["grip_limit"] == "TENSION" and held[3.0]["peak_squeeze_N"] < 2.0
+    assert report["tension_held_from_N"] is not None
     with pytest.raises(StudyError, match="carry foods"):
         grip_report("soup", progress=False)
     study = study_report(progress=False)

@@ -43,7 +43,8 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
         return
     dx = min(max(fw.dx_meas, 0.0), fw.sheet.model_top)
     sheet_force = fw.feedforward.sheet_force(dx)
-    want = min(sheet_force + fw.grip_force * lever(fw, dx), limits.tension_limit(fw))
+    asked = sheet_force + fw.grip_force * lever(fw, dx)
+    want = min(asked, limits.tension_limit(fw))
     fw.grip_tension = want
     if fw.food_pull is None or fw.dx_meas < fw.food_pull:
         fw.food_pull = fw.dx_meas  # (the least pull the grip has held the food at)
@@ -58,8 +59,14 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
     creep = fw.detectors.config.grip_creep_speed
     excess = v_meas - (creep if v_meas > creep else (-creep if v_meas < -creep else v_meas))
     i = static_pull(fw, want) / c.force_per_amp - c.grip_damping * excess
-    fw.i_ref = max(-limits.current_limit(fw), min(i, limits.current_limit(fw)))
-    fw.active_limit = LIMIT.GRIP
+    i_limit = limits.current_limit(fw)
+    fw.i_ref = max(-i_limit, min(i, i_limit))
+    # what holds the grip short of its force is the limit in force: a grip_force the
+    # tension limit cannot carry reads TENSION, not GRIP (grip_force 3 N on a grape holds
+    # 1.3 N of squeeze under the factory 4 N); the watchdog's cap keeps its own name
+    if fw.active_limit is not LIMIT.HOLD_CAP:
+        fw.active_limit = LIMIT.CURRENT if abs(i) > i_limit else \
+            LIMIT.TENSION if asked > want else LIMIT.GRIP
     fw.depth_loop.trajectory.reset(fw.dx_meas)
     fw.unsettle()  # braking the rotor is no planned acceleration: nothing is settled
     if fw.dx_meas > fw.stroke_limit:

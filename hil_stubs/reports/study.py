@@ -27,7 +27,8 @@ GRIPS = (0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0, 1.5, 2.0, 2.5, 3.0
 QUICK_GRIPS = (0.0, 0.3, 0.6, 1.5, 3.0)  #: N, ``--quick``
 #: m of depth a bowl food is scooped and carried at
 DEPTHS = (1e-3, 2e-3, 3e-3, 4e-3, 6e-3, 8e-3, 10e-3, 12e-3)
-_ROW_KEYS = ("dropped", "carried_g", "spilled_g", "peak_squeeze_N", "damaged", "hold_margin")
+_ROW_KEYS = ("dropped", "carried_g", "spilled_g", "peak_squeeze_N", "damaged", "hold_margin",
+             "grip_limit")
 
 
 def study_report(progress: bool = True) -> dict:
@@ -66,7 +67,10 @@ def grip_report(food: str, progress: bool = True, quick: bool = False) -> dict:
     greatest = next((g for g in reversed(grips) if all(
         not r["damaged"] for r in rows if r["grip_force_N"] <= g)), None)
     default = regmap.lookup("grip_force").default
-    return {"food": food, "rows": rows, "least_carrying_N": least,
+    # from here up the tension limit holds the grip short of its force: more grip_force
+    # buys no squeeze without a higher tension_limit
+    capped = next((r["grip_force_N"] for r in rows if r["grip_limit"] == "TENSION"), None)
+    return {"food": food, "rows": rows, "least_carrying_N": least, "tension_held_from_N": capped,
             "crush_N": FOODS[food].crush,
             "greatest_undamaged_N": greatest, "default_N": default,
             "default_inside": least is not None and greatest is not None
@@ -103,12 +107,13 @@ def print_study(report: dict) -> None:
 
 def print_grip(report: dict) -> None:
     print(f"grip window for carry-{report['food']} (0.5 m in 2 s, pitch 15 deg):")
-    print(f"{'grip N':>7s} {'dropped':>7s} {'squeeze N':>9s} {'damaged':>7s} {'hold margin':>11s}")
+    print(f"{'grip N':>7s} {'dropped':>7s} {'squeeze N':>9s} {'damaged':>7s} {'hold margin':>11s} "
+          f"{'held by':>7s}")
     for r in report["rows"]:
         mark = "  <- default" if r["grip_force_N"] == report["default_N"] else ""
         margin = "locked" if r["hold_margin"] is None else f"{r['hold_margin']:.2f}"
         print(f"{r['grip_force_N']:7.2f} {str(r['dropped']):>7s} {r['peak_squeeze_N']:9.2f} "
-              f"{str(r['damaged']):>7s} {margin:>11s}{mark}")
+              f"{str(r['damaged']):>7s} {margin:>11s} {r['grip_limit']:>7s}{mark}")
     top = report["greatest_undamaged_N"]
     print(f"window: carries from {report['least_carrying_N']} N, undamaged up to {top} N"
           f"{' (the register maximum: no grip damages it)' if top == GRIPS[-1] else ''}; "
@@ -116,6 +121,9 @@ def print_grip(report: dict) -> None:
           f"{'inside' if report['default_inside'] else 'OUTSIDE'}")
     print(f"peak squeeze over the sweep: {max(r['peak_squeeze_N'] for r in report['rows']):.2f} N "
           f"(crush {report['crush_N']} N)")
+    if report["tension_held_from_N"] is not None:
+        print(f"from {report['tension_held_from_N']} N of grip the tension limit holds the grip "
+              "short of its force: more squeeze needs a higher tension_limit")
 
 
 def print_depths(report: dict) -> None:

@@ -83,7 +83,7 @@ STUDY_SCENES: dict[str, StudyScene] = {s.name: s for s in (
 )}
 #: the metrics every study scene reports (``kirispoon scene NAME --json``)
 METRICS = ("dropped", "carried_g", "spilled_g", "peak_squeeze_N", "crush_N", "damaged",
-           "hold_margin")
+           "hold_margin", "grip_limit")
 
 
 @dataclass
@@ -96,6 +96,9 @@ class _Watch:
     spill_from: float | None = None
     held: float = 0.0     #: m^3 a scoop still holds, or kg a carry still holds
     start: float = 0.0    #: m^3 or kg at the start of the carry
+    #: the limit the board named holding the food as the carry began (``GRIP``: at its
+    #: force; ``TENSION``: the tension limit held it short); None with no grip
+    grip_limit: str | None = None
 
 
 def run_study(name: str | StudyScene, *, utensil: str = "kiri", fidelity: str = "reduced",
@@ -223,6 +226,7 @@ def _pick_kiri(spoon: hd.KiriSpoon, sim: Simulator, scene: StudyScene, watch: _W
     spoon.open()
     spoon.close()
     spoon.link.step(0.2)  # (settled on the food, still on the plate)
+    watch.grip_limit = spoon.status().active_limit.name
     watch.held = watch.start = item.mass
     carry = scene.carry
 
@@ -300,6 +304,7 @@ def _result(scene: StudyScene, utensil: str, watch: _Watch, status: Any) -> Scen
         "peak_squeeze_N": watch.peak_squeeze, "crush_N": crush, "damaged": damaged,
         # (a wedge that locks holds any load: no finite margin)
         "hold_margin": None if math.isinf(watch.hold_margin) else watch.hold_margin,
+        "grip_limit": watch.grip_limit,
         "dropped_at_s": watch.dropped_at, "spill_from_s": watch.spill_from,
     }
     if status is not None:
