@@ -7,6 +7,7 @@ with the belief within 50 um and no fault.
 """
 from __future__ import annotations
 
+import dataclasses
 import os
 
 import pytest
@@ -81,6 +82,31 @@ def test_parameter_writes_during_the_boot_homing_leave_it_alone():
         assert abs(pull_belief_error(board.simulator)) <= BELIEF_AT_REST
         spoon.set_depth(6e-3, speed=SAFE_SPEED)
         assert_holding_at(spoon, board, 6e-3)
+
+
+@pytest.mark.parametrize("width", [22e-3, 24e-3])
+def test_a_grip_at_a_low_tension_limit_is_no_jam_and_a_rigid_jam_still_is(width):
+    """A food wide enough to meet the sheet where its force is below a 1 N limit: the grip
+    stands at the cap, its pull the cap + the gear friction. That pull read as 1.6x the
+    limit, and close() latched JAM on food. The jam test reads what is known of the tension
+    held still (the pull less the friction): the grip holds, TENSION names the limit; a rigid
+    jam met under the same limit latches JAM as before."""
+    board, monitor = board_with_monitor(food="sausage")
+    sim = board.simulator
+    sim.plant.food = dataclasses.replace(sim.plant.food, width=width)
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_param("tension_limit", 1.0)
+        st = spoon.close()
+        assert st.state is State.HOLDING and st.contact and not st.faults
+        assert st.active_limit is hd.ActiveLimit.TENSION
+        assert sim.plant.state.squeeze > 0.0
+        spoon.open()
+        sim.plant.food = None
+        sim.plant.load.jam_at = 4e-3
+        with pytest.raises(hd.DeviceFault) as err:
+            spoon.set_depth(10e-3)
+        assert err.value.names == ["JAM"]
 
 
 def test_a_tension_limit_written_to_0_n_is_no_jam():

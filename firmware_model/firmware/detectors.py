@@ -273,10 +273,10 @@ class Detectors:
         return self.obstacle.update(at_rest and unexplained)
 
     def jammed(self, estimate: float, tension_limit: float, sheet_force: float) -> bool:
-        """A rigid obstruction: the tension ``estimate`` (N) far past the ``tension_limit``
-        (N), or past the ``sheet_force`` (N) where a limit was written below what the sheet
-        itself needs (a 0 N limit made the sheet a JAM), and never less than
-        ``jam_least_limit``."""
+        """A rigid obstruction: the tension ``estimate`` (N: what is known of it, the least the
+        tension can be) far past the ``tension_limit`` (N), or past the ``sheet_force`` (N)
+        where a limit was written below what the sheet itself needs (a 0 N limit made the
+        sheet a JAM), and never less than ``jam_least_limit``."""
         c = self.config
         level = c.jam_factor * max(tension_limit, sheet_force, c.jam_least_limit)
         if self.track:

@@ -71,7 +71,13 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
     fw.unsettle()  # braking the rotor is no planned acceleration: nothing is settled
     if fw.dx_meas > fw.stroke_limit:
         fault_actions.raise_fault(fw, FAULT.STROKE_LIMIT)
-    if fw.detectors.jammed(fw.tension_est, limits.tension_limit(fw), sheet_force):
+    # a jam is a tension known to be far past the limit: held still, static friction leaves
+    # the true tension anywhere in the pull +- the friction, so what is known is the pull
+    # less the friction (a grip at its cap holds a pull of cap + friction: under a 1 N
+    # limit that read as 1.6x the cap, and a 22 mm food latched JAM on close())
+    known = fw.tension_est if abs(v_meas) > STILL_SPEED else \
+        max(0.0, fw.tension_est - c.friction_force)
+    if fw.detectors.jammed(known, limits.tension_limit(fw), sheet_force):
         fault_actions.raise_fault(fw, FAULT.JAM)
 
 
