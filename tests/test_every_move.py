@@ -137,6 +137,29 @@ def test_a_stop_after_the_food_is_taken_from_a_grip_is_no_contact(fidelity):
         assert monitor.worst_rest_error <= 50e-6  # (a contact with no cause raises at once)
 
 
+@pytest.mark.parametrize("fidelity", ["reduced", "default"])
+def test_a_stop_in_a_hold_released_from_a_grip_is_no_contact(fidelity):
+    """Seed 91 of the 10 000 on round 5's firmware: a pull gripped a jam 0.56 mm in, a move
+    released it 14 um short of the grip's pull (a hold by position, nothing pressing), the
+    jam was taken away, and a stop in that hold gripped again: contact with nothing there.
+    A stop grips on what a grip held only while a move still pulls in on it."""
+    board, monitor = board_with_monitor(fidelity=fidelity)
+    plant = board.simulator.plant
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        plant.load.jam_at = plant.state.dx + 0.559e-3
+        assert spoon.set_depth(7.8e-3).contact  # (the grip holds the jam)
+        st_ = spoon.set_displacement(0.574e-3)
+        assert st_.state is State.HOLDING and not st_.contact, st_
+        plant.load.jam_at = None
+        spoon.link.step(0.1)
+        spoon.stop()
+        spoon.link.step(0.3)
+        st_ = spoon.status()
+        assert st_.state is State.HOLDING and not st_.contact and not st_.faults, st_
+        assert monitor.worst_rest_error <= 50e-6  # (a contact with no cause raises at once)
+
+
 @pytest.mark.parametrize("lost_for", [0.003, 0.006, 0.009, 0.015])
 def test_a_close_whose_encoder_drops_out_briefly_may_read_as_contact(lost_for):
     """Found by the suite's sequences: the counts of a close at 15 mm/s froze for 15 ms (too

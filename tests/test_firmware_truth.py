@@ -109,6 +109,27 @@ def test_a_grip_at_a_low_tension_limit_is_no_jam_and_a_rigid_jam_still_is(width)
         assert err.value.names == ["JAM"]
 
 
+@pytest.mark.parametrize("limit", [2.0, 1.0])
+def test_a_tension_limit_lowered_in_a_grip_is_no_jam(limit):
+    """The 10 000's jam margin, 0.88 (seed 139): a grip on cheese at grip_force 2.6 N held
+    the factory 4 N cap, and tension_limit was written lower. The tension the grip held
+    before read against the new limit: 2 N or less latched JAM. The grip comes down to the
+    new limit and says so; the truth monitor holds the rest."""
+    board, monitor = board_with_monitor(food="cheese", fidelity="reduced")
+    plant = board.simulator.plant
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_param("grip_force", 2.6)
+        held = plant.state.tension if spoon.close().contact else None
+        assert held is not None and held > 1.5 * 2.0  # (past the JAM level of a 2 N limit)
+        spoon.set_param("tension_limit", limit)
+        spoon.link.step(1.0)
+        st = spoon.status()
+        assert st.state is State.HOLDING and not st.faults, st
+        assert st.active_limit is hd.ActiveLimit.TENSION
+        assert plant.state.tension < held
+
+
 def test_a_tension_limit_written_to_0_n_is_no_jam():
     """Found by the 10 000 sequences: with the limit at its 0 N minimum, the sheet's own pull
     (0.17 N at 1 mm) read as a jam (past 1.5 x the limit) and JAM latched."""

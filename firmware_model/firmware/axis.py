@@ -113,6 +113,9 @@ class Firmware:
         #: m: the least pull the last grip held its food at, until the sheet opens past it
         #: (the food may then be gone)
         self.food_pull: float | None = None
+        #: N: the tension a grip's jam test reads against: the limit in force, or while a
+        #: limit lowered mid-grip is still being come down to, what is left of the tension
+        self.jam_reference = 0.0
         self.move_speed = 0.0  # m/s, the speed the move in progress was asked for
         self.last_count = 0  # the encoder count at the last depth tick
         self.emf_travel = 0.0  # m the back-EMF says was wound since the count last moved
@@ -262,14 +265,18 @@ class Firmware:
         if self.mode is MODE.GRIP:
             self.set_state(STATE.HOLDING)
             return
+        pulling_in = self.state is STATE.MOVING and tr.target > self.dx_meas
         if self.mode in (MODE.POSITION, MODE.CLOSING) and (
                 motion.unexplained_tension(self)
-                or self.food_pull is not None):
+                or (pulling_in and self.food_pull is not None)):
             # pressed against something the sheet model knows nothing of (a jam met too
             # slowly to show as contact), or pulling in on food a grip held before this move
             # (stopped before its contact showed): a position hold would take the stretch
             # from the model, short by what presses (each newton is 38 um of belief); it is
-            # contact, as the obstacle test would have found, and the grip holds it
+            # contact, as the obstacle test would have found, and the grip holds it. A move
+            # that has arrived, or one opening, met nothing: a stop holds it where it is
+            # (the 10 000's seed 91: a hold released short of where a grip had held a jam,
+            # the jam then taken away, and a stop declared contact with nothing there)
             opened = self.dx_meas + self.detectors.config.food_open_margin
             grip.start_grip(self, max(tr.target, opened))
             self.set_state(STATE.HOLDING)

@@ -20,6 +20,7 @@ def start_grip(fw: Firmware, target: float) -> None:
     fw.set_mode(MODE.GRIP)
     fw.grip_until = target  # a grip never pulls past the move's own target
     fw.slip_direction = 1.0  # met while pulling in
+    fw.jam_reference = limits.tension_limit(fw)
     fw.detectors.reset_motion()
 
 
@@ -77,7 +78,12 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
     # limit that read as 1.6x the cap, and a 22 mm food latched JAM on close())
     known = fw.tension_est if abs(v_meas) > STILL_SPEED else \
         max(0.0, fw.tension_est - c.friction_force)
-    if fw.detectors.jammed(known, limits.tension_limit(fw), sheet_force):
+    # and a tension the board held under a higher limit is no jam while the grip comes down
+    # to a lower one (a tension_limit written from 4 to 2 N in a grip on cheese latched JAM,
+    # as would the watchdog's cap): the reference follows the known tension down to the
+    # limit now in force, never up, so a rigid jam met after still rises past it
+    fw.jam_reference = max(limits.tension_limit(fw), min(fw.jam_reference, known))
+    if fw.detectors.jammed(known, fw.jam_reference, sheet_force):
         fault_actions.raise_fault(fw, FAULT.JAM)
 
 

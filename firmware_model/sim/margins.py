@@ -92,16 +92,20 @@ class DetectorMargins:
         for last in self._last.values():
             last.clear()
 
-    def update(self, sim: "Simulator", recent: Callable[[], Fault]) -> None:
+    def update(self, sim: "Simulator", recent: Callable[[], Fault],
+               home_void: bool = False) -> None:
         """One depth tick of a powered board; ``recent()``: every fault cause the plant held
-        within the monitor's memory (asked only of a new peak)."""
+        within the monitor's memory (asked only of a new peak); ``home_void``: the plant was
+        changed behind the board's back (a new string fitted slack) and it has not homed
+        since, which is no ordinary use (a move that arrived on a string refitted 2 mm slack
+        mid-move left the sheet flat: arrival's 33.7 in the 10 000, seed 176)."""
         fw, plant = sim.firmware, sim.plant
         det = fw.detectors
         det.track = True  # (a reboot builds the detectors anew)
         ratios = det.ratios
         holding = fw.state is State.HOLDING
         if plant.hbridge.sag > 0.0 or plant.load.jam_at is not None or plant.string.broken \
-                or plant.encoder.lost or fw.faults.latched:
+                or plant.encoder.lost or fw.faults.latched or home_void:
             ratios.clear()
             self._skip()
             self._was_moving = False

@@ -245,7 +245,7 @@ class TruthMonitor:
             self._in_contact = fw.contact
             return
         self._causes.append(_cause_bits(sim, sim.time - self.last_frame))
-        self.margins.update(sim, self._recent)
+        self.margins.update(sim, self._recent, self.home_void)
         latched = fw.faults.latched
         new = Fault(latched & ~self._seen) if latched != self._seen else FAULT.NONE
         self._seen = latched
