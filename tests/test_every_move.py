@@ -160,6 +160,29 @@ def test_a_stop_in_a_hold_released_from_a_grip_is_no_contact(fidelity):
         assert monitor.worst_rest_error <= 50e-6  # (a contact with no cause raises at once)
 
 
+def test_a_stop_of_a_slow_pull_past_where_a_grip_held_is_no_contact():
+    """Seed 91 again, on the fix above: the grip's jam taken away, the hold released 64 um,
+    then a pull at 0.1 mm/s went on 0.34 mm past the grip's pull with no contact, and a stop
+    gripped on what was no longer there. A stop grips on it only within the distance the
+    pull covers while contact shows (24 ms at its speed) past the food_open_margin."""
+    board, monitor = board_with_monitor(fidelity="reduced")
+    plant, fw = board.simulator.plant, board.simulator.firmware
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        plant.load.jam_at = plant.state.dx + 0.559e-3
+        assert spoon.set_depth(7.8e-3).contact
+        spoon.set_displacement(0.5e-3)
+        assert fw.food_pull is not None  # (not opened past it: the board keeps the food)
+        plant.load.jam_at = None
+        spoon.set_displacement(5e-3, speed=0.1e-3, wait=False)
+        spoon.link.step(4.0)
+        assert fw.dx_meas > fw.food_pull + 0.3e-3
+        spoon.stop()
+        spoon.link.step(0.3)
+        st_ = spoon.status()
+        assert st_.state is State.HOLDING and not st_.contact and not st_.faults, st_
+
+
 @pytest.mark.parametrize("lost_for", [0.003, 0.006, 0.009, 0.015])
 def test_a_close_whose_encoder_drops_out_briefly_may_read_as_contact(lost_for):
     """Found by the suite's sequences: the counts of a close at 15 mm/s froze for 15 ms (too

@@ -265,18 +265,23 @@ class Firmware:
         if self.mode is MODE.GRIP:
             self.set_state(STATE.HOLDING)
             return
-        pulling_in = self.state is STATE.MOVING and tr.target > self.dx_meas
+        cfg = self.detectors.config
+        held_food = self.food_pull is not None and self.state is STATE.MOVING and \
+            self.dx_meas <= self.food_pull + cfg.food_open_margin \
+            + abs(tr.v) * cfg.food_contact_latency
         if self.mode in (MODE.POSITION, MODE.CLOSING) and (
-                motion.unexplained_tension(self)
-                or (pulling_in and self.food_pull is not None)):
+                motion.unexplained_tension(self) or held_food):
             # pressed against something the sheet model knows nothing of (a jam met too
-            # slowly to show as contact), or pulling in on food a grip held before this move
-            # (stopped before its contact showed): a position hold would take the stretch
-            # from the model, short by what presses (each newton is 38 um of belief); it is
-            # contact, as the obstacle test would have found, and the grip holds it. A move
-            # that has arrived, or one opening, met nothing: a stop holds it where it is
+            # slowly to show as contact), or moving on food a grip held before this move
+            # (opening, still on it until food_open_margin short of it, when the board
+            # forgets it; pulling in, its contact not shown yet): a position hold would take the
+            # stretch from the model, short by what presses (each newton is 38 um of
+            # belief); it is contact, as the obstacle test would have found, and the grip
+            # holds it. A move that has arrived, or one that pulled on past that pull for
+            # longer than contact takes to show, met nothing: a stop holds it where it is
             # (the 10 000's seed 91: a hold released short of where a grip had held a jam,
-            # the jam then taken away, and a stop declared contact with nothing there)
+            # the jam taken away, then a stop; and a pull at 0.1 mm/s 0.3 mm past it, then
+            # a stop: each declared contact with nothing there)
             opened = self.dx_meas + self.detectors.config.food_open_margin
             grip.start_grip(self, max(tr.target, opened))
             self.set_state(STATE.HOLDING)

@@ -139,6 +139,10 @@ class DetectorConfig:
     #: settles a count or two either side of where it held, and 15 counts open the
     #: study foods' squeeze is near zero
     food_open_margin: float = 0.1e-3
+    #: s: contact's slowest latency on the study foods (24 ms, the sausage): a move pulling
+    #: in may be meeting the food a grip held, its contact not yet shown, up to that pull
+    #: + ``food_open_margin`` + its speed times this; a pull that went on further met nothing
+    food_contact_latency: float = 0.024
     #: m past the stroke limit before STROKE_LIMIT: the string's stretch at the hard limit
     #: (0.2 mm) and the encoder's count with margin
     stroke_margin: float = 0.5e-3
