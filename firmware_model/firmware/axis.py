@@ -274,16 +274,15 @@ class Firmware:
             # pressed against something the sheet model knows nothing of (a jam met too
             # slowly to show as contact), or moving on food a grip held before this move
             # (opening, still on it until food_open_margin short of it, when the board
-            # forgets it; pulling in, its contact not shown yet): a position hold would take the
-            # stretch from the model, short by what presses (each newton is 38 um of
-            # belief); it is contact, as the obstacle test would have found, and the grip
+            # forgets it; pulling in, its contact not shown yet): a position hold would
+            # take the stretch from the model, short by what presses (each newton is 38 um
+            # of belief); it is contact, as the obstacle test would have found, and the grip
             # holds it. A move that has arrived, or one that pulled on past that pull for
             # longer than contact takes to show, met nothing: a stop holds it where it is
             # (the 10 000's seed 91: a hold released short of where a grip had held a jam,
             # the jam taken away, then a stop; and a pull at 0.1 mm/s 0.3 mm past it, then
             # a stop: each declared contact with nothing there)
-            opened = self.dx_meas + self.detectors.config.food_open_margin
-            grip.start_grip(self, max(tr.target, opened))
+            grip.start_grip(self, max(tr.target, self.dx_meas + cfg.food_open_margin))
             self.set_state(STATE.HOLDING)
             return
         if self.mode is MODE.OFF:
