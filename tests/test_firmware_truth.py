@@ -120,8 +120,9 @@ def test_a_tension_limit_lowered_in_a_grip_is_no_jam(limit):
     with hd.connect("sim:", board=board) as spoon:
         spoon.wait_ready()
         spoon.set_param("grip_force", 2.6)
-        held = plant.state.tension if spoon.close().contact else None
-        assert held is not None and held > 1.5 * 2.0  # (past the JAM level of a 2 N limit)
+        assert spoon.close().contact
+        held = plant.state.tension
+        assert held > 1.5 * 2.0  # (past the JAM level of a 2 N limit)
         spoon.set_param("tension_limit", limit)
         spoon.link.step(1.0)
         st = spoon.status()

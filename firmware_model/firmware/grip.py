@@ -45,7 +45,8 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
     dx = min(max(fw.dx_meas, 0.0), fw.sheet.model_top)
     sheet_force = fw.feedforward.sheet_force(dx)
     asked = sheet_force + fw.grip_force * lever(fw, dx)
-    want = min(asked, limits.tension_limit(fw))
+    limit = limits.tension_limit(fw)
+    want = min(asked, limit)
     fw.grip_tension = want
     if fw.food_pull is None or fw.dx_meas < fw.food_pull:
         fw.food_pull = fw.dx_meas  # (the least pull the grip has held the food at)
@@ -82,7 +83,7 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
     # to a lower one (a tension_limit written from 4 to 2 N in a grip on cheese latched JAM,
     # as would the watchdog's cap): the reference follows the known tension down to the
     # limit now in force, never up, so a rigid jam met after still rises past it
-    fw.jam_reference = max(limits.tension_limit(fw), min(fw.jam_reference, known))
+    fw.jam_reference = max(limit, min(fw.jam_reference, known))
     if fw.detectors.jammed(known, fw.jam_reference, sheet_force):
         fault_actions.raise_fault(fw, FAULT.JAM)
 
