@@ -32,7 +32,10 @@ R = TypeVar("R", bound=p.Message)  #: the reply type a request expects
 #: the parameters the board's stroke and depth limits derive from: ``stroke_limit`` is
 #: ``stroke_hard_fraction`` times the sheet's full stroke, which its size sets, and
 #: ``depth_limit`` the depth there
-LIMIT_INPUTS = frozenset({"sheet_lx0", "sheet_ly0", "stroke_hard_fraction"})
+LIMIT_INPUTS = frozenset({"sheet_lx0", "sheet_ly0", "sheet_kx", "sheet_ky",
+                          "stroke_hard_fraction", "tension_limit", "current_limit"})
+#: the preset depths: each bounded by the board's ``depth_limit`` as well as the map's
+DEPTH_PRESETS = frozenset({"open_depth", "close_depth"})
 #: s a motion command waits for a homing in progress (the boot homing takes 1.5-2.5 s)
 HOMING_WAIT = 10.0
 
@@ -359,7 +362,13 @@ class KiriSpoon:
     def open(self, wait: bool = True, timeout: float | None = None) -> Status | None:
         """Go to the spoon shape (``open_depth``)."""
         t = motion_timeout(timeout)
-        self._motion(p.Open, "open")
+        try:
+            self._motion(p.Open, "open")
+        except CommandRejected as exc:
+            if exc.reason is not NackReason.OUT_OF_RANGE:
+                raise
+            raise CommandRejected("open", exc.reason, f"open_depth is past the depth_limit "
+                                  f"of {self.depth_limit * 1e3:.3f} mm in force") from None
         return self._wait_state((State.HOLDING,), t, "open") if wait else None
 
     def close(self, wait: bool = True, timeout: float | None = None) -> Status | None:
@@ -405,6 +414,12 @@ class KiriSpoon:
             v = par.check(value)
         except p.FieldError as exc:
             raise InvalidArgument(str(exc)) from None
+        if par.name in DEPTH_PRESETS and v > max(self.depth_limit,
+                                                 p.as_float32(self.depth_limit)):
+            raise InvalidArgument(f"{par.name} = {v * 1e3:.3f} mm is past the board's "
+                                  f"depth_limit of {self.depth_limit * 1e3:.3f} mm (its "
+                                  f"sheet's stroke, or where its tension_limit stops the "
+                                  f"pull)")
         reply = self._request(lambda s: p.SetParam(s, par.id, v), f"set_param {par.name}",
                               p.ParamValue)
         if par.name in LIMIT_INPUTS:

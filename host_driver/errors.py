@@ -51,10 +51,12 @@ class ProtocolMismatch(KiriSpoonError):
 
 
 class CommandRejected(KiriSpoonError):
-    """The board refused a command; ``reason`` is the nack reason, printed as a word."""
+    """The board refused a command; ``reason`` is the nack reason, printed as a word
+    (with ``detail``, what the driver knows of the bound in force)."""
 
-    def __init__(self, command: str, reason: NackReason):
-        super().__init__(f"{command} rejected: {reason.name}")
+    def __init__(self, command: str, reason: NackReason, detail: str = ""):
+        super().__init__(f"{command} rejected: {reason.name}" + (f" ({detail})" if detail
+                                                                 else ""))
         self.command = command
         self.reason = reason
 

@@ -84,13 +84,13 @@ def test_parameter_writes_during_the_boot_homing_leave_it_alone():
         assert_holding_at(spoon, board, 6e-3)
 
 
-@pytest.mark.parametrize("width", [22e-3, 24e-3])
+@pytest.mark.parametrize("width", [23.5e-3, 24e-3])
 def test_a_grip_at_a_low_tension_limit_is_no_jam_and_a_rigid_jam_still_is(width):
-    """A food wide enough to meet the sheet where its force is below a 1 N limit: the grip
-    stands at the cap, its pull the cap + the gear friction. That pull read as 1.6x the
-    limit, and close() latched JAM on food. The jam test reads what is known of the tension
-    held still (the pull less the friction): the grip holds, TENSION names the limit; a rigid
-    jam met under the same limit latches JAM as before."""
+    """A food wide enough to meet the sheet where its force is below a 1 N limit (and short
+    of the depth limit that limit leaves): the grip stands at the cap, its pull the cap + the
+    gear friction. The jam test reads what is known of the tension held still (the pull less
+    the friction): the grip holds, TENSION names the limit; a rigid jam met under the same
+    limit, short of the depth limit, latches JAM."""
     board, monitor = board_with_monitor(food="sausage")
     sim = board.simulator
     sim.plant.food = dataclasses.replace(sim.plant.food, width=width)
@@ -103,9 +103,9 @@ def test_a_grip_at_a_low_tension_limit_is_no_jam_and_a_rigid_jam_still_is(width)
         assert sim.plant.state.squeeze > 0.0
         spoon.open()
         sim.plant.food = None
-        sim.plant.load.jam_at = 4e-3
+        sim.plant.load.jam_at = 0.5 * sim.firmware.reach_limit
         with pytest.raises(hd.DeviceFault) as err:
-            spoon.set_depth(10e-3)
+            spoon.set_depth(spoon.get_param("depth_limit"))
         assert err.value.names == ["JAM"]
 
 
@@ -159,9 +159,10 @@ def test_a_string_break_during_a_move_its_tension_limit_caps_latches_at_once(lim
     with hd.connect("sim:", board=board) as spoon:
         spoon.wait_ready()
         spoon.set_depth(4e-3, speed=0.01, timeout=2.0)
+        spoon.set_depth(9e-3, speed=0.01, wait=False)
+        # (lowered under the running move, which keeps its target: the cap stalls it short)
         spoon.set_param("tension_limit", limit)
-        with pytest.raises(hd.KiriSpoonError):  # (the cap stalls it short of 9 mm)
-            spoon.set_depth(9e-3, speed=0.01, timeout=0.5)
+        spoon.link.step(0.5)
         st_ = spoon.status()
         assert st_.state is State.MOVING and st_.faults == Fault.NONE, st_
         sim.plant.string.broken = True

@@ -98,10 +98,43 @@ def test_every_register_takes_its_documented_bounds(spoon, name):
     ``current_limit`` (OUT_OF_RANGE) until a bound as the wire rounds it became the bound."""
     par = regmap.lookup(name)
     restore = spoon.get_param(name)
-    for bound in (par.minimum, par.maximum):
+    # (a preset depth's bound in force is the board's depth limit, under the map's)
+    top = spoon.depth_limit if name in ("open_depth", "close_depth") else par.maximum
+    for bound in (par.minimum, top):
         assert spoon.set_param(name, bound) == pytest.approx(bound, rel=1e-6)
-        assert spoon.link.board.simulator.firmware.store.get(name) == bound
+        assert spoon.link.board.simulator.firmware.store.get(name) == pytest.approx(
+            bound, rel=1e-7)
     spoon.set_param(name, restore)
+
+
+@pytest.mark.parametrize("name", ["open_depth", "close_depth"])
+def test_a_preset_depth_past_the_depth_limit_is_refused_naming_it(spoon, name):
+    """``open_depth`` 25 mm (inside the map's 50 mm) made ``open()`` raise the sheet model's
+    domain error out of the simulated firmware: a preset past the depth limit in force is
+    refused at the driver naming that limit, and by the board (for any client) as
+    OUT_OF_RANGE, nothing applied."""
+    fw = spoon.link.board.simulator.firmware
+    before = fw.store.get(name)
+    over = spoon.depth_limit + 1e-4
+    with pytest.raises(hd.InvalidArgument, match="depth_limit of 12.355 mm"):
+        spoon.set_param(name, over)
+    with pytest.raises(hd.CommandRejected) as exc:  # (past the driver's own check)
+        spoon._request(lambda seq: p.SetParam(seq, regmap.lookup(name).id, over), name,
+                       p.ParamValue)
+    assert exc.value.reason is hd.NackReason.OUT_OF_RANGE
+    assert fw.store.get(name) == before
+
+
+def test_open_is_refused_by_name_when_a_later_limit_leaves_its_depth_out_of_reach(spoon):
+    """A tension limit lowered under what the sheet needs at ``open_depth`` takes the depth
+    limit below it: ``open()`` is refused naming the limit, the board stays where it is."""
+    spoon.set_param("open_depth", 10e-3)
+    spoon.set_param("tension_limit", 1.0)
+    assert spoon.depth_limit < 10e-3
+    with pytest.raises(hd.CommandRejected, match="open_depth is past the depth_limit") as exc:
+        spoon.open()
+    assert exc.value.reason is hd.NackReason.OUT_OF_RANGE
+    assert spoon.status().state is hd.State.READY
 
 
 def test_faults_surface_as_named_device_faults(spoon):
@@ -202,20 +235,43 @@ def test_the_motion_builders_are_pure_and_check_what_they_build():
     assert motion_timeout(None) == DEFAULT_MOTION_TIMEOUT
 
 
-def test_a_move_a_limit_holds_short_is_a_move_timeout_not_a_link_timeout():
-    """A ``tension_limit`` below what the sheet needs at the close depth (2.2 N at the
-    11 mm preset) stops ``close()`` short, MOVING at the cap: the call raises
-    :class:`MoveTimeout` with the last status, naming the limit, and the plant stands where
-    that status says (the link was fine all along; it once raised ``LinkTimeout``)."""
+def test_a_move_slower_than_its_timeout_is_a_move_timeout_not_a_link_timeout():
+    """A move the speed limit holds past the call's timeout raises :class:`MoveTimeout`
+    with the last status, naming the limit, and the plant stands where that status says
+    (the link was fine all along; it once raised ``LinkTimeout``)."""
     with hd.connect("sim:", fidelity="reduced") as spoon:
         spoon.wait_ready()
-        spoon.set_param("tension_limit", 1.0)
-        with pytest.raises(hd.MoveTimeout, match="TENSION") as caught:
-            spoon.close(timeout=1.0)
+        with pytest.raises(hd.MoveTimeout, match="SPEED") as caught:
+            spoon.set_depth(8e-3, speed=1e-3, timeout=1.0)
         assert not isinstance(caught.value, hd.LinkTimeout)
         st = caught.value.status
-        assert st.state is hd.State.MOVING and st.active_limit is hd.ActiveLimit.TENSION
+        assert st.state is hd.State.MOVING and st.active_limit is hd.ActiveLimit.SPEED
         sim = spoon.link.board.simulator
-        assert 5e-3 < st.depth < 9e-3  # (7.6 mm: where the sheet's force meets 1 N)
         assert st.depth == pytest.approx(sim.firmware.depth_at(true_pull(sim.plant)),
                                          abs=0.1e-3)
+
+
+def test_the_depth_limit_follows_the_tension_limit_and_close_holds_there():
+    """A ``tension_limit`` below what the sheet needs at the close depth (2.2 N at the
+    11 mm preset) kept ``close()`` MOVING at the cap for good: the depth limit is where the
+    limits in force can pull the sheet (its force ``reach_margin`` under the tension a
+    move can hold), read back by the driver after the write, and ``close()`` holds there,
+    truly."""
+    with hd.connect("sim:", fidelity="reduced") as spoon:
+        spoon.wait_ready()
+        factory = spoon.depth_limit
+        spoon.set_param("tension_limit", 1.0)
+        fw = spoon.link.board.simulator.firmware
+        assert spoon.depth_limit == pytest.approx(fw.depth_limit, rel=1e-6)
+        assert spoon.depth_limit < factory
+        # (1 N + the friction's pull, less the friction moving in, less the margin)
+        assert fw.feedforward.sheet_force(fw.reach_limit) == pytest.approx(0.8, abs=1e-6)
+        st = spoon.close(timeout=2.0)
+        assert st.state is hd.State.HOLDING and not st.faults, st
+        sim = spoon.link.board.simulator
+        assert st.depth == pytest.approx(spoon.depth_limit, abs=25e-6)
+        assert abs(fw.dx_meas - true_pull(sim.plant)) <= 50e-6
+        with pytest.raises(hd.InvalidArgument, match="depth"):
+            spoon.set_depth(factory)
+        spoon.set_param("tension_limit", 4.0)
+        assert spoon.depth_limit == pytest.approx(factory, rel=1e-6)

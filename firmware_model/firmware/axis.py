@@ -136,7 +136,10 @@ class Firmware:
         self.depth_memo: dict[float, float] = {}  # depth_at's memo, for the current sheet
         # the limits in force, derived from the parameters by :func:`.limits.apply_params`
         # (at boot, below, and at every parameter change)
-        self.stroke_limit = 0.0  #: m: the largest pull any command may reach
+        self.stroke_limit = 0.0  #: m: the largest pull the sheet may be taken to
+        #: m: the largest pull a command may ask for: the stroke limit, or where the limits
+        #: in force can pull the sheet no further (:func:`.limits.reach_pull`)
+        self.reach_limit = 0.0
         self.impact_impedance = 0.0  #: N s/m: the string's and the rotor's, sqrt(k m)
         self.current_limit_set = 0.0  #: A: current_limit, never above the hard limit
         #: N: the hard tension limit, tension_limit and hold_tension_limit under it

@@ -51,6 +51,10 @@ class BoardConfig:
     #: m/s^2: the least a plan accelerates at whatever the current limit (one too low to
     #: move the sheet at the stroke limit leaves a slow plan, not none)
     least_accel: float = 0.5
+    #: N: how far under the tension a move can pull (the tension cap's or the current
+    #: limit's) the sheet's own force must stay at the deepest pull a command may ask for,
+    #: so that the depth loop still has something to arrive and hold with
+    reach_margin: float = 0.2
     homing: HomingConfig = field(default_factory=HomingConfig)
     detectors: DetectorConfig = field(default_factory=DetectorConfig)
 

@@ -41,6 +41,16 @@ _TELEMETRY_TENSION = _saturate(p.Telemetry, "tension")
 _TELEMETRY_CURRENT = _saturate(p.Telemetry, "current")
 
 
+#: the preset depths (by id): each bounded by the depth limit in force, not only the map's
+_DEPTH_PRESETS = frozenset(regmap.BY_NAME[n].id for n in ("open_depth", "close_depth"))
+
+
+def within(value: float, limit: float) -> bool:
+    """``0 <= value <= limit``, the limit as the wire carries it too (a host that passes the
+    limit it read sends the float32 nearest, which may be above it)."""
+    return 0.0 <= value <= max(limit, p.as_float32(limit))
+
+
 #: the parameters that make the sheet model: refused while a move runs on it
 _SHEET_PARAMS = frozenset(regmap.BY_NAME[n].id for n in
                           ("sheet_lx0", "sheet_ly0", "sheet_kx", "sheet_ky"))
@@ -158,6 +168,10 @@ class Endpoint:
         if refusal is not None:
             return self._nack(msg, refusal)
         if isinstance(msg, p.Open):
+            # (a spoon shape past the depth limit in force, left there by a later write to
+            # the sheet or the limits, is refused: another shape is not the one asked for)
+            if not within(fw.p("open_depth"), fw.depth_limit):
+                return self._nack(msg, NackReason.OUT_OF_RANGE)
             dx, speed, closing = fw.sheet.dx_for_depth(fw.p("open_depth")), \
                 fw.p("speed_limit"), False
         elif isinstance(msg, p.Close):
@@ -166,15 +180,15 @@ class Endpoint:
         elif isinstance(msg, p.SetDepth):
             # (up to the limit as the wire carries it: a host that passes the limit it read
             # sends the float32 nearest, which may be above: the move is then to the limit)
-            if not 0.0 <= msg.depth <= max(fw.depth_limit, p.as_float32(fw.depth_limit)):
+            if not within(msg.depth, fw.depth_limit):
                 return self._nack(msg, NackReason.OUT_OF_RANGE)
             dx, speed, closing = fw.sheet.dx_for_depth(min(msg.depth, fw.depth_limit)), \
                 self._speed(msg.speed_limit), False
         else:
-            if not 0.0 <= msg.dx <= max(fw.stroke_limit, p.as_float32(fw.stroke_limit)):
+            if not within(msg.dx, fw.reach_limit):
                 return self._nack(msg, NackReason.OUT_OF_RANGE)
             dx, speed, closing = msg.dx, self._speed(msg.speed_limit), False
-        fw.move_to(min(dx, fw.stroke_limit), speed, closing)
+        fw.move_to(min(dx, fw.reach_limit), speed, closing)
         self._ack(msg)
 
     def _home(self, msg: p.Home) -> None:
@@ -231,9 +245,14 @@ class Endpoint:
         try:
             value = fw.store.set_from_host(msg.param, msg.value)
             fw.apply_params()
+            # (a preset depth past the depth limit in force, the sheet's or where the
+            # tension limit stops the pull, is one the board could not go to)
+            fits = msg.param not in _DEPTH_PRESETS or within(value, fw.depth_limit)
         except ParamWriteRefused as exc:
             return self._nack(msg, exc.reason)
-        except ValueError:  # e.g. sheet axes that make no sheet: undo, nothing half-applied
+        except ValueError:  # e.g. sheet axes that make no sheet
+            fits = False
+        if not fits:  # undo: nothing half-applied
             fw.store.values = old
             fw.apply_params()
             return self._nack(msg, NackReason.OUT_OF_RANGE)

@@ -46,29 +46,62 @@ def apply_params(fw: Firmware) -> None:
     fw.contact_threshold = p(fw, "contact_threshold")
     fw.grip_force = p(fw, "grip_force")
     fw.envelope_on = bool(p(fw, "impact_envelope"))
+    fw.reach_limit = reach_pull(fw)
     # (after the stroke and current limits it is taken from) homing plans at its own
     # acceleration, which the reel's reversal needs (the rotor cannot follow a faster one,
     # and a reference run ahead of it reads as a stall: JAM)
     if not (fw.state is STATE.HOMING and not fw.homed):
         dl.trajectory.a_max = accel_limit(fw)
-    fw.store.values[regmap.BY_NAME["stroke_limit"].id] = fw.stroke_limit
+    fw.store.values[regmap.BY_NAME["stroke_limit"].id] = fw.reach_limit
     fw.store.values[regmap.BY_NAME["depth_limit"].id] = fw.depth_limit
 
 
 def depth_limit(fw: Firmware) -> float:
-    """Largest depth (m) any command may reach: the depth at :attr:`stroke_limit`."""
-    return fw.sheet.depth(fw.stroke_limit)
+    """Largest depth (m) any command may ask for: the depth at :attr:`reach_limit`."""
+    return fw.sheet.depth(fw.reach_limit)
+
+
+def held_tension(fw: Firmware) -> float:
+    """The most tension (N) a move pulling in can put in the string under the limits in
+    force: the tension cap's pull (:func:`.grip.static_pull`) or the current limit's,
+    less the gear friction a rotor turning inward pulls against."""
+    c = fw.config
+    pull = min(fw.tension_limit_set + c.friction_force, fw.hard_tension - c.friction_force,
+               fw.current_limit_set * c.force_per_amp)
+    return pull - c.friction_force
+
+
+def reach_pull(fw: Firmware) -> float:
+    """The largest pull (m) a command may ask for: the stroke limit, or less, the pull where
+    the sheet's own force comes within ``reach_margin`` of :func:`held_tension` (a stiff
+    sheet under a low limit: sheet A under the factory 4 N stalls at 13.6 of its 21.9 mm, a
+    move there would never end). 0 where even a flat sheet cannot be held. Found by
+    bisection on the board's sheet model, whose force rises with the pull."""
+    target = held_tension(fw) - fw.config.reach_margin
+    top = fw.stroke_limit
+    if fw.feedforward.sheet_force(top) <= target:
+        return top
+    if target <= 0.0:
+        return 0.0
+    lo, hi = 0.0, top
+    for _ in range(48):  # (to well under a nanometre of pull)
+        mid = 0.5 * (lo + hi)
+        if fw.feedforward.sheet_force(mid) <= target:
+            lo = mid
+        else:
+            hi = mid
+    return lo
 
 
 def accel_limit(fw: Firmware) -> float:
     """The acceleration (m/s^2) a plan takes: ``accel_limit``, never more than the drive
     gives the reflected mass with ``accel_current_share`` of what the current limit pulls
-    past the sheet's force at the stroke limit and the gear friction (4.4 m/s^2 at the
+    past the sheet's force at the deepest pull a command may ask for and the gear friction (4.4 m/s^2 at the
     factory 1 A, 5.6 at the hard 1.2 A), and never less than ``least_accel`` (or the
     register, if lower)."""
     c = fw.config
     spare = fw.current_limit_set * c.force_per_amp - \
-        fw.feedforward.sheet_force(fw.stroke_limit) - c.friction_force
+        fw.feedforward.sheet_force(fw.reach_limit) - c.friction_force
     drive = c.accel_current_share * spare / c.reflected_mass
     return min(p(fw, "accel_limit"), max(drive, c.least_accel))
 

@@ -23,6 +23,7 @@ from protocol.enums import NackReason
 from protocol.errors import FieldError
 
 from ..errors import FirmwareModelError
+from ..sheet.kirigami import DEFAULT_SHEET, Sheet
 
 MAGIC = b"KSP1"
 _HEAD = struct.Struct("<4sIH")      # magic, generation, entry count
@@ -73,6 +74,18 @@ class Flash:
         os.replace(tmp, self.path)
 
 
+def factory_values(sheet: Sheet = DEFAULT_SHEET) -> dict[int, float]:
+    """The factory image of a board flashed for ``sheet``: the register map's defaults, with
+    the ``sheet_*`` registers (axes in m, stiffnesses in N/m) the sheet's own. A board runs
+    its sheet model from these registers, so a board built for sheet B with sheet E's
+    defaults would drive B's plant with E's model (it homed 0.67 mm off)."""
+    values = regmap.defaults()
+    for name, value in (("sheet_lx0", sheet.lx0), ("sheet_ly0", sheet.ly0),
+                        ("sheet_kx", sheet.kx), ("sheet_ky", sheet.ky)):
+        values[regmap.BY_NAME[name].id] = regmap.BY_NAME[name].check(value)
+    return values
+
+
 def encode_image(values: dict[int, float], generation: int) -> bytes:
     body = _HEAD.pack(MAGIC, generation, len(values)) + b"".join(
         _ENTRY.pack(pid, v) for pid, v in sorted(values.items()))
@@ -98,9 +111,12 @@ def decode_image(raw: bytes) -> tuple[int, dict[int, float]] | None:
 
 @dataclass
 class ParamStore:
-    """Live parameter values, validated writes, and save/load through :class:`Flash`."""
+    """Live parameter values, validated writes, and save/load through :class:`Flash`.
+    ``factory``: the values an erased flash boots with and ``load_defaults`` restores
+    (:func:`factory_values` of the sheet the board was flashed for)."""
 
     flash: Flash = field(default_factory=Flash)
+    factory: dict[int, float] = field(default_factory=factory_values)
     values: dict[int, float] = field(default_factory=regmap.defaults)
     generation: int = 0
     active_slot: int | None = None
@@ -109,7 +125,7 @@ class ParamStore:
     def boot(self) -> bool:
         """Load the newest valid slot. Returns False if the flash holds only corrupt data
         (then the values are factory defaults and the caller latches PARAMS_CORRUPT)."""
-        self.values = regmap.defaults()
+        self.values = dict(self.factory)
         best = None
         written = False
         for idx in (0, 1):
@@ -167,5 +183,5 @@ class ParamStore:
     def load_defaults(self) -> None:
         for p in regmap.PARAMS:
             if p.access is regmap.Access.RW:
-                self.values[p.id] = float(p.default)
+                self.values[p.id] = self.factory[p.id]
         self.dirty = True

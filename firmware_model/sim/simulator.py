@@ -23,7 +23,7 @@ from . import fused_cycle, reduced_cycle
 from ..firmware.axis import Firmware
 from ..firmware.config import BoardConfig
 from ..firmware.endpoint import Endpoint
-from ..firmware.param_store import Flash, ParamStore
+from ..firmware.param_store import Flash, ParamStore, factory_values
 from ..firmware.wire_ports import CanBoardPort, SerialBoardPort
 from ..sheet.kirigami import DEFAULT_SHEET, Sheet
 from ..plant import Plant, SensorReadings
@@ -55,7 +55,8 @@ class Simulator:
         self._power_on()
 
     def _power_on(self) -> None:
-        self.firmware = Firmware(self.config, ParamStore(self.flash), self.sheet)
+        self.firmware = Firmware(self.config, ParamStore(self.flash, factory_values(self.sheet)),
+                                 self.sheet)
         self.active_node = self.node_id if self.node_id is not None else \
             int(self.firmware.p("node_id"))
         self._new_endpoint()

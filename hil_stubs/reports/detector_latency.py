@@ -79,11 +79,11 @@ def string_break(case: str, fidelity: str = "reduced") -> float:
         spoon.link.step(0.02)
     elif case == "capped":
         spoon.set_depth(4e-3, speed=0.01)
+        spoon.set_depth(9e-3, speed=0.01, wait=False)
+        # (a limit lowered under a running move: the depth limit follows it, but the move
+        # already under way keeps its target, and the cap stalls it short, MOVING: the case)
         spoon.set_param("tension_limit", 0.8)
-        try:
-            spoon.set_depth(9e-3, speed=0.01, timeout=0.5)
-        except hd.MoveTimeout:
-            pass  # (the cap stalls it short of its target, MOVING: the case)
+        spoon.link.step(0.5)
     else:
         raise ValueError(f"no string-break case {case!r}")
     return _fault_after(spoon, board, Fault.STRING_BREAK,

@@ -1,0 +1,120 @@
+"""Every writable register at its minimum, a middle value and its maximum, end to end.
+
+For each value: a fresh board (``fidelity``), the value written through the driver, a home,
+then an ordinary routine on a food (open, close, set_depth 2, 6 and 10 mm, open) under
+:class:`firmware_model.sim.truth.TruthMonitor`. The outcome of each is one of:
+
+* ``ok``: every step ended HOLDING and the monitor saw nothing wrong;
+* ``refused: ...``: the board refused the write, or a step, by name (a ``CommandRejected``,
+  an ``InvalidArgument`` or a ``MoveTimeout`` naming the limit that held it): an honest
+  answer to a value it cannot execute;
+* ``VIOLATION: ...`` or ``EXCEPTION: ...``: the board was wrong about the plant, or the
+  simulator raised out of the link. Neither may ever appear.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Iterator
+
+import host_driver as hd
+from firmware_model.serve.embedded_board import open_board
+from firmware_model.sim.truth import TruthMonitor, TruthViolation
+from hil_stubs.progress import Progress
+from protocol import params as regmap
+
+#: registers a routine on a board does not exercise: the link's identity and its rates
+#: (telemetry and status rates are exercised by the transports' tests)
+NOT_SWEPT = frozenset({"node_id", "telemetry_rate", "status_rate"})
+#: the routine's depths (m) after the close
+ROUTINE_DEPTHS = (2e-3, 6e-3, 10e-3)
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What one register value did: ``kind`` is ok, refused, violation or exception."""
+
+    name: str
+    value: float
+    food: str | None
+    fidelity: str
+    kind: str
+    detail: str = ""
+
+    @property
+    def clean(self) -> bool:
+        """Neither a violation nor an exception: the board honoured or refused by name."""
+        return self.kind in ("ok", "refused")
+
+
+def swept_registers() -> list[regmap.Param]:
+    """The writable registers a routine exercises."""
+    return [p for p in regmap.PARAMS if p.access is regmap.Access.RW and p.name not in NOT_SWEPT]
+
+
+def values_of(par: regmap.Param) -> list[float]:
+    """Minimum, middle and maximum (integers rounded; booleans both values)."""
+    if par.kind is regmap.Kind.BOOL:
+        return [0.0, 1.0]
+    mid = 0.5 * (par.minimum + par.maximum)
+    if par.kind is regmap.Kind.INT:
+        mid = float(math.floor(mid))
+    return sorted({float(par.minimum), mid, float(par.maximum)})
+
+
+def run_one(name: str, value: float, food: str | None = "grape",
+            fidelity: str = "reduced", sheet: str = "E") -> Outcome:
+    """The routine after writing ``name = value`` on a fresh board."""
+    board = open_board(sheet=sheet, food=food, fidelity=fidelity)
+    TruthMonitor(board)
+
+    def outcome(kind: str, detail: str = "") -> Outcome:
+        return Outcome(name, value, food, fidelity, kind, detail)
+
+    try:
+        with hd.connect("sim:", board=board) as spoon:
+            spoon.wait_ready()
+            spoon.set_param(name, value)
+            spoon.home(timeout=6.0)
+            for step in _routine(spoon):
+                st = step()
+                if st is None or st.state is not hd.State.HOLDING:
+                    return outcome("refused", f"ended {st}")
+    except (hd.CommandRejected, hd.InvalidArgument, hd.MoveTimeout) as exc:
+        return outcome("refused", f"{type(exc).__name__}: {exc}")
+    except TruthViolation as exc:
+        return outcome("violation", str(exc))
+    except Exception as exc:  # anything else out of the simulator or the link is a defect
+        return outcome("exception", f"{type(exc).__name__}: {exc}")
+    return outcome("ok")
+
+
+def _routine(spoon: hd.KiriSpoon) -> Iterator:
+    yield spoon.open
+    yield spoon.close
+    for depth in ROUTINE_DEPTHS:
+        yield lambda d=min(depth, spoon.depth_limit): spoon.set_depth(d)
+    yield spoon.open
+
+
+def sweep(foods: tuple[str | None, ...] = ("grape",), fidelity: str = "reduced",
+          progress: bool = True) -> list[Outcome]:
+    """Every swept register at each of :func:`values_of`, on each food."""
+    jobs = [(par.name, v, food) for par in swept_registers() for v in values_of(par)
+            for food in foods]
+    out = []
+    with Progress("register sweep", len(jobs), enabled=progress) as prog:
+        for name, value, food in jobs:
+            out.append(run_one(name, value, food, fidelity))
+            prog.step(f"{name}={value:g}")
+    return out
+
+
+if __name__ == "__main__":
+    import sys
+    fid = sys.argv[1] if len(sys.argv) > 1 else "reduced"
+    results = sweep(fidelity=fid)
+    for r in results:
+        print(f"{r.name:20s} {r.value:<12g} {r.kind:10s} {r.detail[:110]}")
+    bad = [r for r in results if not r.clean]
+    print(f"{len(results) - len(bad)} clean, {len(bad)} not, of {len(results)}")
