@@ -36,6 +36,9 @@ LIMIT_INPUTS = frozenset({"sheet_lx0", "sheet_ly0", "sheet_kx", "sheet_ky",
                           "stroke_hard_fraction", "tension_limit", "current_limit"})
 #: the preset depths: each bounded by the board's ``depth_limit`` as well as the map's
 DEPTH_PRESETS = frozenset({"open_depth", "close_depth"})
+#: heartbeats per ``watchdog_timeout``: the driver beats at least this often in each
+#: timeout the board holds, so one late or lost beat never starves the watchdog
+BEATS_PER_WATCHDOG = 4
 #: s a motion command waits for a homing in progress (the boot homing takes 1.5-2.5 s)
 HOMING_WAIT = 10.0
 
@@ -133,7 +136,10 @@ class KiriSpoon:
         #: after every write that changes them (:data:`LIMIT_INPUTS`, ``load_defaults``)
         self.depth_limit = 0.05
         self.stroke_limit = 0.05
+        #: s: the board's ``watchdog_timeout``, read with the limits; the heartbeat keeps it
+        self.watchdog_timeout = float(regmap.BY_NAME["watchdog_timeout"].default)
         self._hb_stop = threading.Event()
+        self._hb_wake = threading.Event()
         self._hb_thread: threading.Thread | None = None
         self._next_hb = 0.0
         self._attach(link)
@@ -147,8 +153,9 @@ class KiriSpoon:
         if link.virtual_time:
             link.tick_hook = self._virtual_heartbeat
         else:
-            self._hb_stop.clear()
+            self._hb_stop = threading.Event()  # (its own: an old beat never outlives its link)
             self._hb_thread = threading.Thread(target=self._heartbeat_loop,
+                                               args=(self._hb_stop,),
                                                name="kirispoon-heartbeat", daemon=True)
             self._hb_thread.start()
 
@@ -184,8 +191,18 @@ class KiriSpoon:
             self._telemetry.get_nowait()
             self._telemetry.put_nowait(sample)
 
-    def _heartbeat_loop(self) -> None:
-        while not self._hb_stop.wait(self.heartbeat_period):
+    @property
+    def beat_period(self) -> float:
+        """s between heartbeats: ``heartbeat_period``, or shorter where the board's
+        ``watchdog_timeout`` needs it (:data:`BEATS_PER_WATCHDOG` beats per timeout)."""
+        return min(self.heartbeat_period, self.watchdog_timeout / BEATS_PER_WATCHDOG)
+
+    def _heartbeat_loop(self, stop: threading.Event) -> None:
+        while True:
+            self._hb_wake.wait(self.beat_period)
+            self._hb_wake.clear()
+            if stop.is_set():
+                return
             try:
                 self._link.send(p.Heartbeat(0))
             except KiriSpoonError as exc:
@@ -195,7 +212,7 @@ class KiriSpoon:
     def _virtual_heartbeat(self) -> None:
         now = self._link.now()
         if now >= self._next_hb:
-            self._next_hb = now + self.heartbeat_period
+            self._next_hb = now + self.beat_period
             self._link.send(p.Heartbeat(0))
 
     def _check_link(self) -> None:
@@ -255,6 +272,20 @@ class KiriSpoon:
     def _read_limits(self) -> None:
         self.depth_limit = self.get_param("depth_limit")
         self.stroke_limit = self.get_param("stroke_limit")
+        try:
+            timeout = self.get_param("watchdog_timeout")
+        except CommandRejected as exc:  # (a board that keeps no such register: the factory's)
+            if exc.reason is not NackReason.UNKNOWN_PARAM:
+                raise
+            timeout = float(regmap.BY_NAME["watchdog_timeout"].default)
+        self._beat_for(timeout)
+
+    def _beat_for(self, timeout: float) -> None:
+        """Keep a board whose watchdog times out after ``timeout`` s fed: beat now and at
+        the period that timeout needs from here on."""
+        self.watchdog_timeout = timeout
+        self._next_hb = 0.0
+        self._hb_wake.set()
 
     def handshake(self) -> DeviceInfo:
         """:meth:`identify`; :class:`NoDevice` if nothing answers."""
@@ -420,10 +451,14 @@ class KiriSpoon:
                                   f"depth_limit of {self.depth_limit * 1e3:.3f} mm (its "
                                   f"sheet's stroke, or where its tension_limit stops the "
                                   f"pull)")
+        if par.name == "watchdog_timeout" and v < self.watchdog_timeout:
+            self._beat_for(v)  # (beat at the shorter period before the board holds it)
         reply = self._request(lambda s: p.SetParam(s, par.id, v), f"set_param {par.name}",
                               p.ParamValue)
         if par.name in LIMIT_INPUTS:
             self._read_limits()
+        elif par.name == "watchdog_timeout":
+            self._beat_for(float(reply.value))
         return float(reply.value)
 
     @staticmethod
@@ -493,6 +528,7 @@ class KiriSpoon:
 
     def _shutdown_link(self) -> None:
         self._hb_stop.set()
+        self._hb_wake.set()
         self._link.close()
 
     def disconnect(self) -> None:

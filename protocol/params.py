@@ -92,24 +92,34 @@ PARAMS: tuple[Param, ...] = HARD_LIMITS + (
     _p(0x15, "close_depth", "float", "m", 0.0, 0.05, 11.0e-3, "rw", "wrap preset depth"),
     _p(0x16, "speed_limit", "float", "m/s", 1e-4, 0.25, 0.12, "rw", "pull speed limit"),
     _p(0x17, "accel_limit", "float", "m/s^2", 1e-3, 50.0, 4.0, "rw",
-       "pull acceleration limit (4 m/s^2 x 3.2 kg reflected = 0.7 A, inside the 1 A limit)"),
+       "pull acceleration limit, never more than the drive can follow (SPEC: the plan)"),
     _p(0x18, "close_speed", "float", "m/s", 1e-4, 0.25, 0.015, "rw",
        "pull speed while closing (gentle near food: contact is seen 5-10 ms after the "
        "touch, so the squeeze a firm food takes in that time scales with this)"),
-    _p(0x19, "contact_threshold", "float", "N", 0.02, 2.0, 0.12, "rw",
-       "tension residual over the sheet model that means food contact"),
+    _p(0x19, "contact_threshold", "float", "N", 0.12, 2.0, 0.12, "rw",
+       "tension residual over the sheet model that means food contact (at least the "
+       "factory 0.12 N: ordinary moves with nothing at the sheet reach 0.71 of it)"),
     _p(0x1A, "impact_envelope", "bool", "1", 0, 1, 1, "rw",
        "pulling speed bounded so an impact on anything rigid stays inside the hard tension "
        "limit (v <= (F_hard - F_sheet - friction) / sqrt(k_string m_rotor)); 0 opts out: "
        "17-18 N into a rigid jam at the 0.12 m/s speed limit"),
-    _p(0x20, "depth_kp", "float", "A/m", 0.0, 1e4, 600.0, "rw", "pull loop proportional gain"),
-    _p(0x21, "depth_ki", "float", "A/(m*s)", 0.0, 1e6, 6000.0, "rw", "pull loop integral gain"),
-    _p(0x22, "depth_kd", "float", "A*s/m", 0.0, 1e3, 8.0, "rw", "pull loop derivative gain"),
-    _p(0x23, "current_kp", "float", "V/A", 0.0, 100.0, 6.0, "rw", "current loop P gain"),
-    _p(0x24, "current_ki", "float", "V/(A*s)", 0.0, 1e6, 2.0e4, "rw", "current loop I gain"),
+    _p(0x20, "depth_kp", "float", "A/m", 400.0, 2000.0, 600.0, "rw",
+       "pull loop proportional gain (a box with the other two whose every corner is stable, "
+       "2.5x inside the model's boundary: SPEC, the gains; below 400 the slack baseline "
+       "of homing hunts and homing fails JAM)"),
+    _p(0x21, "depth_ki", "float", "A/(m*s)", 0.0, 8000.0, 6000.0, "rw",
+       "pull loop integral gain (2.5x inside the model's stability boundary)"),
+    _p(0x22, "depth_kd", "float", "A*s/m", 5.0, 9.0, 8.0, "rw",
+       "pull loop derivative gain (below 5 the loop nears its boundary, 2.2; over 9 with "
+       "a low kp the slack baseline of homing hunts)"),
+    _p(0x23, "current_kp", "float", "V/A", 2.0, 7.0, 6.0, "rw",
+       "current loop P gain (1.5x inside the model's stability boundary, 10.5)"),
+    _p(0x24, "current_ki", "float", "V/(A*s)", 0.0, 4.0e4, 2.0e4, "rw",
+       "current loop I gain (1.5x inside the model's stability boundary, 6e4)"),
     _p(0x25, "feedforward", "bool", "1", 0, 1, 1, "rw", "sheet-model feedforward on/off"),
-    _p(0x30, "watchdog_timeout", "float", "s", 0.02, 10.0, 0.5, "rw",
-       "no valid frame for this long latches WATCHDOG"),
+    _p(0x30, "watchdog_timeout", "float", "s", 0.05, 10.0, 0.5, "rw",
+       "no valid frame for this long latches WATCHDOG (the driver beats 4 times in it; "
+       "at least 50 ms, so a beat every 12.5 ms keeps it fed from a host OS thread)"),
     _p(0x31, "telemetry_rate", "int", "Hz", 0, 1000, 0, "rw", "telemetry rate, 0 = off"),
     _p(0x32, "status_rate", "int", "Hz", 0, 100, 10, "rw", "periodic status broadcast rate"),
     _p(0x33, "node_id", "int", "1", 0, 31, 1, "rw", "CAN node id (after reboot)"),
@@ -122,9 +132,11 @@ PARAMS: tuple[Param, ...] = HARD_LIMITS + (
     _p(0x52, "rx_errors", "int", "1", 0, 2 ** 32, 0, "ro", "invalid frames dropped"),
     _p(0x53, "fault_history", "int", "1", 0, 0xFFFF, 0, "ro", "every fault bit seen since boot"),
     _p(0x54, "stroke_limit", "float", "m", 0.0, 0.1, 0.0, "ro",
-       "pull limit in force: stroke_hard_fraction * dx_max of the sheet"),
+       "pull limit in force: stroke_hard_fraction * dx_max of the sheet, or less where "
+       "the sheet's force comes within reach_margin of what the tension and current limits "
+       "hold"),
     _p(0x55, "depth_limit", "float", "m", 0.0, 0.1, 0.0, "ro",
-       "deepest depth any command may ask for: the depth at stroke_limit"),
+       "deepest depth any command or preset may ask for: the depth at stroke_limit"),
 )
 
 BY_ID: dict[int, Param] = {p.id: p for p in PARAMS}

@@ -8,6 +8,7 @@ import pytest
 import host_driver as hd
 import protocol as p
 from firmware_model.sim.truth import true_pull
+from host_driver.client import BEATS_PER_WATCHDOG
 from protocol import params as regmap
 
 
@@ -151,6 +152,25 @@ def test_faults_surface_as_named_device_faults(spoon):
 def test_watchdog_is_fed_while_connected(spoon):
     spoon.link.step(3.0)  # three seconds of board time with only the driver's heartbeats
     assert "WATCHDOG" not in str(spoon.status().faults)
+
+
+@pytest.mark.parametrize("timeout", [regmap.BY_NAME["watchdog_timeout"].minimum, 0.08, 0.3])
+def test_the_heartbeat_keeps_a_short_watchdog_fed(timeout):
+    """A watchdog_timeout under the driver's 0.1 s heartbeat (its floor included) latched
+    WATCHDOG under a connected, idle driver: the driver beats BEATS_PER_WATCHDOG times in
+    whatever timeout the board holds, read at connect and after each write."""
+    with hd.connect("sim:") as spoon:
+        spoon.wait_ready()
+        board = spoon.link.board
+        assert spoon.set_param("watchdog_timeout", timeout) == pytest.approx(timeout)
+        assert spoon.beat_period == pytest.approx(
+            min(spoon.heartbeat_period, timeout / BEATS_PER_WATCHDOG))
+        spoon.link.step(2.0)
+        assert spoon.status().faults == hd.Fault.NONE
+    with hd.connect("sim:", board=board) as again:  # a new driver reads the board's
+        assert again.watchdog_timeout == pytest.approx(timeout)
+        again.link.step(1.0)
+        assert again.status().faults == hd.Fault.NONE
 
 
 def test_telemetry_iterator_has_no_gaps(spoon):

@@ -166,6 +166,9 @@ class TruthMonitor:
         self.ticks = 0
         self.rest = RestBelief()
         self.peak_tension = 0.0
+        #: N: the peak tension past the hard limit while ``impact_envelope`` was 0 (the
+        #: opt-out, not checked against the limit); 0 if none
+        self.opted_out_peak = 0.0
         #: the plant was changed behind the board's back (a new string fitted): the home is
         #: void until the board homes again, and the belief is not checked till then
         self.home_void = False
@@ -257,7 +260,11 @@ class TruthMonitor:
                     f"T={s.tension:.3f} N squeeze={s.squeeze:.3f} N)")
         self.peak_tension = max(self.peak_tension, s.tension)
         if s.tension > 1.05 * HARD_TENSION:
-            raise TruthViolation(f"tension {s.tension:.2f} N past the hard limit")
+            if fw.envelope_on:
+                raise TruthViolation(f"tension {s.tension:.2f} N past the hard limit")
+            # (impact_envelope 0 is the documented opt-out: an impact may pass the hard
+            # limit; neither a pass nor a failure, it is said)
+            self.opted_out_peak = max(self.opted_out_peak, s.tension)
         if abs(s.current) > fw.config.overcurrent_trip + 1e-6:
             raise TruthViolation(f"current {s.current:.2f} A past the overcurrent trip")
         if fw.state is STATE.HOMING:

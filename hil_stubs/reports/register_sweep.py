@@ -5,6 +5,8 @@ then an ordinary routine on a food (open, close, set_depth 2, 6 and 10 mm, open)
 :class:`firmware_model.sim.truth.TruthMonitor`. The outcome of each is one of:
 
 * ``ok``: every step ended HOLDING and the monitor saw nothing wrong;
+* ``opted out: ...``: as ok, but the tension passed the hard limit with ``impact_envelope``
+  0, the documented opt-out, which the monitor does not hold to the limit (the peak given);
 * ``refused: ...``: the board refused the write, or a step, by name (a ``CommandRejected``,
   an ``InvalidArgument`` or a ``MoveTimeout`` naming the limit that held it): an honest
   answer to a value it cannot execute;
@@ -44,7 +46,7 @@ class Outcome:
     @property
     def clean(self) -> bool:
         """Neither a violation nor an exception: the board honoured or refused by name."""
-        return self.kind in ("ok", "refused")
+        return self.kind in ("ok", "refused", "opted out")
 
 
 def swept_registers() -> list[regmap.Param]:
@@ -65,8 +67,16 @@ def values_of(par: regmap.Param) -> list[float]:
 def run_one(name: str, value: float, food: str | None = "grape",
             fidelity: str = "reduced", sheet: str = "E") -> Outcome:
     """The routine after writing ``name = value`` on a fresh board."""
+    return run_writes({name: value}, food, fidelity, sheet)
+
+
+def run_writes(writes: dict[str, float], food: str | None = "grape",
+               fidelity: str = "reduced", sheet: str = "E") -> Outcome:
+    """The routine after writing each of ``writes`` (in order) on a fresh board: the
+    outcome is named for the last."""
     board = open_board(sheet=sheet, food=food, fidelity=fidelity)
-    TruthMonitor(board)
+    monitor = TruthMonitor(board)
+    name, value = list(writes.items())[-1]
 
     def outcome(kind: str, detail: str = "") -> Outcome:
         return Outcome(name, value, food, fidelity, kind, detail)
@@ -74,7 +84,8 @@ def run_one(name: str, value: float, food: str | None = "grape",
     try:
         with hd.connect("sim:", board=board) as spoon:
             spoon.wait_ready()
-            spoon.set_param(name, value)
+            for register, setting in writes.items():
+                spoon.set_param(register, setting)
             spoon.home(timeout=6.0)
             for step in _routine(spoon):
                 st = step()
@@ -86,6 +97,8 @@ def run_one(name: str, value: float, food: str | None = "grape",
         return outcome("violation", str(exc))
     except Exception as exc:  # anything else out of the simulator or the link is a defect
         return outcome("exception", f"{type(exc).__name__}: {exc}")
+    if monitor.opted_out_peak:
+        return outcome("opted out", f"{monitor.opted_out_peak:.2f} N past the hard limit")
     return outcome("ok")
 
 
