@@ -38,6 +38,9 @@ class Fault(enum.IntFlag):
     WATCHDOG = 1 << 7
     UNDERVOLTAGE = 1 << 8
     PARAMS_CORRUPT = 1 << 9
+    #: homing's reel-in met a force curve the sheet registers do not describe (a sheet
+    #: other than the one they name, or something in the first ~1.4 mm of pull)
+    SHEET_MISMATCH = 1 << 10
 
     def __str__(self) -> str:
         if self == 0:
@@ -81,6 +84,7 @@ class ActiveLimit(_Named):
     GRIP = 5          #: holding food at the grip force
     THERMAL = 6       #: I2t foldback reduced the current limit
     HOLD_CAP = 7      #: watchdog safe hold: tension capped at ``hold_tension_limit``
+    ACCEL = 8         #: the trajectory limiter holds the acceleration (``accel_limit``)
 
 
 class StatusFlag(enum.IntFlag):

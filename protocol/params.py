@@ -125,7 +125,10 @@ PARAMS: tuple[Param, ...] = HARD_LIMITS + (
     _p(0x33, "node_id", "int", "1", 0, 31, 1, "rw", "CAN node id (after reboot)"),
     _p(0x40, "sheet_lx0", "float", "m", 5e-3, 0.1, 17.8e-3, "rw", "sheet length along pull"),
     _p(0x41, "sheet_ly0", "float", "m", 5e-3, 0.1, 26.7e-3, "rw", "sheet width along ribbons"),
-    _p(0x42, "sheet_kx", "float", "N/m", 0.0, 2000.0, 171.78, "rw", "boundary stiffness"),
+    _p(0x42, "sheet_kx", "float", "N/m", 50.0, 2000.0, 171.78, "rw",
+       "boundary stiffness (at least 50: homing reads the home on the force curve's slope, "
+       "and on a softer one the estimate's noise moves it past 50 um; the paper's softest "
+       "is 76)"),
     _p(0x43, "sheet_ky", "float", "N/m", 0.0, 2000.0, 9.25, "rw", "ribbon stiffness"),
     _p(0x50, "uptime", "float", "s", 0.0, 3.4e38, 0.0, "ro", "time since boot"),
     _p(0x51, "rx_frames", "int", "1", 0, 2 ** 32, 0, "ro", "valid frames received"),

@@ -53,8 +53,10 @@ class Feedforward:
     def current(self, x: float, v: float, a: float, with_sheet: bool = True) -> float:
         """The feedforward current (A) at reference pull ``x`` (m), speed ``v`` (m/s) and
         acceleration ``a`` (m/s^2); ``with_sheet`` False leaves the sheet's force out (homing:
-        before the home, ``x`` is no pull the model knows)."""
-        if not self.enabled:
+        before the home, ``x`` is no pull the model knows). ``enabled`` False drops it all
+        in a move, but homing keeps the drive's own terms: the home is read off the reel-in's
+        current, and a reel driven by the integrator alone reads 44 um off."""
+        if not self.enabled and with_sheet:
             return 0.0
         c = self.config
         fric = math.copysign(c.friction_force, v) + c.viscous_force_per_speed * v \

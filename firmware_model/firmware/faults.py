@@ -30,10 +30,12 @@ ACTIONS: dict[Fault, Action] = {
     Fault.WATCHDOG: Action.HOLD_CAPPED,
     Fault.UNDERVOLTAGE: Action.BRAKE,
     Fault.PARAMS_CORRUPT: Action.NONE,
+    Fault.SHEET_MISMATCH: Action.BRAKE,
 }
 
 #: Faults after which the pull reference can no longer be trusted: clearing them unhomes.
-UNHOMING = Fault.STRING_BREAK | Fault.STRING_SLACK | Fault.ENCODER | Fault.JAM
+UNHOMING = Fault.STRING_BREAK | Fault.STRING_SLACK | Fault.ENCODER | Fault.JAM | \
+    Fault.SHEET_MISMATCH
 
 
 @dataclass

@@ -22,8 +22,9 @@ since boot, m) and runs three phases:
 
 It ends in a named fault when the home cannot be found: JAM when the tension does not fall
 while paying out more than the stroke (something holds the sheet closed) or the reel-in meets
-something stiffer than the sheet; STRING_SLACK when no tension rises within ``max_travel`` of
-reel-in (a broken string, or one slacker than that).
+something stiffer than the sheet; SHEET_MISMATCH when the tension rises over a travel the
+registers' sheet does not need (they name another sheet); STRING_SLACK when no tension rises
+within ``max_travel`` of reel-in (a broken string, or one slacker than that).
 """
 from __future__ import annotations
 
@@ -227,7 +228,8 @@ class Homing:
 
     def _home(self) -> HomeFound | HomeFailed:
         """The home from the samples, or JAM if the tension rose over far less travel than
-        the sheet needs for it (something stiffer than the sheet)."""
+        the sheet needs for it (something stiffer than the sheet), or SHEET_MISMATCH if it rose
+        over a travel the registers' sheet does not need (another sheet)."""
         cfg = self.config
         sheet = self._sheet
         assert sheet is not None, "homing stepped before it was started"
@@ -245,4 +247,12 @@ class Homing:
         if travel < cfg.jam_travel * needed:
             return HomeFailed(Fault.JAM, f"the tension rose over {travel * 1e3:.2f} mm of "
                               f"reel-in where the sheet needs {needed * 1e3:.2f} mm")
+        # (a stiff sheet's taut range is short, 0.13 mm at 2000 N/m, and the estimate's own
+        # lag reads up to a quarter of it short: the low side allows the lag's travel)
+        lag_travel = cfg.reel_speed * self._lag
+        if not needed / cfg.sheet_tolerance - lag_travel <= travel <= \
+                needed * cfg.sheet_tolerance:
+            return HomeFailed(Fault.SHEET_MISMATCH, f"the tension rose over "
+                              f"{travel * 1e3:.2f} mm of reel-in where the registers' sheet "
+                              f"needs {needed * 1e3:.2f} mm")
         return HomeFound(float(np.median(stretched - wound)))

@@ -62,6 +62,11 @@ class HomingConfig:
     #: The estimate's noise (+-0.03 N at the ends, averaged over 5 samples) moves the ratio by
     #: ~0.1; a jam at 1 mm of pull gives 0.4
     jam_travel: float = 0.5
+    #: Past ``jam_travel``, the travel the tension rose over is the registers' sheet's
+    #: need within this factor either way, or the registers do not describe the sheet
+    #: (SHEET_MISMATCH). The paper's sheets on their own registers read 1.02-1.07 over
+    #: both fidelities; sheet E read on kx 189 (10 % stiff) 1.12-1.15, on lx0 52.5 mm 1.26
+    sheet_tolerance: float = 1.25
     #: m the reel-in's reference may run ahead of the rotor: free, the PID trails it by
     #: ~10 um; a rotor held by something at the homing current cap falls behind for good
     stall_lag: float = 0.3e-3

@@ -37,6 +37,8 @@ def position_step(fw: Firmware, v_meas: float) -> None:
         fw.active_limit = LIMIT.TENSION if i_cap < i_limit else LIMIT.CURRENT
     elif abs(dl.trajectory.v) >= dl.trajectory.v_max > 0:
         fw.active_limit = LIMIT.SPEED
+    elif abs(dl.trajectory.a) >= dl.trajectory.a_max * (1.0 - 1e-9) > 0:
+        fw.active_limit = LIMIT.ACCEL  # (the plan's a is a_max to its last rounding)
     model = fw.model_tension  # the sheet's force at dx_meas, and its viscous term
     moving = fw.state is STATE.MOVING
     tr = dl.trajectory

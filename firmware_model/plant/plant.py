@@ -198,7 +198,9 @@ class Plant:
         if key == self._load_key:
             return self._load_terms
         f, k, ly = load.static_force(dx)
-        if food is None or (squeeze := food.squeeze(ly)) == 0.0:
+        # (food as wide as the sheet at rest or wider cannot sit between its ribbons: it lies
+        # on the sheet, which closes under it without a squeeze)
+        if food is None or food.width >= load.sheet.ly0 or (squeeze := food.squeeze(ly)) == 0.0:
             terms = (f, k, 0.0)
         else:
             r = (load.sheet.lx0 + dx) / ly

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Callable
 
-from ..sheet.kirigami import SHEETS
+from ..sheet.kirigami import SHEETS, Sheet
 from ..errors import ConfigError
 from ..plant import FIDELITIES, FOODS, Plant, SheetLoad
 from ..sim.simulator import Simulator
@@ -61,16 +61,16 @@ class EmbeddedBoard:
         sim.step(round(seconds * sim.config.pwm_rate), on_tick=on_tick)
 
 
-def open_board(sheet: str = "E", food: str | None = None, board: EmbeddedBoard | None = None,
-               fidelity: str = "default") -> EmbeddedBoard:
-    """A fresh board (sheet letter, optional food preset, ``fidelity`` one of
-    :data:`~firmware_model.plant.FIDELITIES`: ``"reduced"`` steps it once a depth tick),
-    or ``board`` itself."""
+def open_board(sheet: str | Sheet = "E", food: str | None = None,
+               board: EmbeddedBoard | None = None, fidelity: str = "default") -> EmbeddedBoard:
+    """A fresh board flashed for its sheet (a paper sheet's letter, or a :class:`Sheet`),
+    with an optional food preset, ``fidelity`` one of :data:`~firmware_model.plant.FIDELITIES`
+    (``"reduced"`` steps it once a depth tick); or ``board`` itself."""
     if board is not None:
         return board
     if fidelity not in FIDELITIES:
         raise ConfigError(f"fidelity must be one of {', '.join(FIDELITIES)}, not {fidelity!r}")
-    sh = SHEETS[str(sheet).upper()]
+    sh = sheet if isinstance(sheet, Sheet) else SHEETS[str(sheet).upper()]
     plant = Plant(load=SheetLoad(sh), food=FOODS[food] if food else None,
                   fidelity=FIDELITIES[fidelity])
     return EmbeddedBoard(Simulator(plant=plant, sheet=sh))

@@ -178,7 +178,7 @@ def run(sim: "Simulator", cycles: int,
     gap0, link = sheet.dx_max * 0.5, sheet.link_length  # (half of 2 gap0: exactly gap0)
     two_lx0 = 2.0 * lx0
     sqrt, floor, pi = math.sqrt, math.floor, math.pi
-    has_food = food is not None
+    has_food = food is not None and food.width < ly0  # (wider: it lies on the sheet)
     food_w, food_k = (food.width, food.stiffness) if food is not None else (0.0, 0.0)
 
     # noisy sensors draw from their seeded generators: they are asked through their own

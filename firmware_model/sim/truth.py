@@ -27,6 +27,7 @@ A failed check raises :class:`TruthViolation`, out of the simulator's step.
 """
 from __future__ import annotations
 
+import functools
 from collections import deque
 from itertools import islice
 from typing import TYPE_CHECKING
@@ -38,11 +39,13 @@ from protocol.enums import Fault, StatusFlag
 from ..errors import FirmwareModelError
 from ..firmware.modes import FAULT, STATE
 from ..firmware.config import BoardConfig
+from ..firmware.homing_config import HomingConfig
 from .margins import DetectorMargins
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..serve.embedded_board import EmbeddedBoard
     from ..plant import Plant
+    from ..sheet.kirigami import Sheet
     from .simulator import Simulator
 
 
@@ -71,10 +74,28 @@ def fault_causes(sim: "Simulator", host_silent_for: float = 0.0) -> Fault:
 #: the fault bits as plain ints: the monitor asks every tick, and an operation on a Flag
 #: member costs a microsecond or two (a quarter of a truth sequence's time went to them)
 _BREAK, _SLACK, _ENCODER, _JAM, _WATCHDOG, _UNDERVOLTAGE, _OVERCURRENT, _STROKE, \
-    _OVERTEMP, _PARAMS = (int(f) for f in (
+    _OVERTEMP, _PARAMS, _SHEET = (int(f) for f in (
         FAULT.STRING_BREAK, FAULT.STRING_SLACK, FAULT.ENCODER, FAULT.JAM, FAULT.WATCHDOG,
         FAULT.UNDERVOLTAGE, FAULT.OVERCURRENT, FAULT.STROKE_LIMIT, FAULT.OVERTEMP,
-        FAULT.PARAMS_CORRUPT))
+        FAULT.PARAMS_CORRUPT, FAULT.SHEET_MISMATCH))
+#: the factor by which the plant's sheet and the registers' may differ in the travel homing
+#: reads the home over before SHEET_MISMATCH has its cause (homing's own test trips at 1.25
+#: measured, which reads the true ratio up to 1.07 high: 1.25 / 1.07 = 1.17)
+SHEET_CAUSE = 1.15
+
+
+@functools.lru_cache(maxsize=64)
+def home_travel_ratio(plant_sheet: "Sheet", board_sheet: "Sheet") -> float:
+    """The travel the plant's sheet takes between homing's taut tension and 4 times it (the
+    string's stretch in), over the travel the registers' sheet needs for the same: 1 when
+    the registers describe the sheet; under 1 when they name a softer one."""
+    cfg, k = HomingConfig(), BoardConfig().string_stiffness
+
+    def travel(sheet: "Sheet") -> float:
+        ends = [sheet.dx_for_force(t) for t in (cfg.taut_tension, 4.0 * cfg.taut_tension)]
+        return (ends[1] - ends[0]) + 3.0 * cfg.taut_tension / k
+
+    return travel(plant_sheet) / travel(board_sheet)
 
 
 def _cause_bits(sim: "Simulator", host_silent_for: float) -> int:
@@ -94,7 +115,14 @@ def _cause_bits(sim: "Simulator", host_silent_for: float) -> int:
     load = plant.load
     if (load.jam_at is not None and s.dx >= load.jam_at - 50e-6) or s.dx >= load.stop \
             or s.squeeze > 0.0:
-        causes |= _JAM  # against an obstruction: a jam, the end stop, or food
+        # against an obstruction: a jam, the end stop, or food (which homing also reads as
+        # a force curve its registers do not describe)
+        causes |= _JAM | _SHEET
+    ratio = home_travel_ratio(load.sheet, fw.sheet)
+    if not 1.0 / SHEET_CAUSE <= ratio <= SHEET_CAUSE:
+        causes |= _SHEET  # the registers name another sheet
+        if ratio < 1.0:
+            causes |= _JAM  # (a far softer one: the real sheet reads as rigid to homing)
     if host_silent_for > fw.watchdog.timeout - 2e-4:  # (the board takes a frame at its next
         causes |= _WATCHDOG                           # cycle, 0.1 ms after it was sent)
     if plant.hbridge.supply(s.current) < fw.config.undervoltage:

@@ -106,7 +106,7 @@ def jam(fidelity: str = "reduced") -> float:
     sim = board.simulator
     spoon.set_param("tension_limit", 1.0)
     sim.plant.load.jam_at = 4e-3
-    spoon.set_depth(10e-3, wait=False)
+    spoon.set_depth(spoon.depth_limit, wait=False)  # (1 N reaches 5 mm of pull, past the jam)
     _until(spoon, lambda: sim.plant.state.dx >= 4e-3 - 1e-6)
     return _until(spoon, lambda: Fault.JAM in sim.firmware.faults.latched)
 

@@ -2,25 +2,29 @@
 
 For each value: a fresh board (``fidelity``), the value written through the driver, a home,
 then an ordinary routine on a food (open, close, set_depth 2, 6 and 10 mm, open) under
-:class:`firmware_model.sim.truth.TruthMonitor`. The outcome of each is one of:
+:class:`firmware_model.sim.truth.TruthMonitor`. A sheet register's value is a sheet: the
+plant's sheet is the one the registers then describe. The outcome of each is one of:
 
 * ``ok``: every step ended HOLDING and the monitor saw nothing wrong;
 * ``opted out: ...``: as ok, but the tension passed the hard limit with ``impact_envelope``
   0, the documented opt-out, which the monitor does not hold to the limit (the peak given);
 * ``refused: ...``: the board refused the write, or a step, by name (a ``CommandRejected``,
-  an ``InvalidArgument`` or a ``MoveTimeout`` naming the limit that held it): an honest
-  answer to a value it cannot execute;
+  an ``InvalidArgument``, a ``MoveTimeout`` naming the limit that held it, or a
+  ``DeviceFault`` whose cause the monitor found in the plant): an honest answer to a value
+  it cannot execute;
 * ``VIOLATION: ...`` or ``EXCEPTION: ...``: the board was wrong about the plant, or the
   simulator raised out of the link. Neither may ever appear.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Iterator
 
 import host_driver as hd
 from firmware_model.serve.embedded_board import open_board
+from firmware_model.sheet.kirigami import SHEETS, Sheet
 from firmware_model.sim.truth import TruthMonitor, TruthViolation
 from hil_stubs.progress import Progress
 from protocol import params as regmap
@@ -74,7 +78,7 @@ def run_writes(writes: dict[str, float], food: str | None = "grape",
                fidelity: str = "reduced", sheet: str = "E") -> Outcome:
     """The routine after writing each of ``writes`` (in order) on a fresh board: the
     outcome is named for the last."""
-    board = open_board(sheet=sheet, food=food, fidelity=fidelity)
+    board = open_board(sheet=_sheet_told(SHEETS[sheet], writes), food=food, fidelity=fidelity)
     monitor = TruthMonitor(board)
     name, value = list(writes.items())[-1]
 
@@ -91,7 +95,9 @@ def run_writes(writes: dict[str, float], food: str | None = "grape",
                 st = step()
                 if st is None or st.state is not hd.State.HOLDING:
                     return outcome("refused", f"ended {st}")
-    except (hd.CommandRejected, hd.InvalidArgument, hd.MoveTimeout) as exc:
+    except (hd.CommandRejected, hd.InvalidArgument, hd.MoveTimeout, hd.DeviceFault) as exc:
+        # (a fault reaches the host only past the monitor, which holds every latch to its
+        # cause in the plant: a named fault with its cause is a refusal too)
         return outcome("refused", f"{type(exc).__name__}: {exc}")
     except TruthViolation as exc:
         return outcome("violation", str(exc))
@@ -100,6 +106,15 @@ def run_writes(writes: dict[str, float], food: str | None = "grape",
     if monitor.opted_out_peak:
         return outcome("opted out", f"{monitor.opted_out_peak:.2f} N past the hard limit")
     return outcome("ok")
+
+
+def _sheet_told(sheet: Sheet, writes: dict[str, float]) -> Sheet:
+    """The sheet the writes describe: a lab writes the sheet registers for the sheet it
+    fits, so the plant is that sheet (registers that misdescribe the plant's sheet are
+    SHEET_MISMATCH's, ``tests/test_sheets.py``)."""
+    fields = {name.removeprefix("sheet_"): value for name, value in writes.items()
+              if name.startswith("sheet_")}
+    return dataclasses.replace(sheet, **fields) if fields else sheet
 
 
 def _routine(spoon: hd.KiriSpoon) -> Iterator:

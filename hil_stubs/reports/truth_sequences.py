@@ -58,8 +58,8 @@ STEPS = 30  #: rules per sequence: every sequence runs exactly this many
 #: the same in hypothesis's count, which includes the initialize rule
 _HYPOTHESIS_STEPS = STEPS + 1
 
-def board_with_monitor(food: str | None = None, fidelity: str = "default"):
-    board = open_board(food=food, fidelity=fidelity)
+def board_with_monitor(food: str | None = None, fidelity: str = "default", sheet: str = "E"):
+    board = open_board(sheet=sheet, food=food, fidelity=fidelity)
     return board, TruthMonitor(board)
 
 

@@ -6,7 +6,7 @@
 #include <string.h>
 
 static const uint16_t ks_members_state[] = {0, 1, 2, 3, 4, 5};
-static const uint16_t ks_members_active_limit[] = {0, 1, 2, 3, 4, 5, 6, 7};
+static const uint16_t ks_members_active_limit[] = {0, 1, 2, 3, 4, 5, 6, 7, 8};
 static const uint16_t ks_members_nack_reason[] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12};
 
 static const ks_field_t ks_fields_identify[] = {
@@ -94,8 +94,8 @@ static const ks_field_t ks_fields_param_value[] = {
 };
 static const ks_field_t ks_fields_status_state[] = {
     {"state", 0, 0, 1, 6, ks_members_state, 0x0u, 1.0, 0.0, 0.0, 255.0},
-    {"faults", 1, 1, 2, 0, NULL, 0x3FFu, 1.0, 0.0, 0.0, 65535.0},
-    {"active_limit", 0, 3, 1, 8, ks_members_active_limit, 0x0u, 1.0, 0.0, 0.0, 255.0},
+    {"faults", 1, 1, 2, 0, NULL, 0x7FFu, 1.0, 0.0, 0.0, 65535.0},
+    {"active_limit", 0, 3, 1, 9, ks_members_active_limit, 0x0u, 1.0, 0.0, 0.0, 255.0},
     {"flags", 0, 4, 2, 0, NULL, 0x1Fu, 1.0, 0.0, 0.0, 255.0},
     {"grip_force", 1, 5, 0, 0, NULL, 0x0u, 0x1.a36e2eb1c432dp-14, 0.0, 0.0, 0x1.a36c8b4395811p+2},
     {"temperature_rise", 0, 7, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
@@ -120,8 +120,8 @@ static const ks_field_t ks_fields_telemetry[] = {
     {"current", 2, 6, 0, 0, NULL, 0x0u, 0x1.a36e2eb1c432dp-14, 0.0, -0x1.a36e2eb1c432dp+1, 0x1.a36ae7d566cf4p+1},
 };
 static const ks_field_t ks_fields_fault_event[] = {
-    {"fault", 1, 0, 2, 0, NULL, 0x3FFu, 1.0, 0.0, 0.0, 65535.0},
-    {"faults", 1, 2, 2, 0, NULL, 0x3FFu, 1.0, 0.0, 0.0, 65535.0},
+    {"fault", 1, 0, 2, 0, NULL, 0x7FFu, 1.0, 0.0, 0.0, 65535.0},
+    {"faults", 1, 2, 2, 0, NULL, 0x7FFu, 1.0, 0.0, 0.0, 65535.0},
     {"cycle", 3, 4, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 4294967295.0},
 };
 
@@ -898,7 +898,7 @@ const ks_param_t ks_params[] = {
     {0x33, 1, 0, 0.0, 31.0, 1.0, "node_id", "1"},
     {0x40, 0, 0, 0x1.47ae147ae147bp-8, 0x1.999999999999ap-4, 0x1.23a29c779a6b5p-6, "sheet_lx0", "m"},
     {0x41, 0, 0, 0x1.47ae147ae147bp-8, 0x1.999999999999ap-4, 0x1.b573eab367a10p-6, "sheet_ly0", "m"},
-    {0x42, 0, 0, 0.0, 2000.0, 0x1.578f5c28f5c29p+7, "sheet_kx", "N/m"},
+    {0x42, 0, 0, 50.0, 2000.0, 0x1.578f5c28f5c29p+7, "sheet_kx", "N/m"},
     {0x43, 0, 0, 0.0, 2000.0, 0x1.2800000000000p+3, "sheet_ky", "N/m"},
     {0x50, 0, 1, 0.0, 0x1.ff933c78cdfadp+127, 0.0, "uptime", "s"},
     {0x51, 1, 1, 0.0, 4294967296.0, 0.0, "rx_frames", "1"},

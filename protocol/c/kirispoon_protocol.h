@@ -89,6 +89,7 @@ enum ks_fault {
     KS_FAULT_WATCHDOG = 128,
     KS_FAULT_UNDERVOLTAGE = 256,
     KS_FAULT_PARAMS_CORRUPT = 512,
+    KS_FAULT_SHEET_MISMATCH = 1024,
 };
 
 /* ActiveLimit: Which limit is shaping the output right now (status field). */
@@ -101,6 +102,7 @@ enum ks_active_limit {
     KS_ACTIVE_LIMIT_GRIP = 5,
     KS_ACTIVE_LIMIT_THERMAL = 6,
     KS_ACTIVE_LIMIT_HOLD_CAP = 7,
+    KS_ACTIVE_LIMIT_ACCEL = 8,
 };
 
 /* StatusFlag: Flag bits of the status message. */

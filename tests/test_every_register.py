@@ -1,0 +1,83 @@
+"""Every writable register at the ends of its range, end to end, under the truth monitor.
+
+Each value is written on a fresh board, which then homes and runs an ordinary routine on a
+study food (:mod:`hil_stubs.reports.register_sweep`). The food and the fidelity rotate over
+the values, so the set covers each food and both fidelities; ``kirispoon``'s register sweep
+report runs the whole product (every value on every food and fidelity).
+"""
+from __future__ import annotations
+
+import pytest
+
+import host_driver as hd
+from firmware_model.plant.food import FOODS
+from firmware_model.serve.embedded_board import open_board
+from firmware_model.sim.truth import pull_belief_error
+from hil_stubs.reports.truth_sequences import board_with_monitor
+from hil_stubs.reports.register_sweep import run_one, run_writes, swept_registers
+from protocol import params as regmap
+
+
+def _ends() -> list[tuple[str, float, str, str]]:
+    foods, fidelities = sorted(FOODS), ("reduced", "default")
+    cases = [(par.name, float(v)) for par in swept_registers()
+             for v in sorted({par.minimum, par.maximum})]
+    return [(name, v, foods[i % len(foods)], fidelities[(i // len(foods)) % 2])
+            for i, (name, v) in enumerate(cases)]
+
+
+@pytest.mark.parametrize("name, value, food, fidelity", _ends(),
+                         ids=lambda x: f"{x:g}" if isinstance(x, float) else str(x))
+def test_a_register_at_an_end_of_its_range_is_honoured_or_refused_by_name(
+        name, value, food, fidelity):
+    outcome = run_one(name, value, food, fidelity)
+    assert outcome.clean, outcome
+
+
+@pytest.mark.parametrize("preset", ["open_depth", "close_depth"])
+def test_a_preset_depth_at_the_depth_limit_is_honoured(preset):
+    """The bound that depends on the sheet and the tension limit: a preset at exactly the
+    board's depth_limit (under a lowered tension limit, where the reach sets it) runs; just
+    past it is refused at write time (the other tests of the host API)."""
+
+    board = open_board(fidelity="reduced")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_param("tension_limit", 2.0)
+        limit = spoon.depth_limit
+    outcome = run_writes({"tension_limit": 2.0, preset: limit}, "grape", "reduced")
+    assert outcome.kind == "ok", outcome
+
+
+def test_the_sweep_covers_every_writable_register_but_the_links_own():
+    swept = {p.name for p in swept_registers()}
+    writable = {p.name for p in regmap.PARAMS if p.access is regmap.Access.RW}
+    assert writable - swept == {"node_id", "telemetry_rate", "status_rate"}
+
+
+def test_a_move_the_acceleration_limit_holds_times_out_naming_it():
+    """accel_limit at its floor (1 mm/s^2): a 6 mm move takes 4.9 s; the driver's 3 s wait
+    ends in a MoveTimeout naming ACCEL, where it named no limit."""
+    with hd.connect("sim:") as spoon:
+        spoon.wait_ready()
+        spoon.set_param("accel_limit", regmap.BY_NAME["accel_limit"].minimum)
+        with pytest.raises(hd.MoveTimeout) as exc:
+            spoon.set_depth(6e-3, timeout=1.0)
+        assert exc.value.status.active_limit is hd.ActiveLimit.ACCEL, exc.value.status
+        assert "ACCEL" in str(exc.value)
+
+
+@pytest.mark.parametrize("fidelity", ["reduced", "default"])
+def test_a_home_without_the_feedforward_is_true(fidelity):
+    """feedforward 0 homed 44 um off (55-63 um at rest in the routine, past the 50 um): the
+    reel-in ran on the integrator alone. Homing keeps the drive's own friction and inertia
+    terms, whatever the register; the move after it runs without them."""
+    board, monitor = board_with_monitor(fidelity=fidelity)
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_param("feedforward", 0)
+        spoon.home(timeout=6.0)
+        assert abs(pull_belief_error(board.simulator)) < 20e-6
+        st = spoon.set_depth(6e-3, timeout=6.0)
+        assert st.state is hd.State.HOLDING
+        assert board.simulator.firmware.feedforward.current(1e-3, 0.01, 0.0) == 0.0
