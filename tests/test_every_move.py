@@ -331,13 +331,16 @@ def test_a_grip_found_in_a_watchdog_hold_that_creeps_to_its_target_stays_held():
     hold at 0 mm, two opens pressing on it, the host silent: the watchdog's capped hold found
     the jam and gripped it; the jam taken away, the grip crept to its target and started a
     move, FAULT -> MOVING: the firmware raised IllegalTransition out of the simulator. It
-    now holds there by position until the fault is cleared."""
+    now holds there by position until the fault is cleared. (A settled grip now pays the
+    impact's excess out, which leaves a 0.6 N grip on the jam too little for the capped
+    hold to find: at 3 N it still does.)"""
     machine = TruthMachine76()
     machine.start(food=None)
     try:
         machine.recover(depth=0.003568616576549064)
         machine.home()
         machine.set_depth(depth=1.175494351e-38, speed=None, timeout=None)
+        machine.write_limit(name="grip_force", fraction=1.0)
         machine.jam(beyond=0.0002)
         machine.command(cmd="open", timeout=2.898413599339043)
         machine.command(cmd="open", timeout=2.724952080529846)

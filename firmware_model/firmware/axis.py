@@ -127,6 +127,9 @@ class Firmware:
         #: less the friction, and static friction keeps it there (the sheet is massless, the
         #: food a spring: nothing else changes the tension while it is still)
         self.slip_direction = 1.0
+        #: 0 approaching, 1 relaxed: how far a settled grip's pull has come down from its
+        #: approach to its hold (:mod:`.grip`)
+        self.grip_relief = 0.0
         self.quiet_ticks = 0  # depth ticks since the trajectory last planned an acceleration
         #: depth ticks since it last planned one above ``quiet_accel`` (the break test's)
         self.steady_ticks = 0
@@ -244,6 +247,7 @@ class Firmware:
             # grape is 57 um of belief). tests/test_every_move.py guards it
             self.grip_until = dx
             self.move_speed = speed
+            self.grip_relief = 0.0  # (approaching again: pulled in at the grip's tension)
             self.set_state(STATE.MOVING)
             return
         if self.mode not in (MODE.POSITION, MODE.CLOSING, MODE.GRIP):

@@ -118,6 +118,10 @@ class DetectorConfig:
     #: ms a grip's rotor must rest before the grip has settled (HOLDING): it creeps on the
     #: food a count every ~10 ms for a while after the impact
     grip_settle_ticks: int = 30
+    #: ms over which a settled grip's pull comes down from its approach (the grip's tension
+    #: plus the friction) to its hold (less the friction): slowly enough that the rotor
+    #: pays the impact's excess out at a creep, and stops where the tension is the grip's
+    grip_relax_ticks: int = 50
     #: m/s. A gripping rotor slower than this creeps onto its force, unbraked
     grip_creep_speed: float = 1.5e-3
     #: m/s. At rest: what the encoder's PLL reads of a rotor that has stopped (it decays to 0

@@ -20,6 +20,7 @@ def start_grip(fw: Firmware, target: float) -> None:
     fw.set_mode(MODE.GRIP)
     fw.grip_until = target  # a grip never pulls past the move's own target
     fw.slip_direction = 1.0  # met while pulling in
+    fw.grip_relief = 0.0
     fw.jam_reference = limits.tension_limit(fw)
     fw.detectors.reset_motion()
 
@@ -52,15 +53,34 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
         fw.food_pull = fw.dx_meas  # (the least pull the grip has held the food at)
     if abs(v_meas) > STILL_SPEED:
         fw.slip_direction = 1.0 if v_meas > 0.0 else -1.0
-    if fw.detectors.grip_settled.update(fw.state is STATE.MOVING and
-                                          abs(v_meas) < fw.detectors.config.rest_speed):
-        fw.set_state(STATE.HOLDING)  # settled on the food: the grip holds
+    det = fw.detectors
+    settled = det.grip_settled.update(fw.state is STATE.MOVING and
+                                      abs(v_meas) < det.config.rest_speed)
+    if fw.grip_relief == 0.0:
+        if settled:
+            # The approach pulled ``want + friction``: the rotor stopped with the tension
+            # anywhere from ``want`` up to 2 frictions past it (the impact's squeeze, which
+            # the gear's static friction keeps: 0.5 N of squeeze on a grape at a 0 N
+            # grip_force). Relaxed to ``want - friction``, it pays out until the tension is
+            # ``want``, from above: the friction now holds it there, and the tension is
+            # known to be the pull plus the friction. The grip holds once it rests again
+            fw.grip_relief = 1.0 / det.config.grip_relax_ticks
+            fw.slip_direction = -1.0
+            det.grip_settled.reset()
+    elif fw.grip_relief < 1.0:
+        fw.grip_relief = min(1.0, fw.grip_relief + 1.0 / det.config.grip_relax_ticks)
+    elif settled:
+        fw.set_state(STATE.HOLDING)  # settled on the food, relaxed: the grip holds
     # brake the rotor's impact, not its creep: below 1.5 mm/s (a count every 4 ms) the
     # PLL's speed is one count's blip, and braking on it makes the grip stick and slip
     # for half a second short of its force
     creep = fw.detectors.config.grip_creep_speed
     excess = v_meas - (creep if v_meas > creep else (-creep if v_meas < -creep else v_meas))
-    i = static_pull(fw, want) / c.force_per_amp - c.grip_damping * excess
+    # (the approach reaches ``want`` at least, or where the hard limit stops its pull short
+    # of ``want + friction``, that pull less the friction: the relax comes down from there)
+    approach = static_pull(fw, want)
+    pull = approach - fw.grip_relief * 2.0 * c.friction_force
+    i = pull / c.force_per_amp - c.grip_damping * excess
     i_limit = limits.current_limit(fw)
     fw.i_ref = max(-i_limit, min(i, i_limit))
     # what holds the grip short of its force is the limit in force: a grip_force the
