@@ -16,6 +16,7 @@ from hypothesis import given, settings, strategies as st
 import host_driver as hd
 from hil_stubs.reports.detector_latency import string_break
 from hil_stubs.reports.truth_sequences import TruthMachine, assert_holding_at, board_with_monitor
+from firmware_model.firmware import grip
 from firmware_model.firmware.modes import MODE
 from firmware_model.firmware.trajectory import Trajectory
 from firmware_model.sim.truth import BELIEF_MOVING, true_pull
@@ -327,26 +328,27 @@ def test_a_move_the_watchdog_cuts_short_on_food_becomes_a_grip():
 
 
 def test_a_grip_found_in_a_watchdog_hold_that_creeps_to_its_target_stays_held():
-    """The 10 000 on this session's firmware (seed 42), replayed: a jam 0.2 mm ahead of a
-    hold at 0 mm, two opens pressing on it, the host silent: the watchdog's capped hold found
-    the jam and gripped it; the jam taken away, the grip crept to its target and started a
-    move, FAULT -> MOVING: the firmware raised IllegalTransition out of the simulator. It
-    now holds there by position until the fault is cleared. (A settled grip now pays the
-    impact's excess out, which leaves a 0.6 N grip on the jam too little for the capped
-    hold to find: at 3 N it still does.)"""
+    """The 10 000 on an earlier firmware (seed 42): a jam 0.2 mm ahead of a hold at 0 mm,
+    two opens pressing on it, the host silent: the watchdog's capped hold found the jam and
+    gripped it; the jam taken away, the grip crept to its target and started a move, FAULT
+    -> MOVING: the firmware raised IllegalTransition out of the simulator. A settled grip
+    now pays the impact's excess out, and that sequence no longer leaves the capped hold
+    anything to find, so the grip is made here as the capped hold makes one (its obstacle
+    test, on food it finds): on a grape, in the watchdog's FAULT. The grape taken away, the
+    grip creeps to its target and holds there by position until the fault is cleared."""
     machine = TruthMachine76()
-    machine.start(food=None)
+    machine.start(food="grape")
     try:
-        machine.recover(depth=0.003568616576549064)
-        machine.home()
-        machine.set_depth(depth=1.175494351e-38, speed=None, timeout=None)
-        machine.write_limit(name="grip_force", fraction=1.0)
-        machine.jam(beyond=0.0002)
-        machine.command(cmd="open", timeout=2.898413599339043)
-        machine.command(cmd="open", timeout=2.724952080529846)
-        machine.host_silent(silence=1.4528137134650576)
+        # (a cap above the sheet's 2.2 N at the grape, so that the grip can pull in)
+        machine.spoon.set_param("hold_tension_limit", 3.0)
+        machine.command(cmd="close", timeout=3.0)
+        machine.host_silent(silence=0.7)
         fw = machine.sim.firmware
-        assert fw.faults.latched == Fault.WATCHDOG and fw.mode is MODE.GRIP
+        assert fw.faults.latched == Fault.WATCHDOG and fw.state is State.FAULT
+        grip.start_grip(fw, fw.dx_meas + 0.3e-3)  # (the capped hold's grip on what it finds)
+        machine.sim.plant.food = None
+        machine.host_silent(silence=0.5)
+        assert fw.state is State.FAULT and fw.mode is MODE.POSITION
         machine.recover(depth=0.005723126903471588)
         assert fw.state is State.HOLDING and not fw.faults.latched
     finally:

@@ -130,6 +130,12 @@ class Firmware:
         #: 0 approaching, 1 relaxed: how far a settled grip's pull has come down from its
         #: approach to its hold (:mod:`.grip`)
         self.grip_relief = 0.0
+        #: N: the tension a grip met at its move's target holds there (the food at the
+        #: target pushes less than grip_force asks), or None: the grip may pull to its own
+        self.grip_ceiling: float | None = None
+        #: N: a relaxing grip's tension while its rotor has not slipped: static friction
+        #: keeps the string's tension while the pull comes down under it; None otherwise
+        self.grip_still_tension: float | None = None
         self.quiet_ticks = 0  # depth ticks since the trajectory last planned an acceleration
         #: depth ticks since it last planned one above ``quiet_accel`` (the break test's)
         self.steady_ticks = 0
@@ -248,6 +254,7 @@ class Firmware:
             self.grip_until = dx
             self.move_speed = speed
             self.grip_relief = 0.0  # (approaching again: pulled in at the grip's tension)
+            self.grip_ceiling = None
             self.set_state(STATE.MOVING)
             return
         if self.mode not in (MODE.POSITION, MODE.CLOSING, MODE.GRIP):

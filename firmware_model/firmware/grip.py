@@ -21,6 +21,8 @@ def start_grip(fw: Firmware, target: float) -> None:
     fw.grip_until = target  # a grip never pulls past the move's own target
     fw.slip_direction = 1.0  # met while pulling in
     fw.grip_relief = 0.0
+    fw.grip_ceiling = None
+    fw.grip_still_tension = None
     fw.jam_reference = limits.tension_limit(fw)
     fw.detectors.reset_motion()
 
@@ -28,7 +30,19 @@ def start_grip(fw: Firmware, target: float) -> None:
 def grip_step(fw: Firmware, v_meas: float) -> None:
     """Force control: tension = sheet force + grip force through the linkage, damped."""
     c = fw.config
-    if fw.dx_meas >= fw.grip_until:
+    dx = min(max(fw.dx_meas, 0.0), fw.sheet.model_top)
+    sheet_force = fw.feedforward.sheet_force(dx)
+    if fw.dx_meas >= fw.grip_until and fw.grip_ceiling is None and \
+            fw.state is not STATE.FAULT and \
+            fw.reported_tension - sheet_force > fw.contact_threshold:
+        # food met at the move's own target (a release to a depth the food still fills, a
+        # close whose target is where the food begins): the grip holds the tension it has
+        # there, not grip_force, which would pull past the target (set_depth 5-50 um short
+        # of a grip's depth never ended: a position move and a grip in turn, each tick)
+        fw.grip_ceiling = fw.reported_tension
+        fw.grip_relief = 1.0  # (pulled no further: what it has there is what it holds,
+        fw.slip_direction = -1.0  # from above once the rotor has stopped on it)
+    if fw.dx_meas >= fw.grip_until and fw.grip_ceiling is None:
         # it crept to the move's target: nothing held it short (no food, or a contact
         # the residual misread near the stiff end of the stroke): the move ends at its
         # target, and a grip never creeps past it toward the stroke limit; nor is there
@@ -43,16 +57,19 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
             fw.move_to(fw.grip_until, fw.move_speed)
         motion.position_step(fw, v_meas)
         return
-    dx = min(max(fw.dx_meas, 0.0), fw.sheet.model_top)
-    sheet_force = fw.feedforward.sheet_force(dx)
     asked = sheet_force + fw.grip_force * lever(fw, dx)
     limit = limits.tension_limit(fw)
-    want = min(asked, limit)
+    ceiling = fw.grip_ceiling
+    want = min(asked, limit) if ceiling is None else min(asked, limit, ceiling)
     fw.grip_tension = want
     if fw.food_pull is None or fw.dx_meas < fw.food_pull:
         fw.food_pull = fw.dx_meas  # (the least pull the grip has held the food at)
-    if abs(v_meas) > STILL_SPEED:
+    # (while the pull comes down the rotor can slip only outward: a count's blip inward on
+    # the PLL's speed there read as a slip in, and the tension as two frictions short)
+    relaxing = 0.0 < fw.grip_relief < 1.0
+    if v_meas < -STILL_SPEED or (v_meas > STILL_SPEED and not relaxing):
         fw.slip_direction = 1.0 if v_meas > 0.0 else -1.0
+        fw.grip_still_tension = None
     det = fw.detectors
     settled = det.grip_settled.update(fw.state is STATE.MOVING and
                                       abs(v_meas) < det.config.rest_speed)
@@ -63,12 +80,16 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
             # the gear's static friction keeps: 0.5 N of squeeze on a grape at a 0 N
             # grip_force). Relaxed to ``want - friction``, it pays out until the tension is
             # ``want``, from above: the friction now holds it there, and the tension is
-            # known to be the pull plus the friction. The grip holds once it rests again
+            # known to be the pull plus the friction. The grip holds once it rests again.
+            # While the pull comes down the still rotor's tension stays what it was
+            fw.grip_still_tension = fw.reported_tension
             fw.grip_relief = 1.0 / det.config.grip_relax_ticks
             fw.slip_direction = -1.0
             det.grip_settled.reset()
     elif fw.grip_relief < 1.0:
         fw.grip_relief = min(1.0, fw.grip_relief + 1.0 / det.config.grip_relax_ticks)
+        if fw.grip_relief == 1.0:
+            fw.grip_still_tension = None  # (relaxed: the pull plus the friction again)
     elif settled:
         fw.set_state(STATE.HOLDING)  # settled on the food, relaxed: the grip holds
     # brake the rotor's impact, not its creep: below 1.5 mm/s (a count every 4 ms) the
@@ -86,9 +107,11 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
     # what holds the grip short of its force is the limit in force: a grip_force the
     # tension limit cannot carry reads TENSION, not GRIP (grip_force 3 N on a grape holds
     # 1.3 N of squeeze under the factory 4 N); the watchdog's cap keeps its own name
+    # (and one the move's target holds short, with a ceiling, none: it is where it was sent)
     if fw.active_limit is not LIMIT.HOLD_CAP:
         fw.active_limit = LIMIT.CURRENT if abs(i) > i_limit else \
-            LIMIT.TENSION if asked > want else LIMIT.GRIP
+            LIMIT.GRIP if asked <= want else \
+            LIMIT.TENSION if limit <= want else LIMIT.NONE
     fw.depth_loop.trajectory.reset(fw.dx_meas)
     fw.unsettle()  # braking the rotor is no planned acceleration: nothing is settled
     if fw.dx_meas > fw.stroke_limit:

@@ -21,12 +21,13 @@ def stretch_tension(fw: Firmware) -> float:
     The sheet model's force at the wound length, not the current-based estimate: static
     friction makes the latter wander by +-0.6 N while holding, which through the stretch
     would move ``dx`` by 25 um and make the loop hunt. While gripping food (the food adds
-    to what the model knows, and force control does not hunt) the current-based estimate:
-    held still it is the motor's pull, the middle of the +-0.6 N band static friction
-    leaves the true tension in, so the stretch errs by at most 23 um (an impact can leave
-    the tension 1.2 N past the grip's command, 46 um of stretch)."""
+    to what the model knows, and force control does not hunt) the grip's reported tension:
+    the current-based estimate moving, and held still the motor's pull less the friction the
+    way the rotor last slipped. Not the still motor's pull alone: the relax lowers it by
+    1.2 N under a tension that does not change, and the belief ran 35 um ahead of the
+    sheet."""
     if fw.mode is MODE.GRIP:
-        return fw.tension_est
+        return reported_tension(fw)
     return fw.feedforward.sheet_force(fw.encoder.pull(0.0)) if fw.homed else 0.0
 
 
@@ -42,11 +43,14 @@ def reported_tension(fw: Firmware) -> float:
     estimate; still or holding without food: the model's, since static friction then
     hides the truth (and a rotor settling into a hold draws braking current that is no
     tension); gripping food: the current-based estimate, and held still the motor's pull
-    less the friction the way the rotor last slipped (the model knows nothing of the
-    food)."""
+    less the friction the way the rotor last slipped, and while a settled grip's pull comes
+    down under a rotor that has not slipped, the tension it had (the model knows nothing
+    of the food)."""
     if fw.mode in (MODE.OFF, MODE.BRAKE):
         return stretch_tension(fw) if fw.homed else 0.0
     if fw.mode is MODE.GRIP:
+        if fw.grip_still_tension is not None:
+            return fw.grip_still_tension
         if abs(fw.encoder.pulley_speed) > STILL_SPEED:
             return fw.tension_est
         return max(0.0, fw.tension_est

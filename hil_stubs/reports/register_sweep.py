@@ -17,12 +17,15 @@ plant's sheet is the one the registers then describe. The outcome of each is one
 """
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
 import math
+import os
 from dataclasses import dataclass
-from typing import Iterator
+from typing import Any, Iterator
 
 import host_driver as hd
+from firmware_model.plant.food import FOODS
 from firmware_model.serve.embedded_board import open_board
 from firmware_model.sheet.kirigami import SHEETS, Sheet
 from firmware_model.sim.truth import TruthMonitor, TruthViolation
@@ -112,8 +115,8 @@ def _sheet_told(sheet: Sheet, writes: dict[str, float]) -> Sheet:
     """The sheet the writes describe: a lab writes the sheet registers for the sheet it
     fits, so the plant is that sheet (registers that misdescribe the plant's sheet are
     SHEET_MISMATCH's, ``tests/test_sheets.py``)."""
-    fields = {name.removeprefix("sheet_"): value for name, value in writes.items()
-              if name.startswith("sheet_")}
+    fields: dict[str, Any] = {name.removeprefix("sheet_"): value
+                              for name, value in writes.items() if name.startswith("sheet_")}
     return dataclasses.replace(sheet, **fields) if fields else sheet
 
 
@@ -125,24 +128,47 @@ def _routine(spoon: hd.KiriSpoon) -> Iterator:
     yield spoon.open
 
 
-def sweep(foods: tuple[str | None, ...] = ("grape",), fidelity: str = "reduced",
-          progress: bool = True) -> list[Outcome]:
-    """Every swept register at each of :func:`values_of`, on each food."""
-    jobs = [(par.name, v, food) for par in swept_registers() for v in values_of(par)
-            for food in foods]
-    out = []
-    with Progress("register sweep", len(jobs), enabled=progress) as prog:
-        for name, value, food in jobs:
-            out.append(run_one(name, value, food, fidelity))
-            prog.step(f"{name}={value:g}")
+def sweep(foods: tuple[str | None, ...] = ("grape",), fidelities: tuple[str, ...] = ("reduced",),
+          progress: bool = True, jobs: int = 1) -> list[Outcome]:
+    """Every swept register at each of :func:`values_of`, on each food and fidelity, on
+    ``jobs`` worker processes (each run is a fresh board: they share nothing)."""
+    runs = [(par.name, v, food, fid) for par in swept_registers() for v in values_of(par)
+            for food in foods for fid in fidelities]
+    with Progress("register sweep", len(runs), enabled=progress) as prog, \
+            concurrent.futures.ProcessPoolExecutor(jobs) as pool:
+        out = []
+        for o in pool.map(_run_packed, runs):
+            out.append(o)
+            prog.step(f"{o.name}={o.value:g} {o.food} {o.fidelity}: {o.kind}")
     return out
 
 
-if __name__ == "__main__":
-    import sys
-    fid = sys.argv[1] if len(sys.argv) > 1 else "reduced"
-    results = sweep(fidelity=fid)
+def _run_packed(run: tuple[str, float, str | None, str]) -> Outcome:
+    return run_one(*run)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m hil_stubs.reports.register_sweep [--all] [--jobs N]``: the table of
+    outcomes and the count; exit 1 if any is neither clean nor refused by name."""
+    import argparse
+    ap = argparse.ArgumentParser(prog="python -m hil_stubs.reports.register_sweep",
+                                 description=__doc__.split("\n\n")[0])
+    ap.add_argument("--all", action="store_true",
+                    help="every study food on both fidelities (512 runs), not grape, reduced")
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="worker processes")
+    args = ap.parse_args(argv)
+    foods: tuple[str | None, ...] = tuple(sorted(FOODS)) if args.all else ("grape",)
+    fidelities = ("reduced", "default") if args.all else ("reduced",)
+    results = sweep(foods, fidelities, jobs=args.jobs)
     for r in results:
-        print(f"{r.name:20s} {r.value:<12g} {r.kind:10s} {r.detail[:110]}")
+        print(f"{r.name:20s} {r.value:<12g} {str(r.food):8s} {r.fidelity:8s} {r.kind:10s} "
+              f"{r.detail[:100]}")
     bad = [r for r in results if not r.clean]
-    print(f"{len(results) - len(bad)} clean, {len(bad)} not, of {len(results)}")
+    kinds = {k: sum(r.kind == k for r in results) for k in ("ok", "refused", "opted out")}
+    print(f"{len(results) - len(bad)} clean ({', '.join(f'{n} {k}' for k, n in kinds.items())}),"
+          f" {len(bad)} not, of {len(results)}")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,54 @@
+"""Targets at the edge of a grip: a release to just short of where a grip holds, and a close
+whose target is where the food begins. Each ended in MoveTimeout: at the target the food
+still pushed, a position move saw an obstacle and made a grip, and the grip, pulling for
+grip_force, passed the target and made a position move, each tick in turn."""
+from __future__ import annotations
+
+import pytest
+import scipy.optimize
+
+import host_driver as hd
+from firmware_model.plant.food import FOODS
+from hil_stubs.reports.truth_sequences import board_with_monitor
+
+#: m of depth a grip met at its target may end short of it: it holds the tension it met
+#: there, and the relax pays out until the tension is that (0.13 mm measured)
+SHORT_OF_TARGET = 0.2e-3
+
+
+def _check_holding(st: hd.Status, target: float) -> None:
+    assert st.state is hd.State.HOLDING and st.faults == hd.Fault.NONE, st
+    assert target - SHORT_OF_TARGET <= st.depth <= target + 20e-6, (st.depth, target)
+
+
+@pytest.mark.parametrize("short", [0.0, 5e-6, 10e-6, 20e-6, 50e-6])
+@pytest.mark.parametrize("food", sorted(FOODS))
+def test_a_release_to_just_short_of_a_grip_ends_holding(food, short):
+    board, monitor = board_with_monitor(food=food, fidelity="reduced")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        target = spoon.close(timeout=6.0).depth - short
+        _check_holding(spoon.set_depth(target, timeout=3.0), target)
+
+
+@pytest.mark.parametrize("past", [-20e-6, 0.0, 5e-6, 20e-6, 50e-6])
+@pytest.mark.parametrize("food", sorted(FOODS))
+def test_a_close_to_where_the_food_begins_ends_holding(food, past):
+    board, monitor = board_with_monitor(food=food, fidelity="reduced")
+    sheet = board.simulator.plant.load.sheet
+    touch = scipy.optimize.brentq(lambda d: sheet.width(d) - FOODS[food].width,
+                                  0.0, sheet.model_top)
+    target = float(sheet.depth(touch)) + past
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_param("close_depth", target)
+        _check_holding(spoon.close(timeout=3.0), target)
+
+
+@pytest.mark.parametrize("food, short", [("cheese", 0.0), ("sausage", 20e-6), ("grape", 5e-6)])
+def test_the_edges_of_a_grip_end_holding_on_the_default_fidelity(food, short):
+    board, monitor = board_with_monitor(food=food, fidelity="default")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        target = spoon.close(timeout=6.0).depth - short
+        _check_holding(spoon.set_depth(target, timeout=3.0), target)
