@@ -8,11 +8,12 @@ report runs the whole product (every value on every food and fidelity).
 from __future__ import annotations
 
 import pytest
+from hypothesis import given, settings, strategies as st, target
 
 import host_driver as hd
 from firmware_model.plant.food import FOODS
 from firmware_model.serve.embedded_board import open_board
-from firmware_model.sim.truth import pull_belief_error
+from firmware_model.sim.truth import BELIEF_AT_REST, pull_belief_error
 from hil_stubs.reports.truth_sequences import board_with_monitor
 from hil_stubs.reports.register_sweep import run_one, run_writes, swept_registers
 from protocol import params as regmap
@@ -31,6 +32,26 @@ def _ends() -> list[tuple[str, float, str, str]]:
 def test_a_register_at_an_end_of_its_range_is_honoured_or_refused_by_name(
         name, value, food, fidelity):
     outcome = run_one(name, value, food, fidelity)
+    assert outcome.clean, outcome
+
+
+def _value_of(par: regmap.Param) -> st.SearchStrategy[float]:
+    """Any value of the register's range (both of a bool's)."""
+    if par.kind is regmap.Kind.BOOL:
+        return st.sampled_from([0.0, 1.0])
+    return st.floats(float(par.minimum), float(par.maximum), allow_nan=False)
+
+
+@settings(max_examples=10, deadline=None, derandomize=True)
+@given(data=st.data())
+def test_any_value_of_any_register_is_honoured_or_refused_by_name(data):
+    """Drawn anywhere in a register's range, not only at its ends, on any study food; the
+    search leans toward the values that bring the belief at rest nearest its 50 um."""
+    par = data.draw(st.sampled_from(swept_registers()), label="register")
+    value = data.draw(_value_of(par), label=par.name)
+    food = data.draw(st.sampled_from(sorted(FOODS)), label="food")
+    outcome = run_one(par.name, value, food, "reduced")
+    target(outcome.belief / BELIEF_AT_REST, label="belief at rest, of its bound")
     assert outcome.clean, outcome
 
 

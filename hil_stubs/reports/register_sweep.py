@@ -49,6 +49,9 @@ class Outcome:
     fidelity: str
     kind: str
     detail: str = ""
+    #: m: the largest believed-against-true pull at rest the monitor saw (a near miss shows
+    #: as this close to its 50 um bound)
+    belief: float = 0.0
 
     @property
     def clean(self) -> bool:
@@ -86,7 +89,7 @@ def run_writes(writes: dict[str, float], food: str | None = "grape",
     name, value = list(writes.items())[-1]
 
     def outcome(kind: str, detail: str = "") -> Outcome:
-        return Outcome(name, value, food, fidelity, kind, detail)
+        return Outcome(name, value, food, fidelity, kind, detail, monitor.rest.worst)
 
     try:
         with hd.connect("sim:", board=board) as spoon:
