@@ -31,8 +31,9 @@ from firmware_model.firmware.config import BoardConfig
 from firmware_model.firmware.encoder_decoder import EncoderDecoder
 from protocol import params as regmap
 
-#: rad/s: the encoder PLL's bandwidth, as the firmware builds it
-PLL_BANDWIDTH = float(EncoderDecoder.pll_bandwidth)
+#: rad/s: the encoder PLL's bandwidth, as the firmware builds it (read off an instance: the
+#: compiled build keeps no class-level default)
+PLL_BANDWIDTH = EncoderDecoder(BoardConfig()).pll_bandwidth
 #: the factor each register's limit keeps from the model's stability boundary (3 dB)
 GAIN_MARGIN = math.sqrt(2.0)
 #: N/m: the stiffest the sheet's force gets in pull over the paper's sheets at their reach
