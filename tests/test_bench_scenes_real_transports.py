@@ -38,7 +38,9 @@ def test_grasp_each_study_food_over_a_pty(food):
             spoon.open()
             st = spoon.close()
             assert st.contact and st.active_limit is hd.ActiveLimit.GRIP
-            assert 0 < st.grip_force <= 1.1 * regmap.lookup("grip_force").default
+            # (the settled grip's squeeze within 0.15 N of grip_force; status read as the
+            # grip turns HOLDING, within 0.1 N of it: tests/test_grip_force.py)
+            assert abs(st.grip_force - regmap.lookup("grip_force").default) <= 0.15
 
 
 def test_grasp_over_slcan():

@@ -11,6 +11,9 @@ from . import grip
 from .modes import FLAG, MODE, STATE
 from .tension_observer import STILL_SPEED
 
+#: m/s: a gripping rotor faster than this is moving for the tension it reports
+GRIP_MOVING_SPEED = 3e-3
+
 if TYPE_CHECKING:  # pragma: no cover
     from .axis import Firmware
 
@@ -51,7 +54,10 @@ def reported_tension(fw: Firmware) -> float:
     if fw.mode is MODE.GRIP:
         if fw.grip_still_tension is not None:
             return fw.grip_still_tension
-        if abs(fw.encoder.pulley_speed) > STILL_SPEED:
+        # (moving is faster than a creep's count blips: a slow creep counts a step every
+        # few ms, which the PLL reads as 1.7-2 mm/s for a tick, and the bare estimate then
+        # read 0.47 N of squeeze off)
+        if abs(fw.encoder.pulley_speed) > GRIP_MOVING_SPEED:
             return fw.tension_est
         return max(0.0, fw.tension_est
                    - fw.slip_direction * fw.config.friction_force)
