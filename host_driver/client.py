@@ -15,6 +15,7 @@ from __future__ import annotations
 import numbers
 import queue
 import threading
+import dataclasses
 from dataclasses import dataclass
 from typing import Callable, Iterator, TypeVar, cast
 
@@ -430,7 +431,7 @@ class KiriSpoon:
     # --- parameters -------------------------------------------------------------------
     def get_param(self, name: str | int) -> float:
         """A parameter's value (SI), by name or id."""
-        par = self.describe_param(name)
+        par = self._register(name)
         reply = self._request(lambda s: p.GetParam(s, par.id), f"get_param {par.name}",
                               p.ParamValue)
         return float(reply.value)
@@ -438,7 +439,7 @@ class KiriSpoon:
     def set_param(self, name: str | int, value: float) -> float:
         """Write a parameter; validated here against the register map, and by the board.
         Returns the value the board applied."""
-        par = self.describe_param(name)
+        par = self._register(name)
         if par.access is not regmap.Access.RW:
             raise InvalidArgument(f"{par.name} is {par.access.name.lower()}: not writable")
         try:
@@ -461,8 +462,19 @@ class KiriSpoon:
             self._beat_for(float(reply.value))
         return float(reply.value)
 
+    def describe_param(self, name: str | int) -> regmap.Param:
+        """A parameter's register, by name or id, with the range this board takes: a
+        register the map bounds by another (``open_depth`` by ``depth_limit``) has that
+        register's value on this board as its maximum."""
+        par = self._register(name)
+        if not par.bound:
+            return par
+        live = {"depth_limit": self.depth_limit}  # (the bounds the driver reads at connect)
+        return dataclasses.replace(par, maximum=min(par.maximum, live[par.bound]))
+
     @staticmethod
-    def describe_param(name: str | int) -> regmap.Param:
+    def _register(name: str | int) -> regmap.Param:
+        """The register map's entry for a parameter name or id."""
         if isinstance(name, bool) or not isinstance(name, (str, int)):
             raise InvalidArgument(f"parameter must be a name or id, got {type(name).__name__}")
         try:

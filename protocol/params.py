@@ -28,7 +28,9 @@ class Kind(enum.Enum):
 
 @dataclass(frozen=True)
 class Param:
-    """One register. ``minimum``/``maximum`` bound writes; ``default`` is the factory value."""
+    """One register. ``minimum``/``maximum`` bound writes; ``default`` is the factory value.
+    ``bound``, when set, names the read-only register whose value on a board bounds this
+    one's writes there too (a board refuses past it, ``OUT_OF_RANGE``)."""
 
     id: int
     name: str
@@ -39,6 +41,7 @@ class Param:
     default: float
     access: Access
     doc: str
+    bound: str = ""
 
     def check(self, value: float) -> float:
         """Validate a value for this parameter; return it as stored (ints made exact)."""
@@ -65,8 +68,16 @@ class Param:
         return v
 
 
-def _p(pid, name, kind, unit, lo, hi, default, access, doc):
-    return Param(pid, name, Kind(kind), unit, lo, hi, default, Access(access), doc)
+def _p(pid, name, kind, unit, lo, hi, default, access, doc, bound=""):
+    return Param(pid, name, Kind(kind), unit, lo, hi, default, Access(access), doc, bound)
+
+
+#: m: the deepest depth a board reaches on any sheet its registers may describe: the depth at
+#: ``stroke_hard_fraction`` of the collapse pull of the largest (``sheet_lx0`` and
+#: ``sheet_ly0`` 0.1 m: 46.495 mm; ``tests/test_protocol.py`` computes it over the box). A
+#: preset past it is past every board's ``depth_limit``: no value in the range is one that
+#: no board could honour
+DEEPEST_DEPTH = 0.0465
 
 
 #: Hard limits. Tension 5 N (issue #5); current 1.2 A, below the N20's 1.5 A stall current
@@ -88,8 +99,10 @@ PARAMS: tuple[Param, ...] = HARD_LIMITS + (
        "tension cap of the watchdog safe hold"),
     _p(0x13, "grip_force", "float", "N", 0.0, 3.0, 0.6, "rw",
        "squeeze on food above the sheet's own force while holding"),
-    _p(0x14, "open_depth", "float", "m", 0.0, 0.05, 3.0e-3, "rw", "spoon-shape preset depth"),
-    _p(0x15, "close_depth", "float", "m", 0.0, 0.05, 11.0e-3, "rw", "wrap preset depth"),
+    _p(0x14, "open_depth", "float", "m", 0.0, DEEPEST_DEPTH, 3.0e-3, "rw",
+       "spoon-shape preset depth, up to the board's depth_limit", "depth_limit"),
+    _p(0x15, "close_depth", "float", "m", 0.0, DEEPEST_DEPTH, 11.0e-3, "rw",
+       "wrap preset depth, up to the board's depth_limit", "depth_limit"),
     _p(0x16, "speed_limit", "float", "m/s", 1e-4, 0.25, 0.12, "rw", "pull speed limit"),
     _p(0x17, "accel_limit", "float", "m/s^2", 1e-3, 50.0, 4.0, "rw",
        "pull acceleration limit, never more than the drive can follow (SPEC: the plan)"),
@@ -138,7 +151,7 @@ PARAMS: tuple[Param, ...] = HARD_LIMITS + (
        "pull limit in force: stroke_hard_fraction * dx_max of the sheet, or less where "
        "the sheet's force comes within reach_margin of what the tension and current limits "
        "hold"),
-    _p(0x55, "depth_limit", "float", "m", 0.0, 0.1, 0.0, "ro",
+    _p(0x55, "depth_limit", "float", "m", 0.0, DEEPEST_DEPTH, 0.0, "ro",
        "deepest depth any command or preset may ask for: the depth at stroke_limit"),
 )
 
@@ -157,3 +170,15 @@ def lookup(key: int | str) -> Param:
 def defaults() -> dict[int, float]:
     """Factory values of every parameter, by id."""
     return {p.id: float(p.default) for p in PARAMS}
+
+
+def markdown_table() -> str:
+    """The register map as ``protocol/SPEC.md`` prints it (a test holds the two equal)."""
+    rows = ["| id | name | type | unit | range | default | access |",
+            "|---|---|---|---|---|---|---|"]
+    for par in PARAMS:
+        bound = f", at most `{par.bound}`" if par.bound else ""
+        rows.append(f"| 0x{par.id:02X} | `{par.name}` | {par.kind.value} | {par.unit} | "
+                    f"[{par.minimum:g}, {par.maximum:g}]{bound} | {par.default:g} | "
+                    f"{par.access.value} |")
+    return "\n".join(rows)

@@ -58,13 +58,18 @@ def test_injector_cuts_the_link_and_the_watchdog_trips():
         try:
             with hd.connect(proxy.name, reply_timeout=0.2, heartbeat_period=0.02) as spoon:
                 # 1.5 s: a loaded host's stalls (0.375 s of wall time at 4x) do not trip it,
-                # the unplug below (2.4 s of board time) does
+                # the unplug below does
                 spoon.set_param("watchdog_timeout", 1.5)
                 spoon.wait_ready()
                 spoon.set_depth(5e-3)
                 up.cut = down.cut = True           # unplug
-                with pytest.raises(hd.LinkTimeout):  # 0.6 s of retries: 2.4 s of board time
-                    spoon.status()
+                # retries for 3 s of wall time: 12 s of board time at 4x. The paced board
+                # drops time it falls behind by (a quarter second at a time), so a loaded
+                # host gives it less: 0.6 s of wall time once passed as under the 1.5 s
+                unplugged = time.monotonic() + 3.0
+                while time.monotonic() < unplugged:
+                    with pytest.raises(hd.LinkTimeout):
+                        spoon.status()
                 up.cut = down.cut = False          # plug back in
                 st = poll(spoon, lambda s: "WATCHDOG" in str(s.faults))
                 assert st.state is hd.State.FAULT and st.depth == pytest.approx(5e-3, abs=0.2e-3)

@@ -97,11 +97,10 @@ def test_every_register_takes_its_documented_bounds(spoon, name):
     """The register map's minimum and maximum, written as documented, are taken: the wire
     carries float32, and float32(1.2) is 1.2000000477, which the board refused for
     ``current_limit`` (OUT_OF_RANGE) until a bound as the wire rounds it became the bound."""
-    par = regmap.lookup(name)
+    par = spoon.describe_param(name)  # (a preset depth's: the board's depth limit)
     restore = spoon.get_param(name)
-    # (a preset depth's bound in force is the board's depth limit, under the map's)
-    top = spoon.depth_limit if name in ("open_depth", "close_depth") else par.maximum
-    for bound in (par.minimum, top):
+    assert par.maximum == (spoon.depth_limit if par.bound else regmap.lookup(name).maximum)
+    for bound in (par.minimum, par.maximum):
         assert spoon.set_param(name, bound) == pytest.approx(bound, rel=1e-6)
         assert spoon.link.board.simulator.firmware.store.get(name) == pytest.approx(
             bound, rel=1e-7)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import pathlib
 import random
 
 import cantools
@@ -248,3 +249,27 @@ def test_names_print_as_words():
     assert str(p.Fault.WATCHDOG | p.Fault.STRING_BREAK) == "STRING_BREAK|WATCHDOG"
     assert str(p.Fault(0)) == "NONE"
     assert str(p.State.HOLDING) == "HOLDING" and str(p.NackReason.NOT_HOMED) == "NOT_HOMED"
+
+
+def test_spec_prints_the_register_map_as_it_is():
+    """SPEC's register table is the map's own rendering: a range narrowed in the code and not
+    in the document (or the reverse) fails here."""
+    spec = (pathlib.Path(p.__file__).parent / "SPEC.md").read_text()
+    assert params.markdown_table() in spec
+
+
+def test_the_preset_depths_reach_the_deepest_depth_limit_of_any_register_sheet():
+    """``DEEPEST_DEPTH`` is the depth at the stroke's hard fraction of the deepest sheet the
+    sheet registers describe, over every corner of their box (the depth grows with the
+    sheet's width and length and does not depend on its stiffnesses)."""
+    from firmware_model.sheet.kirigami import Sheet
+    fraction = params.lookup("stroke_hard_fraction").default
+    lx, ly = params.lookup("sheet_lx0"), params.lookup("sheet_ly0")
+    deepest = max(
+        float(sheet.depth(fraction * sheet.dx_max))
+        for sheet in (Sheet("corner", "-", 1e-4, 1e-3, lx0=a, ly0=b, kx=171.78, ky=9.25)
+                      for a in (lx.minimum, lx.maximum) for b in (ly.minimum, ly.maximum)))
+    assert deepest <= params.DEEPEST_DEPTH < deepest + 0.1e-3
+    for name in ("open_depth", "close_depth"):
+        par = params.lookup(name)
+        assert par.maximum == params.DEEPEST_DEPTH and par.bound == "depth_limit"

@@ -136,6 +136,10 @@ class Firmware:
         #: N: a relaxing grip's tension while its rotor has not slipped: static friction
         #: keeps the string's tension while the pull comes down under it; None otherwise
         self.grip_still_tension: float | None = None
+        #: N: the motor's static pull a grip commands (its current less the damping on the
+        #: rotor's speed, within the current limit): what a still rotor's tension is read
+        #: from, the way it last slipped
+        self.grip_pull = 0.0
         self.quiet_ticks = 0  # depth ticks since the trajectory last planned an acceleration
         #: depth ticks since it last planned one above ``quiet_accel`` (the break test's)
         self.steady_ticks = 0

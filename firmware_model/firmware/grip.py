@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from . import fault_actions, limits, motion
+from . import fault_actions, limits, motion, reporting
 from .modes import FAULT, LIMIT, MODE, STATE
 from .tension_observer import STILL_SPEED
 
@@ -23,6 +23,7 @@ def start_grip(fw: Firmware, target: float) -> None:
     fw.grip_relief = 0.0
     fw.grip_ceiling = None
     fw.grip_still_tension = None
+    fw.grip_pull = fw.tension_est + fw.config.friction_force  # (until its first step)
     fw.jam_reference = limits.tension_limit(fw)
     fw.detectors.reset_motion()
 
@@ -32,14 +33,16 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
     c = fw.config
     dx = min(max(fw.dx_meas, 0.0), fw.sheet.model_top)
     sheet_force = fw.feedforward.sheet_force(dx)
+    # what the current says the string pulls (the reported tension, read off the commanded
+    # pull, knows nothing of a rotor the damping brakes: food taken away read as still there)
+    measured = reporting.current_grip_tension(fw)
     if fw.dx_meas >= fw.grip_until and fw.grip_ceiling is None and \
-            fw.state is not STATE.FAULT and \
-            fw.reported_tension - sheet_force > fw.contact_threshold:
+            fw.state is not STATE.FAULT and measured - sheet_force > fw.contact_threshold:
         # food met at the move's own target (a release to a depth the food still fills, a
         # close whose target is where the food begins): the grip holds the tension it has
         # there, not grip_force, which would pull past the target (set_depth 5-50 um short
         # of a grip's depth never ended: a position move and a grip in turn, each tick)
-        fw.grip_ceiling = fw.reported_tension
+        fw.grip_ceiling = measured
         fw.grip_relief = 1.0  # (pulled no further: what it has there is what it holds,
         fw.slip_direction = -1.0  # from above once the rotor has stopped on it)
     if fw.dx_meas >= fw.grip_until and fw.grip_ceiling is None:
@@ -64,10 +67,11 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
     fw.grip_tension = want
     if fw.food_pull is None or fw.dx_meas < fw.food_pull:
         fw.food_pull = fw.dx_meas  # (the least pull the grip has held the food at)
-    # (while the pull comes down the rotor can slip only outward: a count's blip inward on
-    # the PLL's speed there read as a slip in, and the tension as two frictions short)
-    relaxing = 0.0 < fw.grip_relief < 1.0
-    if v_meas < -STILL_SPEED or (v_meas > STILL_SPEED and not relaxing):
+    # (while the pull comes down, or stays down under a ceiling, the rotor can slip only
+    # outward: a count's blip inward on the PLL's speed there read as a slip in, and the
+    # tension as two frictions short: 1.2 N, and the belief's stretch 58 um off)
+    paid_out = 0.0 < fw.grip_relief < 1.0 or fw.grip_ceiling is not None
+    if v_meas < -STILL_SPEED or (v_meas > STILL_SPEED and not paid_out):
         fw.slip_direction = 1.0 if v_meas > 0.0 else -1.0
         fw.grip_still_tension = None
     det = fw.detectors
@@ -104,6 +108,7 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
     i = pull / c.force_per_amp - c.grip_damping * excess
     i_limit = limits.current_limit(fw)
     fw.i_ref = max(-i_limit, min(i, i_limit))
+    fw.grip_pull = min(pull, i_limit * c.force_per_amp)
     # what holds the grip short of its force is the limit in force: a grip_force the
     # tension limit cannot carry reads TENSION, not GRIP (grip_force 3 N on a grape holds
     # 1.3 N of squeeze under the factory 4 N); the watchdog's cap keeps its own name

@@ -45,22 +45,24 @@ def reported_tension(fw: Firmware) -> float:
     residual (what pulls back beyond the model); homing: the current-based low-pass
     estimate; still or holding without food: the model's, since static friction then
     hides the truth (and a rotor settling into a hold draws braking current that is no
-    tension); gripping food: the current-based estimate, and held still the motor's pull
-    less the friction the way the rotor last slipped, and while a settled grip's pull comes
-    down under a rotor that has not slipped, the tension it had (the model knows nothing
-    of the food)."""
+    tension); gripping food: :func:`current_grip_tension`; settled on it, the motor's
+    commanded static pull less the friction the way the rotor last slipped; and while a
+    settled grip's pull comes down under a rotor that has not slipped, the tension it had
+    (the model knows nothing of the food)."""
     if fw.mode in (MODE.OFF, MODE.BRAKE):
         return stretch_tension(fw) if fw.homed else 0.0
     if fw.mode is MODE.GRIP:
         if fw.grip_still_tension is not None:
             return fw.grip_still_tension
-        # (moving is faster than a creep's count blips: a slow creep counts a step every
-        # few ms, which the PLL reads as 1.7-2 mm/s for a tick, and the bare estimate then
-        # read 0.47 N of squeeze off)
-        if abs(fw.encoder.pulley_speed) > GRIP_MOVING_SPEED:
-            return fw.tension_est
-        return max(0.0, fw.tension_est
-                   - fw.slip_direction * fw.config.friction_force)
+        if fw.state is STATE.HOLDING and abs(fw.encoder.pulley_speed) <= GRIP_MOVING_SPEED:
+            # a settled grip, its pull steady: the commanded static pull less the friction
+            # the way the rotor last slipped, not the current-based estimate, whose
+            # friction term and the damping current both jump on a count's blip (a blip
+            # outward counted the friction twice: 0.17 N of squeeze over for 5 ms). Not
+            # while it approaches: the rotor then accelerates under a pull the string
+            # does not yet carry (1.4 N over, and 47 um of belief, as a grip went deeper)
+            return max(0.0, fw.grip_pull - fw.slip_direction * fw.config.friction_force)
+        return current_grip_tension(fw)
     if fw.state is STATE.HOLDING or abs(fw.encoder.pulley_speed) < STILL_SPEED:
         return stretch_tension(fw)
     if fw.homed and (fw.mode is MODE.POSITION or fw.mode is MODE.CLOSING):
@@ -68,6 +70,19 @@ def reported_tension(fw: Firmware) -> float:
         # estimate subtracts the planned one: 0.07 N median error moving, not 0.4 N
         return max(0.0, fw.model_tension - fw.residual)
     return fw.tension_est
+
+
+def current_grip_tension(fw: Firmware) -> float:
+    """A grip's tension (N) as its current tells it: the current-based estimate moving, and
+    still or creeping, that less the friction the way the rotor last slipped. It sees what
+    brakes a creeping rotor (the damping, the viscous friction: food taken from a grip shows
+    as the sheet's tension alone), where the commanded pull does not; a count's blip jumps
+    it for the estimate's 5 ms. Moving is faster than a creep's count blips: a slow creep
+    counts a step every few ms, which the PLL reads as 1.7-2 mm/s for a tick, and the bare
+    estimate then read 0.47 N of squeeze off."""
+    if abs(fw.encoder.pulley_speed) > GRIP_MOVING_SPEED:
+        return fw.tension_est
+    return max(0.0, fw.tension_est - fw.slip_direction * fw.config.friction_force)
 
 
 def depth_at(fw: Firmware, dx: float) -> float:

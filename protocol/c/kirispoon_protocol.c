@@ -879,8 +879,8 @@ const ks_param_t ks_params[] = {
     {0x11, 0, 0, 0.0, 5.0, 4.0, "tension_limit", "N"},
     {0x12, 0, 0, 0.0, 5.0, 0x1.8000000000000p+0, "hold_tension_limit", "N"},
     {0x13, 0, 0, 0.0, 3.0, 0x1.3333333333333p-1, "grip_force", "N"},
-    {0x14, 0, 0, 0.0, 0x1.999999999999ap-5, 0x1.89374bc6a7efap-9, "open_depth", "m"},
-    {0x15, 0, 0, 0.0, 0x1.999999999999ap-5, 0x1.6872b020c49bap-7, "close_depth", "m"},
+    {0x14, 0, 0, 0.0, 0x1.7ced916872b02p-5, 0x1.89374bc6a7efap-9, "open_depth", "m"},
+    {0x15, 0, 0, 0.0, 0x1.7ced916872b02p-5, 0x1.6872b020c49bap-7, "close_depth", "m"},
     {0x16, 0, 0, 0x1.a36e2eb1c432dp-14, 0x1.0000000000000p-2, 0x1.eb851eb851eb8p-4, "speed_limit", "m/s"},
     {0x17, 0, 0, 0x1.0624dd2f1a9fcp-10, 50.0, 4.0, "accel_limit", "m/s^2"},
     {0x18, 0, 0, 0x1.a36e2eb1c432dp-14, 0x1.0000000000000p-2, 0x1.eb851eb851eb8p-7, "close_speed", "m/s"},
@@ -905,7 +905,7 @@ const ks_param_t ks_params[] = {
     {0x52, 1, 1, 0.0, 4294967296.0, 0.0, "rx_errors", "1"},
     {0x53, 1, 1, 0.0, 65535.0, 0.0, "fault_history", "1"},
     {0x54, 0, 1, 0.0, 0x1.999999999999ap-4, 0.0, "stroke_limit", "m"},
-    {0x55, 0, 1, 0.0, 0x1.999999999999ap-4, 0.0, "depth_limit", "m"},
+    {0x55, 0, 1, 0.0, 0x1.7ced916872b02p-5, 0.0, "depth_limit", "m"},
 };
 const size_t ks_param_count = 34;
 
