@@ -55,7 +55,8 @@ class DeviceInfo:
 @dataclass(frozen=True)
 class Status:
     """One status snapshot. SI units; ``state``, ``faults`` and ``active_limit`` print as
-    words."""
+    words. ``depth``, ``dx`` and ``target_depth`` are NaN, not known, until the board has
+    homed, and ``tension`` with the motor off before a home (``protocol/SPEC.md``)."""
 
     state: State
     faults: Fault
@@ -95,7 +96,8 @@ class Status:
 
 @dataclass(frozen=True)
 class TelemetrySample:
-    """One telemetry frame; ``gap`` counts frames lost just before it."""
+    """One telemetry frame; ``gap`` counts frames lost just before it. ``depth`` is NaN, not
+    known, until the board has homed, and ``tension`` with the motor off before a home."""
 
     counter: int
     depth: float

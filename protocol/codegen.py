@@ -111,7 +111,9 @@ def render_header() -> str:
         "    uint8_t enum_kind;  /* 0 none, 1 enum (members), 2 flags "
         "(mask) */\n    uint8_t n_members;\n    const uint16_t *members;\n    uint32_t "
         "flag_mask;\n    double scale, offset;  /* physical = raw * scale + offset */\n"
-        "    double lo, hi;         /* the physical range */\n} ks_field_t;\n\n"
+        "    double lo, hi;         /* the physical range */\n"
+        "    uint8_t unknown;       /* 1: NaN is a value, not known (all ones in an "
+        "integer) */\n} ks_field_t;\n\n"
         "typedef struct {\n    uint8_t id;\n    uint8_t n_fields;\n    uint8_t size;       /* "
         "payload bytes */\n    uint8_t is_command;\n    const char *name;\n    const "
         "ks_field_t *fields;\n} ks_message_t;\n\n"
@@ -193,11 +195,11 @@ def _field_row(cls: type[Message], f: Field) -> str:
         members = f"ks_members_{snake(f.enum.__name__)}"
     return (f"    {{\"{f.name}\", {_C_RAW[f.kind][1]}, {offset}, {enum_kind}, {n}, {members}, "
             f"0x{mask:X}u, {_c_double(f.scale)}, {_c_double(f.offset)}, {_c_double(lo)}, "
-            f"{_c_double(hi)}}},\n")
+            f"{_c_double(hi)}, {int(f.unknown)}}},\n")
 
 
 def render_source() -> str:
-    out = [_BANNER, "#include \"kirispoon_protocol.h\"\n\n#include <string.h>\n\n"]
+    out = [_BANNER, "#include \"kirispoon_protocol.h\"\n\n#include <math.h>\n#include <string.h>\n\n"]
     for e in _ENUMS:
         if not issubclass(e, enum.IntFlag):
             values = ", ".join(str(int(m)) for m in e)
@@ -312,6 +314,11 @@ static int ks_pack_field(const ks_field_t *f, double value, uint8_t *p) {
         ks_put(p, (uint32_t)raw, ks_raw_size[f->kind]);
         return KS_OK;
     }
+    if (f->unknown && value != value) {  /* not known: NaN, or the integer's all ones */
+        ks_put(p, f->kind == 4 ? 0x7FC00000u : (uint32_t)ks_raw_hi[f->kind],
+               ks_raw_size[f->kind]);
+        return KS_OK;
+    }
     if (!ks_finite(value) || !(f->lo <= value && value <= f->hi)) {
         return KS_ERR_FIELD;
     }
@@ -325,8 +332,8 @@ static int ks_pack_field(const ks_field_t *f, double value, uint8_t *p) {
     raw = ks_round_even((value - f->offset) / f->scale);
     if (raw < ks_raw_lo[f->kind]) {
         raw = ks_raw_lo[f->kind];
-    } else if (raw > ks_raw_hi[f->kind]) {
-        raw = ks_raw_hi[f->kind];
+    } else if (raw > ks_raw_hi[f->kind] - f->unknown) {
+        raw = ks_raw_hi[f->kind] - f->unknown;
     }
     ks_put(p, (uint32_t)raw, ks_raw_size[f->kind]);
     return KS_OK;
@@ -340,11 +347,19 @@ static int ks_unpack_field(const ks_field_t *f, const uint8_t *p, double *value)
         float x;
         memcpy(&x, &bits, 4);
         v = (double)x;
+        if (f->unknown && v != v) {
+            *value = NAN;
+            return KS_OK;
+        }
         if (!ks_finite(v)) {
             return KS_ERR_FIELD;
         }
     } else {
         int64_t raw = f->kind == 2 ? (int64_t)(int16_t)bits : (int64_t)bits;
+        if (f->unknown && raw == ks_raw_hi[f->kind]) {
+            *value = NAN;
+            return KS_OK;
+        }
         if (f->enum_kind == 1) {
             if (!ks_is_member(f, raw)) {
                 return KS_ERR_FIELD;

@@ -10,6 +10,7 @@ import enum
 import sys
 
 from .can import DEFAULT_NODE_ID, arbitration_id
+from .framing import PROTOCOL_VERSION
 from .messages import Field, message_types
 
 HOST, BOARD = "HOST", "KIRISPOON"
@@ -37,9 +38,16 @@ def _value_table(frame_id: int, f: Field) -> str | None:
     return f"VAL_ {frame_id} {f.name} {pairs} ;"
 
 
+def _unknown_note(f: Field) -> str:
+    """How a field that may be "not known" says so (SPEC: not known is a value)."""
+    if not f.unknown:
+        return ""
+    return "NaN: not known" if f.is_float else f"raw 0x{f.unknown_raw:X}: not known"
+
+
 def render_dbc(node_id: int = DEFAULT_NODE_ID) -> str:
     """The DBC text for node ``node_id``: every message, signal, unit, range and value table."""
-    lines = ['VERSION "kirispoon protocol 1"', "", "NS_ :", "", "BS_:", "",
+    lines = [f'VERSION "kirispoon protocol {PROTOCOL_VERSION}"', "", "NS_ :", "", "BS_:", "",
              f"BU_: {HOST} {BOARD}", ""]
     comments, values, floats = [], [], []
     for msg_id, cls in sorted(message_types().items()):
@@ -54,8 +62,9 @@ def render_dbc(node_id: int = DEFAULT_NODE_ID) -> str:
             table = _value_table(frame_id, f)
             if table:
                 values.append(table)
-            if f.doc:
-                comments.append(f'CM_ SG_ {frame_id} {f.name} "{f.doc}";')
+            doc = "; ".join(filter(None, (f.doc, _unknown_note(f))))
+            if doc:
+                comments.append(f'CM_ SG_ {frame_id} {f.name} "{doc}";')
             start += f.bits
         lines.append("")
         doc = (cls.__doc__ or "").strip().splitlines()[0].replace('"', "'")

@@ -50,7 +50,9 @@ class Field:
     """One signal: wire ``kind``, physical = raw * ``scale`` + ``offset``, in ``unit``.
 
     ``minimum``/``maximum`` bound the physical value; ``enum`` names the raw values of an enum
-    or flag field.
+    or flag field. ``unknown``: NaN is a value, "not known" (a board not homed knows no
+    depth), carried in-band: as NaN in a float32, as the raw maximum (all ones) in an
+    integer field, which then leaves that code out of its range.
     """
 
     name: str
@@ -62,6 +64,7 @@ class Field:
     maximum: float | None = None
     enum: Type[enum.IntEnum] | Type[enum.IntFlag] | None = None
     doc: str = ""
+    unknown: bool = False
 
     @functools.cached_property
     def _enum_check(self) -> tuple[bool, int, frozenset]:
@@ -92,9 +95,16 @@ class Field:
         """``(min, max)`` of the physical value: the declared bounds, else the raw range."""
         return self._physical_range
 
+    @property
+    def unknown_raw(self) -> int | float:
+        """The raw code of "not known" (NaN for a float32, all ones for an integer)."""
+        return math.nan if self.is_float else _KINDS[self.kind][2]
+
     @functools.cached_property
     def _physical_range(self) -> tuple[float, float]:
         _, lo, hi = _KINDS[self.kind]
+        if not self.is_float:
+            lo, hi = self._raw_range
         lo_p = self.minimum if self.minimum is not None else lo * self.scale + self.offset
         hi_p = self.maximum if self.maximum is not None else hi * self.scale + self.offset
         if self.is_float:  # the bounds as float32 holds them, so a decoded bound is in range
@@ -121,6 +131,8 @@ class Field:
             raise FieldError(f"{msg}.{self.name} must be a number, got {type(value).__name__}",
                              field=self.name)
         if isinstance(value, float) and not math.isfinite(value):
+            if self.unknown and math.isnan(value):
+                return self.unknown_raw
             raise FieldError(f"{msg}.{self.name} must be finite, got {value!r}", field=self.name)
         lo, hi = self.physical_range()
         if not lo <= value <= hi:
@@ -129,8 +141,14 @@ class Field:
         if self.is_float:
             return float(value)
         raw = round((value - self.offset) / self.scale)
-        _, rlo, rhi = _KINDS[self.kind]
+        rlo, rhi = self._raw_range
         return min(max(raw, rlo), rhi)
+
+    @functools.cached_property
+    def _raw_range(self) -> tuple[int, int]:
+        """The raw codes a value may take (all ones is "not known" where NaN is a value)."""
+        _, rlo, rhi = _KINDS[self.kind]
+        return rlo, rhi - 1 if self.unknown else rhi
 
     @functools.cached_property
     def encoder(self) -> Callable[[object, str], int | float]:
@@ -158,7 +176,7 @@ class Field:
                 return value if type(value) is float and lo <= value <= hi else slow(value, msg)
             return enc_float
         offset, scale = self.offset, self.scale
-        _, rlo, rhi = _KINDS[self.kind]
+        rlo, rhi = self._raw_range
 
         def enc_int(value, msg):
             t = type(value)
@@ -204,6 +222,8 @@ class Field:
             except ValueError:
                 raise FieldError(f"{msg}.{self.name} = {raw} is not a {self.enum.__name__}",
                                  field=self.name, msg_id=msg_id, seq=seq) from None
+        if self.unknown and (raw == self.unknown_raw or raw != raw):
+            return math.nan  # (a float32 NaN of any payload, or the integer's all ones)
         if self.is_float:
             value = float(raw)
             if not math.isfinite(value):
@@ -458,17 +478,21 @@ class StatusState(Message):
     temperature_rise: float
 
 
-@message(0x25, Field("depth", "f32", "m"), Field("dx", "f32", "m"))
+@message(0x25, Field("depth", "f32", "m", unknown=True), Field("dx", "f32", "m", unknown=True))
 class StatusMotion(Message):
-    """Depth estimate (m) and pull (m), from the encoder with stretch compensation."""
+    """Depth estimate (m) and pull (m), from the encoder with stretch compensation.
+
+    Both NaN, not known, until the board has homed."""
 
     depth: float
     dx: float
 
 
-@message(0x26, Field("tension", "f32", "N"), Field("current", "f32", "A"))
+@message(0x26, Field("tension", "f32", "N", unknown=True), Field("current", "f32", "A"))
 class StatusEffort(Message):
-    """String tension estimate (N) and measured motor current (A)."""
+    """String tension estimate (N) and measured motor current (A).
+
+    The tension is NaN, not known, with the motor off before a home."""
 
     tension: float
     current: float
@@ -476,7 +500,8 @@ class StatusEffort(Message):
 
 @message(0x27, Field("encoder", "u16", doc="raw 16-bit quadrature counter"),
          Field("cycle", "u32", doc="board cycle counter (low 32 bits)"),
-         Field("target_depth", "u16", "m", scale=1e-6, minimum=0.0, doc="active target"))
+         Field("target_depth", "u16", "m", scale=1e-6, minimum=0.0, unknown=True,
+               doc="active target"))
 class StatusCounts(Message):
     """Raw encoder counter, board cycle counter, and the active target depth."""
 
@@ -486,8 +511,9 @@ class StatusCounts(Message):
 
 
 @message(0x28, Field("counter", "u16", doc="+1 per telemetry frame; a jump is a gap"),
-         Field("depth", "u16", "m", scale=5e-7, minimum=0.0),
-         Field("tension", "u16", "N", scale=2e-4, minimum=0.0),
+         Field("depth", "u16", "m", scale=1e-6, minimum=0.0, unknown=True,
+               doc="0 to 65.534 mm, any sheet's"),
+         Field("tension", "u16", "N", scale=2e-4, minimum=0.0, unknown=True),
          Field("current", "i16", "A", scale=1e-4))
 class Telemetry(Message):
     """Fast stream at the telemetry rate: counter, depth, tension, current."""

@@ -30,7 +30,9 @@ def test_serial_round_trip(msg):
     assert type(back) is type(msg)
     for f in msg.FIELDS:
         a, b = getattr(back, f.name), getattr(msg, f.name)
-        if f.enum or f.is_float:
+        if f.unknown and math.isnan(b):  # (not known, in-band)
+            assert math.isnan(a), f.name
+        elif f.enum or f.is_float:
             assert a == b, f.name
         else:
             assert a == pytest.approx(b, abs=f.scale / 2), f.name
@@ -123,9 +125,10 @@ def test_truncated_frames_are_errors():
 def test_unknown_id_and_version_mismatch_are_named():
     with pytest.raises(p.UnknownMessageError, match="0x3f"):
         p.decode_body(p.encode_raw(0x3F, b"\x01")[:-1])
+    other = p.PROTOCOL_VERSION + 1
     with pytest.raises(p.VersionError) as exc:
-        p.decode_body(p.encode(p.Home(9), version=2)[:-1])
-    assert exc.value.version == 2 and exc.value.seq == 9 and exc.value.msg_id == p.Home.ID
+        p.decode_body(p.encode(p.Home(9), version=other)[:-1])
+    assert exc.value.version == other and exc.value.seq == 9 and exc.value.msg_id == p.Home.ID
 
 
 @pytest.mark.parametrize("msg, field", [
@@ -214,7 +217,7 @@ def test_cantools_encoding_equals_our_codec(msg_id, cls):
     assert frame.name == cls.__name__ and frame.length == cls._STRUCT.size
 
     @settings(max_examples=60, deadline=None)
-    @given(messages_of(cls))
+    @given(messages_of(cls, unknown=False))  # (not known: the next test)
     def check(msg):
         signals = {f.name: (int(getattr(msg, f.name)) if f.enum else getattr(msg, f.name))
                    for f in cls.FIELDS}
@@ -273,3 +276,25 @@ def test_the_preset_depths_reach_the_deepest_depth_limit_of_any_register_sheet()
     for name in ("open_depth", "close_depth"):
         par = params.lookup(name)
         assert par.maximum == params.DEEPEST_DEPTH and par.bound == "depth_limit"
+
+
+@pytest.mark.parametrize("cls, name", [(c, f.name) for c in p.message_types().values()
+                                       for f in c.FIELDS if f.unknown])
+def test_not_known_travels_in_band_and_a_dbc_reader_sees_its_code(cls, name):
+    """A field that may be "not known" carries NaN through our codec, and a ``.dbc`` reader
+    (cantools) sees the raw code the signal's comment names, outside the signal's range."""
+    f = next(g for g in cls.FIELDS if g.name == name)
+    values = {g.name: (math.nan if g is f else
+                       (next(iter(g.enum)) if g.enum else g.physical_range()[0]))
+              for g in cls.FIELDS}
+    msg = cls(**values)
+    payload = p.encode_payload(msg)
+    assert math.isnan(getattr(p.decode_payload(cls.ID, payload), name))
+    frame = DB.get_message_by_frame_id(p.arbitration_id(p.DEFAULT_NODE_ID, cls.ID))
+    raw = DB.decode_message(frame.frame_id, payload, scaling=False)[name]
+    signal = frame.get_signal_by_name(name)
+    assert "not known" in signal.comment
+    if f.is_float:
+        assert math.isnan(raw)
+    else:
+        assert raw == f.unknown_raw and not signal.minimum <= raw * f.scale <= signal.maximum

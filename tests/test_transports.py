@@ -118,7 +118,7 @@ def test_third_party_python_can_and_cantools_only():
                             return d
                 raise AssertionError(f"no {name}")
 
-            send("Identify", seq=1, protocol_version=1)
+            send("Identify", seq=1, protocol_version=p.PROTOCOL_VERSION)
             reply = wait_for("IdentifyReply")
             assert reply["node_id"] == 1 and reply["sheet"] == ord("E")
             wait_for("StatusState", pred=lambda d: str(d["state"]) in ("READY", "HOLDING"))

@@ -7,6 +7,7 @@ executed twice.
 """
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -17,6 +18,7 @@ from protocol.enums import Fault, NackReason, State
 from protocol.version import release
 
 from .axis import Firmware
+from .modes import MODE
 from .param_store import ParamWriteRefused
 
 #: what Identify reports: the model is this package's firmware, so its version is the package's
@@ -39,6 +41,14 @@ _STATUS_TARGET = _saturate(p.StatusCounts, "target_depth")
 _TELEMETRY_DEPTH = _saturate(p.Telemetry, "depth")
 _TELEMETRY_TENSION = _saturate(p.Telemetry, "tension")
 _TELEMETRY_CURRENT = _saturate(p.Telemetry, "current")
+
+
+def _known_tension(fw: Firmware) -> float:
+    """The reported tension (N), or NaN, not known: with the motor off before a home there
+    is neither a model's pull nor a current to read it from."""
+    if not fw.homed and fw.mode in (MODE.OFF, MODE.BRAKE):
+        return math.nan
+    return fw.reported_tension
 
 
 #: the preset depths (by id): each bounded by the depth limit in force, not only the map's
@@ -260,15 +270,21 @@ class Endpoint:
 
     # --- transmit -----------------------------------------------------------------------
     def status_group(self) -> list[p.Message]:
+        """The four status messages. Until homed the pull means nothing: depth, dx and the
+        target are not known (NaN, in-band), and so is the tension with the motor off."""
         fw = self.fw
         cycle = fw.cycle & 0xFFFFFFFF
-        target = fw.depth_at(min(fw.depth_loop.trajectory.target, fw.stroke_limit))
+        if fw.homed:
+            target = fw.depth_at(min(fw.depth_loop.trajectory.target, fw.stroke_limit))
+            depth, dx = fw.depth_est, fw.dx_meas
+        else:
+            target = depth = dx = math.nan
         return [
             p.StatusState(fw.state, fw.faults.latched, fw.active_limit, fw.flags,
                           _STATUS_GRIP(fw.grip_force_est),
                           _STATUS_RISE(round(fw.current_loop.thermal.rise))),
-            p.StatusMotion(fw.depth_est, fw.dx_meas),
-            p.StatusEffort(fw.reported_tension, fw.i_meas),
+            p.StatusMotion(depth, dx),
+            p.StatusEffort(_known_tension(fw), fw.i_meas),
             p.StatusCounts(fw.encoder.last_raw or 0, cycle, _STATUS_TARGET(target)),
         ]
 
@@ -303,8 +319,9 @@ class Endpoint:
         """What a telemetry frame would say now, under the last frame's counter (a viewer
         reads it without making a gap in the host's stream)."""
         fw = self.fw
-        return p.Telemetry(self._telemetry_counter, _TELEMETRY_DEPTH(fw.depth_est),
-                           _TELEMETRY_TENSION(fw.reported_tension),
+        return p.Telemetry(self._telemetry_counter,
+                           _TELEMETRY_DEPTH(fw.depth_est) if fw.homed else math.nan,
+                           _TELEMETRY_TENSION(_known_tension(fw)),
                            _TELEMETRY_CURRENT(fw.i_meas))
 
 

@@ -3,6 +3,7 @@
  * Do not edit; change the tables and render again. */
 #include "kirispoon_protocol.h"
 
+#include <math.h>
 #include <string.h>
 
 static const uint16_t ks_members_state[] = {0, 1, 2, 3, 4, 5};
@@ -10,119 +11,119 @@ static const uint16_t ks_members_active_limit[] = {0, 1, 2, 3, 4, 5, 6, 7, 8};
 static const uint16_t ks_members_nack_reason[] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12};
 
 static const ks_field_t ks_fields_identify[] = {
-    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
-    {"protocol_version", 0, 1, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
+    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
+    {"protocol_version", 0, 1, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
 };
 static const ks_field_t ks_fields_heartbeat[] = {
-    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
+    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
 };
 static const ks_field_t ks_fields_home[] = {
-    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
+    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
 };
 static const ks_field_t ks_fields_open[] = {
-    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
+    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
 };
 static const ks_field_t ks_fields_close[] = {
-    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
+    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
 };
 static const ks_field_t ks_fields_set_depth[] = {
-    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
-    {"depth", 4, 1, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 0x1.99999a0000000p-4},
-    {"speed_limit", 1, 5, 0, 0, NULL, 0x0u, 0x1.4f8b588e368f1p-17, 0.0, 0.0, 0x1.4f8a0902de00ep-1},
+    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
+    {"depth", 4, 1, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 0x1.99999a0000000p-4, 0},
+    {"speed_limit", 1, 5, 0, 0, NULL, 0x0u, 0x1.4f8b588e368f1p-17, 0.0, 0.0, 0x1.4f8a0902de00ep-1, 0},
 };
 static const ks_field_t ks_fields_set_displacement[] = {
-    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
-    {"dx", 4, 1, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 0x1.99999a0000000p-4},
-    {"speed_limit", 1, 5, 0, 0, NULL, 0x0u, 0x1.4f8b588e368f1p-17, 0.0, 0.0, 0x1.4f8a0902de00ep-1},
+    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
+    {"dx", 4, 1, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 0x1.99999a0000000p-4, 0},
+    {"speed_limit", 1, 5, 0, 0, NULL, 0x0u, 0x1.4f8b588e368f1p-17, 0.0, 0.0, 0x1.4f8a0902de00ep-1, 0},
 };
 static const ks_field_t ks_fields_stop[] = {
-    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
+    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
 };
 static const ks_field_t ks_fields_disable[] = {
-    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
+    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
 };
 static const ks_field_t ks_fields_clear_faults[] = {
-    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
+    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
 };
 static const ks_field_t ks_fields_get_param[] = {
-    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
-    {"param", 1, 1, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 65535.0},
+    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
+    {"param", 1, 1, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 65535.0, 0},
 };
 static const ks_field_t ks_fields_set_param[] = {
-    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
-    {"param", 1, 1, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 65535.0},
-    {"value", 4, 3, 0, 0, NULL, 0x0u, 1.0, 0.0, -0x1.ff933c0000000p+127, 0x1.ff933c0000000p+127},
+    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
+    {"param", 1, 1, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 65535.0, 0},
+    {"value", 4, 3, 0, 0, NULL, 0x0u, 1.0, 0.0, -0x1.ff933c0000000p+127, 0x1.ff933c0000000p+127, 0},
 };
 static const ks_field_t ks_fields_save_params[] = {
-    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
+    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
 };
 static const ks_field_t ks_fields_load_defaults[] = {
-    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
+    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
 };
 static const ks_field_t ks_fields_reboot[] = {
-    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
+    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
 };
 static const ks_field_t ks_fields_request_status[] = {
-    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
+    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
 };
 static const ks_field_t ks_fields_set_telemetry[] = {
-    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
-    {"rate", 1, 1, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 1000.0},
+    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
+    {"rate", 1, 1, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 1000.0, 0},
 };
 static const ks_field_t ks_fields_ack[] = {
-    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
-    {"command", 0, 1, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
+    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
+    {"command", 0, 1, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
 };
 static const ks_field_t ks_fields_nack[] = {
-    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
-    {"command", 0, 1, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
-    {"reason", 0, 2, 1, 12, ks_members_nack_reason, 0x0u, 1.0, 0.0, 0.0, 255.0},
+    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
+    {"command", 0, 1, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
+    {"reason", 0, 2, 1, 12, ks_members_nack_reason, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
 };
 static const ks_field_t ks_fields_identify_reply[] = {
-    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
-    {"protocol_version", 0, 1, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
-    {"fw_major", 0, 2, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
-    {"fw_minor", 0, 3, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
-    {"fw_patch", 0, 4, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
-    {"sheet", 0, 5, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
-    {"node_id", 0, 6, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 31.0},
+    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
+    {"protocol_version", 0, 1, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
+    {"fw_major", 0, 2, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
+    {"fw_minor", 0, 3, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
+    {"fw_patch", 0, 4, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
+    {"sheet", 0, 5, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
+    {"node_id", 0, 6, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 31.0, 0},
 };
 static const ks_field_t ks_fields_param_value[] = {
-    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
-    {"param", 1, 1, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 65535.0},
-    {"value", 4, 3, 0, 0, NULL, 0x0u, 1.0, 0.0, -0x1.ff933c0000000p+127, 0x1.ff933c0000000p+127},
+    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
+    {"param", 1, 1, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 65535.0, 0},
+    {"value", 4, 3, 0, 0, NULL, 0x0u, 1.0, 0.0, -0x1.ff933c0000000p+127, 0x1.ff933c0000000p+127, 0},
 };
 static const ks_field_t ks_fields_status_state[] = {
-    {"state", 0, 0, 1, 6, ks_members_state, 0x0u, 1.0, 0.0, 0.0, 255.0},
-    {"faults", 1, 1, 2, 0, NULL, 0x7FFu, 1.0, 0.0, 0.0, 65535.0},
-    {"active_limit", 0, 3, 1, 9, ks_members_active_limit, 0x0u, 1.0, 0.0, 0.0, 255.0},
-    {"flags", 0, 4, 2, 0, NULL, 0x1Fu, 1.0, 0.0, 0.0, 255.0},
-    {"grip_force", 1, 5, 0, 0, NULL, 0x0u, 0x1.a36e2eb1c432dp-14, 0.0, 0.0, 0x1.a36c8b4395811p+2},
-    {"temperature_rise", 0, 7, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0},
+    {"state", 0, 0, 1, 6, ks_members_state, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
+    {"faults", 1, 1, 2, 0, NULL, 0x7FFu, 1.0, 0.0, 0.0, 65535.0, 0},
+    {"active_limit", 0, 3, 1, 9, ks_members_active_limit, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
+    {"flags", 0, 4, 2, 0, NULL, 0x1Fu, 1.0, 0.0, 0.0, 255.0, 0},
+    {"grip_force", 1, 5, 0, 0, NULL, 0x0u, 0x1.a36e2eb1c432dp-14, 0.0, 0.0, 0x1.a36c8b4395811p+2, 0},
+    {"temperature_rise", 0, 7, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
 };
 static const ks_field_t ks_fields_status_motion[] = {
-    {"depth", 4, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, -0x1.ff933c0000000p+127, 0x1.ff933c0000000p+127},
-    {"dx", 4, 4, 0, 0, NULL, 0x0u, 1.0, 0.0, -0x1.ff933c0000000p+127, 0x1.ff933c0000000p+127},
+    {"depth", 4, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, -0x1.ff933c0000000p+127, 0x1.ff933c0000000p+127, 1},
+    {"dx", 4, 4, 0, 0, NULL, 0x0u, 1.0, 0.0, -0x1.ff933c0000000p+127, 0x1.ff933c0000000p+127, 1},
 };
 static const ks_field_t ks_fields_status_effort[] = {
-    {"tension", 4, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, -0x1.ff933c0000000p+127, 0x1.ff933c0000000p+127},
-    {"current", 4, 4, 0, 0, NULL, 0x0u, 1.0, 0.0, -0x1.ff933c0000000p+127, 0x1.ff933c0000000p+127},
+    {"tension", 4, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, -0x1.ff933c0000000p+127, 0x1.ff933c0000000p+127, 1},
+    {"current", 4, 4, 0, 0, NULL, 0x0u, 1.0, 0.0, -0x1.ff933c0000000p+127, 0x1.ff933c0000000p+127, 0},
 };
 static const ks_field_t ks_fields_status_counts[] = {
-    {"encoder", 1, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 65535.0},
-    {"cycle", 3, 2, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 4294967295.0},
-    {"target_depth", 1, 6, 0, 0, NULL, 0x0u, 0x1.0c6f7a0b5ed8dp-20, 0.0, 0.0, 0x1.0c6e6d9be4cd7p-4},
+    {"encoder", 1, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 65535.0, 0},
+    {"cycle", 3, 2, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 4294967295.0, 0},
+    {"target_depth", 1, 6, 0, 0, NULL, 0x0u, 0x1.0c6f7a0b5ed8dp-20, 0.0, 0.0, 0x1.0c6d612c6ac21p-4, 1},
 };
 static const ks_field_t ks_fields_telemetry[] = {
-    {"counter", 1, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 65535.0},
-    {"depth", 1, 2, 0, 0, NULL, 0x0u, 0x1.0c6f7a0b5ed8dp-21, 0.0, 0.0, 0x1.0c6e6d9be4cd7p-5},
-    {"tension", 1, 4, 0, 0, NULL, 0x0u, 0x1.a36e2eb1c432dp-13, 0.0, 0.0, 0x1.a36c8b4395811p+3},
-    {"current", 2, 6, 0, 0, NULL, 0x0u, 0x1.a36e2eb1c432dp-14, 0.0, -0x1.a36e2eb1c432dp+1, 0x1.a36ae7d566cf4p+1},
+    {"counter", 1, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 65535.0, 0},
+    {"depth", 1, 2, 0, 0, NULL, 0x0u, 0x1.0c6f7a0b5ed8dp-20, 0.0, 0.0, 0x1.0c6d612c6ac21p-4, 1},
+    {"tension", 1, 4, 0, 0, NULL, 0x0u, 0x1.a36e2eb1c432dp-13, 0.0, 0.0, 0x1.a36ae7d566cf4p+3, 1},
+    {"current", 2, 6, 0, 0, NULL, 0x0u, 0x1.a36e2eb1c432dp-14, 0.0, -0x1.a36e2eb1c432dp+1, 0x1.a36ae7d566cf4p+1, 0},
 };
 static const ks_field_t ks_fields_fault_event[] = {
-    {"fault", 1, 0, 2, 0, NULL, 0x7FFu, 1.0, 0.0, 0.0, 65535.0},
-    {"faults", 1, 2, 2, 0, NULL, 0x7FFu, 1.0, 0.0, 0.0, 65535.0},
-    {"cycle", 3, 4, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 4294967295.0},
+    {"fault", 1, 0, 2, 0, NULL, 0x7FFu, 1.0, 0.0, 0.0, 65535.0, 0},
+    {"faults", 1, 2, 2, 0, NULL, 0x7FFu, 1.0, 0.0, 0.0, 65535.0, 0},
+    {"cycle", 3, 4, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 4294967295.0, 0},
 };
 
 static const ks_message_t ks_messages[] = {
@@ -226,6 +227,11 @@ static int ks_pack_field(const ks_field_t *f, double value, uint8_t *p) {
         ks_put(p, (uint32_t)raw, ks_raw_size[f->kind]);
         return KS_OK;
     }
+    if (f->unknown && value != value) {  /* not known: NaN, or the integer's all ones */
+        ks_put(p, f->kind == 4 ? 0x7FC00000u : (uint32_t)ks_raw_hi[f->kind],
+               ks_raw_size[f->kind]);
+        return KS_OK;
+    }
     if (!ks_finite(value) || !(f->lo <= value && value <= f->hi)) {
         return KS_ERR_FIELD;
     }
@@ -239,8 +245,8 @@ static int ks_pack_field(const ks_field_t *f, double value, uint8_t *p) {
     raw = ks_round_even((value - f->offset) / f->scale);
     if (raw < ks_raw_lo[f->kind]) {
         raw = ks_raw_lo[f->kind];
-    } else if (raw > ks_raw_hi[f->kind]) {
-        raw = ks_raw_hi[f->kind];
+    } else if (raw > ks_raw_hi[f->kind] - f->unknown) {
+        raw = ks_raw_hi[f->kind] - f->unknown;
     }
     ks_put(p, (uint32_t)raw, ks_raw_size[f->kind]);
     return KS_OK;
@@ -254,11 +260,19 @@ static int ks_unpack_field(const ks_field_t *f, const uint8_t *p, double *value)
         float x;
         memcpy(&x, &bits, 4);
         v = (double)x;
+        if (f->unknown && v != v) {
+            *value = NAN;
+            return KS_OK;
+        }
         if (!ks_finite(v)) {
             return KS_ERR_FIELD;
         }
     } else {
         int64_t raw = f->kind == 2 ? (int64_t)(int16_t)bits : (int64_t)bits;
+        if (f->unknown && raw == ks_raw_hi[f->kind]) {
+            *value = NAN;
+            return KS_OK;
+        }
         if (f->enum_kind == 1) {
             if (!ks_is_member(f, raw)) {
                 return KS_ERR_FIELD;

@@ -12,7 +12,7 @@ extern "C" {
 #endif
 
 /* framing: COBS(version | msg_id | payload | crc16 big-endian) 0x00 */
-#define KS_PROTOCOL_VERSION 1
+#define KS_PROTOCOL_VERSION 2
 #define KS_MAX_PAYLOAD 8
 #define KS_MIN_RAW 4
 #define KS_MAX_RAW 12
@@ -259,6 +259,7 @@ typedef struct {
     uint32_t flag_mask;
     double scale, offset;  /* physical = raw * scale + offset */
     double lo, hi;         /* the physical range */
+    uint8_t unknown;       /* 1: NaN is a value, not known (all ones in an integer) */
 } ks_field_t;
 
 typedef struct {
