@@ -9,6 +9,7 @@ recording of a real board) is left out. Lengths are drawn in mm, as at every hum
 from __future__ import annotations
 
 import json
+import math
 import zlib
 from pathlib import Path
 
@@ -68,9 +69,9 @@ def plot_layout(mcap: Path | str, out: Path | str, layout: Path = LAYOUT) -> lis
             if key.startswith("StateTransitions"):
                 _bands(ax, t, values, row)
             else:
-                scale = 1e3 if metres else 1.0
-                ax.plot(t, [v * scale for v in values], label=path.get("label", field),
-                        linewidth=1.0)
+                scale = 1e3 if metres else 1.0  # (not known, null, is a gap in the line)
+                ax.plot(t, [math.nan if v is None else v * scale for v in values],
+                        label=path.get("label", field), linewidth=1.0)
         if key.startswith("Plot"):
             ax.legend(fontsize=7, loc="best")
             ax.grid(alpha=0.3)

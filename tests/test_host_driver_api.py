@@ -20,7 +20,7 @@ def spoon():
 
 
 def test_connect_identifies_and_reads_the_depth_limit(spoon):
-    assert spoon.info.protocol_version == 1 and spoon.info.sheet == "E"
+    assert spoon.info.protocol_version == p.PROTOCOL_VERSION and spoon.info.sheet == "E"
     assert 0.01 < spoon.depth_limit < 0.0134
 
 
@@ -193,7 +193,7 @@ def test_reboot_and_reconnect_keep_working(spoon):
     info = spoon.reboot()
     assert info.node_id == 1
     spoon.wait_ready()
-    assert spoon.reconnect().protocol_version == 1
+    assert spoon.reconnect().protocol_version == p.PROTOCOL_VERSION
     assert spoon.status().homed
 
 

@@ -28,6 +28,7 @@ A failed check raises :class:`TruthViolation`, out of the simulator's step.
 from __future__ import annotations
 
 import functools
+import math
 from collections import deque
 from itertools import islice
 from typing import TYPE_CHECKING
@@ -171,8 +172,8 @@ BELIEF_AT_REST = 50e-6  #: m: the believed pull at rest, against the true one
 #: stretch out with the model's force; the true tension differs from it by at most the
 #: tension itself (5.25 N / 2.6e4 N/m = 0.2 mm)
 BELIEF_MOVING = BELIEF_AT_REST + 1.05 * HARD_TENSION / BoardConfig().string_stiffness
-#: m: the coarsest depth the wire carries (Telemetry's 0.5 um step)
-REPORT_LSB = 5e-7
+#: m: the coarsest depth the wire carries (Telemetry's step)
+REPORT_LSB = next(f.scale for f in p.Telemetry.FIELDS if f.name == "depth")
 #: ticks a cause is remembered: the slowest detector, a broken string in a hold, waits 25 ms
 #: for its estimate to settle, and a cause may be gone by the time it latches
 CAUSE_MEMORY = 100
@@ -237,9 +238,9 @@ class TruthMonitor:
         sim = self.sim
         fw, plant = sim.firmware, sim.plant
         if not fw.homed:
-            if depth != 0.0 or StatusFlag.HOMED in fw.flags:
+            if not math.isnan(depth) or StatusFlag.HOMED in fw.flags:
                 raise TruthViolation(f"unhomed, the board reported a depth of "
-                                     f"{depth * 1e3:.4f} mm not marked unknown")
+                                     f"{depth * 1e3:.4f} mm, not 'not known'")
             return
         if self.home_void or fw.state is STATE.FAULT or plant.string.broken \
                 or plant.encoder.lost or fw.faults.latched & FAULT.ENCODER \
