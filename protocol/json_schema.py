@@ -16,7 +16,7 @@ from .messages import Message
 
 def schema(cls: type[Message]) -> dict:
     """The JSON Schema of message class ``cls``."""
-    props = {}
+    props: dict[str, dict[str, object]] = {}
     for f in cls.FIELDS:
         unit = f" [{f.unit}]" if f.unit else ""
         if f.enum is not None:

@@ -148,7 +148,7 @@ class Field:
     def _raw_range(self) -> tuple[int, int]:
         """The raw codes a value may take (all ones is "not known" where NaN is a value)."""
         _, rlo, rhi = _KINDS[self.kind]
-        return rlo, rhi - 1 if self.unknown else rhi
+        return int(rlo), int(rhi) - (1 if self.unknown else 0)
 
     @functools.cached_property
     def encoder(self) -> Callable[[object, str], int | float]:

@@ -115,7 +115,7 @@ PARAMS: tuple[Param, ...] = HARD_LIMITS + (
     _p(0x1A, "impact_envelope", "bool", "1", 0, 1, 1, "rw",
        "pulling speed bounded so an impact on anything rigid stays inside the hard tension "
        "limit (v <= (F_hard - F_sheet - friction) / sqrt(k_string m_rotor)); 0 opts out: "
-       "17-18 N into a rigid jam at the 0.12 m/s speed limit"),
+       "pulls at up to what the drive follows (~0.095 m/s), 15.4 N into a rigid jam"),
     _p(0x20, "depth_kp", "float", "A/m", 400.0, 2000.0, 600.0, "rw",
        "pull loop proportional gain (a box with the other two whose every corner is stable, "
        "2.5x inside the model's boundary: SPEC, the gains; below 400 the slack baseline "

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import pytest
 
+from firmware_model.sheet.kirigami import SHEETS
 from hil_stubs.reports.move_matrix import FOOD_CHOICES, SPEEDS, TOP_SPEED, run_matrix
 
 SLOW = 1e-3  #: m/s, the slowest speed of the matrix
@@ -30,6 +31,15 @@ def test_every_ordinary_move_stays_true(fidelity, food, speed, points):
     assert result["violations"] == []
     pairs = points * (points - 1)
     assert result["moves"] == 3 * pairs  # (every pair ran, and what runs between them)
+
+
+@pytest.mark.parametrize("sheet", [name for name in sorted(SHEETS) if name != "E"])
+@pytest.mark.parametrize("speed", [None, TOP_SPEED])
+def test_every_ordinary_move_stays_true_on_every_sheet(sheet, speed):
+    """The paper's other sheets, each on a board flashed for it, with a grape: 3 depths at
+    the default speed and the register map's top (the report runs 6 at every speed)."""
+    result = run_matrix("reduced", "grape", speed, 3, sheet)
+    assert result["violations"] == [] and result["moves"] == 3 * 3 * 2
 
 
 def test_the_matrix_spans_the_stroke_and_the_speeds_users_pass():

@@ -64,13 +64,14 @@ def fast_jam():
 def test_faults_latch_within_20_ms(scene_results, fast_jam, name, fault):
     res = fast_jam if name == "fast jam" else scene_results[name]
     assert res.metrics["fault"] == fault
-    assert res.metrics["fault_latency_s"] <= 0.020
+    # (20 ticks, which the float difference of two times makes 0.020000000000000018)
+    assert res.metrics["fault_latency_s"] <= 0.020 + 1e-9
 
 
 def test_the_opt_in_fast_path_risks_what_spec_states(fast_jam):
     """Past the envelope a rigid jam takes the rotor's momentum: protocol/SPEC.md states
-    17-18 N at the 0.12 m/s speed limit."""
-    assert 15.0 <= fast_jam.metrics["peak_tension_N"] <= 19.0
+    15.4 N at the drive's pulling ceiling (0.095 m/s on sheet E)."""
+    assert 14.0 <= fast_jam.metrics["peak_tension_N"] <= 17.0
 
 
 def test_a_jam_inside_the_envelope_is_gripped_within_the_hard_limit(scene_results):

@@ -17,8 +17,10 @@ if TYPE_CHECKING:  # pragma: no cover
 def position_step(fw: Firmware, v_meas: float) -> None:
     dl = fw.depth_loop
     tr = dl.trajectory
-    if fw.envelope_on and tr.target > tr.x:  # pulling in: inside the impact envelope
-        tr.v_max = min(fw.move_speed, pull_speed_envelope(fw, tr.x))
+    if tr.target > tr.x:  # pulling in: what the drive follows, inside the impact envelope
+        tr.v_max = min(fw.move_speed, drive_pull_speed(fw))
+        if fw.envelope_on:
+            tr.v_max = min(tr.v_max, pull_speed_envelope(fw, tr.x))
     det = fw.detectors
     if fw.food_pull is not None and \
             fw.dx_meas < fw.food_pull - det.config.food_open_margin:
@@ -139,6 +141,29 @@ def tension_current_cap(fw: Firmware) -> float:
     a = fw.depth_loop.trajectory.a
     return (grip.static_pull(fw, limits.tension_limit(fw))
             + c.reflected_mass * (a if a > 0.0 else 0.0)) / c.force_per_amp
+
+
+#: of the supply the current loop may spend on the winding's back-EMF and ``R i`` while
+#: pulling: the rest is what it tracks the current with
+DRIVE_HEADROOM = 0.9
+
+
+def drive_pull_speed(fw: Firmware) -> float:
+    """The fastest pulling speed (m/s) the drive follows at the supply it measures (never
+    below the undervoltage level): ``ke w + R i`` within :data:`DRIVE_HEADROOM` of the
+    supply, ``i`` what a pull needs at its fastest (the sheet's force at the deepest reach,
+    the gear friction and the reflected mass at the acceleration limit, at most the
+    current limit), ``w`` the motor's speed. Past it the bridge saturates and the current
+    lags its command: an opted-out pull at 0.19 m/s saturated at 127 mm/s (0.54 A at 6 V),
+    and the momentum observer read the lag as something pulling back, a false contact on
+    every sheet. 93 mm/s at the factory settings on sheet E; the impact envelope (10-20
+    mm/s) is always below it."""
+    c = fw.config
+    force = fw.feedforward.sheet_force(fw.reach_limit) + c.friction_force \
+        + c.reflected_mass * limits.accel_limit(fw)
+    amps = min(force / c.force_per_amp, limits.current_limit(fw))
+    volts = DRIVE_HEADROOM * max(fw.supply, c.undervoltage) - c.resistance * amps
+    return max(volts / c.ke * c.pulley_radius / c.gear_ratio, 1e-3)
 
 
 def pull_speed_envelope(fw: Firmware, dx: float) -> float:

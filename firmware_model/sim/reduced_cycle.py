@@ -319,9 +319,21 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
         else:
             a0 = angle0 * per_rad
             span = s.angle * per_rad - a0
-            sign = 1 if delta > 0 else -1
-            first = floor(a0) + (1 if delta > 0 else 0)  # the first edge crossed
-            for edge in range(first, first + delta, sign) if span else ():
+            # an edge crossed before the tick and not read yet shows from its first reading:
+            # the parts read the counter as a cycle starts, so a tick through the parts
+            # leaves unread an edge its last cycle crossed (counted here as one the tick's
+            # travel crossed, it fell in the wrong reading, and the PLL's speed and the
+            # momentum observer jumped: a false contact on sheet A, a host's step ending
+            # mid-tick)
+            unread = ((floor(a0) & wrap) - last_raw + 0x8000) % 0x10000 - 0x8000
+            if unread:
+                pos += step_from[1][0] * unread
+                vel += step_from[1][1] * unread
+                vsum += vsum_from[1] * unread
+            crossed = delta - unread
+            sign = 1 if crossed > 0 else -1
+            first = floor(a0) + (1 if crossed > 0 else 0)  # the first edge crossed
+            for edge in range(first, first + crossed, sign) if span else ():
                 j = ceil((edge - a0) / span * n)
                 j = 1 if j < 1 else (n if j > n else j)
                 pos += sign * step_from[j][0]

@@ -355,13 +355,14 @@ def detector_margins(*runs: dict) -> list[dict]:
 
 
 def run_all(quick: bool) -> dict:
+    from firmware_model.sheet.kirigami import SHEETS
     from .move_matrix import SPEEDS, TOP_SPEED, run_all as run_matrix
     from .truth_sequences import run_sequences
     truth = {f"truth_sequences_{fidelity}": run_sequences(
         4 if quick else total, batch=4 if quick else 50, fidelity=fidelity)
         for fidelity, total in TRUTH_SEQUENCES.items()}
     matrix = run_matrix(points=2, fidelities=("reduced",), speeds=(None, TOP_SPEED)) \
-        if quick else run_matrix(points=6, speeds=SPEEDS)
+        if quick else run_matrix(points=6, speeds=SPEEDS, sheets=tuple(sorted(SHEETS)))
     return {**truth, "move_matrix": matrix,
             "detector_margins": detector_margins(matrix, *truth.values()),
             "lossy_link": lossy_link(1000 if quick else 10_000),

@@ -1,7 +1,8 @@
 """The move matrix: every ordinary move a user makes, swept systematically, under the truth.
 
-For one board (a fidelity and a food, or none) and one speed, every ordered pair ``(a, b)`` of
-a depth grid across the whole stroke (0 to the board's ``depth_limit``) runs as
+For one board (one of the paper's sheets, a fidelity and a food, or none) and one speed,
+every ordered pair ``(a, b)`` of a depth grid across the whole stroke (0 to the board's
+``depth_limit``) runs as
 ``set_depth(a)`` then ``set_depth(b)``, and after each pair one of ``open()``, ``close()`` or a
 ``stop()`` into a move in progress, in turn, so every release out of a grip or a hold comes
 up as well as every pull. :class:`firmware_model.sim.truth.TruthMonitor` holds the board to
@@ -63,12 +64,12 @@ def _between(spoon: hd.KiriSpoon, what: str, depth: float, speed: float | None) 
 
 
 def run_matrix(fidelity: str = "reduced", food: str | None = None,
-               speed: float | None = None, points: int = 4) -> dict:
+               speed: float | None = None, points: int = 4, sheet: str = "E") -> dict:
     """Every ordered pair of a ``points``-depth grid at ``speed`` (m/s, or None: the default)
-    on a fresh board of ``fidelity`` holding ``food``; returns the count of moves and the
-    violations, each with the move that made it. A violation ends the run (the board's state
-    after it is no ordinary one)."""
-    board = open_board(food=food, fidelity=fidelity)
+    on a fresh board of ``fidelity`` flashed for ``sheet`` (one of the paper's) holding
+    ``food``; returns the count of moves and the violations, each with the move that made
+    it. A violation ends the run (the board's state after it is no ordinary one)."""
+    board = open_board(food=food, fidelity=fidelity, sheet=sheet)
     monitor = TruthMonitor(board)
     moves = 0
     violations: list[str] = []
@@ -91,29 +92,30 @@ def run_matrix(fidelity: str = "reduced", food: str | None = None,
                     if st.faults != Fault.NONE or st.state is not State.HOLDING:
                         raise AssertionError(f"ended {st.state} faults={st.faults}")
                 except (TruthViolation, hd.KiriSpoonError, AssertionError) as exc:
-                    violations.append(f"{fidelity} food={food} speed={speed} pair "
+                    violations.append(f"{fidelity} sheet {sheet} food={food} speed={speed} pair "
                                       f"{a * 1e3:.2f}->{b * 1e3:.2f} mm, {step}: "
                                       f"{type(exc).__name__}: {exc}")
                     break
             if violations:
                 break
     return {"moves": moves, "violations": violations, "ticks": monitor.ticks,
-            "margins": monitor.margins.summary(f"matrix {fidelity} food={food} "
-                                               f"speed={speed}: ")}
+            "margins": monitor.margins.summary(f"matrix {fidelity} sheet {sheet} "
+                                               f"food={food} speed={speed}: ")}
 
 
-def _run_job(job: tuple[str, str | None, float | None, int]) -> dict:
-    fidelity, food, speed, points = job
-    return {"fidelity": fidelity, "food": food, "speed": speed,
-            **run_matrix(fidelity, food, speed, points)}
+def _run_job(job: tuple[str, str | None, float | None, int, str]) -> dict:
+    fidelity, food, speed, points, sheet = job
+    return {"fidelity": fidelity, "food": food, "speed": speed, "sheet": sheet,
+            **run_matrix(fidelity, food, speed, points, sheet)}
 
 
 def run_all(points: int = 6, fidelities: tuple[str, ...] = ("reduced", "default"),
             speeds: tuple[float | None, ...] = SPEEDS, workers: int | None = None,
-            progress: bool = True) -> dict:
-    """The matrix for every fidelity, food and speed on every core, with progress; the
-    summary counts moves and lists every violation."""
-    jobs = [(f, food, s, points) for f in fidelities for food in FOOD_CHOICES for s in speeds]
+            progress: bool = True, sheets: tuple[str, ...] = ("E",)) -> dict:
+    """The matrix for every sheet, fidelity, food and speed on every core, with progress;
+    the summary counts moves and lists every violation."""
+    jobs = [(f, food, s, points, sheet) for sheet in sheets for f in fidelities
+            for food in FOOD_CHOICES for s in speeds]
     results = []
     with Progress("move matrix", len(jobs), enabled=progress) as prog, \
             multiprocessing.get_context("spawn").Pool(workers or os.cpu_count() or 1) as pool:
@@ -124,5 +126,6 @@ def run_all(points: int = 6, fidelities: tuple[str, ...] = ("reduced", "default"
     margins = DetectorMargins()
     for r in results:
         margins.merge(DetectorMargins.from_summary(r["margins"]))
-    return {"points": points, "runs": len(jobs), "moves": sum(r["moves"] for r in results),
+    return {"points": points, "runs": len(jobs), "sheets": list(sheets),
+            "moves": sum(r["moves"] for r in results),
             "violations": violations, "clean": not violations, "margins": margins.summary()}
