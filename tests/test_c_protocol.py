@@ -14,7 +14,7 @@ import shutil
 import subprocess
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import protocol as p
@@ -75,15 +75,20 @@ def py_pack(cls, values: list) -> bytes | str:
         return f"KS_ERR_FIELD:{index}"
 
 
-def c_unpack(lib, msg_id: int, data: bytes) -> list[float] | str:
+def _not_known_as_none(values: list[float]) -> list[float | None]:
+    """Values with "not known" (NaN, which equals nothing) as None, so two decodes compare."""
+    return [None if math.isnan(v) else v for v in values]
+
+
+def c_unpack(lib, msg_id: int, data: bytes) -> list[float | None] | str:
     vals, bad = (ctypes.c_double * 8)(), ctypes.c_int(-1)
     rc = lib.ks_unpack_values(msg_id, _buf(data), len(data), vals, ctypes.byref(bad))
     if rc != 0:
         return ERRORS[rc] + (f":{bad.value}" if rc == -1 else "")
-    return list(vals[:len(message_types()[msg_id].FIELDS)])
+    return _not_known_as_none(list(vals[:len(message_types()[msg_id].FIELDS)]))
 
 
-def py_unpack(msg_id: int, data: bytes) -> list[float] | str:
+def py_unpack(msg_id: int, data: bytes) -> list[float | None] | str:
     try:
         msg = p.decode_payload(msg_id, data)
     except p.FieldError as exc:
@@ -91,7 +96,7 @@ def py_unpack(msg_id: int, data: bytes) -> list[float] | str:
         return f"KS_ERR_FIELD:{[f.name for f in cls.FIELDS].index(exc.field)}"
     except p.ProtocolError as exc:
         return _code_name(exc)
-    return [float(getattr(msg, f.name)) for f in msg.FIELDS]
+    return _not_known_as_none([float(getattr(msg, f.name)) for f in msg.FIELDS])
 
 
 def _code_name(exc: p.ProtocolError) -> str:
@@ -154,6 +159,8 @@ def test_every_message_packs_the_same_in_c_and_python(lib, drawn):
 
 @SETTINGS
 @given(st.integers(0, 70), st.binary(max_size=10))
+@example(msg_id=p.StatusMotion.ID, data=bytes(6) + b"\x81\x7f")  # (a NaN: not known)
+@example(msg_id=p.Telemetry.ID, data=b"\x01\x00\xff\xff\xff\xff\x00\x00")  # (all ones)
 def test_every_payload_unpacks_the_same_in_c_and_python(lib, msg_id, data):
     cls = message_types().get(msg_id)
     if cls is not None and len(data) != cls._STRUCT.size and data:
