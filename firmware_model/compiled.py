@@ -36,7 +36,7 @@ from typing import Any, Sequence
 #: run (what a scene's tick costs), and nothing that only sets up, reports or serves. A
 #: package's ``__init__`` stays pure (this selection runs from it)
 HOT_MODULES: tuple[str, ...] = tuple(f"firmware_model.{name}" for name in (
-    "hot_state",
+    "hot_state", "kernels",
     "firmware.axis", "firmware.config", "firmware.current_loop", "firmware.depth_loop",
     "firmware.detectors", "firmware.encoder_decoder", "firmware.endpoint",
     "firmware.enum_members", "firmware.fault_actions", "firmware.faults", "firmware.grip",

@@ -84,35 +84,76 @@ def test_the_names_design_fixes_import():
 
 
 def test_the_root_is_laid_out_by_role():
-    """The package root holds its packages by role and only the package-wide modules."""
+    """The package root holds its packages by role and only the package-wide modules (the
+    kernels among them: the formulas the board's parts and the plant's both call)."""
     root = ROOT / "firmware_model"
     modules = sorted(p.name for p in root.glob("*.py"))
     assert modules == ["__init__.py", "__main__.py", "cli.py", "compiled.py", "errors.py",
-                       "hot_state.py"]
+                       "hot_state.py", "kernels.py"]
     for role in ("firmware", "plant", "sheet", "sim", "scenes", "serve"):
         assert (root / role / "__init__.py").is_file(), role
 
 
-def test_every_hot_copy_of_a_formula_names_its_one_definition():
-    """One definition per formula: the PLL's load model, the back-EMF speed and the supply's
-    sag are defined once (``encoder_decoder.pll_net_force``, ``back_emf_speed``,
-    ``HBridge.supply``); the firmware and the reduced cycle call them. The fused cycle's
-    per-cycle loop keeps inline copies (a call per 0.1 ms cycle is what it exists to save,
-    until the compiled build), each marked ``(copy of <definition>)``: every marker names a
-    definition that exists, and no other module carries a copy."""
-    import re
-    copies = {}
-    for path, _ in _sources().items():
-        for name in re.findall(r"\(copy of ([A-Za-z_.]+)\)", path.read_text()):
-            copies.setdefault(path.relative_to(ROOT).as_posix(), set()).add(name)
-    assert set(copies) == {"firmware_model/sim/fused_cycle.py"}, copies
-    found = set()
-    for module in pkgutil.walk_packages([str(ROOT / "firmware_model")], "firmware_model."):
-        mod = importlib.import_module(module.name)
-        for name in copies["firmware_model/sim/fused_cycle.py"]:
-            owner, attr = name.rsplit(".", 1)
-            if module.name.rsplit(".", 1)[-1] == owner and callable(getattr(mod, attr, None)) \
-                    or callable(getattr(getattr(mod, owner, None), attr, None)):
-                found.add(name)
-    assert found == copies["firmware_model/sim/fused_cycle.py"] == {
-        "HBridge.supply", "encoder_decoder.pll_net_force", "encoder_decoder.back_emf_speed"}
+#: formulas defined once, each with the forms an inline copy of it takes (the names any:
+#: ``a``, ``b``, ... stand for whatever a copy calls them), and the one file that defines it.
+#: (A shape as common as the back-EMF speed's ``(a * b - c * d) / e``, which the R-L step's
+#: ``(duty * supply - ke * w) / R`` shares, cannot be searched for: the fused cycle calls
+#: ``encoder_decoder.back_emf_speed``, which is all this test can hold it to)
+FORMULAS = {
+    "kernels.kinetic_friction": ("firmware_model/kernels.py", (
+        "(a if b > 0.0 else -a) + c * b", "math.copysign(a, b) + c * b")),
+    "HBridge.supply": ("firmware_model/plant/hbridge.py", (
+        "a - b - c * abs(d)", "a - b - c * (d if d > 0.0 else -d)")),
+}
+
+
+def _shape(node: object, names: dict[str, str]) -> str:
+    """An expression's shape: each distinct name or attribute chain (``math``'s functions
+    excepted) becomes ``n0``, ``n1``, ... in the order it first appears."""
+    if isinstance(node, (ast.Name, ast.Attribute)):
+        key = ast.unparse(node)
+        return key if key.startswith("math.") else names.setdefault(key, f"n{len(names)}")
+    if isinstance(node, ast.AST):
+        return f"{type(node).__name__}(" + ",".join(
+            _shape(getattr(node, f), names) for f in node._fields if f != "ctx") + ")"
+    if isinstance(node, list):
+        return "[" + ",".join(_shape(item, names) for item in node) + "]"
+    return repr(node)
+
+
+def _copies_of(forms: tuple[str, ...], tree: ast.AST) -> list[str]:
+    """The expressions in ``tree`` shaped as any of ``forms``."""
+    roots = [ast.parse(form, mode="eval").body for form in forms]
+    shapes = {_shape(root, {}) for root in roots}
+    kinds = tuple({type(root) for root in roots})
+    return [ast.unparse(node) for node in ast.walk(tree)
+            if isinstance(node, kinds) and _shape(node, {}) in shapes]
+
+
+def test_the_shape_search_finds_a_copy_under_other_names():
+    """The search below can fail: a copy of the friction law with its own names, operands
+    in the same order, is found; a sum of other terms is not."""
+    forms = FORMULAS["kernels.kinetic_friction"][1]
+    copy_src = "def f(s):\n    return (cf if s.w > 0.0 else -cf) + s.visc * s.w\n"
+    assert _copies_of(forms, ast.parse(copy_src)) == ["(cf if s.w > 0.0 else -cf) + s.visc * s.w"]
+    assert _copies_of(forms, ast.parse("y = (cf if w > 0.0 else -cf) + visc * v\n")) == []
+
+
+def test_every_formula_has_one_definition_and_no_inline_copy():
+    """One definition per formula: the friction law and the supply's sag are each written
+    once, and the parts, the fused cycle and the reduced cycle call
+    them (compiled, a call between the package's modules is a C call, so the fused cycle
+    need not inline them). An inline copy anywhere else, under any names, fails here."""
+    found = {}
+    for path, tree in _sources().items():
+        rel = path.relative_to(ROOT).as_posix()
+        for name, (home, forms) in FORMULAS.items():
+            copies = _copies_of(forms, tree)
+            if rel == home:
+                assert copies, f"{name}: its definition in {home} has none of its forms"
+                copies = copies[1:]  # (the definition itself)
+            if copies:
+                found[f"{rel}: {name}"] = copies
+    assert found == {}
+    assert not any("(copy of" in path.read_text() for path in _sources()), \
+        "a (copy of ...) marker: call the definition"

@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from ..kernels import kinetic_friction
 from ..sheet.kirigami import Sheet
 from .config import BoardConfig
 from .trajectory import Trajectory
@@ -59,7 +60,7 @@ class Feedforward:
         if not self.enabled and with_sheet:
             return 0.0
         c = self.config
-        fric = math.copysign(c.friction_force, v) + c.viscous_force_per_speed * v \
+        fric = kinetic_friction(c.friction_force, c.viscous_force_per_speed, v) \
             if v != 0.0 else 0.0
         sheet_force = self.sheet_force(x) if with_sheet else 0.0
         force = sheet_force + c.sheet_viscosity * v + c.reflected_mass * a + fric

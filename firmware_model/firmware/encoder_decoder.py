@@ -9,6 +9,7 @@ from typing import NamedTuple
 from protocol.enums import Fault
 
 from .. import hot_state as role
+from ..kernels import kinetic_friction
 from .config import BoardConfig
 from .tension_observer import STILL_SPEED
 
@@ -33,7 +34,7 @@ def pll_net_force(c: BoardConfig, current: float, load: float, speed: float) -> 
     (nothing accelerates); at rest beyond it, what the friction leaves."""
     net = c.force_per_amp * current - load
     if abs(speed) > STILL_SPEED:
-        return net - (math.copysign(c.friction_force, speed) + c.viscous_force_per_speed * speed)
+        return net - kinetic_friction(c.friction_force, c.viscous_force_per_speed, speed)
     if abs(net) <= c.friction_force:
         return 0.0
     return net - math.copysign(c.friction_force, net)

@@ -1,11 +1,11 @@
 """String tension estimate from the motor current, less friction and planned acceleration."""
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
 from .. import hot_state as role
+from ..kernels import kinetic_friction
 from .config import BoardConfig
 
 #: m/s of pull within which the rotor counts as still: kinetic friction is not modelled
@@ -73,7 +73,7 @@ class TensionObserver:
         ``accel_ref`` (m/s^2). Returns the estimate (N, never negative)."""
         c = self.config
         v = speed_ref if abs(speed_ref) > PLANNED_STILL_SPEED else speed
-        fric = math.copysign(c.friction_force, v) + c.viscous_force_per_speed * v \
+        fric = kinetic_friction(c.friction_force, c.viscous_force_per_speed, v) \
             if abs(v) > STILL_SPEED else 0.0
         raw = c.force_per_amp * current - fric - c.reflected_mass * accel_ref
         self.filtered += ((1.0 / c.pwm_rate) / self.tau) * (raw - self.filtered)
@@ -131,7 +131,7 @@ class MomentumObserver:
         if abs(speed) <= STILL_SPEED:  # stuck: static friction takes any force, nothing to learn
             self.reset(speed)
             return self.residual
-        fric = math.copysign(c.friction_force, speed) + c.viscous_force_per_speed * speed
+        fric = kinetic_friction(c.friction_force, c.viscous_force_per_speed, speed)
         self.momentum += (c.force_per_amp * current - fric - model_tension
                           + self.residual) / c.pwm_rate
         self.residual = self.gain * (c.reflected_mass * speed - self.momentum)

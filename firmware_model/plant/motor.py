@@ -4,6 +4,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..kernels import kinetic_friction
+
 
 @dataclass
 class DCMotor:
@@ -40,7 +42,7 @@ class DCMotor:
 
     def friction_torque(self, speed: float) -> float:
         """Coulomb plus viscous torque (N*m) opposing a non-zero ``speed`` (rad/s)."""
-        return math.copysign(self.coulomb, speed) + self.viscous * speed
+        return kinetic_friction(self.coulomb, self.viscous, speed)
 
     def kick(self, speed: float, torque: float, dt: float) -> float:
         """The shaft speed (rad/s) after ``dt`` s of ``torque`` (N*m) from ``speed``, with
@@ -48,7 +50,7 @@ class DCMotor:
         and friction stops a slowing shaft at 0 instead of reversing it."""
         if speed == 0.0:  # at the zero already
             return self.through_zero(speed, torque, dt)
-        friction = math.copysign(self.coulomb, speed) + self.viscous * speed  # (friction_torque)
+        friction = kinetic_friction(self.coulomb, self.viscous, speed)
         new = speed + dt * (torque - friction) / self.inertia
         if (new > 0.0) != (speed > 0.0):
             return self.through_zero(speed, torque, dt)

@@ -24,9 +24,11 @@ from typing import TYPE_CHECKING, Callable, NamedTuple
 
 from ..firmware.axis import Firmware
 from ..firmware.current_loop import MIN_SUPPLY
-from ..firmware.encoder_decoder import FROZEN_EMF_RATE, FROZEN_TRIP
+from ..firmware.encoder_decoder import (FROZEN_EMF_RATE, FROZEN_TRIP, back_emf_speed,
+                                        pll_net_force)
 from ..firmware.modes import MODE, STATE
 from ..firmware.tension_observer import PLANNED_STILL_SPEED, STILL_SPEED
+from ..kernels import kinetic_friction
 from ..plant import Plant, SensorReadings
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -157,14 +159,12 @@ def run(sim: "Simulator", cycles: int,
     oc_trip = c.overcurrent_trip
     hb, m, load, sheet, food = plant.hbridge, plant.motor, plant.load, plant.load.sheet, \
         plant.food
-    v_nom, sag, r_src = hb.supply_voltage, hb.sag, hb.source_resistance
     cpr = plant.encoder.counts_per_rev
     wrap = (1 << plant.encoder.bits) - 1
     lsb = plant.current_sense.lsb
     mid = 1 << (plant.current_sense.bits - 1)
     top_code = (1 << plant.current_sense.bits) - 1
-    m_r, m_ke, m_kt, coulomb, viscous, inertia = (m.resistance, m.ke, m.kt, m.coulomb,
-                                                  m.viscous, m.inertia)
+    m_r, m_ke, m_kt = m.resistance, m.ke, m.kt
     decay, to_motor, h = plant.current_decay_factor, plant.tension_to_torque, plant.substep_dt
     half_h = h * 0.5
     substeps = tuple(range(plant.fidelity.substeps))  # (a tuple: no range made per cycle)
@@ -285,11 +285,8 @@ def run(sim: "Simulator", cycles: int,
                     code = int(current / lsb + mid + 0.5)
                     code = 0 if code < 0 else (top_code if code > top_code else code)
                     raw = floor(angle * cpr / _TWO_PI) & wrap
-                # (copy of HBridge.supply)
-                supply = v_nom - sag - r_src * (current if current > 0.0 else -current)
-                supply = supply if supply > 0.0 else 0.0
+                supply = hb.supply(current)
                 i_meas = (code - zero_code) * k_adc
-                # (comparisons for abs() and copysign() below: fewer calls, the same numbers)
                 if i_meas > oc_trip or i_meas < -oc_trip:
                     overcurrent = pending = True  # this cycle is the parts' (the trip acts)
                     sim_cycle += j
@@ -298,15 +295,8 @@ def run(sim: "Simulator", cycles: int,
             # --- Firmware.measure: PLL with the model's acceleration, observers ---------
             if accel_on:
                 v_pull = vel * c2p
-                net = fpa * i_meas - model_t  # (copy of encoder_decoder.pll_net_force)
-                if v_pull > still or v_pull < -still:
-                    net -= (ff if v_pull > 0.0 else -ff) + vfs * v_pull
-                elif -ff <= net <= ff:
-                    net = 0.0
-                else:
-                    net -= ff if net > 0.0 else -ff
                 pos += dt * vel
-                vel += dt * (net / rm) / c2p
+                vel += dt * (pll_net_force(c, i_meas, model_t, v_pull) / rm) / c2p
             else:
                 pos += dt * vel
             assert last_raw is not None  # (a decoder with no read yet is rare: never here)
@@ -316,21 +306,19 @@ def run(sim: "Simulator", cycles: int,
             err = count - pos
             pos += k_pos * err
             vel += k_vel * err
-            # the back-EMF speed (copy of encoder_decoder.back_emf_speed)
             if count_step == 0 and active and \
-                    abs((duty_prev * supply - c_res * i_meas) / c_ke) * cpr_fw / _TWO_PI > \
+                    abs(back_emf_speed(c, duty_prev, supply, i_meas)) * cpr_fw / _TWO_PI > \
                     frozen_emf_rate:
                 frozen += dt  # counts still while the back-EMF says the shaft turns
             else:
                 frozen = 0.0
             v_pull = vel * c2p
             v = tr_v if tr_v > planned_still or tr_v < -planned_still else v_pull
-            fric = (ff if v > 0.0 else -ff) + vfs * v \
-                if v > still or v < -still else 0.0
+            fric = kinetic_friction(ff, vfs, v) if v > still or v < -still else 0.0
             lp += k_lp * (fpa * i_meas - fric - rm * tr_a - lp)
             if mom_on:
                 if v_pull > still or v_pull < -still:
-                    fric = (ff if v_pull > 0.0 else -ff) + vfs * v_pull
+                    fric = kinetic_friction(ff, vfs, v_pull)
                     mom += (fpa * i_meas - fric - model_t + res) / pwm_rate
                     res = gain * (rm * v_pull - mom)
                     res_sum += res
@@ -382,21 +370,12 @@ def run(sim: "Simulator", cycles: int,
             # --- Plant.step: kick, drift (R-L step meanwhile), string, kick; per substep -
             for sub in substeps:
                 if sub:  # the bridge's supply under the current the substep starts with
-                    # (copy of HBridge.supply)
-                    supply = v_nom - sag - r_src * (current if current > 0.0 else -current)
-                    supply = supply if supply > 0.0 else 0.0
+                    supply = hb.supply(current)
                 if not enabled:
                     current = 0.0
                 w = speed
                 torque = m_kt * current - tension * to_motor
-                if w == 0.0:  # DCMotor.kick from rest: stuck while static friction holds
-                    w_half = 0.0 if -coulomb <= torque <= coulomb else \
-                        m.through_zero(w, torque, half_h)
-                else:
-                    w_half = w + half_h * (torque - ((coulomb if w > 0.0 else -coulomb)
-                                                     + viscous * w)) / inertia
-                    if (w_half > 0.0) != (w > 0.0):
-                        w_half = m.through_zero(w, torque, half_h)
+                w_half = m.kick(w, torque, half_h)
                 angle += h * w_half
                 if enabled:
                     i_inf = (duty * supply - m_ke * w_half) / m_r
@@ -447,14 +426,7 @@ def run(sim: "Simulator", cycles: int,
                         dx, tension, squeeze = plant.contact_step(dx_old, delta, tension,
                                                                    p_old, p, h)
                 torque = m_kt * current - tension * to_motor
-                if w_half == 0.0:
-                    speed = 0.0 if -coulomb <= torque <= coulomb else \
-                        m.through_zero(w_half, torque, half_h)
-                else:
-                    speed = w_half + half_h * (torque - ((coulomb if w_half > 0.0 else -coulomb)
-                                                         + viscous * w_half)) / inertia
-                    if (speed > 0.0) != (w_half > 0.0):
-                        speed = m.through_zero(w_half, torque, half_h)
+                speed = m.kick(w_half, torque, half_h)
         else:
             sim_cycle += seg
             fw_cycle += seg

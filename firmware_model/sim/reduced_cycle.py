@@ -36,6 +36,7 @@ from ..firmware.current_loop import MIN_SUPPLY
 from ..firmware.encoder_decoder import (FROZEN_EMF_RATE, FROZEN_TRIP, EncoderError,
                                         back_emf_speed, pll_net_force)
 from ..firmware.tension_observer import PLANNED_STILL_SPEED, STILL_SPEED
+from ..kernels import kinetic_friction
 from .fused_cycle import THERMAL_MARGIN
 from .reduced_plant import plant_tick
 
@@ -353,14 +354,14 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
         # the tension low-pass, its input held over the tick
         tr_v = tr.v
         v = tr_v if tr_v > planned_still or tr_v < -planned_still else v_pull
-        fric = (ffr if v > 0.0 else -ffr) + vfs * v if v > still or v < -still else 0.0
+        fric = kinetic_friction(ffr, vfs, v) if v > still or v < -still else 0.0
         raw_t = fpa * i_mean - fric - rm * tr.a
         filtered = raw_t + (obs.filtered - raw_t) * filter_keep
         obs.load_hot(tension=filtered if filtered > 0.0 else 0.0, filtered=filtered)
         # the momentum observer, on the PLL's speeds summed over the tick
         if homed and (mode is POSITION or mode is CLOSING) and \
                 (v_pull > still or v_pull < -still):
-            u = fpa * i_mean - ((ffr if v_pull > 0.0 else -ffr) + vfs * v_pull) - model_t
+            u = fpa * i_mean - kinetic_friction(ffr, vfs, v_pull) - model_t
             gain = mom.gain
             p0 = mom.momentum if speed > still or speed < -still else rm * speed
             v_total = vsum * c2p  # m/s: v_1 .. v_n
