@@ -37,6 +37,29 @@ def test_each_sheet_homes_true_and_moves_over_its_whole_depth_limit(name, fideli
     assert monitor.ticks > 0
 
 
+#: fractions of a sheet's depth limit a home starts from, held there (0.31 of C's limit is
+#: where the release ends soonest on its soft force curve, with 0.65 mm of pull left)
+REHOME_FROM = (0.1, 0.31, 0.55, 0.8, 1.0)
+
+
+@pytest.mark.parametrize("name, fidelity", [(name, "reduced") for name in sorted(SHEETS)]
+                         + [("C", "default")])  # (the softest sheet on both fidelities)
+def test_each_sheet_rehomes_true_from_a_hold_at_any_depth(name, fidelity):
+    """``home()`` from a hold anywhere over the sheet's depth limit finds the home within
+    50 um of the true pull, under the truth monitor: the release pays out the registers'
+    sheet's whole stroke before it may call a jam, and the slackening leaves the reel-in's
+    baseline slack on the softest sheet (C), where a fixed pay-out did not."""
+    board, monitor = board_with_monitor(fidelity=fidelity, sheet=name)
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        for fraction in REHOME_FROM:
+            spoon.set_depth(fraction * spoon.depth_limit, timeout=6.0)
+            st = spoon.home(timeout=6.0)
+            assert st is not None and st.state is State.READY and st.faults == Fault.NONE, st
+            assert abs(pull_belief_error(board.simulator)) < BELIEF_AT_REST, fraction
+    assert monitor.ticks > 0
+
+
 @pytest.mark.parametrize("fidelity", FIDELITIES)
 @pytest.mark.parametrize("name", sorted(SHEETS))
 def test_each_sheet_closes_on_a_grape_and_releases_it(name, fidelity):

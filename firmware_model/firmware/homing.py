@@ -11,8 +11,9 @@ since boot, m) and runs three phases:
    for ``slack_ticks`` in a row. Paying out lets the sheet relax, whatever held it, down to
    its rest (``dx = 0``), where the string goes slack. Releasing is fast: the massless sheet
    follows within ``c / Ft'`` (~1 ms).
-2. **SLACKEN**: pay out ``slack_margin`` more, so that the reel-in starts with the sheet at
-   rest and the string surely slack.
+2. **SLACKEN**: pay out more (the baseline's travel, what the release may have left of the
+   registers' sheet's pull, and ``slack_margin``), so that the reel-in starts with the sheet
+   at rest and the string surely slack for the baseline.
 3. **REEL**: reel in at ``reel_speed``. Once the estimate passes ``taut_tension``, every
    depth tick gives one estimate of the home from the sheet model, ``dx_for_force(T) + v tau
    + T/k - wound`` (the estimate lags the truth by the observer's ``tau``); their median is
@@ -88,6 +89,9 @@ class Homing:
     #: the baseline's first REEL tick and the one past its last (indices into ``_speeds``)
     _baseline_first: int = 0
     _baseline_end: int = 0
+    #: the sheet :meth:`slacken_travel` last computed for, and its result (m)
+    _slacken_sheet: Sheet | None = None
+    _slacken: float = 0.0
 
     def __post_init__(self) -> None:
         c = self.board
@@ -104,7 +108,7 @@ class Homing:
         trajectory.reset(wound)
         trajectory.a_max = cfg.accel
         trajectory.v_max = cfg.release_speed
-        trajectory.target = wound - cfg.release_travel
+        trajectory.target = wound - self.release_travel(sheet)
         self.phase = PHASE.RELEASE
         self.samples = []
         self._sheet, self._lag = sheet, lag
@@ -113,6 +117,25 @@ class Homing:
         self._zero = None
         self._retries = 0
         self._reset_baseline()
+
+    def release_travel(self, sheet: Sheet) -> float:
+        """m: the most the release pays out before JAM: the whole stroke of ``sheet`` (the
+        registers') and the margin, and at least ``release_travel``."""
+        cfg = self.config
+        return max(cfg.release_travel, sheet.dx_max + cfg.release_margin)
+
+    def slacken_travel(self, sheet: Sheet | None) -> float:
+        """m the string is paid out once slack, on ``sheet`` (the registers'): the baseline's
+        travel, the pull at which the sheet's force is twice the slack threshold (as much as
+        the release may leave) and the margin. Kept for the last sheet asked (the inverse
+        costs ~1 ms, and the truth monitor asks every tick)."""
+        assert sheet is not None, "homing stepped before it was started"
+        if sheet is not self._slacken_sheet:
+            cfg = self.config
+            self._slacken_sheet = sheet
+            self._slacken = cfg.baseline_travel + cfg.slack_margin + float(
+                sheet.dx_for_force(2.0 * cfg.slack_tension))
+        return self._slacken
 
     def _reset_baseline(self) -> None:
         self._baseline, self._speeds = [], []
@@ -138,10 +161,12 @@ class Homing:
             self._slack = self._slack + 1 if quiet and tension < cfg.slack_tension else 0
             if self._slack >= cfg.slack_ticks:
                 self.phase = PHASE.SLACKEN
-                tr.target = tr.x - cfg.slack_margin
+                tr.target = tr.x - self.slacken_travel(self._sheet)
             elif tr.done:
+                assert self._sheet is not None, "homing stepped before it was started"
+                travel = self.release_travel(self._sheet)
                 return HomeFailed(Fault.JAM, "the tension did not fall while paying out "
-                                  f"{cfg.release_travel * 1e3:.0f} mm")
+                                  f"{travel * 1e3:.1f} mm")
             return None
         if self.phase is PHASE.SLACKEN:
             if tr.done:
@@ -200,7 +225,8 @@ class Homing:
                               f"{self._retries} times")
         self.phase = PHASE.SLACKEN
         trajectory.v_max = cfg.release_speed
-        trajectory.target = trajectory.x - (wound - self._start) - cfg.slack_margin
+        trajectory.target = trajectory.x - (wound - self._start) - \
+            self.slacken_travel(self._sheet)
         self._reset_baseline()
         return None
 

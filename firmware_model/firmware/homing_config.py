@@ -13,22 +13,29 @@ class HomingConfig:
     #: m/s. Releasing is not limited by the impact envelope (nothing is hit paying out), and the
     #: sheet relaxes in ~1 ms, so at 20 mm/s it trails the string end by ~20 um
     release_speed: float = 20e-3
-    #: m. More than the whole stroke (14.3 mm for sheet E) plus the string's stretch at the hard
-    #: limit (0.2 mm): paying out this far without the tension falling means something holds
-    #: the sheet closed
+    #: m. The release pays out at least this: room to reach its cruise, hold it for
+    #: ``quiet_ticks`` and read slack for ``slack_ticks`` (2.5 mm at the release speed and
+    #: ``accel``) on a sheet of any stroke, and more than sheet E's whole stroke (14.3 mm)
+    #: and ``release_margin``
     release_travel: float = 16e-3
+    #: m of pay-out past the whole stroke of the registers' sheet (19.5 mm for A-C), more than
+    #: the string's stretch at the hard limit (0.2 mm): paying out both without the tension
+    #: falling means something holds the sheet closed
+    release_margin: float = 1.7e-3
     #: N. Slack: below the sheet's force at 0.17 mm of pull, and 10x the tension estimate's
     #: noise at a steady pay-out (~3 mN with the ADC's noise)
     slack_tension: float = 0.03
     #: depth ticks (ms) the estimate must stay below ``slack_tension``: 5 ms, the estimate's
     #: time constant, so one quiet sample cannot end the release
     slack_ticks: int = 5
-    #: m of extra pay-out once slack: the reel-in then starts with at least 0.8 mm of slack
-    #: (more after the release's braking overshoot), and the taut onset is crossed at the reel
-    #: speed, never at rest
-    slack_margin: float = 1.0e-3
-    #: m. The reel-in's first 0.8 mm is surely slack (the release stopped with the sheet at
-    #: most 0.17 mm in, then paid out ``slack_margin``): there the estimate's mean is its own
+    #: m of pay-out once slack, beyond the baseline's travel and the most pull the release may
+    #: leave on the registers' sheet (where its force is twice ``slack_tension``: the estimate,
+    #: not zeroed yet and lagging, reads up to that much low): the reel-in then starts with
+    #: the baseline and this much slack at least (more after the release's braking
+    #: overshoot), and the taut onset is crossed at the reel speed, never at rest
+    slack_margin: float = 0.2e-3
+    #: m. The reel-in's first 0.8 mm is surely slack (the slackening paid out this, what the
+    #: release may have left, and ``slack_margin``): there the estimate's mean is its own
     #: zero at the reel speed, which takes out the current sense's offset left by the boot
     #: calibration and any error in the friction the board believes (a 7 mN bias is 40 um of
     #: home)

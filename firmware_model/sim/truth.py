@@ -108,8 +108,8 @@ def _cause_bits(sim: "Simulator", host_silent_for: float) -> int:
     # which the board cannot tell from broken
     if plant.string.broken or (s.tension == 0.0 and true_pull(plant) < s.dx - 50e-6):
         causes |= _BREAK | _SLACK
-    homing = fw.homing.config
-    if plant.string_offset < -(homing.max_travel - homing.slack_margin):
+    homing = fw.homing
+    if plant.string_offset < -(homing.config.max_travel - homing.slacken_travel(fw.sheet)):
         causes |= _SLACK  # slacker than homing reels in
     if plant.encoder.lost:
         causes |= _ENCODER
