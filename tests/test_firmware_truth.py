@@ -460,3 +460,9 @@ def test_the_random_sequences_draw_what_users_call():
     assert find(SPEEDS, lambda v: v is not None and v >= speed.maximum) == speed.maximum
     assert find(SPEEDS, lambda v: v is not None and v <= speed.minimum) == speed.minimum
     assert find(TIMEOUTS, lambda t: t is None) is None
+    # every paper sheet, and every register a user may write but the sheet's own
+    from hil_stubs.reports.truth_sequences import SHEETS, WRITABLE
+    from firmware_model.sheet.kirigami import SHEETS as PAPER
+    assert {find(SHEETS, lambda s, n=n: s == n) for n in PAPER} == set(PAPER)
+    assert set(WRITABLE) == {par.name for par in regmap.PARAMS if par.access is
+                             regmap.Access.RW and not par.name.startswith("sheet_")}

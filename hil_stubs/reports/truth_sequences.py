@@ -15,20 +15,29 @@ Every argument is drawn over the whole range a user may pass, the omitted one in
 move's speed over the register map's range or none at all (the default, drawn about half the
 time: 10 000 sequences drawn at 1-15 mm/s never tried it, where a release out of a hold
 latched a false STRING_BREAK), its timeout the driver's default or any from 50 ms to 3 s,
-its depth or pull anywhere from 0 to the board's limit.
+its depth or pull anywhere from 0 to the board's limit (its own, on its sheet: each sequence
+draws one of the paper's sheets A-E, and a depth drawn on E's scale is scaled to it), every
+writable register anywhere in its range (those that describe the sheet excepted: they are
+the sheet, not a setting of it), targets aimed
+at the edges (where the food begins, where a grip holds, the depth limit), and commands sent
+without waiting, each overtaken by the next 1-250 ms later. The search aims at near misses:
+each sequence's debounced margin of each detector is a ``hypothesis.target``.
 """
 from __future__ import annotations
 
 import contextlib
 import inspect
 import io
+import math
 import multiprocessing
 import os
 from typing import Iterator
 from unittest import mock
 
 import hypothesis
+import scipy.optimize
 from hypothesis import HealthCheck, reporting, seed as hypothesis_seed, settings
+from hypothesis import currently_in_test_context
 from hypothesis import strategies as st
 from hypothesis.stateful import (RuleBasedStateMachine, initialize, invariant, rule,
                                  run_state_machine_as_test)
@@ -36,7 +45,7 @@ from hypothesis.stateful import (RuleBasedStateMachine, initialize, invariant, r
 import host_driver as hd
 from firmware_model.serve.embedded_board import open_board
 from firmware_model.plant import FOODS
-from firmware_model.sheet.kirigami import DEFAULT_SHEET
+from firmware_model.sheet.kirigami import DEFAULT_SHEET, SHEETS as SHEET_TABLE
 from firmware_model.sim.margins import DetectorMargins
 from firmware_model.sim.truth import BELIEF_AT_REST, TruthMonitor, pull_belief_error
 from hil_stubs.progress import Progress
@@ -50,10 +59,21 @@ _SPEED = regmap.lookup("speed_limit")
 SPEEDS = st.one_of(st.none(), st.floats(_SPEED.minimum, _SPEED.maximum))
 #: a move's timeout as a user passes it: none (the driver's default) or 50 ms to 3 s
 TIMEOUTS = st.one_of(st.none(), st.floats(0.05, 3.0))
-#: m: the default sheet's stroke and depth limits (the board's, from its factory settings):
-#: the top of what a user may pass
+#: m: the factory sheet E's stroke and depth limits. A move's depth or pull is drawn from 0
+#: to these and scaled to the sequence's sheet by its own limit over E's (1 on E, so that a
+#: shrunk sequence found on E replays as it was)
 STROKE_LIMIT = regmap.lookup("stroke_hard_fraction").default * DEFAULT_SHEET.dx_max
 DEPTH_LIMIT = float(DEFAULT_SHEET.depth(STROKE_LIMIT))
+#: the paper's sheets, one per sequence: the board is flashed for it
+SHEETS = st.sampled_from(sorted(SHEET_TABLE))
+#: the writable registers a sequence may write, anywhere in their range: all but the sheet's
+#: own (a sheet register describes the sheet; written alone it misdescribes the plant, which
+#: homing's SHEET_MISMATCH and calibration are for)
+WRITABLE = tuple(par.name for par in regmap.PARAMS if par.access is regmap.Access.RW
+                 and not par.name.startswith("sheet_"))
+#: m: how far from an edge an aimed target lands (either side), down to 5 um
+EDGE_OFFSETS = st.one_of(st.sampled_from([0.0, 5e-6, -5e-6, 20e-6, -20e-6]),
+                         st.floats(-0.4e-3, 0.4e-3))
 STEPS = 30  #: rules per sequence: every sequence runs exactly this many
 #: the same in hypothesis's count, which includes the initialize rule
 _HYPOTHESIS_STEPS = STEPS + 1
@@ -104,18 +124,28 @@ class TruthMachine(RuleBasedStateMachine):
 
     fidelity = "default"
 
-    @initialize(food=st.sampled_from([None, *sorted(FOODS)]))
-    def start(self, food):
+    @initialize(food=st.sampled_from([None, *sorted(FOODS)]), sheet=SHEETS)
+    def start(self, food, sheet="E"):
         Counts.sequences += 1
         Counts.steps -= 1  # (and once after initialising)
         Counts.current = -1
-        self.board, self.monitor = board_with_monitor(food=food, fidelity=self.fidelity)
+        self.board, self.monitor = board_with_monitor(food=food, fidelity=self.fidelity,
+                                                      sheet=sheet)
         self.sim = self.board.simulator
         self.spoon = hd.connect("sim:", board=self.board, reply_timeout=0.05)
         self.spoon.wait_ready()
+        #: this board's factory stroke and depth limits over E's, to 6 digits (what a drawn
+        #: move scales by: 1 on E, where the board's float32 limits are E's within 1e-8)
+        self.stroke_scale = round(self.spoon.stroke_limit / STROKE_LIMIT, 6)
+        self.depth_scale = round(self.spoon.depth_limit / DEPTH_LIMIT, 6)
 
     def teardown(self):
         Counts.complete += Counts.current >= STEPS
+        # (the search aims at the sequences that come nearest a false fault; a replay
+        # outside hypothesis has no search to aim)
+        if currently_in_test_context():
+            for name, ratio in self.monitor.margins.debounced.items():
+                hypothesis.target(ratio, label=name)
         Counts.margins.merge(DetectorMargins.from_summary(self.monitor.margins.summary(
             f"sequence {Counts.sequences} of seed {Counts.seed}: ")))
         self.spoon.disconnect()
@@ -132,11 +162,62 @@ class TruthMachine(RuleBasedStateMachine):
     # (a timeout not drawn is the 1.5 s the shrunk sequences of the suite were found with)
     @rule(depth=st.floats(0.0, DEPTH_LIMIT), speed=SPEEDS, timeout=TIMEOUTS)
     def set_depth(self, depth, speed, timeout=1.5):
+        depth *= self.depth_scale
         self._call(lambda: self.spoon.set_depth(depth, speed=speed, timeout=timeout))
 
     @rule(dx=st.floats(0.0, STROKE_LIMIT), speed=SPEEDS, timeout=TIMEOUTS)
     def set_displacement(self, dx, speed, timeout=1.5):
+        dx *= self.stroke_scale
         self._call(lambda: self.spoon.set_displacement(dx, speed=speed, timeout=timeout))
+
+    @rule(edge=st.sampled_from(["food", "grip", "depth_limit"]), offset=EDGE_OFFSETS,
+          speed=SPEEDS)
+    def edge_target(self, edge, offset, speed):
+        """A target ``offset`` (m of depth) from an edge: where the food in the spoon begins
+        (the plant knows it), where the board now holds (a grip's depth after a close), or
+        the depth limit (past it: refused by name)."""
+        if edge == "food":
+            food = self.sim.plant.food
+            sheet = self.sim.plant.load.sheet
+            if food is None or sheet.width(0.0) <= food.width:
+                return  # (no food in the spoon, or one lying on it: nothing begins)
+            touch = scipy.optimize.brentq(lambda d: sheet.width(d) - food.width,
+                                          0.0, sheet.model_top)
+            base = float(sheet.depth(touch))
+        elif edge == "grip":
+            status = self._call(self.spoon.status)
+            if status is None or not math.isfinite(status.depth):
+                return  # (not homed: it holds nowhere it knows)
+            base = status.depth
+        else:
+            base = self.spoon.depth_limit
+        depth = max(0.0, base + offset)
+        self._call(lambda: self.spoon.set_depth(depth, speed=speed, timeout=2.0))
+
+    @rule(commands=st.lists(st.tuples(st.sampled_from(["set_depth", "set_displacement",
+                                                         "open", "close", "stop",
+                                                         *WRITABLE]),
+                                       st.floats(0.0, 1.0), st.floats(1e-3, 0.25)),
+                            min_size=2, max_size=4))
+    def overtaken(self, commands):
+        """Commands sent without waiting, each overtaken by the next ``gap`` s later (a
+        move's target ``fraction`` of the board's limit; a register's name, a write at
+        ``fraction`` of its range), and the last left to run its course."""
+        for name, fraction, gap in commands:
+            if name == "set_depth":
+                self._call(lambda: self.spoon.set_depth(fraction * self.spoon.depth_limit,
+                                                        wait=False))
+            elif name == "set_displacement":
+                self._call(lambda: self.spoon.set_displacement(
+                    fraction * self.spoon.stroke_limit, wait=False))
+            elif name in ("open", "close"):
+                self._call(lambda: getattr(self.spoon, name)(wait=False))
+            elif name == "stop":
+                self._call(self.spoon.stop)
+            else:
+                self._write(name, fraction)
+            self.spoon.link.step(gap)
+        self.spoon.link.step(1.0)
 
     @rule(line=st.one_of(st.sampled_from(["open", "close", "stop", "status", "clear"]),
                          st.floats(0.0, 12.0).map(lambda mm: f"depth {mm:.1f}")))
@@ -160,13 +241,18 @@ class TruthMachine(RuleBasedStateMachine):
     def reboot(self):
         self._call(self.spoon.reboot)
 
-    @rule(name=st.sampled_from(["grip_force", "tension_limit", "hold_tension_limit",
-                                "current_limit", "accel_limit", "watchdog_timeout"]),
-          fraction=st.floats(0.0, 1.0))
+    @rule(name=st.sampled_from(WRITABLE), fraction=st.floats(0.0, 1.0))
     def write_limit(self, name, fraction):
-        par = regmap.lookup(name)
-        self._call(self.spoon.set_param, name,
-                   par.minimum + fraction * (par.maximum - par.minimum))
+        self._write(name, fraction)
+
+    def _write(self, name: str, fraction: float) -> None:
+        """Write register ``name`` at ``fraction`` of its range on this board (a preset
+        depth's top is the board's depth limit; an integer's value rounded)."""
+        par = self.spoon.describe_param(name)
+        value = par.minimum + fraction * (par.maximum - par.minimum)
+        if par.kind is not regmap.Kind.FLOAT:
+            value = round(value)
+        self._call(self.spoon.set_param, name, value)
 
     # --- plant and link events ----------------------------------------------------------
     @rule(off=st.floats(0.001, 1.0))
@@ -225,7 +311,8 @@ class TruthMachine(RuleBasedStateMachine):
         self._call(self.spoon.stop)  # (a slow move may still run; not homed: refused)
         self.spoon.load_defaults()  # (a written limit may make any move slow)
         self.spoon.home(timeout=6.0)
-        self.spoon.set_depth(depth, speed=SAFE_SPEED, timeout=2.0)
+        depth *= self.depth_scale
+        self.spoon.set_depth(depth, speed=SAFE_SPEED, timeout=3.0)
         assert_holding_at(self.spoon, self.board, depth)
 
     @invariant()
