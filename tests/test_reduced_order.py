@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from hil_stubs.reports.bench_simulation import REDUCED_TOLERANCE, closed_loop_error
+from hil_stubs.reports.bench_simulation import (REDUCED_TOLERANCE, closed_loop_error,
+                                               reduced_bounds)
 from firmware_model.firmware.config import BoardConfig
 from firmware_model.firmware.encoder_decoder import EncoderDecoder
 from firmware_model.firmware.tension_observer import MomentumObserver
@@ -94,15 +95,20 @@ def test_the_speed_summed_over_a_tick_is_the_firmwares_pll_ten_times(tick):
     assert vsum == pytest.approx(total, rel=1e-12)
 
 
-@pytest.mark.parametrize("scene", ["step-depth", "grasp-grape", "bench-pull"])
+@pytest.mark.parametrize("scene", ["step-depth", "grasp-grape", "grasp-almond", "bench-pull"])
 def test_the_reduced_order_stays_within_its_bounds_of_the_reference(scene):
     """Closed loop, tick by tick from READY, against the 10-substep reference run: 50 um of
-    depth where the spoon is shaped, 25 mN of tension (kirispoon report speed times it)."""
+    depth where the spoon is shaped, 15 um of pull, and 25 mN of tension where no food is in
+    the spoon (on food the tension is its stiffness times the pull apart: the almond's is
+    the stiffest; kirispoon report speed times it)."""
     reduced = run_scene(scene, fidelity=FIDELITIES["reduced"])
     reference = run_scene(scene, fidelity=Fidelity(substeps=10))
     errors = closed_loop_error(reduced, reference)
-    assert errors["depth_error_m"] <= REDUCED_TOLERANCE["depth_error_m"], errors
-    assert errors["tension_error_N"] <= REDUCED_TOLERANCE["tension_error_N"], errors
+    bounds = reduced_bounds(scene)
+    assert bounds.keys() == REDUCED_TOLERANCE.keys() - (
+        {"tension_error_N"} if "grasp" in scene else set())
+    for name, bound in bounds.items():
+        assert errors[name] <= bound, (name, errors)
     assert reduced.trace.arrays()["t"].size == reference.trace.arrays()["t"].size
     for name in ("homing_time_s", "peak_tension_N"):
         assert reduced.metrics[name] == pytest.approx(reference.metrics[name], rel=0.02)

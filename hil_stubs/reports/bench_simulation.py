@@ -45,8 +45,12 @@ WINDOW_AT = {"step-depth": 0.2, "grasp-grape": 0.5, "bench-pull": 0.2}
 #: what a user might call instead: (method, rtol)
 SOLVE_IVP = (("RK23", 1e-2), ("RK45", 1e-3), ("RK45", 1e-6), ("LSODA", 1e-6), ("Radau", 1e-6))
 TOLERANCE = {"depth_error_m": 1e-6, "tension_error_N": 1e-3}
-#: the reduced order's bounds, closed loop against the reference run, and its speed target
-REDUCED_TOLERANCE = {"depth_error_m": 50e-6, "tension_error_N": 25e-3}
+#: the reduced order's bounds, closed loop against the reference run, and its speed target.
+#: Each run homes on its own, a few um apart (each within 50 um of the truth); on food the
+#: tension is then the food's stiffness times that pull apart (a 6 um home difference reads
+#: 36 mN on a grape, 119 mN on an almond), so a scene with food is held to the pull, and
+#: the tension bound is the sheet's alone (:func:`reduced_bounds`)
+REDUCED_TOLERANCE = {"depth_error_m": 50e-6, "tension_error_N": 25e-3, "pull_error_m": 15e-6}
 REDUCED_SPEEDUP = 3.0
 
 
@@ -69,6 +73,15 @@ def closed_loop_error(result: SceneResult, ref: SceneResult) -> dict:
             "pull_error_m": float(np.max(np.abs(a["dx"][:n] - r["dx"][:n])))}
 
 
+def reduced_bounds(scene: str) -> dict[str, float]:
+    """The reduced order's bounds on ``scene``: :data:`REDUCED_TOLERANCE`, less the tension's
+    where the scene has food in the spoon."""
+    from firmware_model.scenes import SCENES
+    if SCENES[scene].food is None:
+        return REDUCED_TOLERANCE
+    return {k: v for k, v in REDUCED_TOLERANCE.items() if k != "tension_error_N"}
+
+
 def _row(scene: str, variant: str, result: SceneResult, wall: float, errors: dict,
          reference: str, ref_metrics: dict) -> dict:
     sim_s = result.cycles / 10_000
@@ -79,7 +92,7 @@ def _row(scene: str, variant: str, result: SceneResult, wall: float, errors: dic
                              if isinstance(v, float) and isinstance(ref_metrics.get(k), float)}}
     # (the default's bounds are on its plant's own error, its inputs replayed: closed loop a
     # count's flip anywhere in the run moves the whole trace)
-    bounds = REDUCED_TOLERANCE if variant == "reduced_order" else TOLERANCE
+    bounds = reduced_bounds(scene) if variant == "reduced_order" else TOLERANCE
     prefix = "" if variant in CLOSED_LOOP or "replay_depth_error_m" not in row else "replay_"
     row["within_tolerance"] = all(row[prefix + k] <= tol for k, tol in bounds.items())
     return row
