@@ -297,9 +297,8 @@ class Firmware:
             # of belief); it is contact, as the obstacle test would have found, and the grip
             # holds it. A move that has arrived, or one that pulled on past that pull for
             # longer than contact takes to show, met nothing: a stop holds it where it is
-            # (the 10 000's seed 91: a hold released short of where a grip had held a jam,
-            # the jam taken away, then a stop; and a pull at 0.1 mm/s 0.3 mm past it, then
-            # a stop: each declared contact with nothing there)
+            # (a hold released short of where a grip had held a jam, the jam taken away,
+            # then a stop; or a pull at 0.1 mm/s 0.3 mm past it, then a stop: nothing there)
             grip.start_grip(self, max(tr.target, self.dx_meas + cfg.food_open_margin))
             self.set_state(STATE.HOLDING)
             return

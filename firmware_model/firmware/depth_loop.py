@@ -71,8 +71,11 @@ class Feedforward:
 class DepthLoop:
     """PID on the pull with anti-windup; the output is a current command (A).
 
-    ``kp`` (A/m), ``ki`` (A/(m s)), ``kd`` (A s/m). With 18 N/A at the string and 3.2 kg
-    reflected, kp = 2000 A/m and kd = 30 A s/m give ~17 Hz and damping ~0.8.
+    ``kp`` (A/m), ``ki`` (A/(m s)), ``kd`` (A s/m). The loop's natural frequency is
+    ``sqrt(kp F / m) / 2 pi`` and its damping ``kd F / (2 sqrt(kp F m))``, with ``F`` the force
+    per amp (18 N/A at the string) and ``m`` the reflected mass (1.92 kg,
+    :attr:`BoardConfig.reflected_mass`): the factory 600 A/m and 8 A s/m give ~12 Hz and
+    damping ~0.5.
     """
 
     config: BoardConfig

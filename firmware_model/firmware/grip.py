@@ -49,12 +49,12 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
         # it crept to the move's target: nothing held it short (no food, or a contact
         # the residual misread near the stiff end of the stroke): the move ends at its
         # target, and a grip never creeps past it toward the stroke limit; nor is there
-        # food where it held (a stop then is no contact: it was, found by the truth
-        # sequences, after a close on an almond that was then taken away)
+        # food where it held (a stop then is no contact, as after a close on an almond
+        # that is then taken away)
         fw.food_pull = None
         if fw.state is STATE.FAULT:  # a watchdog's capped hold: held by position, no move
-            fw.set_mode(MODE.POSITION)  # (a move from FAULT is no transition: the 10 000's
-            fw.depth_loop.reset(fw.dx_meas)  # seed 42, a jam taken from the grip it made)
+            fw.set_mode(MODE.POSITION)  # (a move from FAULT is no transition: a jam
+            fw.depth_loop.reset(fw.dx_meas)  # taken from the grip it made)
             fw.unsettle()
         else:
             fw.move_to(fw.grip_until, fw.move_speed)

@@ -36,7 +36,7 @@ class TensionObserver:
     """``T = LPF_tau[F_motor - F_friction - m a_ref]``.
 
     ``F_motor`` is the measured current times the force per amp (18 N/A); ``m`` the reflected
-    rotor inertia (3.2 kg); ``a_ref`` the trajectory's planned acceleration. The planned, not
+    rotor inertia (1.92 kg, :attr:`BoardConfig.reflected_mass`); ``a_ref`` the trajectory's planned acceleration. The planned, not
     the measured, acceleration: differentiating 6.5 um encoder steps at 4 mm/s puts ~1 mm/s of
     speed noise into ``m s v``, i.e. >1 N of tension noise even at tau = 10 ms, while ``a_ref``
     is exact and the PID's corrections are small at the slow speeds where contact and homing

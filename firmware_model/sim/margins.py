@@ -97,8 +97,8 @@ class DetectorMargins:
         """One depth tick of a powered board; ``recent()``: every fault cause the plant held
         within the monitor's memory (asked only of a new peak); ``home_void``: the plant was
         changed behind the board's back (a new string fitted slack) and it has not homed
-        since, which is no ordinary use (a move that arrived on a string refitted 2 mm slack
-        mid-move left the sheet flat: arrival's 33.7 in the 10 000, seed 176)."""
+        since, which is no ordinary use (a move that arrives on a string refitted 2 mm slack
+        mid-move leaves the sheet flat: arrival's statistic reads 33.7 of its threshold)."""
         fw, plant = sim.firmware, sim.plant
         det = fw.detectors
         det.track = True  # (a reboot builds the detectors anew)

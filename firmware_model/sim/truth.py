@@ -307,8 +307,8 @@ class TruthMonitor:
                 or plant.encoder.lost or latched & FAULT.ENCODER:
             return  # (the board cannot know, and says so with a fault, or has no home yet)
         # (a rotor whose counts froze looks stalled, as against food: an encoder lost within
-        # the memory, too briefly for its fault, explains a contact; found by the suite's
-        # sequences, a close whose encoder was lost for 15 ms at 15 mm/s and came back)
+        # the memory, too briefly for its fault, explains a contact, as a close whose encoder
+        # is lost for 15 ms at 15 mm/s and comes back)
         if new_contact and not self._recent() & (FAULT.JAM | FAULT.ENCODER):
             raise TruthViolation(
                 f"contact declared in {fw.state} with nothing at the sheet (plant: "
