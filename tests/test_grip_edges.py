@@ -6,11 +6,10 @@ position move, each tick in turn."""
 from __future__ import annotations
 
 import pytest
-import scipy.optimize
 
 import host_driver as hd
 from firmware_model.plant.food import FOODS
-from hil_stubs.reports.truth_sequences import board_with_monitor
+from hil_stubs.reports.truth_sequences import board_with_monitor, contact_depth
 
 #: m of depth a grip met at its target may end short of it: it holds the tension it met
 #: there, and the relax pays out until the tension is that (0.13 mm measured)
@@ -52,10 +51,9 @@ def test_a_target_about_a_grip_ends_holding(food, offset):
 @pytest.mark.parametrize("food", sorted(FOODS))
 def test_a_close_to_where_the_food_begins_ends_holding(food, past):
     board, monitor = board_with_monitor(food=food, fidelity="reduced")
-    sheet = board.simulator.plant.load.sheet
-    touch = scipy.optimize.brentq(lambda d: sheet.width(d) - FOODS[food].width,
-                                  0.0, sheet.model_top)
-    target = float(sheet.depth(touch)) + past
+    touch = contact_depth(board.simulator.plant.load.sheet, FOODS[food])
+    assert touch is not None
+    target = touch + past
     with hd.connect("sim:", board=board) as spoon:
         spoon.wait_ready()
         spoon.set_param("close_depth", target)

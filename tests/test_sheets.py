@@ -57,6 +57,10 @@ def test_each_sheet_rehomes_true_from_a_hold_at_any_depth(name, fidelity):
             st = spoon.home(timeout=6.0)
             assert st is not None and st.state is State.READY and st.faults == Fault.NONE, st
             assert abs(pull_belief_error(board.simulator)) < BELIEF_AT_REST, fraction
+            # what it reports, against the plant: the pull, and the sheet flat at the home
+            plant = board.simulator.plant
+            assert abs(spoon.status().dx - plant.state.dx) < BELIEF_AT_REST, fraction
+            assert plant.state.dx < BELIEF_AT_REST and plant.state.tension < 0.1, fraction
     assert monitor.ticks > 0
 
 

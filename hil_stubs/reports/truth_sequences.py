@@ -83,6 +83,16 @@ def board_with_monitor(food: str | None = None, fidelity: str = "default", sheet
     return board, TruthMonitor(board)
 
 
+def contact_depth(sheet, food) -> float | None:
+    """m: the depth at which ``sheet`` first touches ``food`` (a :class:`FoodItem`) across
+    its width, from the plant's own geometry; None for food no narrower than the flat sheet
+    (it lies on it: nothing begins)."""
+    if sheet.width(0.0) <= food.width:
+        return None
+    touch = scipy.optimize.brentq(lambda d: sheet.width(d) - food.width, 0.0, sheet.model_top)
+    return float(sheet.depth(touch))
+
+
 def assert_holding_at(spoon: hd.KiriSpoon, board, depth: float) -> None:
     """HOLDING at ``depth`` (m) by the board's arrival rule, and truly there."""
     sim = board.simulator
@@ -178,12 +188,10 @@ class TruthMachine(RuleBasedStateMachine):
         the depth limit (past it: refused by name)."""
         if edge == "food":
             food = self.sim.plant.food
-            sheet = self.sim.plant.load.sheet
-            if food is None or sheet.width(0.0) <= food.width:
+            touch = None if food is None else contact_depth(self.sim.plant.load.sheet, food)
+            if touch is None:
                 return  # (no food in the spoon, or one lying on it: nothing begins)
-            touch = scipy.optimize.brentq(lambda d: sheet.width(d) - food.width,
-                                          0.0, sheet.model_top)
-            base = float(sheet.depth(touch))
+            base = touch
         elif edge == "grip":
             status = self._call(self.spoon.status)
             if status is None or not math.isfinite(status.depth):
