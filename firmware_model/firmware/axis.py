@@ -41,7 +41,7 @@ from .faults import FaultManager
 from .homing import Homing
 from .modes import ACTION, FAULT, LEGAL_MODE_CHANGES, LIMIT, MODE, STATE, Mode
 from .param_store import ParamStore
-from .tension_observer import MomentumObserver, TensionObserver
+from .tension_observer import STILL_SPEED, MomentumObserver, TensionObserver
 from .watchdog import Watchdog
 
 LEGAL_TRANSITIONS: frozenset[tuple[State, State]] = frozenset({
@@ -287,8 +287,14 @@ class Firmware:
         held_food = self.food_pull is not None and self.state is STATE.MOVING and \
             self.dx_meas <= self.food_pull + cfg.food_open_margin \
             + abs(tr.v) * cfg.food_contact_latency
+        # An obstacle the model does not know holds the sheet only against a pull in: a
+        # rotor paying out moves the sheet off anything that blocks it, and its estimate,
+        # less the planned acceleration only, reads the rotor's unplanned deceleration as
+        # tension (opening from a grip on sheet C at 15 mm/s, the released sheet runs the
+        # rotor 6 mm/s past the plan; the PID's braking read 0.8 N high)
+        paying_out = self.encoder.pulley_speed < -STILL_SPEED
         if self.mode in (MODE.POSITION, MODE.CLOSING) and (
-                motion.unexplained_tension(self) or held_food):
+                (motion.unexplained_tension(self) and not paying_out) or held_food):
             # pressed against something the sheet model knows nothing of (a jam met too
             # slowly to show as contact), or moving on food a grip held before this move
             # (opening, still on it until food_open_margin short of it, when the board

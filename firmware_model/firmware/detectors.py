@@ -222,12 +222,16 @@ class Detectors:
         window = self._pull_backs
         window.append(pull_back)
         mean = sum(window) / len(window)
+        # the thresholds hold for a mean over the whole window: over fewer ticks (a move
+        # just started or overtaken) one tick's ripple weighs more (a retarget at 90 mm/s
+        # read 0.708 then 0.104 N: a two-tick mean of 0.406 N, past the 0.4 N unsettled level)
+        full = len(window) == c.contact_window
         if self.track:
-            gated = pulling and frozen_time < c.contact_frozen and mean > 0.0
+            gated = pulling and full and frozen_time < c.contact_frozen and mean > 0.0
             level = threshold if settled else max(threshold, c.contact_unsettled)
             self.ratios["contact"] = mean / level if gated and level > 0.0 else 0.0
         return self.contact_debounce.update(
-            pulling and mean > threshold and frozen_time < c.contact_frozen
+            pulling and full and mean > threshold and frozen_time < c.contact_frozen
             and (settled or mean > c.contact_unsettled))
 
     def string_broken(self, model: float, residual: float, estimate: float, speed: float,

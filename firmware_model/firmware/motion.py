@@ -18,9 +18,11 @@ def position_step(fw: Firmware, v_meas: float) -> None:
     dl = fw.depth_loop
     tr = dl.trajectory
     if tr.target > tr.x:  # pulling in: what the drive follows, inside the impact envelope
-        tr.v_max = min(fw.move_speed, drive_pull_speed(fw))
+        tr.v_max = min(fw.move_speed, drive_speed(fw, pulling=True))
         if fw.envelope_on:
             tr.v_max = min(tr.v_max, pull_speed_envelope(fw, tr.x))
+    else:  # paying out: what the drive follows
+        tr.v_max = min(tr.v_max, drive_speed(fw, pulling=False))
     det = fw.detectors
     if fw.food_pull is not None and \
             fw.dx_meas < fw.food_pull - det.config.food_open_margin:
@@ -144,26 +146,33 @@ def tension_current_cap(fw: Firmware) -> float:
 
 
 #: of the supply the current loop may spend on the winding's back-EMF and ``R i`` while
-#: pulling: the rest is what it tracks the current with
+#: moving: the rest is what it tracks the current with
 DRIVE_HEADROOM = 0.9
 
 
-def drive_pull_speed(fw: Firmware) -> float:
-    """The fastest pulling speed (m/s) the drive follows at the supply it measures (never
-    below the undervoltage level): ``ke w + R i`` within :data:`DRIVE_HEADROOM` of the
-    supply, ``i`` what a pull needs at its fastest (the sheet's force at the deepest reach,
-    the gear friction and the reflected mass at the acceleration limit, at most the
-    current limit), ``w`` the motor's speed. Past it the bridge saturates and the current
-    lags its command: an opted-out pull at 0.19 m/s saturated at 127 mm/s (0.54 A at 6 V),
-    and the momentum observer read the lag as something pulling back, a false contact on
-    every sheet. 93 mm/s at the factory settings on sheet E; the impact envelope (10-20
-    mm/s) is always below it."""
+def drive_speed(fw: Firmware, pulling: bool) -> float:
+    """The fastest speed (m/s) the drive follows at the supply it measures (never below the
+    undervoltage level), pulling in or paying out: ``ke w + R i`` within
+    :data:`DRIVE_HEADROOM` of the supply, ``w`` the motor's speed and ``i`` what a move
+    needs at its fastest, accelerating at the limit at top speed (at most the current
+    limit): the reflected mass at the acceleration limit, the gear's Coulomb and viscous
+    friction, and, pulling in, the sheet's force at the deepest reach (paying out the sheet
+    helps, by nothing at the end of an open). Past it the bridge saturates and the current
+    lags its command: the momentum observer reads the lag as a force the model does not
+    know, a false contact pulling in (an opted-out pull at 0.19 m/s on every sheet) and a
+    false string break paying out (an open at 0.188 m/s on sheet B). At the factory
+    settings: 93 mm/s pulling in and 117 mm/s paying out on sheet E; the impact envelope
+    (10-20 mm/s) is always below the first."""
     c = fw.config
-    force = fw.feedforward.sheet_force(fw.reach_limit) + c.friction_force \
-        + c.reflected_mass * limits.accel_limit(fw)
+    force = c.friction_force + c.reflected_mass * limits.accel_limit(fw)
+    if pulling:
+        force += fw.feedforward.sheet_force(fw.reach_limit)
     amps = min(force / c.force_per_amp, limits.current_limit(fw))
     volts = DRIVE_HEADROOM * max(fw.supply, c.undervoltage) - c.resistance * amps
-    return max(volts / c.ke * c.pulley_radius / c.gear_ratio, 1e-3)
+    # (the viscous drag's current grows with the speed: R cv v / kf more volts per m/s)
+    volts_per_speed = c.ke * c.gear_ratio / c.pulley_radius \
+        + c.resistance * c.viscous_force_per_speed / c.force_per_amp
+    return max(volts / volts_per_speed, 1e-3)
 
 
 def pull_speed_envelope(fw: Firmware, dx: float) -> float:

@@ -172,6 +172,18 @@ BELIEF_AT_REST = 50e-6  #: m: the believed pull at rest, against the true one
 #: stretch out with the model's force; the true tension differs from it by at most the
 #: tension itself (5.25 N / 2.6e4 N/m = 0.2 mm)
 BELIEF_MOVING = BELIEF_AT_REST + 1.05 * HARD_TENSION / BoardConfig().string_stiffness
+
+
+def belief_moving(peak_tension: float) -> float:
+    """The bound (m) on the believed pull while moving, for a string that has carried up
+    to ``peak_tension`` (N) within :data:`CAUSE_MEMORY` ticks: :data:`BELIEF_MOVING`, or
+    past the hard limit (``impact_envelope`` 0, the opt-out: an impact may pass it) the
+    stretch at that tension, by the same rule. The board's estimate lags the impact, and
+    the stretch it takes out is short by what it has not seen yet (an opted-out pull into
+    a jam on sheet A, 287 um)."""
+    if peak_tension <= 1.05 * HARD_TENSION:
+        return BELIEF_MOVING
+    return BELIEF_AT_REST + 1.05 * peak_tension / BoardConfig().string_stiffness
 #: m: the coarsest depth the wire carries (Telemetry's step)
 REPORT_LSB = next(f.scale for f in p.Telemetry.FIELDS if f.name == "depth")
 #: ticks a cause is remembered: the slowest detector, a broken string in a hold, waits 25 ms
@@ -204,6 +216,7 @@ class TruthMonitor:
         self._seen = self.sim.firmware.faults.latched
         self._in_contact = self.sim.firmware.contact
         self._causes: deque[int] = deque(maxlen=CAUSE_MEMORY)  # (fault bits)
+        self._tensions: deque[float] = deque(maxlen=CAUSE_MEMORY)  # (N, the true tension)
         #: the peak of each detector's statistic in ordinary use
         self.margins = DetectorMargins(belief=BELIEF_AT_REST)
         board.on_host_write = self._stamp
@@ -246,7 +259,7 @@ class TruthMonitor:
                 or plant.encoder.lost or fw.faults.latched & FAULT.ENCODER \
                 or fw.state is STATE.HOMING:
             return  # (the board cannot know, and says so with a fault)
-        bound = BELIEF_AT_REST if self._at_rest else BELIEF_MOVING
+        bound = BELIEF_AT_REST if self._at_rest else self._belief_moving()
         # (a reply made between ticks carries the belief of the tick before: the truth then
         # or now, 138 um of pull apart in a 0.14 m/s release)
         pull, before = true_pull(plant), self._pull_before
@@ -263,6 +276,12 @@ class TruthMonitor:
             recent |= cause
         return Fault(recent)
 
+    def _belief_moving(self) -> float:
+        """:func:`belief_moving` of the peak true tension (N) of the last
+        :data:`CAUSE_MEMORY` ticks (past the hard limit only where the envelope is opted
+        out: otherwise that tension is a violation of its own)."""
+        return belief_moving(max(self._tensions, default=0.0))
+
     @property
     def worst_rest_error(self) -> float:
         """The largest belief error at rest seen so far (m)."""
@@ -277,6 +296,7 @@ class TruthMonitor:
             self._in_contact = fw.contact
             return
         self._causes.append(_cause_bits(sim, sim.time - self.last_frame))
+        self._tensions.append(s.tension)
         self.margins.update(sim, self._recent, self.home_void)
         latched = fw.faults.latched
         new = Fault(latched & ~self._seen) if latched != self._seen else FAULT.NONE
@@ -319,6 +339,6 @@ class TruthMonitor:
                                      f"{fw.dx_meas * 1e3:.4f} mm, {rest_error * 1e6:.1f} um off")
         elif fw.state is not STATE.HOMING:
             err = abs(pull_belief_error(sim))
-            if err > BELIEF_MOVING:
+            if err > BELIEF_MOVING and err > self._belief_moving():
                 raise TruthViolation(f"moving in {fw.state} the board believes a pull of "
                                      f"{fw.dx_meas * 1e3:.4f} mm, {err * 1e6:.1f} um off")

@@ -1,0 +1,105 @@
+"""Moves at the edges of what the drive and the detectors can follow, held to the plant: an
+open at the register map's top speed, a stop opening out of a grip, a pull retargeted at the
+drive's own speed, and an opted-out impact on a jam."""
+from __future__ import annotations
+
+import pytest
+
+import host_driver as hd
+from firmware_model.firmware import motion
+from firmware_model.sheet.kirigami import SHEETS
+from firmware_model.sim.truth import BELIEF_MOVING, HARD_TENSION, belief_moving
+from hil_stubs.reports.move_matrix import TOP_SPEED
+from hil_stubs.reports.truth_sequences import assert_holding_at, board_with_monitor
+from protocol.enums import Fault, State
+
+FIDELITIES = ("reduced", "default")
+
+
+@pytest.mark.parametrize("fidelity", FIDELITIES)
+@pytest.mark.parametrize("name", sorted(SHEETS))
+def test_an_open_at_the_top_speed_follows_the_drive(name, fidelity):
+    """``set_depth(0, speed=TOP_SPEED)`` from the depth limit ends HOLDING at 0, true, with
+    no fault: the plan pays out no faster than the drive follows
+    (:func:`.motion.drive_speed`, 117 mm/s at 6 V), where at 0.188 m/s the bridge saturated,
+    the current lagged and sheet B latched STRING_BREAK with its string whole."""
+    board, monitor = board_with_monitor(fidelity=fidelity, sheet=name)
+    fw = board.simulator.firmware
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_depth(spoon.depth_limit, timeout=6.0)
+        top = motion.drive_speed(fw, pulling=False)
+        assert 0.05 < top < TOP_SPEED
+        spoon.set_depth(0.0, speed=TOP_SPEED, wait=False)
+        fastest = 0.0
+        while fw.state is State.MOVING:
+            spoon.link.step(0.001)
+            fastest = max(fastest, -fw.depth_loop.trajectory.v)
+        assert fastest <= top * 1.001, (fastest, top)
+        assert_holding_at(spoon, board, 0.0)
+    assert monitor.ticks > 0
+
+
+@pytest.mark.parametrize("fidelity", FIDELITIES)
+@pytest.mark.parametrize("food", ["grape", "sausage"])
+def test_a_stop_opening_out_of_a_grip_holds_by_position(food, fidelity):
+    """On sheet C (the softest), a pull to the depth limit grips the food; an open at
+    15 mm/s stopped 20 ms later, 0.3 mm off the food, holds by position: no contact, no
+    fault, the plant free of the food. The released sheet runs the rotor past the plan, and
+    the PID's braking read 0.8 N of tension the model did not explain: the stop gripped
+    nothing and latched JAM braking the rotor."""
+    board, monitor = board_with_monitor(fidelity=fidelity, sheet="C", food=food)
+    plant = board.simulator.plant
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_depth(spoon.depth_limit, speed=15e-3, timeout=10.0)
+        assert plant.state.squeeze > 0.0  # (gripped: the food is in the spoon)
+        spoon.set_depth(0.0, speed=15e-3, wait=False)
+        spoon.link.step(0.02)
+        spoon.stop()
+        spoon.link.step(0.3)
+        st = spoon.status()
+        assert st.state is State.HOLDING and st.faults == Fault.NONE, st
+        assert not st.contact and plant.state.squeeze == 0.0, st
+    assert monitor.ticks > 0
+
+
+@pytest.mark.parametrize("fidelity", FIDELITIES)
+@pytest.mark.parametrize("gap", [0.0215, 0.0315, 0.0415])
+def test_a_pull_overtaken_at_the_drive_speed_declares_no_contact(gap, fidelity):
+    """On sheet A with the envelope opted out, a pull at 0.13 m/s (the drive's 90 mm/s)
+    overtaken ``gap`` s later (half a tick off the depth task's, as a host's frame lands) by
+    a shallower target runs to it with no contact: contact's thresholds hold for a mean
+    over its whole window, where a two-tick mean right after the retarget read one tick's
+    ripple as 0.41 N of pull-back (every half-millisecond gap from 21.5 to 44.5 ms but 2)."""
+    board, monitor = board_with_monitor(fidelity=fidelity, sheet="A")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_param("speed_limit", 0.1325)
+        spoon.set_param("impact_envelope", 0)
+        spoon.set_depth(0.81 * spoon.depth_limit, wait=False)
+        spoon.link.step(gap)
+        spoon.set_depth(0.71 * spoon.depth_limit, wait=False)
+        spoon.link.step(1.0)
+        assert_holding_at(spoon, board, 0.71 * spoon.depth_limit)
+    assert monitor.ticks > 0
+
+
+def test_an_opted_out_impact_on_a_jam_latches_jam_and_is_said():
+    """With ``impact_envelope`` 0 a pull at the drive's speed into a rigid jam passes the
+    hard limit (the opt-out); the board latches JAM with its cause, the monitor says the
+    peak, and the belief while the impact lasts is held to the stretch at the tension the
+    string carried (:func:`.truth.belief_moving`), not at the hard limit's."""
+    board, monitor = board_with_monitor(fidelity="reduced", sheet="A")
+    plant, fw = board.simulator.plant, board.simulator.firmware
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        plant.load.jam_at = 0.6 * fw.reach_limit
+        spoon.set_param("impact_envelope", 0)
+        spoon.set_depth(spoon.depth_limit, wait=False)
+        spoon.link.step(1.0)
+        st = spoon.status()
+        assert st.state is State.FAULT and st.faults == Fault.JAM, st
+    assert monitor.opted_out_peak > 1.05 * HARD_TENSION
+    assert belief_moving(monitor.opted_out_peak) > BELIEF_MOVING
+    assert belief_moving(HARD_TENSION) == BELIEF_MOVING
