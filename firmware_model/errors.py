@@ -10,8 +10,9 @@ class DomainError(FirmwareModelError, ValueError):
 
 
 class IllegalTransition(FirmwareModelError):
-    """The firmware tried a state change outside ``LEGAL_TRANSITIONS``: a firmware defect
-    (the board asserts, as flashed code would; nothing from the wire can cause it)."""
+    """The firmware took a row of its state table from a (state, mode) the row does not list:
+    a firmware defect (the board asserts, as flashed code would; nothing from the wire can
+    cause it)."""
 
 
 class ConfigError(FirmwareModelError, ValueError):

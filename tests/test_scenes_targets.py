@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 import protocol as p
-from firmware_model.firmware.axis import LEGAL_TRANSITIONS, Firmware
 from firmware_model.scene_runner import run_scene
 from firmware_model.scenes import SCENES, Event, Scene
 
@@ -110,51 +109,6 @@ def test_faults_make_the_motor_safe(scene_results, name):
 def test_peak_tension_within_hard_limit(scene_results):
     for name, res in scene_results.items():
         assert res.metrics.get("peak_tension_N", 0) <= 1.05 * HARD_TENSION, name
-
-
-def _changes_in_scenes(setter: str, attr: str, scenes: tuple[str, ...]) -> set:
-    """Every ``(old, new)`` that ``Firmware.<setter>`` made of ``<attr>`` over ``scenes``."""
-    seen: set = set()
-    original = getattr(Firmware, setter)
-
-    def spy(self, new, _orig=original):
-        if new is not getattr(self, attr):
-            seen.add((getattr(self, attr), new))
-        _orig(self, new)
-    setattr(Firmware, setter, spy)
-    try:
-        for name in scenes:
-            run_scene(name)
-    finally:
-        setattr(Firmware, setter, original)
-    return seen
-
-
-@pytest.mark.pure_modules
-def test_only_legal_state_transitions_occur():
-    seen = _changes_in_scenes("set_state", "state", ("step-depth", "grasp-grape",
-                                                     "string-break", "link-loss", "boot-slack"))
-    assert seen and seen <= LEGAL_TRANSITIONS, seen - LEGAL_TRANSITIONS
-
-
-@pytest.mark.pure_modules
-def test_the_mode_changes_only_as_its_table_allows():
-    """``mode`` has the same guard as ``state``: nothing to grip with the motor off, and no
-    close taken while homing; the firmware's own changes over the scenes pass it."""
-    from firmware_model.errors import IllegalTransition
-    from firmware_model.firmware.modes import LEGAL_MODE_CHANGES, Mode
-    fw = Firmware()
-    assert fw.mode is Mode.OFF
-    for bad in (Mode.GRIP,):
-        with pytest.raises(IllegalTransition, match="mode OFF -> GRIP"):
-            fw.set_mode(bad)
-        assert fw.mode is Mode.OFF
-    fw.set_mode(Mode.HOMING)
-    with pytest.raises(IllegalTransition):
-        fw.set_mode(Mode.CLOSING)
-    seen = _changes_in_scenes("set_mode", "mode", ("grasp-grape", "string-break", "link-loss",
-                                                   "jam"))
-    assert (Mode.CLOSING, Mode.GRIP) in seen and seen <= LEGAL_MODE_CHANGES
 
 
 def test_feedforward_cuts_closing_ramp_tracking_error_threefold():

@@ -10,15 +10,9 @@ The timer interrupt, every cycle (PWM rate), is ``measure`` (current, encoder PL
 observers) then ``drive`` (the current loop's duty); every ``pwm_rate/depth_rate`` cycles
 the depth-loop task (state machine, trajectory, PID, detectors) runs between the two.
 
-States (``protocol.enums.State``) and the only transitions taken (``LEGAL_TRANSITIONS``):
-
-* BOOT -> HOMING at power-up, after the parameter image is loaded;
-* HOMING -> READY when the string takes up tension (``dx`` is set there);
-* READY/HOLDING -> MOVING on open, close, set_depth, set_displacement;
-* MOVING -> HOLDING at the target, on food contact, or on stop;
-* READY/MOVING/HOLDING -> HOMING on home; MOVING/HOLDING -> READY on disable;
-* any but BOOT -> FAULT when a blocking fault latches; FAULT -> READY (or HOLDING, after a
-  watchdog hold) on clear_faults; any -> BOOT on reboot or power loss.
+The state (``protocol.enums.State``) and the depth task's mode change only by a row of the
+one state table, :mod:`.state_table`, through :meth:`Firmware.enter`; a reset builds the
+firmware anew in (BOOT, OFF).
 """
 from __future__ import annotations
 
@@ -39,23 +33,11 @@ from .depth_loop import DepthLoop, Feedforward
 from .encoder_decoder import EncoderDecoder
 from .faults import FaultManager
 from .homing import Homing
-from .modes import ACTION, FAULT, LEGAL_MODE_CHANGES, LIMIT, MODE, STATE, Mode
+from .modes import ACTION, FAULT, LIMIT, MODE, STATE, Mode
 from .param_store import ParamStore
+from .state_table import ROWS, Event
 from .tension_observer import STILL_SPEED, MomentumObserver, TensionObserver
 from .watchdog import Watchdog
-
-LEGAL_TRANSITIONS: frozenset[tuple[State, State]] = frozenset({
-    (State.BOOT, State.HOMING), (State.BOOT, State.FAULT),
-    (State.HOMING, State.READY), (State.HOMING, State.FAULT),
-    (State.READY, State.MOVING), (State.READY, State.HOMING), (State.READY, State.FAULT),
-    (State.READY, State.HOLDING),
-    (State.MOVING, State.HOLDING), (State.MOVING, State.READY), (State.MOVING, State.FAULT),
-    (State.MOVING, State.HOMING),
-    (State.HOLDING, State.MOVING), (State.HOLDING, State.READY), (State.HOLDING, State.FAULT),
-    (State.HOLDING, State.HOMING),
-    (State.FAULT, State.READY), (State.FAULT, State.HOLDING), (State.FAULT, State.HOMING),
-} | {(s, State.BOOT) for s in State})
-
 
 class FirmwareHot(NamedTuple):
     """:class:`Firmware`'s own hot state (its parts have theirs): the cycle counter, the
@@ -92,10 +74,12 @@ class Firmware:
         self.homing = Homing(c, c.homing)
         self.faults = FaultManager()
         self.watchdog = Watchdog()
-        self.state = STATE.BOOT
-        #: the most recent state changes (bounded: a soak makes hundreds of thousands)
-        self.transitions: deque[tuple[State, State]] = deque(maxlen=256)
+        self.state = STATE.BOOT  # (a reset: the state table starts here)
         self.mode = MODE.OFF
+        #: the most recent rows taken, with the (state, mode) before and after (bounded: a
+        #: soak takes hundreds of thousands)
+        self.transitions: deque[tuple[Event, tuple[State, Mode], tuple[State, Mode]]] = \
+            deque(maxlen=256)
         self.homed = False
         self.cycle = 0
         self.i_ref = 0.0
@@ -198,7 +182,6 @@ class Firmware:
     def boot(self) -> None:
         """Power-up or reboot: load the image, then home."""
         self.faults = FaultManager()
-        self.set_state(STATE.BOOT)
         ok = self.store.boot()
         limits.apply_params(self)
         if not ok:
@@ -206,21 +189,21 @@ class Firmware:
         self.watchdog = Watchdog(timeout=limits.p(self, "watchdog_timeout"))
         self.adc_samples: list[int] = []  # BOOT calibrates the current sense's zero first
 
-    def set_mode(self, new: Mode) -> None:
-        """The one place the mode changes; it enforces :data:`.modes.LEGAL_MODE_CHANGES`."""
-        if new is not self.mode:
-            if (self.mode, new) not in LEGAL_MODE_CHANGES:
-                raise IllegalTransition(f"mode {self.mode.name} -> {new.name} is not a legal "
-                                        f"change")
-            self.mode = new
-
-    def set_state(self, new: State) -> None:
-        """The one place the state changes; it enforces :data:`LEGAL_TRANSITIONS`."""
-        if new is not self.state:
-            if (self.state, new) not in LEGAL_TRANSITIONS:
-                raise IllegalTransition(f"{self.state} -> {new} is not a legal transition")
-            self.transitions.append((self.state, new))
-            self.state = new
+    def enter(self, event: Event) -> None:
+        """Take ``event``'s row of the state table (:data:`.state_table.TABLE`): the one
+        place the state and the mode change. A row that would change nothing is no change;
+        one taken from a (state, mode) it does not list raises :class:`IllegalTransition`
+        (a firmware defect), and nothing changes."""
+        row = ROWS[event]
+        state, mode = self.state, self.mode
+        new = row.after(state, mode)
+        if new[0] is state and new[1] is mode:
+            return
+        if not row.allows(state, mode):
+            raise IllegalTransition(f"{event.value} from ({state.name}, {mode.name}) is not "
+                                    f"in the state table")
+        self.transitions.append((event, (state, mode), new))
+        self.state, self.mode = new
 
     def unsettle(self) -> None:
         """Something the estimates must settle from anew (a new move, a hold, a grip's
@@ -239,8 +222,7 @@ class Firmware:
         self.homed = False
         self.contact = False
         self.food_pull = None  # (homing opens the sheet all the way)
-        self.set_state(STATE.HOMING)
-        self.set_mode(MODE.HOMING)
+        self.enter(Event.HOME)
         wound = self.encoder.pulley_position
         self.depth_loop.reset(wound)
         self.homing.start(self.depth_loop.trajectory, wound, self.sheet, self.observer.tau)
@@ -259,7 +241,7 @@ class Firmware:
             self.move_speed = speed
             self.grip_relief = 0.0  # (approaching again: pulled in at the grip's tension)
             self.grip_ceiling = None
-            self.set_state(STATE.MOVING)
+            self.enter(Event.GRIP_DEEPER)
             return
         if self.mode not in (MODE.POSITION, MODE.CLOSING, MODE.GRIP):
             self.depth_loop.reset(self.dx_meas)
@@ -270,10 +252,9 @@ class Firmware:
         tr.a_max = limits.accel_limit(self)  # (every move plans at the limit; homing
         # plans at its own, and a homing that failed leaves it)
         self.contact = False
-        self.set_mode(MODE.CLOSING if closing else MODE.POSITION)
+        self.enter(Event.CLOSE if closing else Event.MOVE)
         self.detectors.reset_motion()
         self.unsettle()
-        self.set_state(STATE.MOVING)
 
     def stop(self) -> None:
         """Stop where it is and hold. A grip stays a grip: the food is still in the spoon,
@@ -281,7 +262,7 @@ class Firmware:
         alone, short by the squeeze (1.9 N on a cheese is 73 um of belief)."""
         tr = self.depth_loop.trajectory
         if self.mode is MODE.GRIP:
-            self.set_state(STATE.HOLDING)
+            self.enter(Event.STOP_GRIP)
             return
         cfg = self.detectors.config
         held_food = self.food_pull is not None and self.state is STATE.MOVING and \
@@ -306,24 +287,22 @@ class Firmware:
             # (a hold released short of where a grip had held a jam, the jam taken away,
             # then a stop; or a pull at 0.1 mm/s 0.3 mm past it, then a stop: nothing there)
             grip.start_grip(self, max(tr.target, self.dx_meas + cfg.food_open_margin))
-            self.set_state(STATE.HOLDING)
+            self.enter(Event.STOP_GRIP)
             return
         if self.mode is MODE.OFF:
             self.depth_loop.reset(self.dx_meas)
         else:  # brake along the limiter: the stopping point at full deceleration
             tr.brake()
-        self.set_mode(MODE.POSITION)
+        self.enter(Event.STOP)
         self.unsettle()  # the estimates settle anew from whatever the last mode drew
-        self.set_state(STATE.HOLDING)
 
     def disable(self) -> None:
-        self.set_mode(MODE.OFF)
         self.food_pull = None  # (the sheet relaxes open)
         self.current_loop.reset()
         if self.state is STATE.HOMING:
             self.homed = False
-        if self.state in (STATE.MOVING, STATE.HOLDING, STATE.HOMING):
-            self.set_state(STATE.READY)
+        self.enter(Event.DISABLE if ROWS[Event.DISABLE].allows(self.state, self.mode)
+                   else Event.DISABLE_STOPPED)
 
     def causes_present(self) -> Fault:
         """Latched faults whose cause is still there (:func:`.fault_actions.causes_present`)."""

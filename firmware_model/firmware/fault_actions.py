@@ -8,6 +8,7 @@ from protocol.enums import Fault
 
 from .faults import UNHOMING
 from .modes import ACTION, FAULT, MODE, STATE
+from .state_table import Event
 
 if TYPE_CHECKING:  # pragma: no cover
     from .axis import Firmware
@@ -18,19 +19,20 @@ def raise_fault(fw: Firmware, fault: Fault) -> None:
     if not new:
         return
     fw.new_faults |= new
-    if fw.faults.action in (ACTION.COAST, ACTION.BRAKE):
-        fw.set_mode(MODE.OFF if fw.faults.action is ACTION.COAST else MODE.BRAKE)
+    if not fw.faults.blocking:  # (a warning: motion goes on)
+        return
+    action = fw.faults.action
+    if action is ACTION.COAST or action is ACTION.BRAKE or not fw.homed:
+        # (a capped hold has no shape to hold before the home is known: brake, and let
+        # the sheet relax)
+        fw.enter(Event.FAULT_COAST if action is ACTION.COAST else Event.FAULT_BRAKE)
         fw.current_loop.reset()
-    elif fw.faults.action is ACTION.HOLD_CAPPED and not fw.homed:
-        # no shape to hold before the home is known: brake, and let the sheet relax
-        fw.set_mode(MODE.BRAKE)
-        fw.current_loop.reset()
-    elif fw.faults.action is ACTION.HOLD_CAPPED and fw.mode is not MODE.OFF:
-        fw.set_mode(MODE.POSITION)
+    elif fw.mode is not MODE.OFF:
+        fw.enter(Event.FAULT_HOLD)
         fw.unsettle()
         fw.depth_loop.trajectory.brake()  # (held where full deceleration stops it)
-    if fw.faults.blocking:
-        fw.set_state(STATE.FAULT)
+    else:
+        fw.enter(Event.FAULT)
 
 
 def causes_present(fw: Firmware) -> Fault:
@@ -71,4 +73,4 @@ def clear_faults(fw: Firmware) -> None:
         fw.depth_loop.reset(fw.dx_meas)
         fw.unsettle()
     if fw.state is STATE.FAULT:
-        fw.set_state(STATE.HOLDING if was_holding else STATE.READY)
+        fw.enter(Event.CLEAR_TO_HOLD if was_holding else Event.CLEAR)

@@ -12,7 +12,7 @@ class Action(enum.Enum):
     """What the motor does while a fault is latched."""
 
     COAST = "bridge off at once; the sheet relaxes as far as gear friction lets it"
-    BRAKE = ("bridge shorts the motor (dynamic braking): the rotor's 3 kg of reflected "
+    BRAKE = ("bridge shorts the motor (dynamic braking): the rotor's 1.9 kg of reflected "
              "inertia stops within ~25 ms, and the sheet then relaxes against the brake")
     HOLD_CAPPED = "hold the shape with tension capped at hold_tension_limit"
     NONE = "run on; the fault is a warning that motion is allowed through"

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 from . import fault_actions, limits, motion, reporting
 from .modes import FAULT, LIMIT, MODE, STATE
+from .state_table import Event
 from .tension_observer import STILL_SPEED
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -17,7 +18,7 @@ def start_grip(fw: Firmware, target: float) -> None:
     """Contact, met while pulling in toward pull ``target`` (m): force control from
     here, never past ``target``."""
     fw.contact = True
-    fw.set_mode(MODE.GRIP)
+    fw.enter(Event.CONTACT_IN_HOLD if fw.state is STATE.FAULT else Event.CONTACT)
     fw.grip_until = target  # a grip never pulls past the move's own target
     fw.slip_direction = 1.0  # met while pulling in
     fw.grip_relief = 0.0
@@ -53,7 +54,7 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
         # that is then taken away)
         fw.food_pull = None
         if fw.state is STATE.FAULT:  # a watchdog's capped hold: held by position, no move
-            fw.set_mode(MODE.POSITION)  # (a move from FAULT is no transition: a jam
+            fw.enter(Event.HOLD_BY_POSITION)  # (a move from FAULT is no transition: a jam
             fw.depth_loop.reset(fw.dx_meas)  # taken from the grip it made)
             fw.unsettle()
         else:
@@ -95,7 +96,7 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
         if fw.grip_relief == 1.0:
             fw.grip_still_tension = None  # (relaxed: the pull plus the friction again)
     elif settled:
-        fw.set_state(STATE.HOLDING)  # settled on the food, relaxed: the grip holds
+        fw.enter(Event.GRIP_SETTLED)  # settled on the food, relaxed: the grip holds
     # brake the rotor's impact, not its creep: below 1.5 mm/s (a count every 4 ms) the
     # PLL's speed is one count's blip, and braking on it makes the grip stick and slip
     # for half a second short of its force

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 from . import fault_actions, grip, limits, reporting
 from .homing import HomeFailed, HomeFound
 from .modes import ACTION, FAULT, LIMIT, MODE, STATE
+from .state_table import Event
 
 if TYPE_CHECKING:  # pragma: no cover
     from .axis import Firmware
@@ -113,7 +114,7 @@ def position_step(fw: Firmware, v_meas: float) -> None:
         grip.start_grip(fw, tr.target)
         return
     if done:
-        fw.set_state(STATE.HOLDING)
+        fw.enter(Event.ARRIVE)
 
 
 def arrived(fw: Firmware, target: float, v_meas: float) -> bool:
@@ -200,9 +201,8 @@ def homing_step(fw: Firmware, v_meas: float) -> None:
         position_step(fw, v_meas)
         det = fw.detectors
         if det.home_rest.update(tr.done and abs(v_meas) < det.config.rest_speed):
-            fw.set_mode(MODE.OFF)
+            fw.enter(Event.HOMED)
             fw.i_ref = 0.0
-            fw.set_state(STATE.READY)
         return
     wound = fw.encoder.pulley_position
     cap = fw.homing.current_cap
