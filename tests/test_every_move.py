@@ -14,6 +14,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import host_driver as hd
+from firmware_model.firmware.detector_registry import Detector
 from hil_stubs.reports.detector_latency import string_break
 from hil_stubs.reports.truth_sequences import TruthMachine, assert_holding_at, board_with_monitor
 from firmware_model.firmware import grip
@@ -386,8 +387,9 @@ def test_a_plan_accelerates_only_as_fast_as_the_drive_can_follow(current):
         spoon.set_param("accel_limit", 6.82)  # (mid-move)
         st_ = spoon.set_depth(8e-3)
         assert not st_.contact and not st_.faults, st_
-    assert monitor.margins.debounced["contact"] < 0.7, monitor.margins.where["contact"]
-    assert monitor.margins.debounced["string_break"] < 0.7, monitor.margins.where["string_break"]
+    margins = monitor.margins
+    assert margins.debounced[Detector.CONTACT] < 0.7, margins.where[Detector.CONTACT]
+    assert margins.debounced[Detector.STRING_BREAK] < 0.7, margins.where[Detector.STRING_BREAK]
     assert fw.depth_loop.trajectory.a_max <= 6.82
 
 
@@ -435,7 +437,7 @@ def test_a_hold_its_tension_limit_cannot_carry_is_no_string_break(depth):
     plant = board.simulator.plant  # the string is there, pulling, where the board says
     assert not plant.string.broken and plant.state.tension > 0.0
     assert abs(st_.dx - true_pull(plant)) <= BELIEF_MOVING
-    assert monitor.margins.peaks["string_break"] < 0.5
+    assert monitor.margins.peaks[Detector.STRING_BREAK] < 0.5
 
 
 def test_a_release_its_current_limit_cannot_brake_is_no_string_break():
@@ -486,4 +488,4 @@ def test_contact_waits_for_a_rotor_that_has_stopped_running_ahead_of_the_plan():
         spoon.set_depth(9e-3, speed=16e-3, timeout=3.0)
         assert not board.simulator.firmware.contact
         assert_holding_at(spoon, board, 9e-3)
-    assert monitor.margins.peaks["contact"] < 0.8, monitor.margins.where["contact"]
+    assert monitor.margins.peaks[Detector.CONTACT] < 0.8, monitor.margins.where[Detector.CONTACT]

@@ -7,6 +7,8 @@ import sys
 
 import pytest
 
+from firmware_model.firmware.detector_registry import REGISTRY
+
 
 
 def _report(which: str) -> dict:
@@ -90,8 +92,7 @@ def test_reliability_report_counts():
     matrix = r["move_matrix"]
     assert matrix["clean"] and matrix["moves"] == matrix["runs"] * 3 * 2  # (2 depths: 2 pairs)
     margins = {row["detector"]: row for row in r["detector_margins"]}
-    assert set(margins) == {"contact", "string_break", "jam", "encoder", "undervoltage",
-                            "arrival", "grip_settle"}
+    assert list(margins) == [spec.detector.value for spec in REGISTRY]
     for row in margins.values():  # every detector came short of its threshold, and found
         assert row["debounced"] <= row["peak"] < 1.0, row  # its fault
         assert row["margin"] == 1.0 - row["debounced"], row

@@ -12,6 +12,8 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass, field
 
+from .detector_registry import Detector
+
 
 @dataclass(frozen=True)
 class DetectorConfig:
@@ -174,13 +176,14 @@ class Detectors:
     With :attr:`track` set (a test's or report's truth monitor sets it; the board never
     does), each test also leaves its statistic in :attr:`ratios` as a fraction of its
     threshold each tick it runs: 1.0 or more is the test's condition holding this tick (the
-    debounce then asks for more ticks). Its names are ``contact``, ``string_break`` and
-    ``jam``; 0.0 where the test's gates (state, settling, model force) keep it from looking.
+    debounce then asks for more ticks), under its :class:`.detector_registry.Detector`
+    (contact, string break and jam here); 0.0 where the test's gates (state, settling,
+    model force) keep it from looking.
     """
 
     config: DetectorConfig = field(default_factory=DetectorConfig)
     track: bool = False
-    ratios: dict[str, float] = field(default_factory=dict)
+    ratios: dict[Detector, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         c = self.config
@@ -229,7 +232,7 @@ class Detectors:
         if self.track:
             gated = pulling and full and frozen_time < c.contact_frozen and mean > 0.0
             level = threshold if settled else max(threshold, c.contact_unsettled)
-            self.ratios["contact"] = mean / level if gated and level > 0.0 else 0.0
+            self.ratios[Detector.CONTACT] = mean / level if gated and level > 0.0 else 0.0
         return self.contact_debounce.update(
             pulling and full and mean > threshold and frozen_time < c.contact_frozen
             and (settled or mean > c.contact_unsettled))
@@ -265,7 +268,7 @@ class Detectors:
             if self.track:
                 ratio = max(min(residual / gone, (model - estimate) / c.break_move_margin), 0.0)
         if self.track:
-            self.ratios["string_break"] = ratio
+            self.ratios[Detector.STRING_BREAK] = ratio
         return self.break_debounce.update(broken)
 
     def tension_unexplained(self, estimate: float, model: float, friction: float) -> bool:
@@ -292,7 +295,7 @@ class Detectors:
         c = self.config
         level = c.jam_factor * max(tension_limit, sheet_force, c.jam_least_limit)
         if self.track:
-            self.ratios["jam"] = estimate / level
+            self.ratios[Detector.JAM] = estimate / level
         return self.jam_debounce.update(estimate > level)
 
     def undervoltage(self, supply: float, level: float) -> bool:

@@ -33,45 +33,42 @@ from typing import TYPE_CHECKING, Callable
 
 from protocol.enums import Fault, State
 
+from ..firmware.detector_registry import REGISTRY, Detector
 from ..firmware.detectors import DetectorConfig
 from ..firmware.encoder_decoder import FROZEN_TRIP
 
 if TYPE_CHECKING:  # pragma: no cover
     from .simulator import Simulator
 
-#: each detector's name and the fault bits whose presence in the plant makes its statistic
-#: no ordinary use (a contact's cause is food or an obstacle at the sheet: JAM's). A grip on
-#: food is ordinary use for the jam test, which must never read food as rigid
-CAUSES: dict[str, Fault] = {
-    "contact": Fault.JAM | Fault.ENCODER, "string_break": Fault.STRING_BREAK | Fault.STRING_SLACK,
-    "jam": Fault.NONE, "encoder": Fault.ENCODER, "undervoltage": Fault.UNDERVOLTAGE,
-    "arrival": Fault.NONE, "grip_settle": Fault.NONE,
-}
-DETECTORS = tuple(CAUSES)
+#: every detector, in the registry's order
+DETECTORS: tuple[Detector, ...] = tuple(spec.detector for spec in REGISTRY)
+#: each detector's plant causes: with one present its statistic is no ordinary use
+CAUSES: dict[Detector, Fault] = {spec.detector: spec.causes for spec in REGISTRY}
 #: the factory detector settings (an instance's: a compiled dataclass's class attribute is
 #: its field's descriptor, not its default)
 _FACTORY = DetectorConfig()
-#: the consecutive ticks each debounced test's condition must hold (:class:`DetectorConfig`)
-DEBOUNCE: dict[str, int] = {
-    "contact": _FACTORY.contact_ticks, "string_break": _FACTORY.break_ticks,
-    "jam": _FACTORY.jam_ticks, "undervoltage": _FACTORY.undervoltage_ticks}
+#: the consecutive ticks each debounced test's condition must hold (its registry field)
+DEBOUNCE: dict[Detector, int] = {spec.detector: getattr(_FACTORY, spec.debounce)
+                                 for spec in REGISTRY if spec.debounce is not None}
+#: the detectors whose statistic the firmware's own tests leave in ``Detectors.ratios``
+_FIRMWARE_RATIOS = (Detector.CONTACT, Detector.STRING_BREAK, Detector.JAM)
 
 
 class DetectorMargins:
     """The peak statistic of every detector in ordinary use (:data:`DETECTORS`)."""
 
     def __init__(self, belief: float = 50e-6) -> None:
-        self.peaks: dict[str, float] = dict.fromkeys(DETECTORS, 0.0)
-        self.debounced: dict[str, float] = dict.fromkeys(DETECTORS, 0.0)
+        self.peaks: dict[Detector, float] = dict.fromkeys(DETECTORS, 0.0)
+        self.debounced: dict[Detector, float] = dict.fromkeys(DETECTORS, 0.0)
         #: where each debounced peak was: the board's state, its planned speed and the true
         #: pull, at what board time (a thin margin is found again from this)
-        self.where: dict[str, str] = dict.fromkeys(DETECTORS, "")
+        self.where: dict[Detector, str] = dict.fromkeys(DETECTORS, "")
         self.belief = belief  #: m of pull: the belief's promised error at rest
         self._was_moving = False
-        self._last: dict[str, deque[float]] = {
+        self._last: dict[Detector, deque[float]] = {
             name: deque(maxlen=DEBOUNCE.get(name, 1)) for name in DETECTORS}
 
-    def _note(self, name: str, ratio: float, recent: Callable[[], Fault],
+    def _note(self, name: Detector, ratio: float, recent: Callable[[], Fault],
               sim: "Simulator") -> None:
         last = self._last[name]
         last.append(ratio)
@@ -110,16 +107,16 @@ class DetectorMargins:
             self._skip()
             self._was_moving = False
             return
-        for name in ("contact", "string_break", "jam"):  # (a test that did not look this
-            if name in ratios:                            # tick breaks its run)
+        for name in _FIRMWARE_RATIOS:  # (a test that did not look this tick breaks its run)
+            if name in ratios:
                 self._note(name, ratios[name], recent, sim)
             else:
                 self._last[name].clear()
         ratios.clear()
         if fw.state is not State.BOOT:
-            self._note("encoder", fw.encoder.frozen_time / FROZEN_TRIP, recent, sim)
+            self._note(Detector.ENCODER, fw.encoder.frozen_time / FROZEN_TRIP, recent, sim)
         nominal, level = plant.hbridge.supply_voltage, fw.config.undervoltage
-        self._note("undervoltage", (nominal - fw.supply) / (nominal - level), recent, sim)
+        self._note(Detector.UNDERVOLTAGE, (nominal - fw.supply) / (nominal - level), recent, sim)
         if holding and self._was_moving:
             cfg = det.config
             if det.arrival.count >= cfg.arrival_ticks:
@@ -128,11 +125,11 @@ class DetectorMargins:
                 at = fw.depth_at(target)
                 window = cfg.arrival_depth + max(fw.depth_at(target + spread) - at,
                                                  at - fw.depth_at(target - spread))
-                self._note("arrival", abs(fw.depth_at(plant.state.dx) - at) / window, recent,
+                self._note(Detector.ARRIVAL, abs(fw.depth_at(plant.state.dx) - at) / window, recent,
                            sim)
             elif det.grip_settled.count >= cfg.grip_settle_ticks:
                 speed = abs(plant.state.speed) * plant.pulley.radius / plant.gearbox.ratio
-                self._note("grip_settle", speed / cfg.grip_creep_speed, recent, sim)
+                self._note(Detector.GRIP_SETTLE, speed / cfg.grip_creep_speed, recent, sim)
         self._was_moving = fw.state is State.MOVING
 
     def merge(self, other: "DetectorMargins") -> None:
@@ -145,9 +142,9 @@ class DetectorMargins:
                     other.debounced[name], other.where[name]
 
     def summary(self, run: str = "") -> dict[str, dict[str, float | str]]:
-        """Each detector's peaks and where, ``run`` naming the run before it: plain data,
-        for a report or a process pool."""
-        return {name: {"peak": self.peaks[name], "debounced": self.debounced[name],
+        """Each detector's peaks and where, ``run`` naming the run before it: plain data
+        under each detector's name, for a report or a process pool."""
+        return {name.value: {"peak": self.peaks[name], "debounced": self.debounced[name],
                        "where": f"{run}{self.where[name]}" if self.where[name] else ""}
                 for name in DETECTORS}
 
@@ -155,7 +152,8 @@ class DetectorMargins:
     def from_summary(cls, summary: dict[str, dict[str, float | str]]) -> "DetectorMargins":
         """The margins a :meth:`summary` describes."""
         margins = cls()
-        for name, row in summary.items():
+        for key, row in summary.items():
+            name = Detector(key)
             margins.peaks[name] = float(row["peak"])
             margins.debounced[name] = float(row["debounced"])
             margins.where[name] = str(row["where"])

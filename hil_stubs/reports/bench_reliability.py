@@ -342,15 +342,17 @@ def detector_margins(*runs: dict) -> list[dict]:
     debounce (:mod:`firmware_model.sim.margins`), its margin (from the debounced peak: the
     distance to a false fault), where that peak was, and its latency on its real fault by
     case (:mod:`.detector_latency`)."""
-    from firmware_model.sim.margins import DETECTORS
+    from firmware_model.firmware.detector_registry import REGISTRY
     from .detector_latency import measure
     latency = measure()
     rows = []
-    for name in DETECTORS:
+    for spec in REGISTRY:
+        name = spec.detector.value
         top = max((r["margins"][name] for r in runs), key=lambda row: row["debounced"])
         rows.append({"detector": name, "peak": max(r["margins"][name]["peak"] for r in runs),
                      "debounced": top["debounced"], "margin": 1.0 - top["debounced"],
-                     "latency_s": latency[name], "where": top["where"]})
+                     "latency_s": latency[spec.detector], "where": top["where"],
+                     "statistic": spec.statistic})
     return rows
 
 

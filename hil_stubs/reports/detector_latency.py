@@ -25,6 +25,7 @@ from functools import partial
 from typing import Callable
 
 import host_driver as hd
+from firmware_model.firmware.detector_registry import REGISTRY, Detector
 from firmware_model.serve.embedded_board import open_board
 from firmware_model.plant import FOODS
 from firmware_model.sim.truth import TruthMonitor
@@ -157,19 +158,21 @@ def grip_settle(fidelity: str = "reduced") -> float:
     return _until(spoon, lambda: fw.state is State.HOLDING)
 
 
-#: each detector's cases: name -> (case label, the measurement)
-CASES: dict[str, list[tuple[str, Callable[[], float]]]] = {
-    "contact": [(food, partial(contact, food)) for food in sorted(FOODS)],
-    "string_break": [(case, partial(string_break, case))
-                     for case in ("hold", "pull", "release", "capped")],
-    "jam": [("rigid, 1 N limit", jam)],
-    "encoder": [("mid-move", encoder)],
-    "undervoltage": [("hold, 2 V sag", undervoltage)],
-    "arrival": [("0 -> 8 mm", arrival)],
-    "grip_settle": [("grape", grip_settle)],
+#: each detector's cases: detector -> (case label, the measurement)
+CASES: dict[Detector, list[tuple[str, Callable[[], float]]]] = {
+    Detector.CONTACT: [(food, partial(contact, food)) for food in sorted(FOODS)],
+    Detector.STRING_BREAK: [(case, partial(string_break, case))
+                            for case in ("hold", "pull", "release", "capped")],
+    Detector.JAM: [("rigid, 1 N limit", jam)],
+    Detector.ENCODER: [("mid-move", encoder)],
+    Detector.UNDERVOLTAGE: [("hold, 2 V sag", undervoltage)],
+    Detector.ARRIVAL: [("0 -> 8 mm", arrival)],
+    Detector.GRIP_SETTLE: [("grape", grip_settle)],
 }
 
 
-def measure() -> dict[str, dict[str, float]]:
-    """Every case's latency (s), by detector and case, on the reduced order."""
-    return {name: {label: run() for label, run in cases} for name, cases in CASES.items()}
+def measure() -> dict[Detector, dict[str, float]]:
+    """Every case's latency (s), by detector (the registry's, in its order) and case, on
+    the reduced order."""
+    return {spec.detector: {label: run() for label, run in CASES[spec.detector]}
+            for spec in REGISTRY}

@@ -155,7 +155,7 @@ class TruthMachine(RuleBasedStateMachine):
         # outside hypothesis has no search to aim)
         if currently_in_test_context():
             for name, ratio in self.monitor.margins.debounced.items():
-                hypothesis.target(ratio, label=name)
+                hypothesis.target(ratio, label=name.value)
         Counts.margins.merge(DetectorMargins.from_summary(self.monitor.margins.summary(
             f"sequence {Counts.sequences} of seed {Counts.seed}: ")))
         self.spoon.disconnect()

@@ -1,0 +1,62 @@
+"""The detector registry (:mod:`firmware_model.firmware.detector_registry`): each detector
+declared once, and what reports on the detectors iterates it."""
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+import re
+
+import firmware_model
+import host_driver as hd
+from firmware_model.firmware.detector_registry import BY_DETECTOR, REGISTRY, Detector
+from firmware_model.firmware.detectors import DetectorConfig
+from firmware_model.firmware.faults import ACTIONS
+from firmware_model.sim import margins
+from hil_stubs.reports import detector_latency
+from hil_stubs.reports.truth_sequences import board_with_monitor
+from protocol.enums import Fault
+
+SPEC = pathlib.Path(__file__).parents[1] / "protocol" / "SPEC.md"
+CONFIG_FIELDS = {f.name for f in dataclasses.fields(DetectorConfig)}
+
+
+def test_every_detector_is_declared_once_with_a_real_config_slice():
+    assert [spec.detector for spec in REGISTRY] == list(Detector)
+    assert set(BY_DETECTOR) == set(Detector)
+    for spec in REGISTRY:
+        assert set(spec.config) <= CONFIG_FIELDS, (spec.label, set(spec.config) - CONFIG_FIELDS)
+        if spec.debounce is not None:
+            assert spec.debounce in spec.config and \
+                isinstance(getattr(DetectorConfig(), spec.debounce), int), spec.label
+        assert spec.fault == Fault.NONE or spec.fault in ACTIONS, spec.label
+        assert spec.statistic and spec.gates and spec.takes, spec.label
+
+
+def test_the_margins_the_latency_report_and_spec_iterate_the_registry():
+    """The monitor's margins, its summary, the latency cases and SPEC's margin table carry
+    every detector, in the registry's order, with the registry's statistic."""
+    assert margins.DETECTORS == tuple(Detector)
+    assert margins.CAUSES == {spec.detector: spec.causes for spec in REGISTRY}
+    assert set(detector_latency.CASES) == set(Detector)
+    assert all(detector_latency.CASES[d] for d in Detector)
+    board, monitor = board_with_monitor(fidelity="reduced")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_depth(4e-3)
+    summary = monitor.margins.summary()
+    assert list(summary) == [spec.detector.value for spec in REGISTRY]
+    assert monitor.margins.peaks[Detector.ENCODER] > 0.0  # (a move counts: it looked)
+    back = margins.DetectorMargins.from_summary(summary)
+    assert back.debounced == monitor.margins.debounced
+    table = re.findall(r"^  \| ([a-z ]+) \| ([^|]+) \|", SPEC.read_text(), re.MULTILINE)
+    rows = [(name, stat.strip()) for name, stat in table if name.strip() in
+            {spec.label for spec in REGISTRY}]
+    assert rows == [(spec.label, spec.statistic) for spec in REGISTRY]
+
+
+def test_the_firmware_keys_its_statistics_by_the_registry_not_by_strings():
+    """``Detectors.ratios`` is keyed by :class:`Detector`: no string key is written."""
+    source = (pathlib.Path(firmware_model.__file__).parent / "firmware" /
+              "detectors.py").read_text()
+    assert "ratios[Detector." in source
+    assert not re.search(r"ratios\[['\"]", source)
