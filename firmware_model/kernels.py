@@ -8,6 +8,8 @@ copy of any formula here by its shape).
 """
 from __future__ import annotations
 
+import math
+
 
 def kinetic_friction(coulomb: float, viscous: float, speed: float) -> float:
     """Friction opposing a non-zero ``speed``: ``coulomb`` against its sign plus ``viscous``
@@ -16,3 +18,34 @@ def kinetic_friction(coulomb: float, viscous: float, speed: float) -> float:
     that is not 0: at rest static friction takes any force inside +-``coulomb``, which each
     caller decides by its own stillness test."""
     return (coulomb if speed > 0.0 else -coulomb) + viscous * speed
+
+
+def sheet_width(lx0: float, gap0: float, link: float, dx: float) -> float:
+    """The sheet's width ``ly`` (m) at pull ``dx`` (m, ``0 <= dx < 2 gap0``): the linkage of
+    rest length ``lx0`` with link length ``link`` and ``gap0`` = ``dx_max / 2``
+    (:class:`firmware_model.sheet.kirigami.Sheet`'s). Food in the spoon is squeezed by it."""
+    return 2.0 * math.sqrt((gap0 - dx * 0.5) * (link + (lx0 + dx) * 0.5))
+
+
+def sheet_load_terms(lx0: float, ly0: float, gap0: float, link: float, kx: float, ky: float,
+                     dx: float) -> tuple[float, float, float]:
+    """``(Ft, dFt/ddx, ly)`` of the paper's force model ``Ft = kx dx + ky dy lx/ly`` at pull
+    ``dx`` (m, inside the domain, unvalidated): N, N/m and m, for a sheet of rest lengths
+    ``lx0, ly0`` (m), stiffnesses ``kx, ky`` (N/m) and linkage ``gap0, link`` (m)."""
+    half_lx = (lx0 + dx) * 0.5
+    ly = sheet_width(lx0, gap0, link, dx)
+    dy = dx * (2.0 * lx0 + dx) / (ly0 + ly)
+    r = 2.0 * half_lx / ly
+    return (kx * dx + ky * dy * r, kx + ky * (r * r + dy / ly + dy * r * r / ly), ly)
+
+
+def food_load_terms(force: float, slope: float, lx0: float, dx: float, ly: float,
+                    width: float, stiffness: float) -> tuple[float, float]:
+    """The sheet's ``force`` (N) and ``slope`` (N/m) at pull ``dx`` (m) with food of
+    ``width`` (m) and ``stiffness`` (N/m) squeezed by the sheet's width ``ly`` (m, less than
+    ``width``): the squeeze ``stiffness (width - ly)`` reaches the string through the
+    linkage's lever ``lx/ly``, and its slope through the lever's own change."""
+    r = (lx0 + dx) / ly
+    gap = width - ly
+    return (force + stiffness * gap * r,
+            slope + stiffness * (r * r + gap * (1.0 / ly + r * r / ly)))

@@ -104,6 +104,11 @@ FORMULAS = {
         "(a if b > 0.0 else -a) + c * b", "math.copysign(a, b) + c * b")),
     "HBridge.supply": ("firmware_model/plant/hbridge.py", (
         "a - b - c * abs(d)", "a - b - c * (d if d > 0.0 else -d)")),
+    "kernels.sheet_width": ("firmware_model/kernels.py", (
+        "2.0 * math.sqrt((a - b * 0.5) * (c + (d + b) * 0.5))",
+        "2.0 * e((a - b * 0.5) * (c + (d + b) * 0.5))")),
+    "kernels.food_load_terms": ("firmware_model/kernels.py", (
+        "a + b * (c * c + d * (1.0 / e + c * c / e))",)),
 }
 
 
@@ -140,8 +145,10 @@ def test_the_shape_search_finds_a_copy_under_other_names():
 
 
 def test_every_formula_has_one_definition_and_no_inline_copy():
-    """One definition per formula: the friction law and the supply's sag are each written
-    once, and the parts, the fused cycle and the reduced cycle call
+    """One definition per formula: the friction law, the supply's sag, the sheet's width
+    and the food's load terms are each written once (the sheet's own scalar load terms too,
+    beside ``Sheet.force_slope``'s array form), and the parts, the fused cycle and
+    the reduced cycle call
     them (compiled, a call between the package's modules is a C call, so the fused cycle
     need not inline them). An inline copy anywhere else, under any names, fails here."""
     found = {}

@@ -31,6 +31,7 @@ from typing import NamedTuple
 
 from .. import hot_state as role
 from ..errors import ConfigError
+from ..kernels import food_load_terms
 from .current_sense import CurrentSense
 from .encoder import Encoder
 from .food import FoodItem
@@ -203,10 +204,8 @@ class Plant:
         if food is None or food.width >= load.sheet.ly0 or (squeeze := food.squeeze(ly)) == 0.0:
             terms = (f, k, 0.0)
         else:
-            r = (load.sheet.lx0 + dx) / ly
-            gap = food.width - ly
-            terms = (f + squeeze * r,
-                     k + food.stiffness * (r * r + gap * (1.0 / ly + r * r / ly)), squeeze)
+            terms = (*food_load_terms(f, k, load.sheet.lx0, dx, ly, food.width,
+                                      food.stiffness), squeeze)
         self._load_key, self._load_terms = key, terms
         return terms
 

@@ -39,6 +39,7 @@ import numpy as np
 
 from . import catenary
 from ..errors import DomainError
+from ..kernels import sheet_load_terms
 
 FloatOrArray = Union[float, np.ndarray]
 _BLOCK = 8192  #: elements per pass for large arrays: every temporary stays in cache
@@ -236,12 +237,8 @@ class Sheet:
         domain themselves; it costs a third of :meth:`force` plus :meth:`force_slope`. The
         width ``ly`` (m) is what food in the spoon is squeezed by.
         """
-        half_lx = (self.lx0 + dx) * 0.5
-        ly = 2.0 * math.sqrt((self._gap0 - dx * 0.5) * (self._link + half_lx))
-        dy = dx * (2.0 * self.lx0 + dx) / (self.ly0 + ly)
-        r = 2.0 * half_lx / ly
-        return (self.kx * dx + self.ky * dy * r,
-                self.kx + self.ky * (r * r + dy / ly + dy * r * r / ly), ly)
+        return sheet_load_terms(self.lx0, self.ly0, self._gap0, self._link, self.kx, self.ky,
+                                dx)
 
     def geometry(self, dx: FloatOrArray) -> Geometry:
         """``lx, ly, dy, lz`` and ``Ft`` at once (one validation, one root solve)."""

@@ -28,7 +28,7 @@ from ..firmware.encoder_decoder import (FROZEN_EMF_RATE, FROZEN_TRIP, back_emf_s
                                         pll_net_force)
 from ..firmware.modes import MODE, STATE
 from ..firmware.tension_observer import PLANNED_STILL_SPEED, STILL_SPEED
-from ..kernels import kinetic_friction
+from ..kernels import food_load_terms, kinetic_friction, sheet_load_terms, sheet_width
 from ..plant import Plant, SensorReadings
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -176,8 +176,7 @@ def run(sim: "Simulator", cycles: int,
     k_taut, k_slack = (load.viscosity + cs) / h, load.viscosity / h
     lx0, ly0, kx, ky = sheet.lx0, sheet.ly0, sheet.kx, sheet.ky
     gap0, link = sheet.dx_max * 0.5, sheet.link_length  # (half of 2 gap0: exactly gap0)
-    two_lx0 = 2.0 * lx0
-    sqrt, floor, pi = math.sqrt, math.floor, math.pi
+    floor, pi = math.floor, math.pi
     has_food = food is not None and food.width < ly0  # (wider: it lies on the sheet)
     food_w, food_k = (food.width, food.stiffness) if food is not None else (0.0, 0.0)
 
@@ -384,21 +383,13 @@ def run(sim: "Simulator", cycles: int,
                 p = radius * (angle / ratio)
                 # the load at the old pull: Sheet.load_terms (or the stops), plus the food
                 if dx <= lim_x:
-                    x = dx if dx > 0.0 else 0.0
-                    half_lx = (lx0 + x) * 0.5
-                    ly = 2.0 * sqrt((gap0 - x * 0.5) * (link + half_lx))
-                    dy = x * (two_lx0 + x) / (ly0 + ly)
-                    r = 2.0 * half_lx / ly
-                    g = kx * x + ky * dy * r
-                    gk = kx + ky * (r * r + dy / ly + dy * r * r / ly)
+                    g, gk, ly = sheet_load_terms(lx0, ly0, gap0, link, kx, ky,
+                                                 dx if dx > 0.0 else 0.0)
                 else:
                     g, gk, ly = load.static_force(dx)
                 touching = has_food and food_w - ly > 0.0
                 if touching:
-                    gap = food_w - ly
-                    r = (lx0 + dx) / ly
-                    g = g + food_k * gap * r
-                    gk = gk + food_k * (r * r + gap * (1.0 / ly + r * r / ly))
+                    g, gk = food_load_terms(g, gk, lx0, dx, ly, food_w, food_k)
                 s_pred = p - dx + off
                 delta = (ks * s_pred + cs * (p - p_old) / h - g) / (gk + k_taut + ks)
                 stretch = s_pred - delta
@@ -417,8 +408,7 @@ def run(sim: "Simulator", cycles: int,
                     dx = new
                 if has_food:  # the squeeze at the new pull
                     if dx <= lim_x:
-                        x = dx if dx > 0.0 else 0.0
-                        ly = 2.0 * sqrt((gap0 - x * 0.5) * (link + (lx0 + x) * 0.5))
+                        ly = sheet_width(lx0, gap0, link, dx if dx > 0.0 else 0.0)
                     else:
                         ly = load.static_force(dx)[2]
                     squeeze = food_k * (food_w - ly) if food_w - ly > 0.0 else 0.0
