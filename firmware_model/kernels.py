@@ -49,3 +49,25 @@ def food_load_terms(force: float, slope: float, lx0: float, dx: float, ly: float
     gap = width - ly
     return (force + stiffness * gap * r,
             slope + stiffness * (r * r + gap * (1.0 / ly + r * r / ly)))
+
+
+def thermal_rise(rise: float, power: float, resistance_thermal: float, time_constant: float,
+                 dt: float) -> float:
+    """The winding's temperature rise (K) after ``dt`` s of ``power`` (W) from ``rise``: the
+    first-order I2t model of thermal resistance ``resistance_thermal`` (K/W) and
+    ``time_constant`` (s)."""
+    return rise + dt * (power * resistance_thermal - rise) / time_constant
+
+
+def current_pi(i_cmd: float, i_meas: float, integrator: float, kp: float, k_int: float,
+               emf: float, ir: float, vmax: float) -> tuple[float, float]:
+    """One PWM period of the current loop: ``(duty, integrator)``. The PI on the error
+    ``i_cmd - i_meas`` (A; gain ``kp`` V/A, ``k_int`` V/A per period, the integrator V) plus
+    the feedforward of the back-EMF ``emf`` and ``R i`` ``ir`` (V), over the supply
+    ``vmax`` (V), the duty clamped to [-1, 1]; the integrator holds while the duty is
+    saturated the way the error pushes it (anti-windup)."""
+    err = i_cmd - i_meas
+    duty = (kp * err + integrator + emf + ir) / vmax
+    if -1.0 < duty < 1.0 or (duty >= 1.0) != (err > 0.0):
+        integrator += k_int * err
+    return (1.0 if duty > 1.0 else (-1.0 if duty < -1.0 else duty)), integrator

@@ -8,6 +8,7 @@ from typing import NamedTuple
 from protocol.enums import Fault
 
 from .. import hot_state as role
+from ..kernels import current_pi, thermal_rise
 from .config import BoardConfig
 
 #: V. The duty is the voltage over the supply, and the supply reads at least this: a dead
@@ -62,7 +63,8 @@ class ThermalModel:
 
     def update(self, power: float, dt: float) -> float:
         """Advance by ``dt`` with ``power`` (W) in the winding; return the rise (K)."""
-        self.rise += dt * (power * self.resistance_thermal - self.rise) / self.time_constant
+        self.rise = thermal_rise(self.rise, power, self.resistance_thermal,
+                                 self.time_constant, dt)
         return self.rise
 
     def foldback(self) -> float:
@@ -125,10 +127,7 @@ class CurrentLoop:
         lim = self.limit * self.thermal.foldback()
         self.clamped = abs(i_ref) > lim
         i_ref = lim if i_ref > lim else (-lim if i_ref < -lim else i_ref)
-        err = i_ref - i_meas
-        v = self.kp * err + self.integrator + c.ke * speed_est + c.resistance * i_ref
-        vmax = supply if supply > MIN_SUPPLY else MIN_SUPPLY
-        duty = v / vmax
-        if -1.0 < duty < 1.0 or (duty >= 1.0) != (err > 0.0):
-            self.integrator += self.ki * dt * err  # integrate only when not winding up
-        return 1.0 if duty > 1.0 else (-1.0 if duty < -1.0 else duty)
+        duty, self.integrator = current_pi(
+            i_ref, i_meas, self.integrator, self.kp, self.ki * dt, c.ke * speed_est,
+            c.resistance * i_ref, supply if supply > MIN_SUPPLY else MIN_SUPPLY)
+        return duty

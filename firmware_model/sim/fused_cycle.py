@@ -28,7 +28,8 @@ from ..firmware.encoder_decoder import (FROZEN_EMF_RATE, FROZEN_TRIP, back_emf_s
                                         pll_net_force)
 from ..firmware.modes import MODE, STATE
 from ..firmware.tension_observer import PLANNED_STILL_SPEED, STILL_SPEED
-from ..kernels import food_load_terms, kinetic_friction, sheet_load_terms, sheet_width
+from ..kernels import (current_pi, food_load_terms, kinetic_friction, sheet_load_terms,
+                       sheet_width, thermal_rise)
 from ..plant import Plant, SensorReadings
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -356,15 +357,13 @@ def run(sim: "Simulator", cycles: int,
                 enabled = brake
             else:
                 limit_set = limit
-                rise += dt * (c_res * i_meas * i_meas * r_th - rise) / tau_th
+                rise = thermal_rise(rise, c_res * i_meas * i_meas, r_th, tau_th, dt)
                 clamped = i_ref > limit or i_ref < -limit
                 i_cmd = limit if i_ref > limit else (-limit if i_ref < -limit else i_ref)
-                err = i_cmd - i_meas
-                volts = kp * err + integ + c_ke * (vel * 2.0 * pi / cpr_fw) + c_res * i_cmd
-                duty = volts / (supply if supply > min_supply else min_supply)
-                if -1.0 < duty < 1.0 or (duty >= 1.0) != (err > 0.0):
-                    integ += k_int * err
-                duty_prev = duty = 1.0 if duty > 1.0 else (-1.0 if duty < -1.0 else duty)
+                duty, integ = current_pi(i_cmd, i_meas, integ, kp, k_int,
+                                         c_ke * (vel * 2.0 * pi / cpr_fw), c_res * i_cmd,
+                                         supply if supply > min_supply else min_supply)
+                duty_prev = duty
                 enabled = True
             # --- Plant.step: kick, drift (R-L step meanwhile), string, kick; per substep -
             for sub in substeps:

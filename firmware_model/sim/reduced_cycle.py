@@ -36,7 +36,7 @@ from ..firmware.current_loop import MIN_SUPPLY
 from ..firmware.encoder_decoder import (FROZEN_EMF_RATE, FROZEN_TRIP, EncoderError,
                                         back_emf_speed, pll_net_force)
 from ..firmware.tension_observer import PLANNED_STILL_SPEED, STILL_SPEED
-from ..kernels import kinetic_friction
+from ..kernels import kinetic_friction, thermal_rise
 from .fused_cycle import THERMAL_MARGIN
 from .reduced_plant import plant_tick
 
@@ -270,8 +270,8 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
                     i_mean = (2.0 * total - i0 + i_end) / (2 * n)
                     cl.load_hot(limit=limit, integrator=integ_end,
                                 clamped=i_ref > lim or i_ref < -lim)
-                    thermal.load_hot(rise=rise + tick_dt * (c_res * i_mean * i_mean * r_th
-                                                            - rise) / tau_th)  # (its update)
+                    thermal.load_hot(rise=thermal_rise(rise, c_res * i_mean * i_mean, r_th,
+                                                       tau_th, tick_dt))  # (its update)
                     duty = v_last / vmax
         if not routine:  # through the parts, one PWM period
             frames = True  # (it serves the link itself)
