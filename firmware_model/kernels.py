@@ -71,3 +71,16 @@ def current_pi(i_cmd: float, i_meas: float, integrator: float, kp: float, k_int:
     if -1.0 < duty < 1.0 or (duty >= 1.0) != (err > 0.0):
         integrator += k_int * err
     return (1.0 if duty > 1.0 else (-1.0 if duty < -1.0 else duty)), integrator
+
+
+def pll_step(pos: float, vel: float, count: int, accel: float, dt: float,
+             counts_to_pulley: float, k_pos: float, k_vel: float) -> tuple[float, float]:
+    """One PWM period of the encoder's type-2 PLL: ``(pos, vel)`` in counts and counts/s,
+    predicted over ``dt`` s with the pulley acceleration ``accel`` (m/s^2, fed forward so
+    the speed does not lag a ramp; ``counts_to_pulley`` m per count), then corrected toward
+    the extended ``count`` by the gains ``k_pos`` (``2 bw dt``) and ``k_vel``
+    (``bw^2 dt``)."""
+    pos += dt * vel
+    vel += dt * accel / counts_to_pulley
+    err = count - pos
+    return pos + k_pos * err, vel + k_vel * err

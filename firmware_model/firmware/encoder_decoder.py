@@ -9,7 +9,7 @@ from typing import NamedTuple
 from protocol.enums import Fault
 
 from .. import hot_state as role
-from ..kernels import kinetic_friction
+from ..kernels import kinetic_friction, pll_step
 from .config import BoardConfig
 from .tension_observer import STILL_SPEED
 
@@ -97,11 +97,9 @@ class EncoderDecoder:
         delta = (raw - self.last_raw + 0x8000) % 0x10000 - 0x8000
         self.last_raw = raw
         self.extended_count += delta
-        self.pos_est += dt * self.vel_est
-        self.vel_est += dt * accel_ref / c.counts_to_pulley
-        err = self.extended_count - self.pos_est
-        self.pos_est += 2.0 * self.pll_bandwidth * dt * err
-        self.vel_est += self.pll_bandwidth ** 2 * dt * err
+        self.pos_est, self.vel_est = pll_step(
+            self.pos_est, self.vel_est, self.extended_count, accel_ref, dt, c.counts_to_pulley,
+            2.0 * self.pll_bandwidth * dt, self.pll_bandwidth ** 2 * dt)
         # frozen counts for 5 ms while the motor's EMF implies more than 500 counts/s
         emf_counts = abs(emf_speed) * c.counts_per_motor_rev / (2.0 * math.pi)
         if delta == 0 and emf_counts > FROZEN_EMF_RATE:

@@ -28,8 +28,8 @@ from ..firmware.encoder_decoder import (FROZEN_EMF_RATE, FROZEN_TRIP, back_emf_s
                                         pll_net_force)
 from ..firmware.modes import MODE, STATE
 from ..firmware.tension_observer import PLANNED_STILL_SPEED, STILL_SPEED
-from ..kernels import (current_pi, food_load_terms, kinetic_friction, sheet_load_terms,
-                       sheet_width, thermal_rise)
+from ..kernels import (current_pi, food_load_terms, kinetic_friction, pll_step,
+                       sheet_load_terms, sheet_width, thermal_rise)
 from ..plant import Plant, SensorReadings
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -293,19 +293,12 @@ def run(sim: "Simulator", cycles: int,
                     fw_cycle += j
                     break
             # --- Firmware.measure: PLL with the model's acceleration, observers ---------
-            if accel_on:
-                v_pull = vel * c2p
-                pos += dt * vel
-                vel += dt * (pll_net_force(c, i_meas, model_t, v_pull) / rm) / c2p
-            else:
-                pos += dt * vel
+            accel = pll_net_force(c, i_meas, model_t, vel * c2p) / rm if accel_on else 0.0
             assert last_raw is not None  # (a decoder with no read yet is rare: never here)
             count_step = (raw - last_raw + 0x8000) % 0x10000 - 0x8000
             last_raw = raw
             count += count_step
-            err = count - pos
-            pos += k_pos * err
-            vel += k_vel * err
+            pos, vel = pll_step(pos, vel, count, accel, dt, c2p, k_pos, k_vel)
             if count_step == 0 and active and \
                     abs(back_emf_speed(c, duty_prev, supply, i_meas)) * cpr_fw / _TWO_PI > \
                     frozen_emf_rate:
