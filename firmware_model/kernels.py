@@ -84,3 +84,16 @@ def pll_step(pos: float, vel: float, count: int, accel: float, dt: float,
     vel += dt * accel / counts_to_pulley
     err = count - pos
     return pos + k_pos * err, vel + k_vel * err
+
+
+def taut_step(ks: float, cs: float, k_taut: float, s_pred: float, dp: float, h: float,
+              g: float, gk: float) -> tuple[float, float, float]:
+    """The taut string over a step of ``h`` s: the backward-Euler step of the sheet's pull,
+    ``(delta, stretch, tension)`` (m, m, N). ``ks`` (N/m) and ``cs`` (N s/m) the string's
+    stiffness and damping, ``k_taut`` (N/m) the sheet's and string's viscosity over ``h``,
+    ``s_pred`` (m) the stretch were the sheet not to move, ``dp`` (m) the pulley's travel
+    over the step, ``g`` (N) and ``gk`` (N/m) the load and its slope at the pull it starts
+    from."""
+    delta = (ks * s_pred + cs * dp / h - g) / (gk + k_taut + ks)
+    stretch = s_pred - delta
+    return delta, stretch, ks * stretch + cs * (dp - delta) / h

@@ -111,6 +111,8 @@ FORMULAS = {
         "a + b * (c * c + d * (1.0 / e + c * c / e))",)),
     "kernels.thermal_rise": ("firmware_model/kernels.py", (
         "b * (c * d - a) / e", "b * (c * d * d * e - a) / f")),
+    "kernels.taut_step": ("firmware_model/kernels.py", (
+        "(a * b + c * d / e - f) / (g + h + a)", "(a * b + c * (d - e) / f - g) / (h + i + a)")),
     "kernels.current_pi": ("firmware_model/kernels.py", (
         "-1.0 < a < 1.0 or (a >= 1.0) != (b > 0.0)",)),
 }
@@ -150,7 +152,7 @@ def test_the_shape_search_finds_a_copy_under_other_names():
 
 def test_every_formula_has_one_definition_and_no_inline_copy():
     """One definition per formula: the friction law, the supply's sag, the sheet's width,
-    the food's load terms, the winding's I2t and the current PI's anti-windup are each
+    the food's load terms, the winding's I2t, the current PI's anti-windup and the taut string's step are each
     written once (the sheet's own scalar load terms too,
     beside ``Sheet.force_slope``'s array form), and the parts, the fused cycle and
     the reduced cycle call

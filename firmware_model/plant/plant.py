@@ -31,7 +31,7 @@ from typing import NamedTuple
 
 from .. import hot_state as role
 from ..errors import ConfigError
-from ..kernels import food_load_terms
+from ..kernels import food_load_terms, taut_step
 from .current_sense import CurrentSense
 from .encoder import Encoder
 from .food import FoodItem
@@ -249,11 +249,9 @@ class Plant:
               h: float) -> tuple[float, float, float]:
         """The taut string over ``h`` s as the pulley goes ``p_from -> p``: the backward-Euler
         step of the sheet's pull, ``(delta, stretch, tension)`` at its end (m, m, N)."""
-        ks, cs, c = self.string.stiffness, self.string.damping, self.load.viscosity
-        s_pred = p - dx + self.string_offset
-        delta = (ks * s_pred + cs * (p - p_from) / h - g) / (gk + (c + cs) / h + ks)
-        stretch = s_pred - delta
-        return delta, stretch, ks * stretch + cs * ((p - p_from) - delta) / h
+        cs = self.string.damping
+        return taut_step(self.string.stiffness, cs, (self.load.viscosity + cs) / h,
+                         p - dx + self.string_offset, p - p_from, h, g, gk)
 
     def contact_step(self, dx: float, delta: float, tension: float, p_old: float, p: float,
                       h: float) -> tuple[float, float, float]:

@@ -29,7 +29,7 @@ from ..firmware.encoder_decoder import (FROZEN_EMF_RATE, FROZEN_TRIP, back_emf_s
 from ..firmware.modes import MODE, STATE
 from ..firmware.tension_observer import PLANNED_STILL_SPEED, STILL_SPEED
 from ..kernels import (current_pi, food_load_terms, kinetic_friction, pll_step,
-                       sheet_load_terms, sheet_width, thermal_rise)
+                       sheet_load_terms, sheet_width, taut_step, thermal_rise)
 from ..plant import Plant, SensorReadings
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -382,10 +382,8 @@ def run(sim: "Simulator", cycles: int,
                 touching = has_food and food_w - ly > 0.0
                 if touching:
                     g, gk = food_load_terms(g, gk, lx0, dx, ly, food_w, food_k)
-                s_pred = p - dx + off
-                delta = (ks * s_pred + cs * (p - p_old) / h - g) / (gk + k_taut + ks)
-                stretch = s_pred - delta
-                tension = ks * stretch + cs * ((p - p_old) - delta) / h
+                delta, stretch, tension = taut_step(ks, cs, k_taut, p - dx + off, p - p_old, h,
+                                                    g, gk)
                 dx_old = dx
                 taut = intact and stretch > 0.0 and tension > 0.0 and dx + delta >= 0.0
                 if taut:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from typing import Callable
 
+from ..kernels import taut_step
 from ..plant import Plant
 
 #: ``tick(current, current_end, dt, enabled)``: as :meth:`Plant.step_with_current`
@@ -69,10 +70,8 @@ def plant_tick(plant: Plant) -> PlantTick:
             broken = string.broken
             taut = False
             if not broken:
-                s_pred = p - dx + off
-                delta = (ks * s_pred + cs * (p - p_old) / h - g) / (gk + k_taut + ks)
-                stretch = s_pred - delta
-                tension = ks * stretch + cs * ((p - p_old) - delta) / h
+                delta, stretch, tension = taut_step(ks, cs, k_taut, p - dx + off, p - p_old, h,
+                                                    g, gk)
                 taut = stretch > 0.0 and tension > 0.0 and dx + delta >= 0.0
             if taut:
                 last_dx = new = dx + delta
