@@ -178,10 +178,10 @@ def test_a_stop_of_a_slow_pull_past_where_a_grip_held_is_no_contact():
     fw = board.simulator.firmware
     with hd.connect("sim:", board=board) as spoon:
         _release_a_gripped_jam_and_take_it_away(spoon, board, 0.5e-3)
-        assert fw.food_pull is not None  # (not opened past it: the board keeps the food)
+        assert fw.grip_state.food_pull is not None  # (not opened past it: the board keeps the food)
         spoon.set_displacement(5e-3, speed=0.1e-3, wait=False)
         spoon.link.step(4.0)
-        assert fw.dx_meas > fw.food_pull + 0.3e-3
+        assert fw.dx_meas > fw.grip_state.food_pull + 0.3e-3
         spoon.stop()
         spoon.link.step(0.3)
         st_ = spoon.status()

@@ -32,6 +32,7 @@ from .detectors import Detectors
 from .depth_loop import DepthLoop, Feedforward
 from .encoder_decoder import EncoderDecoder
 from .faults import FaultManager
+from .grip import GripState
 from .homing import Homing
 from .modes import ACTION, FAULT, LIMIT, MODE, STATE, Mode
 from .param_store import ParamStore
@@ -92,38 +93,13 @@ class Firmware:
         self.active_limit = LIMIT.NONE
         self.contact = False
         self.detectors = Detectors(c.detectors)
-        self.grip_tension = 0.0
-        self.grip_until = 0.0  # m: the pull a grip may not pass (the target it met food on)
-        #: m: the least pull the last grip held its food at, until the sheet opens past it
-        #: (the food may then be gone)
-        self.food_pull: float | None = None
-        #: N: the tension a grip's jam test reads against: the limit in force, or while a
-        #: limit lowered mid-grip is still being come down to, what is left of the tension
-        self.jam_reference = 0.0
+        self.grip_state = GripState()  #: the grip's own (:mod:`.grip` writes it)
         self.move_speed = 0.0  # m/s, the speed the move in progress was asked for
         self.last_count = 0  # the encoder count at the last depth tick
         self.emf_travel = 0.0  # m the back-EMF says was wound since the count last moved
         self.count_still = 0  # depth ticks since the count last moved
         self.since_paid_out = 0  # depth ticks since the count last moved outward
         self.start_wait: int | None = None  # ticks a move from rest has waited, or None
-        #: +1 or -1: which way the rotor last slipped while gripping. A rotor that stopped
-        #: moving in was held back by the gear friction: the string pulls its motor's pull
-        #: less the friction, and static friction keeps it there (the sheet is massless, the
-        #: food a spring: nothing else changes the tension while it is still)
-        self.slip_direction = 1.0
-        #: 0 approaching, 1 relaxed: how far a settled grip's pull has come down from its
-        #: approach to its hold (:mod:`.grip`)
-        self.grip_relief = 0.0
-        #: N: the tension a grip met at its move's target holds there (the food at the
-        #: target pushes less than grip_force asks), or None: the grip may pull to its own
-        self.grip_ceiling: float | None = None
-        #: N: a relaxing grip's tension while its rotor has not slipped: static friction
-        #: keeps the string's tension while the pull comes down under it; None otherwise
-        self.grip_still_tension: float | None = None
-        #: N: the motor's static pull a grip commands (its current less the damping on the
-        #: rotor's speed, within the current limit): what a still rotor's tension is read
-        #: from, the way it last slipped
-        self.grip_pull = 0.0
         self.quiet_ticks = 0  # depth ticks since the trajectory last planned an acceleration
         #: depth ticks since it last planned one above ``quiet_accel`` (the break test's)
         self.steady_ticks = 0
@@ -221,7 +197,7 @@ class Firmware:
         (:mod:`.homing`)."""
         self.homed = False
         self.contact = False
-        self.food_pull = None  # (homing opens the sheet all the way)
+        self.grip_state.forget_food()  # (homing opens the sheet all the way)
         self.enter(Event.HOME)
         wound = self.encoder.pulley_position
         self.depth_loop.reset(wound)
@@ -237,10 +213,8 @@ class Firmware:
             # food still squeezes, so the stretch must keep coming from the estimate: a
             # position move takes it from the sheet model, short by the squeeze (1.5 N on a
             # grape is 57 um of belief). tests/test_every_move.py guards it
-            self.grip_until = dx
+            self.grip_state.go_deeper(dx)
             self.move_speed = speed
-            self.grip_relief = 0.0  # (approaching again: pulled in at the grip's tension)
-            self.grip_ceiling = None
             self.enter(Event.GRIP_DEEPER)
             return
         if self.mode not in (MODE.POSITION, MODE.CLOSING, MODE.GRIP):
@@ -265,8 +239,9 @@ class Firmware:
             self.enter(Event.STOP_GRIP)
             return
         cfg = self.detectors.config
-        held_food = self.food_pull is not None and self.state is STATE.MOVING and \
-            self.dx_meas <= self.food_pull + cfg.food_open_margin \
+        food_pull = self.grip_state.food_pull
+        held_food = food_pull is not None and self.state is STATE.MOVING and \
+            self.dx_meas <= food_pull + cfg.food_open_margin \
             + abs(tr.v) * cfg.food_contact_latency
         # An obstacle the model does not know holds the sheet only against a pull in: a
         # rotor paying out moves the sheet off anything that blocks it, and its estimate,
@@ -297,7 +272,7 @@ class Firmware:
         self.unsettle()  # the estimates settle anew from whatever the last mode drew
 
     def disable(self) -> None:
-        self.food_pull = None  # (the sheet relaxes open)
+        self.grip_state.forget_food()  # (the sheet relaxes open)
         self.current_loop.reset()
         if self.state is STATE.HOMING:
             self.homed = False
@@ -343,7 +318,7 @@ class Firmware:
         # grip's tension is the load (with the sheet's alone the PLL would read a rotor held
         # still by friction as creeping at ~1.4 mm/s, and the grip would brake against it)
         if self.homed:
-            load = self.grip_tension if mode is MODE.GRIP else self.feedforward.sheet_force(dx)
+            load = self.grip_state.tension if mode is MODE.GRIP else self.feedforward.sheet_force(dx)
             self.model_tension = load + c.sheet_viscosity * v_meas
         else:
             self.model_tension = 0.0

@@ -3,6 +3,7 @@ linkage, damped, never past the move's own target, and the static pull that hold
 against the gear friction within the hard limit."""
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from . import fault_actions, limits, motion, reporting
@@ -14,18 +15,70 @@ if TYPE_CHECKING:  # pragma: no cover
     from .axis import Firmware
 
 
+@dataclass
+class GripState:
+    """The grip's own state. This module writes it; the rest of the firmware reads it, and
+    changes it only through :meth:`forget_food`, :meth:`opened_to` and :meth:`go_deeper`."""
+
+    #: N: the tension the grip holds (what the PLL and the momentum observer take as load)
+    tension: float = 0.0
+    #: m: the pull a grip may not pass (the target it met food on)
+    until: float = 0.0
+    #: m: the least pull the last grip held its food at, until the sheet opens past it
+    #: (the food may then be gone); None: no food known
+    food_pull: float | None = None
+    #: N: the tension the jam test reads against: the limit in force, or while a limit
+    #: lowered mid-grip is still being come down to, what is left of the tension
+    jam_reference: float = 0.0
+    #: +1 or -1: which way the rotor last slipped while gripping. A rotor that stopped
+    #: moving in was held back by the gear friction: the string pulls its motor's pull less
+    #: the friction, and static friction keeps it there (the sheet is massless, the food a
+    #: spring: nothing else changes the tension while it is still)
+    slip_direction: float = 1.0
+    #: 0 approaching, 1 relaxed: how far a settled grip's pull has come down from its
+    #: approach to its hold
+    relief: float = 0.0
+    #: N: the tension a grip met at its move's target holds there (the food at the target
+    #: pushes less than grip_force asks), or None: the grip may pull to its own
+    ceiling: float | None = None
+    #: N: a relaxing grip's tension while its rotor has not slipped: static friction keeps
+    #: the string's tension while the pull comes down under it; None otherwise
+    still_tension: float | None = None
+    #: N: the motor's static pull the grip commands (its current less the damping on the
+    #: rotor's speed, within the current limit): what a still rotor's tension is read from,
+    #: the way it last slipped
+    pull: float = 0.0
+
+    def forget_food(self) -> None:
+        """The sheet opens all the way (a home, a disable): no food is known."""
+        self.food_pull = None
+
+    def opened_to(self, dx: float, margin: float) -> None:
+        """The sheet is at pull ``dx`` (m): opened more than ``margin`` (m) past where the
+        grip held the food, the food is forgotten."""
+        if self.food_pull is not None and dx < self.food_pull - margin:
+            self.food_pull = None
+
+    def go_deeper(self, dx: float) -> None:
+        """A move to pull ``dx`` (m) deeper into the food the grip holds: it approaches
+        again, pulled in at the grip's tension, with no ceiling."""
+        self.until = dx
+        self.relief = 0.0
+        self.ceiling = None
+
+
 def start_grip(fw: Firmware, target: float) -> None:
     """Contact, met while pulling in toward pull ``target`` (m): force control from
     here, never past ``target``."""
     fw.contact = True
     fw.enter(Event.CONTACT_IN_HOLD if fw.state is STATE.FAULT else Event.CONTACT)
-    fw.grip_until = target  # a grip never pulls past the move's own target
-    fw.slip_direction = 1.0  # met while pulling in
-    fw.grip_relief = 0.0
-    fw.grip_ceiling = None
-    fw.grip_still_tension = None
-    fw.grip_pull = fw.tension_est + fw.config.friction_force  # (until its first step)
-    fw.jam_reference = limits.tension_limit(fw)
+    fw.grip_state.until = target  # a grip never pulls past the move's own target
+    fw.grip_state.slip_direction = 1.0  # met while pulling in
+    fw.grip_state.relief = 0.0
+    fw.grip_state.ceiling = None
+    fw.grip_state.still_tension = None
+    fw.grip_state.pull = fw.tension_est + fw.config.friction_force  # (until its first step)
+    fw.grip_state.jam_reference = limits.tension_limit(fw)
     fw.detectors.reset_motion()
 
 
@@ -37,48 +90,48 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
     # what the current says the string pulls (the reported tension, read off the commanded
     # pull, knows nothing of a rotor the damping brakes: food taken away read as still there)
     measured = reporting.current_grip_tension(fw)
-    if fw.dx_meas >= fw.grip_until and fw.grip_ceiling is None and \
+    if fw.dx_meas >= fw.grip_state.until and fw.grip_state.ceiling is None and \
             fw.state is not STATE.FAULT and measured - sheet_force > fw.contact_threshold:
         # food met at the move's own target (a release to a depth the food still fills, a
         # close whose target is where the food begins): the grip holds the tension it has
         # there, not grip_force, which would pull past the target (set_depth 5-50 um short
         # of a grip's depth never ended: a position move and a grip in turn, each tick)
-        fw.grip_ceiling = measured
-        fw.grip_relief = 1.0  # (pulled no further: what it has there is what it holds,
-        fw.slip_direction = -1.0  # from above once the rotor has stopped on it)
-    if fw.dx_meas >= fw.grip_until and fw.grip_ceiling is None:
+        fw.grip_state.ceiling = measured
+        fw.grip_state.relief = 1.0  # (pulled no further: what it has there is what it holds,
+        fw.grip_state.slip_direction = -1.0  # from above once the rotor has stopped on it)
+    if fw.dx_meas >= fw.grip_state.until and fw.grip_state.ceiling is None:
         # it crept to the move's target: nothing held it short (no food, or a contact
         # the residual misread near the stiff end of the stroke): the move ends at its
         # target, and a grip never creeps past it toward the stroke limit; nor is there
         # food where it held (a stop then is no contact, as after a close on an almond
         # that is then taken away)
-        fw.food_pull = None
+        fw.grip_state.food_pull = None
         if fw.state is STATE.FAULT:  # a watchdog's capped hold: held by position, no move
             fw.enter(Event.HOLD_BY_POSITION)  # (a move from FAULT is no transition: a jam
             fw.depth_loop.reset(fw.dx_meas)  # taken from the grip it made)
             fw.unsettle()
         else:
-            fw.move_to(fw.grip_until, fw.move_speed)
+            fw.move_to(fw.grip_state.until, fw.move_speed)
         motion.position_step(fw, v_meas)
         return
     asked = sheet_force + fw.grip_force * lever(fw, dx)
     limit = limits.tension_limit(fw)
-    ceiling = fw.grip_ceiling
+    ceiling = fw.grip_state.ceiling
     want = min(asked, limit) if ceiling is None else min(asked, limit, ceiling)
-    fw.grip_tension = want
-    if fw.food_pull is None or fw.dx_meas < fw.food_pull:
-        fw.food_pull = fw.dx_meas  # (the least pull the grip has held the food at)
+    fw.grip_state.tension = want
+    if fw.grip_state.food_pull is None or fw.dx_meas < fw.grip_state.food_pull:
+        fw.grip_state.food_pull = fw.dx_meas  # (the least pull the grip has held the food at)
     # (while the pull comes down, or stays down under a ceiling, the rotor can slip only
     # outward: a count's blip inward on the PLL's speed there read as a slip in, and the
     # tension as two frictions short: 1.2 N, and the belief's stretch 58 um off)
-    paid_out = 0.0 < fw.grip_relief < 1.0 or fw.grip_ceiling is not None
+    paid_out = 0.0 < fw.grip_state.relief < 1.0 or fw.grip_state.ceiling is not None
     if v_meas < -STILL_SPEED or (v_meas > STILL_SPEED and not paid_out):
-        fw.slip_direction = 1.0 if v_meas > 0.0 else -1.0
-        fw.grip_still_tension = None
+        fw.grip_state.slip_direction = 1.0 if v_meas > 0.0 else -1.0
+        fw.grip_state.still_tension = None
     det = fw.detectors
     settled = det.grip_settled.update(fw.state is STATE.MOVING and
                                       abs(v_meas) < det.config.rest_speed)
-    if fw.grip_relief == 0.0:
+    if fw.grip_state.relief == 0.0:
         if settled:
             # The approach pulled ``want + friction``: the rotor stopped with the tension
             # anywhere from ``want`` up to 2 frictions past it (the impact's squeeze, which
@@ -87,14 +140,14 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
             # ``want``, from above: the friction now holds it there, and the tension is
             # known to be the pull plus the friction. The grip holds once it rests again.
             # While the pull comes down the still rotor's tension stays what it was
-            fw.grip_still_tension = fw.reported_tension
-            fw.grip_relief = 1.0 / det.config.grip_relax_ticks
-            fw.slip_direction = -1.0
+            fw.grip_state.still_tension = fw.reported_tension
+            fw.grip_state.relief = 1.0 / det.config.grip_relax_ticks
+            fw.grip_state.slip_direction = -1.0
             det.grip_settled.reset()
-    elif fw.grip_relief < 1.0:
-        fw.grip_relief = min(1.0, fw.grip_relief + 1.0 / det.config.grip_relax_ticks)
-        if fw.grip_relief == 1.0:
-            fw.grip_still_tension = None  # (relaxed: the pull plus the friction again)
+    elif fw.grip_state.relief < 1.0:
+        fw.grip_state.relief = min(1.0, fw.grip_state.relief + 1.0 / det.config.grip_relax_ticks)
+        if fw.grip_state.relief == 1.0:
+            fw.grip_state.still_tension = None  # (relaxed: the pull plus the friction again)
     elif settled:
         fw.enter(Event.GRIP_SETTLED)  # settled on the food, relaxed: the grip holds
     # brake the rotor's impact, not its creep: below 1.5 mm/s (a count every 4 ms) the
@@ -105,11 +158,11 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
     # (the approach reaches ``want`` at least, or where the hard limit stops its pull short
     # of ``want + friction``, that pull less the friction: the relax comes down from there)
     approach = static_pull(fw, want)
-    pull = approach - fw.grip_relief * 2.0 * c.friction_force
+    pull = approach - fw.grip_state.relief * 2.0 * c.friction_force
     i = pull / c.force_per_amp - c.grip_damping * excess
     i_limit = limits.current_limit(fw)
     fw.i_ref = max(-i_limit, min(i, i_limit))
-    fw.grip_pull = min(pull, i_limit * c.force_per_amp)
+    fw.grip_state.pull = min(pull, i_limit * c.force_per_amp)
     # what holds the grip short of its force is the limit in force: a grip_force the
     # tension limit cannot carry reads TENSION, not GRIP (grip_force 3 N on a grape holds
     # 1.3 N of squeeze under the factory 4 N); the watchdog's cap keeps its own name
@@ -132,8 +185,8 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
     # to a lower one (a tension_limit written from 4 to 2 N in a grip on cheese latched JAM,
     # as would the watchdog's cap): the reference follows the known tension down to the
     # limit now in force, never up, so a rigid jam met after still rises past it
-    fw.jam_reference = max(limit, min(fw.jam_reference, known))
-    if fw.detectors.jammed(known, fw.jam_reference, sheet_force):
+    fw.grip_state.jam_reference = max(limit, min(fw.grip_state.jam_reference, known))
+    if fw.detectors.jammed(known, fw.grip_state.jam_reference, sheet_force):
         fault_actions.raise_fault(fw, FAULT.JAM)
 
 

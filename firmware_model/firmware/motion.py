@@ -25,9 +25,7 @@ def position_step(fw: Firmware, v_meas: float) -> None:
     else:  # paying out: what the drive follows
         tr.v_max = min(tr.v_max, drive_speed(fw, pulling=False))
     det = fw.detectors
-    if fw.food_pull is not None and \
-            fw.dx_meas < fw.food_pull - det.config.food_open_margin:
-        fw.food_pull = None  # opened past where the grip held the food
+    fw.grip_state.opened_to(fw.dx_meas, det.config.food_open_margin)
     if fw.start_wait is not None:  # a move from rest, waiting for still counts
         if fw.state is not STATE.MOVING or \
                 fw.count_still >= det.config.start_still_ticks or \

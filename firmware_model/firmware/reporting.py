@@ -52,8 +52,8 @@ def reported_tension(fw: Firmware) -> float:
     if fw.mode in (MODE.OFF, MODE.BRAKE):
         return stretch_tension(fw) if fw.homed else 0.0
     if fw.mode is MODE.GRIP:
-        if fw.grip_still_tension is not None:
-            return fw.grip_still_tension
+        if fw.grip_state.still_tension is not None:
+            return fw.grip_state.still_tension
         if fw.state is STATE.HOLDING and abs(fw.encoder.pulley_speed) <= GRIP_MOVING_SPEED:
             # a settled grip, its pull steady: the commanded static pull less the friction
             # the way the rotor last slipped, not the current-based estimate, whose
@@ -61,7 +61,7 @@ def reported_tension(fw: Firmware) -> float:
             # outward counted the friction twice: 0.17 N of squeeze over for 5 ms). Not
             # while it approaches: the rotor then accelerates under a pull the string
             # does not yet carry (1.4 N over, and 47 um of belief, as a grip went deeper)
-            return max(0.0, fw.grip_pull - fw.slip_direction * fw.config.friction_force)
+            return max(0.0, fw.grip_state.pull - fw.grip_state.slip_direction * fw.config.friction_force)
         return current_grip_tension(fw)
     if fw.state is STATE.HOLDING or abs(fw.encoder.pulley_speed) < STILL_SPEED:
         return stretch_tension(fw)
@@ -82,7 +82,7 @@ def current_grip_tension(fw: Firmware) -> float:
     estimate then read 0.47 N of squeeze off."""
     if abs(fw.encoder.pulley_speed) > GRIP_MOVING_SPEED:
         return fw.tension_est
-    return max(0.0, fw.tension_est - fw.slip_direction * fw.config.friction_force)
+    return max(0.0, fw.tension_est - fw.grip_state.slip_direction * fw.config.friction_force)
 
 
 def depth_at(fw: Firmware, dx: float) -> float:
