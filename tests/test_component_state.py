@@ -6,24 +6,9 @@ from __future__ import annotations
 import ast
 import pathlib
 
-import firmware_model
-
-FIRMWARE = pathlib.Path(firmware_model.__file__).parent / "firmware"
+from firmware_source import FIRMWARE, assignment_targets
 #: each component, by the Firmware attribute that holds it, and the module that owns it
 OWNERS = {"grip_state": "grip"}
-
-
-def _targets(node: ast.AST) -> list[ast.expr]:
-    if isinstance(node, ast.Assign):
-        targets = list(node.targets)
-    elif isinstance(node, (ast.AugAssign, ast.AnnAssign)):
-        targets = [node.target]
-    else:
-        return []
-    flat: list[ast.expr] = []
-    for target in targets:
-        flat.extend(target.elts if isinstance(target, ast.Tuple) else [target])
-    return flat
 
 
 def writes_to_components(root: pathlib.Path = FIRMWARE) -> list[tuple[str, str, int]]:
@@ -31,21 +16,15 @@ def writes_to_components(root: pathlib.Path = FIRMWARE) -> list[tuple[str, str, 
     write is ``<anything>.<component>.<field> = ...``; rebinding ``<x>.<component>`` itself
     anywhere but ``axis.power_up`` counts too."""
     found = []
-    for path in sorted(root.glob("*.py")):
-        tree = ast.parse(path.read_text())
-        for func in ast.walk(tree):
-            if not isinstance(func, (ast.FunctionDef, ast.AsyncFunctionDef)):
-                continue
-            for node in ast.walk(func):
-                for target in _targets(node):
-                    if not isinstance(target, ast.Attribute):
-                        continue
-                    inner = target.value
-                    if isinstance(inner, ast.Attribute) and inner.attr in OWNERS and \
-                            OWNERS[inner.attr] != path.stem:
-                        found.append((path.stem, ast.unparse(target), node.lineno))
-                    if target.attr in OWNERS and (path.stem, func.name) != ("axis", "power_up"):
-                        found.append((path.stem, ast.unparse(target), node.lineno))
+    for module, func, line, target in assignment_targets(root):
+        if not isinstance(target, ast.Attribute):
+            continue
+        inner = target.value
+        if isinstance(inner, ast.Attribute) and inner.attr in OWNERS and \
+                OWNERS[inner.attr] != module:
+            found.append((module, ast.unparse(target), line))
+        if target.attr in OWNERS and (module, func) != ("axis", "power_up"):
+            found.append((module, ast.unparse(target), line))
     return found
 
 

@@ -8,7 +8,6 @@ import pathlib
 
 import pytest
 
-import firmware_model
 import host_driver as hd
 from firmware_model.errors import IllegalTransition
 from firmware_model.firmware import fault_actions, grip, state_table
@@ -16,10 +15,10 @@ from firmware_model.firmware.axis import Firmware
 from firmware_model.firmware.modes import Mode
 from firmware_model.firmware.state_table import PAIRS, RESET, ROWS, TABLE, Event
 from firmware_model.plant import FOODS
+from firmware_source import FIRMWARE, assignment_targets
 from hil_stubs.reports.truth_sequences import board_with_monitor
 from protocol.enums import Fault, State
 
-FIRMWARE = pathlib.Path(firmware_model.__file__).parent / "firmware"
 SPEC = pathlib.Path(__file__).parents[1] / "protocol" / "SPEC.md"
 
 
@@ -173,23 +172,10 @@ def test_a_row_taken_from_a_pair_it_does_not_list_changes_nothing():
     assert (fw.state, fw.mode) == (State.HOMING, Mode.HOMING)
 
 
-def _assignments_to(attr: str) -> list[tuple[str, str, int]]:
+def _assignments_to(attr: str, root: pathlib.Path = FIRMWARE) -> list[tuple[str, str, int]]:
     """Every ``<x>.<attr> = ...`` in the firmware's modules: (module, function, line)."""
-    found = []
-    for path in sorted(FIRMWARE.glob("*.py")):
-        tree = ast.parse(path.read_text())
-        for func in ast.walk(tree):
-            if not isinstance(func, (ast.FunctionDef, ast.AsyncFunctionDef)):
-                continue
-            for node in ast.walk(func):
-                targets = node.targets if isinstance(node, ast.Assign) else \
-                    [node.target] if isinstance(node, (ast.AugAssign, ast.AnnAssign)) else []
-                for target in targets:
-                    elts = target.elts if isinstance(target, ast.Tuple) else [target]
-                    for elt in elts:
-                        if isinstance(elt, ast.Attribute) and elt.attr == attr:
-                            found.append((path.stem, func.name, node.lineno))
-    return found
+    return [(module, func, line) for module, func, line, target in assignment_targets(root)
+            if isinstance(target, ast.Attribute) and target.attr == attr]
 
 
 @pytest.mark.parametrize("attr", ["state", "mode"])
@@ -200,11 +186,10 @@ def test_nothing_changes_the_state_or_the_mode_outside_the_table(attr):
     assert places == {("axis", "power_up"), ("axis", "enter")}, places
 
 
-def test_the_search_finds_an_assignment_outside_the_table(tmp_path, monkeypatch):
+def test_the_search_finds_an_assignment_outside_the_table(tmp_path):
     """The walk above finds a stray write, a tuple target included."""
     (tmp_path / "stray.py").write_text("def f(fw):\n    fw.x, fw.state = 1, 2\n")
-    monkeypatch.setattr(f"{__name__}.FIRMWARE", tmp_path)
-    assert _assignments_to("state") == [("stray", "f", 2)]
+    assert _assignments_to("state", tmp_path) == [("stray", "f", 2)]
 
 
 def test_every_event_has_one_row_and_every_pair_is_named():
