@@ -27,6 +27,7 @@ from ..errors import IllegalTransition
 from ..sheet.kirigami import DEFAULT_SHEET, Sheet
 from . import fault_actions, grip, limits, motion, pwm_task, reporting
 from .config import BoardConfig
+from .count_motion import CountMotion
 from .current_loop import CurrentLoop
 from .detectors import Detectors
 from .depth_loop import DepthLoop, Feedforward
@@ -95,10 +96,7 @@ class Firmware:
         self.detectors = Detectors(c.detectors)
         self.grip_state = GripState()  #: the grip's own (:mod:`.grip` writes it)
         self.move_speed = 0.0  # m/s, the speed the move in progress was asked for
-        self.last_count = 0  # the encoder count at the last depth tick
-        self.emf_travel = 0.0  # m the back-EMF says was wound since the count last moved
-        self.count_still = 0  # depth ticks since the count last moved
-        self.since_paid_out = 0  # depth ticks since the count last moved outward
+        self.count_motion = CountMotion()  #: the counter's motion (its module writes it)
         self.start_wait: int | None = None  # ticks a move from rest has waited, or None
         self.quiet_ticks = 0  # depth ticks since the trajectory last planned an acceleration
         #: depth ticks since it last planned one above ``quiet_accel`` (the break test's)

@@ -28,7 +28,7 @@ def position_step(fw: Firmware, v_meas: float) -> None:
     fw.grip_state.opened_to(fw.dx_meas, det.config.food_open_margin)
     if fw.start_wait is not None:  # a move from rest, waiting for still counts
         if fw.state is not STATE.MOVING or \
-                fw.count_still >= det.config.start_still_ticks or \
+                fw.count_motion.count_still >= det.config.start_still_ticks or \
                 fw.start_wait >= det.config.start_wait_ticks:
             fw.start_wait = None
         else:
@@ -76,12 +76,12 @@ def position_step(fw: Firmware, v_meas: float) -> None:
     capped = fw.i_ref >= i_cap or fw.i_ref <= -i_limit
     if det.string_broken(model, fw.residual, fw.tension_est, v_meas, tr.v,
                          fw.steady_ticks, fw.config.friction_force, capped,
-                         fw.since_paid_out):
+                         fw.count_motion.since_paid_out):
         # Less pull than the sheet needs, and the counts still: either nothing pulls back
         # (the string is gone) or the sheet back-drives a shaft whose counts have frozen.
         # The back-EMF tells them apart: a shaft that turned counts' worth while the
         # counter did not move is the encoder's fault.
-        frozen = fw.emf_travel > det.config.emf_disagree_travel
+        frozen = fw.count_motion.emf_travel > det.config.emf_disagree_travel
         fault_actions.raise_fault(fw, FAULT.ENCODER if frozen else FAULT.STRING_BREAK)
         return
     if fw.dx_meas > fw.stroke_limit + det.config.stroke_margin:
@@ -102,7 +102,7 @@ def position_step(fw: Firmware, v_meas: float) -> None:
     # at rest: by the PLL's speed, or by counts still for the settling time (pressed on
     # what the model does not know, the PLL's predicted acceleration reads the extra
     # current as motion: 1.2-1.8 mm/s of a rotor stalled on an almond)
-    at_rest = abs(v_meas) < det.config.rest_speed or fw.count_still >= det.config.settle_ticks
+    at_rest = abs(v_meas) < det.config.rest_speed or fw.count_motion.count_still >= det.config.settle_ticks
     if det.held_by_obstacle(planned_out and at_rest and fw.quiet_ticks >= det.config.settle_ticks,
                             unexplained):
         # stopped by what the sheet model knows nothing of (a jam met short of the

@@ -78,16 +78,9 @@ def collect_part_errors(fw: Firmware) -> None:
 
 
 def track_count_motion(fw: Firmware) -> None:
-    """Since the counter last moved: the depth ticks (a move from rest waits for still
-    counts), and the string the back-EMF says the shaft has wound (m, either way):
-    counts' worth of it with a still counter is a frozen encoder. And the ticks since it
-    last moved outward (paying out: something pulled the rotor out, a string there)."""
+    """The counter's motion this depth tick (:class:`.count_motion.CountMotion`), with the
+    string the back-EMF says the shaft wound over the tick (m, either way)."""
     c = fw.config
-    count = fw.encoder.extended_count
-    fw.since_paid_out = 0 if count < fw.last_count else fw.since_paid_out + 1
-    if count != fw.last_count:
-        fw.last_count, fw.emf_travel, fw.count_still = count, 0.0, 0
-        return
-    fw.count_still += 1
     emf = back_emf_speed(c, fw.duty, fw.supply, fw.i_meas)  # rad/s
-    fw.emf_travel += abs(emf) * c.pulley_radius / c.gear_ratio / c.depth_rate
+    fw.count_motion.update(fw.encoder.extended_count,
+                           abs(emf) * c.pulley_radius / c.gear_ratio / c.depth_rate)
