@@ -43,6 +43,7 @@ HOT_MODULES: tuple[str, ...] = tuple(f"firmware_model.{name}" for name in (
     "firmware.enum_members", "firmware.fault_actions", "firmware.faults", "firmware.grip",
     "firmware.homing", "firmware.homing_config", "firmware.limits", "firmware.modes",
     "firmware.motion", "firmware.param_store", "firmware.pwm_task", "firmware.reporting",
+    "firmware.settling",
     "firmware.tension_observer", "firmware.trajectory", "firmware.watchdog",
     "firmware.wire_ports",
     "plant.continuous", "plant.current_sense", "plant.encoder", "plant.food", "plant.gearbox",

@@ -8,7 +8,7 @@ import pathlib
 
 from firmware_source import FIRMWARE, assignment_targets
 #: each component, by the Firmware attribute that holds it, and the module that owns it
-OWNERS = {"grip_state": "grip", "count_motion": "count_motion"}
+OWNERS = {"grip_state": "grip", "count_motion": "count_motion", "settling": "settling"}
 
 
 def writes_to_components(root: pathlib.Path = FIRMWARE) -> list[tuple[str, str, int]]:

@@ -37,6 +37,7 @@ from .grip import GripState
 from .homing import Homing
 from .modes import ACTION, FAULT, LIMIT, MODE, STATE, Mode
 from .param_store import ParamStore
+from .settling import Settling
 from .state_table import ROWS, Event
 from .tension_observer import STILL_SPEED, MomentumObserver, TensionObserver
 from .watchdog import Watchdog
@@ -97,10 +98,7 @@ class Firmware:
         self.grip_state = GripState()  #: the grip's own (:mod:`.grip` writes it)
         self.move_speed = 0.0  # m/s, the speed the move in progress was asked for
         self.count_motion = CountMotion()  #: the counter's motion (its module writes it)
-        self.start_wait: int | None = None  # ticks a move from rest has waited, or None
-        self.quiet_ticks = 0  # depth ticks since the trajectory last planned an acceleration
-        #: depth ticks since it last planned one above ``quiet_accel`` (the break test's)
-        self.steady_ticks = 0
+        self.settling = Settling()  #: the settling counts (its module writes them)
         self.new_faults = FAULT.NONE
         self.decimation = c.decimation  # (read every cycle: kept at hand)
         self.duty = 0.0
@@ -179,11 +177,6 @@ class Firmware:
         self.transitions.append((event, (state, mode), new))
         self.state, self.mode = new
 
-    def unsettle(self) -> None:
-        """Something the estimates must settle from anew (a new move, a hold, a grip's
-        braking): both settling counts start over."""
-        self.quiet_ticks = self.steady_ticks = 0
-
     def take_new_faults(self) -> Fault:
         """Faults latched since the last call (the endpoint turns them into fault events)."""
         new, self.new_faults = self.new_faults, FAULT.NONE
@@ -200,7 +193,7 @@ class Firmware:
         wound = self.encoder.pulley_position
         self.depth_loop.reset(wound)
         self.homing.start(self.depth_loop.trajectory, wound, self.sheet, self.observer.tau)
-        self.unsettle()
+        self.settling.unsettle()
         self.detectors.reset_motion()
 
     def move_to(self, dx: float, speed: float, closing: bool = False) -> None:
@@ -218,7 +211,7 @@ class Firmware:
         if self.mode not in (MODE.POSITION, MODE.CLOSING, MODE.GRIP):
             self.depth_loop.reset(self.dx_meas)
         # from rest, the move waits for still counts (DetectorConfig.start_still_ticks)
-        self.start_wait = 0 if self.state is not STATE.MOVING and tr.v == 0.0 else None
+        self.settling.start_move(from_rest=self.state is not STATE.MOVING and tr.v == 0.0)
         tr.target = dx
         tr.v_max = self.move_speed = speed
         tr.a_max = limits.accel_limit(self)  # (every move plans at the limit; homing
@@ -226,7 +219,7 @@ class Firmware:
         self.contact = False
         self.enter(Event.CLOSE if closing else Event.MOVE)
         self.detectors.reset_motion()
-        self.unsettle()
+        self.settling.unsettle()
 
     def stop(self) -> None:
         """Stop where it is and hold. A grip stays a grip: the food is still in the spoon,
@@ -267,7 +260,7 @@ class Firmware:
         else:  # brake along the limiter: the stopping point at full deceleration
             tr.brake()
         self.enter(Event.STOP)
-        self.unsettle()  # the estimates settle anew from whatever the last mode drew
+        self.settling.unsettle()  # the estimates settle anew from whatever the last mode drew
 
     def disable(self) -> None:
         self.grip_state.forget_food()  # (the sheet relaxes open)

@@ -238,12 +238,13 @@ class Detectors:
             and (settled or mean > c.contact_unsettled))
 
     def string_broken(self, model: float, residual: float, estimate: float, speed: float,
-                      planned_speed: float, quiet_ticks: int, friction: float,
+                      planned_speed: float, steady_ticks: int, friction: float,
                       capped: bool, since_paid_out: int) -> bool:
         """The string no longer pulls the sheet: ``model`` (N) the sheet's force at the
         believed pull, ``residual`` (N) the momentum observer's, ``estimate`` (N) the
         low-pass tension estimate, ``speed``/``planned_speed`` (m/s) measured and planned,
-        ``quiet_ticks`` the ticks since the last planned acceleration, ``friction`` (N) the
+        ``steady_ticks`` the ticks since the plan last accelerated past ``quiet_accel``
+        (:class:`.settling.Settling`), ``friction`` (N) the
         gear friction at the string, ``capped`` the current at its limit this tick (then
         only a rotor pulling in faster than ``break_capped_speed`` can tell),
         ``since_paid_out`` the ticks since the counter last moved outward."""
@@ -254,7 +255,7 @@ class Detectors:
         broken = False
         ratio = 0.0  # (the statistic, for :attr:`track`; 0 where the gates keep it from looking)
         if planned_speed == 0.0:  # holding: the observer is blind (static friction)
-            if free and quiet_ticks >= c.break_still_ticks and model > c.break_hold_force:
+            if free and steady_ticks >= c.break_still_ticks and model > c.break_hold_force:
                 lurch = max(c.break_residual_fraction * model, c.break_residual_hold_floor)
                 broken = (still and estimate < model - friction - c.break_hold_margin) \
                     or residual > lurch
@@ -262,7 +263,7 @@ class Detectors:
                     falls = (model - estimate) / (friction + c.break_hold_margin) \
                         if still else 0.0
                     ratio = max(falls, residual / lurch, 0.0)
-        elif free and quiet_ticks >= c.settle_ticks and model > c.break_move_force:
+        elif free and steady_ticks >= c.settle_ticks and model > c.break_move_force:
             gone = max(c.break_residual_fraction * model, c.break_residual_floor)
             broken = residual > gone and estimate < model - c.break_move_margin
             if self.track:

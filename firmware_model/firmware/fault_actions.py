@@ -29,7 +29,7 @@ def raise_fault(fw: Firmware, fault: Fault) -> None:
         fw.current_loop.reset()
     elif fw.mode is not MODE.OFF:
         fw.enter(Event.FAULT_HOLD)
-        fw.unsettle()
+        fw.settling.unsettle()
         fw.depth_loop.trajectory.brake()  # (held where full deceleration stops it)
     else:
         fw.enter(Event.FAULT)
@@ -71,6 +71,6 @@ def clear_faults(fw: Firmware) -> None:
         # speed limit and contact test (a grape was, at 20 mm/s to 1.1 N, its belief
         # then 73 um short on the model's stretch)
         fw.depth_loop.reset(fw.dx_meas)
-        fw.unsettle()
+        fw.settling.unsettle()
     if fw.state is STATE.FAULT:
         fw.enter(Event.CLEAR_TO_HOLD if was_holding else Event.CLEAR)

@@ -109,7 +109,7 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
         if fw.state is STATE.FAULT:  # a watchdog's capped hold: held by position, no move
             fw.enter(Event.HOLD_BY_POSITION)  # (a move from FAULT is no transition: a jam
             fw.depth_loop.reset(fw.dx_meas)  # taken from the grip it made)
-            fw.unsettle()
+            fw.settling.unsettle()
         else:
             fw.move_to(fw.grip_state.until, fw.move_speed)
         motion.position_step(fw, v_meas)
@@ -172,7 +172,7 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
             LIMIT.GRIP if asked <= want else \
             LIMIT.TENSION if limit <= want else LIMIT.NONE
     fw.depth_loop.trajectory.reset(fw.dx_meas)
-    fw.unsettle()  # braking the rotor is no planned acceleration: nothing is settled
+    fw.settling.unsettle()  # braking the rotor is no planned acceleration: nothing is settled
     if fw.dx_meas > fw.stroke_limit:
         fault_actions.raise_fault(fw, FAULT.STROKE_LIMIT)
     # a jam is a tension known to be far past the limit: held still, static friction leaves

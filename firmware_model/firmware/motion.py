@@ -26,16 +26,12 @@ def position_step(fw: Firmware, v_meas: float) -> None:
         tr.v_max = min(tr.v_max, drive_speed(fw, pulling=False))
     det = fw.detectors
     fw.grip_state.opened_to(fw.dx_meas, det.config.food_open_margin)
-    if fw.start_wait is not None:  # a move from rest, waiting for still counts
-        if fw.state is not STATE.MOVING or \
-                fw.count_motion.count_still >= det.config.start_still_ticks or \
-                fw.start_wait >= det.config.start_wait_ticks:
-            fw.start_wait = None
-        else:
-            fw.start_wait += 1
+    settling = fw.settling
+    advance = settling.waited(fw.state is STATE.MOVING, fw.count_motion.count_still,
+                              det.config.start_still_ticks, det.config.start_wait_ticks)
     i_limit = limits.current_limit(fw)
     i_cap = min(i_limit, tension_current_cap(fw))
-    fw.i_ref = dl.update(fw.dx_meas, v_meas, i_cap, -i_limit, advance=fw.start_wait is None)
+    fw.i_ref = dl.update(fw.dx_meas, v_meas, i_cap, -i_limit, advance=advance)
     if fw.i_ref >= i_cap:
         fw.active_limit = LIMIT.TENSION if i_cap < i_limit else LIMIT.CURRENT
     elif abs(dl.trajectory.v) >= dl.trajectory.v_max > 0:
@@ -45,18 +41,13 @@ def position_step(fw: Firmware, v_meas: float) -> None:
     model = fw.model_tension  # the sheet's force at dx_meas, and its viscous term
     moving = fw.state is STATE.MOVING
     tr = dl.trajectory
-    # ms since the last planned acceleration, or the rotor last ran ahead of a moving
-    # plan (a PID catching up; a rotor behind the plan may be meeting something, which
-    # is what contact is there to see, and a plan at rest has no ahead)
+    # the rotor ahead of a moving plan (a PID catching up) is no quiet; the break test's
+    # steadiness allows the impact envelope's own easing, 0.013 m/s^2 at 15 mm/s (it must
+    # look during a whole pull), but contact keeps its stricter threshold only after none
+    # at all (the pull-back of a free 16 mm/s pull reaches 0.11 N)
     ahead = (v_meas - tr.v) * math.copysign(1.0, tr.v) > \
         det.config.settle_tracking * abs(tr.v) + det.config.settle_tracking_floor
-    fw.quiet_ticks = fw.quiet_ticks + 1 if tr.a == 0.0 and (tr.v == 0.0 or not ahead) else 0
-    # and since the last the rotor must catch up with: the impact envelope's own easing,
-    # 0.013 m/s^2 at 15 mm/s, is none for the break test (which must look during a whole
-    # pull), but contact keeps its stricter threshold only after none at all (the
-    # pull-back of a free 16 mm/s pull reaches 0.11 N)
-    quiet_accel = det.config.quiet_accel
-    fw.steady_ticks = fw.steady_ticks + 1 if -quiet_accel <= tr.a <= quiet_accel else 0
+    settling.tick(tr.a, tr.v, ahead, det.config.quiet_accel)
     # Something pulls back beyond the sheet while pulling in (the plan and the rotor
     # both: a rotor still paying out, a plan reversed onto it or a current limit of 0
     # that cannot follow, reads its own motion as pull-back): the momentum observer's
@@ -66,7 +57,7 @@ def position_step(fw: Firmware, v_meas: float) -> None:
     if det.contact(-fw.residual, fw.contact_threshold,
                    fw.mode in (MODE.CLOSING, MODE.POSITION) and moving and tr.v > 0.0
                    and v_meas > 0.0,
-                   fw.quiet_ticks >= det.config.settle_ticks, fw.encoder.frozen_time):
+                   settling.quiet_ticks >= det.config.settle_ticks, fw.encoder.frozen_time):
         grip.start_grip(fw, tr.target)
         grip.grip_step(fw, v_meas)  # the grip takes over in this very tick (HOLDING once
         return                      # the rotor has come to rest on the food)
@@ -75,7 +66,7 @@ def position_step(fw: Firmware, v_meas: float) -> None:
     # pulls in can, Detectors.string_broken)
     capped = fw.i_ref >= i_cap or fw.i_ref <= -i_limit
     if det.string_broken(model, fw.residual, fw.tension_est, v_meas, tr.v,
-                         fw.steady_ticks, fw.config.friction_force, capped,
+                         settling.steady_ticks, fw.config.friction_force, capped,
                          fw.count_motion.since_paid_out):
         # Less pull than the sheet needs, and the counts still: either nothing pulls back
         # (the string is gone) or the sheet back-drives a shaft whose counts have frozen.
@@ -103,7 +94,7 @@ def position_step(fw: Firmware, v_meas: float) -> None:
     # what the model does not know, the PLL's predicted acceleration reads the extra
     # current as motion: 1.2-1.8 mm/s of a rotor stalled on an almond)
     at_rest = abs(v_meas) < det.config.rest_speed or fw.count_motion.count_still >= det.config.settle_ticks
-    if det.held_by_obstacle(planned_out and at_rest and fw.quiet_ticks >= det.config.settle_ticks,
+    if det.held_by_obstacle(planned_out and at_rest and settling.quiet_ticks >= det.config.settle_ticks,
                             unexplained):
         # stopped by what the sheet model knows nothing of (a jam met short of the
         # target, not seen as contact on the way: the move stalls there, or would arrive
