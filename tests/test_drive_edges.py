@@ -103,3 +103,28 @@ def test_an_opted_out_impact_on_a_jam_latches_jam_and_is_said():
     assert monitor.opted_out_peak > 1.05 * HARD_TENSION
     assert belief_moving(monitor.opted_out_peak) > BELIEF_MOVING
     assert belief_moving(HARD_TENSION) == BELIEF_MOVING
+
+
+@pytest.mark.parametrize("fidelity", FIDELITIES)
+def test_an_acceleration_limit_lowered_mid_move_applies_from_the_next_move(fidelity):
+    """``accel_limit`` written to its minimum (0.001 m/s^2) while a pull runs: the move in
+    progress keeps the deceleration it was planned with and ends HOLDING at its target,
+    inside the hard limit; the next move plans at the written limit. Applied at once, the
+    pull at 14 mm/s needed 98 mm to brake and ran past its target into the sheet's stiff
+    end, 5.4 N past the hard limit (sheet D, truth sequences seed 6021)."""
+    board, monitor = board_with_monitor(fidelity=fidelity, sheet="D")
+    fw = board.simulator.firmware
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        target = 0.6 * spoon.depth_limit
+        spoon.set_depth(target, wait=False)
+        spoon.link.step(0.3)
+        assert fw.state is State.MOVING and fw.depth_loop.trajectory.v > 5e-3
+        least = spoon.describe_param("accel_limit").minimum
+        spoon.set_param("accel_limit", least)
+        spoon.link.step(2.0)
+        assert_holding_at(spoon, board, target)
+        spoon.set_depth(0.5 * spoon.depth_limit, wait=False)
+        spoon.link.step(0.01)
+        assert fw.depth_loop.trajectory.a_max == pytest.approx(least)
+    assert monitor.peak_tension <= 1.05 * HARD_TENSION

@@ -51,7 +51,13 @@ def apply_params(fw: Firmware) -> None:
     # acceleration, which the reel's reversal needs (the rotor cannot follow a faster one,
     # and a reference run ahead of it reads as a stall: JAM)
     if not (fw.state is STATE.HOMING and not fw.homed):
-        dl.trajectory.a_max = accel_limit(fw)
+        # a move in progress keeps the deceleration it was planned with, and a lower limit
+        # applies from the next move: a pull at 14 mm/s given 0.001 m/s^2 mid-move needs
+        # 98 mm to brake, past its target and the reach limit into the sheet's stiff end,
+        # 5.4 N past the hard limit on sheet D
+        tr = dl.trajectory
+        new = accel_limit(fw)
+        tr.a_max = max(new, tr.a_max) if fw.state is STATE.MOVING else new
     fw.store.values[regmap.BY_NAME["stroke_limit"].id] = fw.reach_limit
     fw.store.values[regmap.BY_NAME["depth_limit"].id] = fw.depth_limit
 
