@@ -217,6 +217,8 @@ class TruthMonitor:
         self._in_contact = self.sim.firmware.contact
         self._causes: deque[int] = deque(maxlen=CAUSE_MEMORY)  # (fault bits)
         self._tensions: deque[float] = deque(maxlen=CAUSE_MEMORY)  # (N, the true tension)
+        #: ticks left in which a tension past the hard limit is still in :attr:`_tensions`
+        self._past_limit_left = 0
         #: the peak of each detector's statistic in ordinary use
         self.margins = DetectorMargins(belief=BELIEF_AT_REST)
         board.on_host_write = self._stamp
@@ -279,8 +281,11 @@ class TruthMonitor:
     def _belief_moving(self) -> float:
         """:func:`belief_moving` of the peak true tension (N) of the last
         :data:`CAUSE_MEMORY` ticks (past the hard limit only where the envelope is opted
-        out: otherwise that tension is a violation of its own)."""
-        return belief_moving(max(self._tensions, default=0.0))
+        out: otherwise that tension is a violation of its own); no peak is sought while
+        none has passed it."""
+        if self._past_limit_left == 0:
+            return BELIEF_MOVING
+        return belief_moving(max(self._tensions))
 
     @property
     def worst_rest_error(self) -> float:
@@ -297,6 +302,8 @@ class TruthMonitor:
             return
         self._causes.append(_cause_bits(sim, sim.time - self.last_frame))
         self._tensions.append(s.tension)
+        self._past_limit_left = CAUSE_MEMORY if s.tension > 1.05 * HARD_TENSION else \
+            max(self._past_limit_left - 1, 0)
         self.margins.update(sim, self._recent, self.home_void)
         latched = fw.faults.latched
         new = Fault(latched & ~self._seen) if latched != self._seen else FAULT.NONE
