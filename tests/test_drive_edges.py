@@ -11,7 +11,7 @@ from firmware_model.sheet.kirigami import SHEETS
 from firmware_model.sim.truth import BELIEF_MOVING, HARD_TENSION, belief_moving
 from hil_stubs.reports.move_matrix import TOP_SPEED
 from hil_stubs.reports.truth_sequences import assert_holding_at, board_with_monitor
-from protocol.enums import Fault, State
+from protocol.enums import ActiveLimit, Fault, State
 
 FIDELITIES = ("reduced", "default")
 
@@ -128,3 +128,27 @@ def test_an_acceleration_limit_lowered_mid_move_applies_from_the_next_move(fidel
         spoon.link.step(0.01)
         assert fw.depth_loop.trajectory.a_max == pytest.approx(least)
     assert monitor.peak_tension <= 1.05 * HARD_TENSION
+
+
+@pytest.mark.parametrize("fidelity", FIDELITIES)
+def test_a_current_limit_lowered_mid_move_holds_the_move_named_until_raised(fidelity):
+    """``current_limit`` written to 0 A while a pull to 90 % of the depth limit runs: the
+    move stays MOVING with CURRENT named as what holds it (what :class:`MoveTimeout`
+    reports), true to the plant, the sheet's own force paying the rotor out where friction
+    lets it; written back to 1 A, the same move ends HOLDING at its target (sheet A, whose
+    force at that pull is the largest of the paper's sheets)."""
+    board, _ = board_with_monitor(fidelity=fidelity, sheet="A")
+    fw = board.simulator.firmware
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        target = 0.9 * spoon.depth_limit
+        spoon.set_depth(target, wait=False)
+        spoon.link.step(0.3)
+        spoon.set_param("current_limit", 0.0)
+        spoon.link.step(2.0)
+        held = spoon.status()
+        assert held.state is State.MOVING and held.active_limit is ActiveLimit.CURRENT
+        assert held.depth < 0.5 * target and fw.current_loop.limit == 0.0
+        spoon.set_param("current_limit", 1.0)
+        spoon.link.step(3.0)
+        assert_holding_at(spoon, board, target)
