@@ -102,3 +102,28 @@ def test_a_home_without_the_feedforward_is_true(fidelity):
         st = spoon.set_depth(6e-3, timeout=6.0)
         assert st.state is hd.State.HOLDING
         assert board.simulator.firmware.feedforward.current(1e-3, 0.01, 0.0) == 0.0
+
+
+@pytest.mark.parametrize("fidelity", ["reduced", "default"])
+def test_the_feedforward_toggled_in_a_capped_hold_steps_no_current(fidelity):
+    """``feedforward`` written 0, then 1, in the watchdog's capped hold on sheet A at 6.6 mm
+    of pull (2.7 N): the command moves less than 5 mA on either write (what the feedforward
+    gave moves into the integrator and back), and the hold stays a WATCHDOG fault alone,
+    true. Dropped at once, the hold's 0.12 A left the command in one tick: the sheet
+    back-drove the rotor while the estimate fell, and the break test latched ENCODER with
+    the encoder whole (truth sequences seed 6085)."""
+    board, _ = board_with_monitor(fidelity=fidelity, sheet="A")
+    fw = board.simulator.firmware
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_displacement(6.56e-3)
+        board.step(1.45)  # (beside the link: no heartbeat goes out)
+        assert spoon.status().faults == hd.Fault.WATCHDOG
+        for enabled in (0, 1):
+            before = fw.i_ref
+            spoon.set_param("feedforward", enabled)
+            spoon.link.step(0.002)
+            assert abs(fw.i_ref - before) < 5e-3, (enabled, before, fw.i_ref)
+            spoon.link.step(1.0)
+            st = spoon.status()
+            assert st.state is hd.State.FAULT and st.faults == hd.Fault.WATCHDOG, st

@@ -91,6 +91,24 @@ class DepthLoop:
         self.trajectory.reset(x)
         self.integrator = 0.0
 
+    def set_feedforward(self, enabled: bool, with_sheet: bool = True) -> None:
+        """Turn the feedforward on or off without a step in the current command: what the
+        feedforward gave at the reference moves into the integrator (or out of it), within
+        its limit, as a bumpless transfer does. Dropped at once, a hold's whole sheet force
+        left the command in one tick (0.12 A at 2.7 N on sheet A): the sheet back-drove the
+        rotor in its static friction while the estimate fell below the model, which the
+        string-break test reads as a string gone. ``with_sheet`` as in :meth:`update` (while
+        homing the sheet's force is not fed forward, and nothing moves)."""
+        feedforward = self.feedforward
+        if feedforward.enabled == enabled:
+            return
+        tr = self.trajectory
+        before = feedforward.current(tr.x, tr.v, tr.a, with_sheet)
+        feedforward.enabled = enabled
+        moved = self.integrator + before - feedforward.current(tr.x, tr.v, tr.a, with_sheet)
+        lim = self.integrator_limit
+        self.integrator = lim if moved > lim else max(-lim, moved)
+
     def update(self, dx_meas: float, v_meas: float, i_max: float, i_min: float,
                with_sheet: bool = True, advance: bool = True) -> float:
         """One depth-loop period: advance the trajectory, return the current command (A),

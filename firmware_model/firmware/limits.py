@@ -25,7 +25,8 @@ def apply_params(fw: Firmware) -> None:
     fw.current_loop.ki = p(fw, "current_ki")
     dl = fw.depth_loop
     dl.kp, dl.ki, dl.kd = p(fw, "depth_kp"), p(fw, "depth_ki"), p(fw, "depth_kd")
-    fw.feedforward.enabled = bool(p(fw, "feedforward"))
+    dl.set_feedforward(bool(p(fw, "feedforward")),
+                       with_sheet=not (fw.mode is MODE.HOMING and not fw.homed))
     fw.watchdog.timeout = p(fw, "watchdog_timeout")
     sheet = Sheet(fw.sheet.name, fw.sheet.material, fw.sheet.thickness,
                   fw.sheet.ribbon_width, p(fw, "sheet_lx0"), p(fw, "sheet_ly0"),
