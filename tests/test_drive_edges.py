@@ -11,7 +11,7 @@ from firmware_model.sheet.kirigami import SHEETS
 from firmware_model.sim.truth import BELIEF_MOVING, HARD_TENSION, belief_moving
 from hil_stubs.reports.move_matrix import TOP_SPEED
 from hil_stubs.reports.truth_sequences import assert_holding_at, board_with_monitor
-from protocol.enums import ActiveLimit, Fault, State
+from protocol.enums import ActiveLimit, Fault, State, StatusFlag
 
 FIDELITIES = ("reduced", "default")
 
@@ -152,3 +152,29 @@ def test_a_current_limit_lowered_mid_move_holds_the_move_named_until_raised(fide
         spoon.set_param("current_limit", 1.0)
         spoon.link.step(3.0)
         assert_holding_at(spoon, board, target)
+
+
+@pytest.mark.parametrize("fidelity", FIDELITIES)
+def test_a_stop_while_the_rotor_catches_up_its_plan_is_no_contact(fidelity):
+    """A pull with no feedforward, soft loops (the current loop at its least gain) and the
+    current limit at 0.3 A, on sheet A: the rotor lags its plan and then catches up, and the
+    estimate, less only the plan's acceleration, reads the catching up as tension the sheet
+    model does not explain (1.0 N on a free sheet at 0.2 N). A stop then holds by position
+    where it is, no contact: a turning rotor is judged pressed by the momentum observer,
+    which counts the rotor's own acceleration (truth sequences seed 6040)."""
+    board, _ = board_with_monitor(fidelity=fidelity, sheet="A")
+    fw = board.simulator.firmware
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        for name, value in (("feedforward", 0), ("current_limit", 0.3), ("depth_kp", 728),
+                            ("depth_kd", 5), ("current_ki", 13333.3),
+                            ("current_kp", spoon.describe_param("current_kp").minimum)):
+            spoon.set_param(name, value)
+        spoon.set_depth(0.666 * spoon.depth_limit, wait=False)
+        spoon.link.step(0.043)
+        assert fw.state is State.MOVING and motion.unexplained_tension(fw), \
+            (fw.tension_est, fw.model_tension)
+        spoon.stop()
+        spoon.link.step(0.5)
+        st = spoon.status()
+        assert st.state is State.HOLDING and not st.flags & StatusFlag.CONTACT, st

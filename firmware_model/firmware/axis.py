@@ -235,13 +235,18 @@ class Firmware:
             self.dx_meas <= food_pull + cfg.food_open_margin \
             + abs(tr.v) * cfg.food_contact_latency
         # An obstacle the model does not know holds the sheet only against a pull in: a
-        # rotor paying out moves the sheet off anything that blocks it, and its estimate,
-        # less the planned acceleration only, reads the rotor's unplanned deceleration as
-        # tension (opening from a grip on sheet C at 15 mm/s, the released sheet runs the
-        # rotor 6 mm/s past the plan; the PID's braking read 0.8 N high)
-        paying_out = self.encoder.pulley_speed < -STILL_SPEED
+        # rotor paying out moves the sheet off anything that blocks it. A rotor turning is
+        # judged by the momentum observer's pull-back, which counts the rotor's own
+        # acceleration; the estimate subtracts only the plan's, so it reads a rotor off its
+        # plan as tension (opening from a grip on sheet C at 15 mm/s, the released sheet
+        # ran the rotor 6 mm/s past the plan: 0.8 N high; a rotor catching up a plan at
+        # the current loop's least gain: 1.0 N of estimate on a free sheet at 0.2 N). At
+        # rest the observer is blind (static friction) and the estimate is what tells.
+        speed = self.encoder.pulley_speed
+        pressed = self.detectors.pulled_back(self.contact_threshold) \
+            if abs(speed) > STILL_SPEED else motion.unexplained_tension(self)
         if self.mode in (MODE.POSITION, MODE.CLOSING) and (
-                (motion.unexplained_tension(self) and not paying_out) or held_food):
+                (pressed and speed > -STILL_SPEED) or held_food):
             # pressed against something the sheet model knows nothing of (a jam met too
             # slowly to show as contact), or moving on food a grip held before this move
             # (opening, still on it until food_open_margin short of it, when the board

@@ -237,6 +237,14 @@ class Detectors:
             pulling and full and mean > threshold and frozen_time < c.contact_frozen
             and (settled or mean > c.contact_unsettled))
 
+    def pulled_back(self, threshold: float) -> bool:
+        """The mean pull-back over the last whole contact window (what :meth:`contact`
+        averages, N) past ``threshold`` (N): something holds the sheet against a rotor
+        pulling in, whether or not contact has been declared yet."""
+        window = self._pull_backs
+        return len(window) == self.config.contact_window and \
+            sum(window) / len(window) > threshold
+
     def string_broken(self, model: float, residual: float, estimate: float, speed: float,
                       planned_speed: float, steady_ticks: int, friction: float,
                       capped: bool, since_paid_out: int) -> bool:
