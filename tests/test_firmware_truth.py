@@ -289,6 +289,12 @@ SHRUNK = {
         set_depth(depth=0.01211, speed=0.2459, timeout=None);
         set_depth(depth=0.0, speed=None, timeout=0.05); reboot(); reboot(); reboot(); reboot();
         set_depth(depth=0.0, speed=None, timeout=None)"""),
+    # a new string fitted while the boot homing opens from the home it has found (that home
+    # was the old string's): the belief is unchecked until a homing searches anew, where
+    # the monitor took the homing already under way for one and read its home 1.6 mm off
+    "6088": ("reduced", """start(food=None, sheet='A'); recover(depth=0.0005);
+        power_cycle(off=0.8716960123760121); host_silent(silence=1.19325922656069);
+        string_break(); recover(depth=0.008644721574408867)"""),
 }
 
 

@@ -323,7 +323,9 @@ class TruthMonitor:
             self.opted_out_peak = max(self.opted_out_peak, s.tension)
         if abs(s.current) > fw.config.overcurrent_trip + 1e-6:
             raise TruthViolation(f"current {s.current:.2f} A past the overcurrent trip")
-        if fw.state is STATE.HOMING:
+        if fw.state is STATE.HOMING and not fw.homed:
+            # (a homing still searching finds the home of the plant as it is now; one that
+            # has found it already and is opening from it found the home of the plant before)
             self.home_void = False
         rest_error = self.rest.update(sim)
         self._at_rest = rest_error is not None
