@@ -178,3 +178,36 @@ def test_a_stop_while_the_rotor_catches_up_its_plan_is_no_contact(fidelity):
         spoon.link.step(0.5)
         st = spoon.status()
         assert st.state is State.HOLDING and not st.flags & StatusFlag.CONTACT, st
+
+
+@pytest.mark.parametrize("fidelity", FIDELITIES)
+@pytest.mark.parametrize("name", sorted(SHEETS))
+def test_a_free_pull_at_a_count_a_cycle_is_no_contact(name, fidelity):
+    """Pulls with the impact envelope opted out at speeds whose count rate beats with the
+    PWM rate below 700 Hz (one count a cycle is 65.45 mm/s): the counts' quantization,
+    sampled at 10 kHz, beats slowly and the PLL passes it as motion, up to 0.45 N of
+    pull-back over the contact window where outside the band it stays under 0.07 N. Each
+    ends HOLDING at the depth limit with no contact (a sausage on sheet C was gripped 13 mm
+    before the sheet reached it: truth sequences seed 6180)."""
+    for speed in (62e-3, 64.75e-3, 65.45e-3, 65.7e-3):
+        board, _ = board_with_monitor(fidelity=fidelity, sheet=name)
+        fw = board.simulator.firmware
+        with hd.connect("sim:", board=board) as spoon:
+            spoon.wait_ready()
+            spoon.set_param("impact_envelope", 0)
+            spoon.set_depth(spoon.depth_limit, speed=speed, timeout=3.0)
+            assert not fw.contact, speed
+            assert_holding_at(spoon, board, spoon.depth_limit)
+
+
+@pytest.mark.parametrize("fidelity", FIDELITIES)
+def test_a_pull_at_a_count_a_cycle_still_grips_food(fidelity):
+    """The band's higher contact level still finds food: an opted-out pull at 65.45 mm/s
+    onto a grape grips it."""
+    board, _ = board_with_monitor(fidelity=fidelity, food="grape")
+    fw = board.simulator.firmware
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_param("impact_envelope", 0)
+        st = spoon.set_depth(spoon.depth_limit, speed=65.45e-3, timeout=3.0)
+        assert fw.contact and st.flags & StatusFlag.CONTACT, st

@@ -57,9 +57,10 @@ REGISTRY: tuple[DetectorSpec, ...] = (
         # (a contact's cause is food or an obstacle at the sheet: JAM's; a count lost looks
         # like a stalled rotor)
         Fault.JAM | Fault.ENCODER, "contact_ticks",
-        ("contact_ticks", "contact_window", "contact_unsettled", "contact_frozen",
+        ("contact_ticks", "contact_window", "contact_unsettled", "beat_band",
+         "contact_beat", "contact_frozen",
          "settle_ticks", "settle_tracking", "settle_tracking_floor"),
-        "pull-back / 0.12 N (0.4 N unsettled)",
+        "pull-back / 0.12 N (0.4 N unsettled, 0.7 N at a count rate beating with the PWM)",
         "pulling in, plan and rotor, the counts moving, a whole window of pull-backs"),
     DetectorSpec(
         Detector.STRING_BREAK, Fault.STRING_BREAK, "STRING_BREAK (ENCODER where the back-EMF "
@@ -68,12 +69,13 @@ REGISTRY: tuple[DetectorSpec, ...] = (
         ("break_ticks", "break_still_ticks", "break_still_speed", "break_still_for",
          "break_hold_force", "break_hold_margin", "break_paid_out_ticks",
          "break_residual_fraction", "break_residual_floor", "break_residual_hold_floor",
-         "break_move_force", "break_move_margin", "break_capped_speed", "quiet_accel",
+         "break_move_force", "break_move_margin", "beat_band", "break_capped_speed",
+         "quiet_accel",
          "emf_disagree_travel"),
         "holding: (model - estimate) / (friction + 0.2 N); moving: residual / 0.7 model and "
         "(model - estimate) / 0.2 N",
         "the sheet's force past 1 N holding (0.5 N moving), the plan quiet, the current "
-        "free or a capped rotor pulling in"),
+        "free or a capped rotor pulling in; moving, not at a count rate beating with the PWM"),
     DetectorSpec(
         # (a grip on food is ordinary use for the jam test, which must never read food as
         # rigid: no cause makes its statistic a real case but a jam, which latches it)

@@ -50,6 +50,16 @@ class DetectorConfig:
     #: N of pull-back that counts as contact even while the trajectory accelerates (its
     #: residual then carries the planned acceleration's error, up to ~0.3 N at 4 m/s^2)
     contact_unsettled: float = 0.4
+    #: Hz. A count rate this near a multiple of the PWM rate (61-70 mm/s of pull at one
+    #: count a cycle) samples the counts' quantization as a slow beat, which the PLL passes
+    #: as motion: a free pull's pull-back over the window reached 0.45 N in the band
+    #: (64.75 mm/s, sheet D), 0.07 N outside it, over the paper's sheets. Pulls that fast
+    #: run only with the impact envelope opted out. The moving string-break test, whose
+    #: residual and estimate the beat shakes alike, does not look in the band (the hold's
+    #: test does, once the plan ends).
+    beat_band: float = 700.0
+    #: N of pull-back that counts as contact in that band
+    contact_beat: float = 0.7
     #: s. Contact needs counts that move: frozen counts are the encoder's fault, not food's
     contact_frozen: float = 2e-3
     #: depth ticks still before a hold can tell a broken string: the 5 ms filter has forgotten
@@ -169,6 +179,14 @@ class Debounce:
         self.count = 0
 
 
+def count_beat(count_rate: float, sample_rate: float) -> float:
+    """Hz between a count rate (counts/s, either way) and the nearest multiple of the
+    sample rate above zero: the frequency at which the counts' quantization, sampled at
+    ``sample_rate``, beats."""
+    rate = abs(count_rate)
+    return abs(rate - sample_rate * max(1, round(rate / sample_rate)))
+
+
 @dataclass
 class Detectors:
     """The detectors' state: one :class:`Debounce` each.
@@ -216,11 +234,12 @@ class Detectors:
         self.grip_settled.reset()
 
     def contact(self, pull_back: float, threshold: float, pulling: bool, settled: bool,
-                frozen_time: float) -> bool:
+                frozen_time: float, beat: float) -> bool:
         """Something pulls back beyond the sheet while pulling in: ``pull_back`` (N) is the
         momentum observer's negated residual over the last tick, averaged here over
         ``contact_window`` ticks; ``threshold`` (N) the contact threshold, ``frozen_time``
-        (s) how long the counts have not moved."""
+        (s) how long the counts have not moved, ``beat`` (Hz) the count rate's distance
+        from the nearest multiple of the PWM rate (:func:`count_beat`)."""
         c = self.config
         window = self._pull_backs
         window.append(pull_back)
@@ -231,11 +250,14 @@ class Detectors:
         full = len(window) == c.contact_window
         if self.track:
             gated = pulling and full and frozen_time < c.contact_frozen and mean > 0.0
-            level = threshold if settled else max(threshold, c.contact_unsettled)
+        level = threshold if settled else max(threshold, c.contact_unsettled)
+        if beat < c.beat_band:
+            level = max(level, c.contact_beat)
+        if self.track:
+            gated = pulling and full and frozen_time < c.contact_frozen and mean > 0.0
             self.ratios[Detector.CONTACT] = mean / level if gated and level > 0.0 else 0.0
         return self.contact_debounce.update(
-            pulling and full and mean > threshold and frozen_time < c.contact_frozen
-            and (settled or mean > c.contact_unsettled))
+            pulling and full and mean > level and frozen_time < c.contact_frozen)
 
     def pulled_back(self, threshold: float) -> bool:
         """The mean pull-back over the last whole contact window (what :meth:`contact`
@@ -247,7 +269,7 @@ class Detectors:
 
     def string_broken(self, model: float, residual: float, estimate: float, speed: float,
                       planned_speed: float, steady_ticks: int, friction: float,
-                      capped: bool, since_paid_out: int) -> bool:
+                      capped: bool, since_paid_out: int, beat: float) -> bool:
         """The string no longer pulls the sheet: ``model`` (N) the sheet's force at the
         believed pull, ``residual`` (N) the momentum observer's, ``estimate`` (N) the
         low-pass tension estimate, ``speed``/``planned_speed`` (m/s) measured and planned,
@@ -255,7 +277,8 @@ class Detectors:
         (:class:`.settling.Settling`), ``friction`` (N) the
         gear friction at the string, ``capped`` the current at its limit this tick (then
         only a rotor pulling in faster than ``break_capped_speed`` can tell),
-        ``since_paid_out`` the ticks since the counter last moved outward."""
+        ``since_paid_out`` the ticks since the counter last moved outward, ``beat`` (Hz)
+        as :meth:`contact`'s."""
         c = self.config
         still = self.break_still.update(abs(speed) < c.break_still_speed
                                         and since_paid_out >= c.break_paid_out_ticks)
@@ -271,7 +294,8 @@ class Detectors:
                     falls = (model - estimate) / (friction + c.break_hold_margin) \
                         if still else 0.0
                     ratio = max(falls, residual / lurch, 0.0)
-        elif free and steady_ticks >= c.settle_ticks and model > c.break_move_force:
+        elif free and steady_ticks >= c.settle_ticks and model > c.break_move_force \
+                and beat >= c.beat_band:
             gone = max(c.break_residual_fraction * model, c.break_residual_floor)
             broken = residual > gone and estimate < model - c.break_move_margin
             if self.track:

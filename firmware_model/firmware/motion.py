@@ -7,6 +7,7 @@ import math
 from typing import TYPE_CHECKING
 
 from . import fault_actions, grip, limits, reporting
+from .detectors import count_beat
 from .homing import HomeFailed, HomeFound
 from .modes import ACTION, FAULT, LIMIT, MODE, STATE
 from .state_table import Event
@@ -54,10 +55,12 @@ def position_step(fw: Firmware, v_meas: float) -> None:
     # residual goes negative. That is contact (food, anything in the way): hold it at the
     # grip force. If what was met is rigid, the grip step sees the tension pass the limit
     # and latches JAM. Set_depth into food therefore grips too, like close.
+    beat = count_beat(v_meas / fw.config.counts_to_pulley, fw.config.pwm_rate)
     if det.contact(-fw.residual, fw.contact_threshold,
                    fw.mode in (MODE.CLOSING, MODE.POSITION) and moving and tr.v > 0.0
                    and v_meas > 0.0,
-                   settling.quiet_ticks >= det.config.settle_ticks, fw.encoder.frozen_time):
+                   settling.quiet_ticks >= det.config.settle_ticks, fw.encoder.frozen_time,
+                   beat):
         grip.start_grip(fw, tr.target)
         grip.grip_step(fw, v_meas)  # the grip takes over in this very tick (HOLDING once
         return                      # the rotor has come to rest on the food)
@@ -67,7 +70,7 @@ def position_step(fw: Firmware, v_meas: float) -> None:
     capped = fw.i_ref >= i_cap or fw.i_ref <= -i_limit
     if det.string_broken(model, fw.residual, fw.tension_est, v_meas, tr.v,
                          settling.steady_ticks, fw.config.friction_force, capped,
-                         fw.count_motion.since_paid_out):
+                         fw.count_motion.since_paid_out, beat):
         # Less pull than the sheet needs, and the counts still: either nothing pulls back
         # (the string is gone) or the sheet back-drives a shaft whose counts have frozen.
         # The back-EMF tells them apart: a shaft that turned counts' worth while the
