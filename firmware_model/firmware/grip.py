@@ -87,32 +87,7 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
     c = fw.config
     dx = min(max(fw.dx_meas, 0.0), fw.sheet.model_top)
     sheet_force = fw.feedforward.sheet_force(dx)
-    # what the current says the string pulls (the reported tension, read off the commanded
-    # pull, knows nothing of a rotor the damping brakes: food taken away read as still there)
-    measured = reporting.current_grip_tension(fw)
-    if fw.dx_meas >= fw.grip_state.until and fw.grip_state.ceiling is None and \
-            fw.state is not STATE.FAULT and measured - sheet_force > fw.contact_threshold:
-        # food met at the move's own target (a release to a depth the food still fills, a
-        # close whose target is where the food begins): the grip holds the tension it has
-        # there, not grip_force, which would pull past the target (set_depth 5-50 um short
-        # of a grip's depth never ended: a position move and a grip in turn, each tick)
-        fw.grip_state.ceiling = measured
-        fw.grip_state.relief = 1.0  # (pulled no further: what it has there is what it holds,
-        fw.grip_state.slip_direction = -1.0  # from above once the rotor has stopped on it)
-    if fw.dx_meas >= fw.grip_state.until and fw.grip_state.ceiling is None:
-        # it crept to the move's target: nothing held it short (no food, or a contact
-        # the residual misread near the stiff end of the stroke): the move ends at its
-        # target, and a grip never creeps past it toward the stroke limit; nor is there
-        # food where it held (a stop then is no contact, as after a close on an almond
-        # that is then taken away)
-        fw.grip_state.food_pull = None
-        if fw.state is STATE.FAULT:  # a watchdog's capped hold: held by position, no move
-            fw.enter(Event.HOLD_BY_POSITION)  # (a move from FAULT is no transition: a jam
-            fw.depth_loop.reset(fw.dx_meas)  # taken from the grip it made)
-            fw.settling.unsettle()
-        else:
-            fw.move_to(fw.grip_state.until, fw.move_speed)
-        motion.position_step(fw, v_meas)
+    if _ends_at_target(fw, sheet_force, v_meas):
         return
     asked = sheet_force + fw.grip_force * lever(fw, dx)
     limit = limits.tension_limit(fw)
@@ -175,6 +150,47 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
     fw.settling.unsettle()  # braking the rotor is no planned acceleration: nothing is settled
     if fw.dx_meas > fw.stroke_limit:
         fault_actions.raise_fault(fw, FAULT.STROKE_LIMIT)
+    _check_jam(fw, v_meas, limit, sheet_force)
+
+
+def _ends_at_target(fw: Firmware, sheet_force: float, v_meas: float) -> bool:
+    """At or past the move's own target: the grip holds what it has there if food is met
+    (a ceiling), or ends, the move going on as a position move (returns True: this tick's
+    step is done)."""
+    # what the current says the string pulls (the reported tension, read off the commanded
+    # pull, knows nothing of a rotor the damping brakes: food taken away read as still there)
+    measured = reporting.current_grip_tension(fw)
+    if fw.dx_meas >= fw.grip_state.until and fw.grip_state.ceiling is None and \
+            fw.state is not STATE.FAULT and measured - sheet_force > fw.contact_threshold:
+        # food met at the move's own target (a release to a depth the food still fills, a
+        # close whose target is where the food begins): the grip holds the tension it has
+        # there, not grip_force, which would pull past the target (set_depth 5-50 um short
+        # of a grip's depth never ended: a position move and a grip in turn, each tick)
+        fw.grip_state.ceiling = measured
+        fw.grip_state.relief = 1.0  # (pulled no further: what it has there is what it holds,
+        fw.grip_state.slip_direction = -1.0  # from above once the rotor has stopped on it)
+    if fw.dx_meas >= fw.grip_state.until and fw.grip_state.ceiling is None:
+        # it crept to the move's target: nothing held it short (no food, or a contact
+        # the residual misread near the stiff end of the stroke): the move ends at its
+        # target, and a grip never creeps past it toward the stroke limit; nor is there
+        # food where it held (a stop then is no contact, as after a close on an almond
+        # that is then taken away)
+        fw.grip_state.food_pull = None
+        if fw.state is STATE.FAULT:  # a watchdog's capped hold: held by position, no move
+            fw.enter(Event.HOLD_BY_POSITION)  # (a move from FAULT is no transition: a jam
+            fw.depth_loop.reset(fw.dx_meas)  # taken from the grip it made)
+            fw.settling.unsettle()
+        else:
+            fw.move_to(fw.grip_state.until, fw.move_speed)
+        motion.position_step(fw, v_meas)
+        return True
+    return False
+
+
+def _check_jam(fw: Firmware, v_meas: float, limit: float, sheet_force: float) -> None:
+    """JAM if the tension known is far past ``limit`` (N, the tension limit in force) and
+    ``sheet_force`` (N)."""
+    c = fw.config
     # a jam is a tension known to be far past the limit: held still, static friction leaves
     # the true tension anywhere in the pull +- the friction, so what is known is the pull
     # less the friction (a grip at its cap holds a pull of cap + friction: under a 1 N
