@@ -37,8 +37,8 @@ from typing import Any, Sequence
 #: package's ``__init__`` stays pure (this selection runs from it)
 HOT_MODULES: tuple[str, ...] = tuple(f"firmware_model.{name}" for name in (
     "hot_state", "kernels",
-    "firmware.axis", "firmware.config", "firmware.count_motion", "firmware.current_loop",
-    "firmware.depth_loop",
+    "firmware.active_limit", "firmware.axis", "firmware.config", "firmware.count_motion",
+    "firmware.current_loop", "firmware.depth_loop",
     "firmware.detectors", "firmware.encoder_decoder", "firmware.endpoint",
     "firmware.enum_members", "firmware.fault_actions", "firmware.faults", "firmware.grip",
     "firmware.homing", "firmware.homing_config", "firmware.limits", "firmware.modes",

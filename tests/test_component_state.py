@@ -8,7 +8,8 @@ import pathlib
 
 from firmware_source import FIRMWARE, assignment_targets
 #: each component, by the Firmware attribute that holds it, and the module that owns it
-OWNERS = {"grip_state": "grip", "count_motion": "count_motion", "settling": "settling"}
+OWNERS = {"grip_state": "grip", "count_motion": "count_motion", "settling": "settling",
+          "active_limit": "active_limit"}
 
 
 def writes_to_components(root: pathlib.Path = FIRMWARE) -> list[tuple[str, str, int]]:
@@ -50,3 +51,21 @@ def test_the_grip_state_is_one_object_the_firmware_reads():
     assert fw.grip_state.food_pull == 5e-3  # (within the margin: still on the food)
     fw.grip_state.opened_to(4.85e-3, 0.1e-3)
     assert fw.grip_state.food_pull is None
+
+
+def test_the_active_limit_names_what_held_the_tick():
+    from firmware_model.firmware.active_limit import ActiveLimitState
+    from protocol.enums import ActiveLimit
+    state = ActiveLimitState()
+    state.start_tick(hold_capped=False)
+    state.position(i_ref=0.5, i_cap=0.5, i_limit=1.0, v=0.0, v_max=0.1, a=0.0, a_max=4.0)
+    assert state.limit is ActiveLimit.TENSION  # (the tension cap is below the current limit)
+    state.start_tick(hold_capped=False)
+    state.position(i_ref=0.1, i_cap=0.5, i_limit=0.5, v=0.1, v_max=0.1, a=0.0, a_max=4.0)
+    assert state.limit is ActiveLimit.SPEED
+    state.start_tick(hold_capped=True)
+    state.grip(i=2.0, i_limit=1.0, asked=1.0, want=1.0, tension_limit=4.0)
+    assert state.limit is ActiveLimit.HOLD_CAP  # (the watchdog's cap keeps its name)
+    state.start_tick(hold_capped=False)
+    state.grip(i=0.1, i_limit=1.0, asked=3.0, want=2.0, tension_limit=2.0)
+    assert state.limit is ActiveLimit.TENSION

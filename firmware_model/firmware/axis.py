@@ -26,6 +26,7 @@ from protocol.enums import Fault, State, StatusFlag
 from ..errors import IllegalTransition
 from ..sheet.kirigami import DEFAULT_SHEET, Sheet
 from . import fault_actions, grip, limits, motion, pwm_task, reporting
+from .active_limit import ActiveLimitState
 from .config import BoardConfig
 from .count_motion import CountMotion
 from .current_loop import CurrentLoop
@@ -35,7 +36,7 @@ from .encoder_decoder import EncoderDecoder
 from .faults import FaultManager
 from .grip import GripState
 from .homing import Homing
-from .modes import ACTION, FAULT, LIMIT, MODE, STATE, Mode
+from .modes import ACTION, FAULT, MODE, STATE, Mode
 from .param_store import ParamStore
 from .settling import Settling
 from .state_table import ROWS, Event
@@ -92,7 +93,7 @@ class Firmware:
         #: N, the momentum observer's residual averaged over the last depth tick
         self.residual = 0.0
         self.dx_meas = 0.0
-        self.active_limit = LIMIT.NONE
+        self.active_limit = ActiveLimitState()  #: what holds the motion (its module writes it)
         self.contact = False
         self.detectors = Detectors(c.detectors)
         self.grip_state = GripState()  #: the grip's own (:mod:`.grip` writes it)
@@ -324,8 +325,7 @@ class Firmware:
         if self.watchdog.expired(self.cycle / c.pwm_rate) and \
                 FAULT.WATCHDOG not in self.faults.latched:
             fault_actions.raise_fault(self, FAULT.WATCHDOG)
-        self.active_limit = LIMIT.HOLD_CAP if \
-            self.faults.action is ACTION.HOLD_CAPPED else LIMIT.NONE
+        self.active_limit.start_tick(self.faults.action is ACTION.HOLD_CAPPED)
         mode = self.mode  # (a fault just raised may have stopped the motor)
         if mode is MODE.OFF or mode is MODE.BRAKE:
             self.i_ref = 0.0

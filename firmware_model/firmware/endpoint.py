@@ -280,7 +280,7 @@ class Endpoint:
         else:
             target = depth = dx = math.nan
         return [
-            p.StatusState(fw.state, fw.faults.latched, fw.active_limit, fw.flags,
+            p.StatusState(fw.state, fw.faults.latched, fw.active_limit.limit, fw.flags,
                           _STATUS_GRIP(fw.grip_force_est),
                           _STATUS_RISE(round(fw.current_loop.thermal.rise))),
             p.StatusMotion(depth, dx),

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from . import fault_actions, limits, motion, reporting
-from .modes import FAULT, LIMIT, MODE, STATE
+from .modes import FAULT, MODE, STATE
 from .state_table import Event
 from .tension_observer import STILL_SPEED
 
@@ -138,14 +138,7 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
     i_limit = limits.current_limit(fw)
     fw.i_ref = max(-i_limit, min(i, i_limit))
     fw.grip_state.pull = min(pull, i_limit * c.force_per_amp)
-    # what holds the grip short of its force is the limit in force: a grip_force the
-    # tension limit cannot carry reads TENSION, not GRIP (grip_force 3 N on a grape holds
-    # 1.3 N of squeeze under the factory 4 N); the watchdog's cap keeps its own name
-    # (and one the move's target holds short, with a ceiling, none: it is where it was sent)
-    if fw.active_limit is not LIMIT.HOLD_CAP:
-        fw.active_limit = LIMIT.CURRENT if abs(i) > i_limit else \
-            LIMIT.GRIP if asked <= want else \
-            LIMIT.TENSION if limit <= want else LIMIT.NONE
+    fw.active_limit.grip(i, i_limit, asked, want, limit)
     fw.depth_loop.trajectory.reset(fw.dx_meas)
     fw.settling.unsettle()  # braking the rotor is no planned acceleration: nothing is settled
     if fw.dx_meas > fw.stroke_limit:

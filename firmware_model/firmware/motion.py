@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 from . import fault_actions, grip, limits, reporting
 from .detectors import count_beat
 from .homing import HomeFailed, HomeFound
-from .modes import ACTION, FAULT, LIMIT, MODE, STATE
+from .modes import ACTION, FAULT, MODE, STATE
 from .state_table import Event
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -33,12 +33,7 @@ def position_step(fw: Firmware, v_meas: float) -> None:
     i_limit = limits.current_limit(fw)
     i_cap = min(i_limit, tension_current_cap(fw))
     fw.i_ref = dl.update(fw.dx_meas, v_meas, i_cap, -i_limit, advance=advance)
-    if fw.i_ref >= i_cap:
-        fw.active_limit = LIMIT.TENSION if i_cap < i_limit else LIMIT.CURRENT
-    elif abs(dl.trajectory.v) >= dl.trajectory.v_max > 0:
-        fw.active_limit = LIMIT.SPEED
-    elif abs(dl.trajectory.a) >= dl.trajectory.a_max * (1.0 - 1e-9) > 0:
-        fw.active_limit = LIMIT.ACCEL  # (the plan's a is a_max to its last rounding)
+    fw.active_limit.position(fw.i_ref, i_cap, i_limit, tr.v, tr.v_max, tr.a, tr.a_max)
     model = fw.model_tension  # the sheet's force at dx_meas, and its viscous term
     moving = fw.state is STATE.MOVING
     tr = dl.trajectory
