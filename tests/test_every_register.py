@@ -127,3 +127,41 @@ def test_the_feedforward_toggled_in_a_capped_hold_steps_no_current(fidelity):
             spoon.link.step(1.0)
             st = spoon.status()
             assert st.state is hd.State.FAULT and st.faults == hd.Fault.WATCHDOG, st
+
+
+@pytest.mark.parametrize("name", ["sheet_kx", "sheet_ky", "sheet_lx0", "sheet_ly0"])
+def test_a_sheet_register_waits_for_the_drive_off_and_then_unhomes(name):
+    """A sheet register written while the drive holds the sheet is refused BUSY, nothing
+    changed (taken, a hold at 10 mm on sheet E believed its pull 0.05-1.6 mm off, or
+    latched STROKE_LIMIT on a geometry it had never homed on); so is load_defaults once the
+    sheet registers differ from the factory's. With the drive off a write is taken, and the
+    home, found on the old model, is void: moves are refused NOT_HOMED until a home on the
+    registers now in force."""
+    board, _ = board_with_monitor(fidelity="reduced")
+    fw = board.simulator.firmware
+    par = regmap.BY_NAME[name]
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_depth(0.8 * spoon.depth_limit)
+        factory = spoon.get_param(name)
+        with pytest.raises(hd.CommandRejected) as exc:
+            spoon.set_param(name, par.maximum)
+        assert exc.value.reason is hd.NackReason.BUSY
+        assert spoon.get_param(name) == factory and fw.homed
+        spoon.disable()
+        spoon.set_param(name, 1.001 * factory)  # (another sheet, by a hair)
+        assert not fw.homed
+        with pytest.raises(hd.CommandRejected) as exc:
+            spoon.set_depth(2e-3)
+        assert exc.value.reason is hd.NackReason.NOT_HOMED
+        spoon.home(timeout=6.0)
+        spoon.set_depth(2e-3)
+        with pytest.raises(hd.CommandRejected) as exc:
+            spoon.load_defaults()
+        assert exc.value.reason is hd.NackReason.BUSY
+        spoon.disable()
+        spoon.load_defaults()
+        assert spoon.get_param(name) == factory and not fw.homed
+        spoon.home(timeout=6.0)
+        spoon.set_depth(6e-3)
+        assert abs(pull_belief_error(board.simulator)) <= BELIEF_AT_REST

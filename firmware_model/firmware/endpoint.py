@@ -61,9 +61,17 @@ def within(value: float, limit: float) -> bool:
     return 0.0 <= value <= max(limit, p.as_float32(limit))
 
 
-#: the parameters that make the sheet model: refused while a move runs on it
+#: the parameters that make the sheet model: refused while the drive runs on it
 _SHEET_PARAMS = frozenset(regmap.BY_NAME[n].id for n in
                           ("sheet_lx0", "sheet_ly0", "sheet_kx", "sheet_ky"))
+
+
+def drive_on_the_sheet(fw: Firmware) -> bool:
+    """The drive holds or moves the sheet on its model (homing, a move, a hold, a grip, the
+    watchdog's capped hold): a new sheet model then would shift the belief under it (the
+    stretch is taken from the model: a hold at 10 mm on sheet E believed its pull 0.7 mm
+    off with ``sheet_kx`` written to its maximum)."""
+    return fw.mode not in (MODE.OFF, MODE.BRAKE)
 
 
 @dataclass
@@ -229,7 +237,10 @@ class Endpoint:
         self._ack(msg)
 
     def _load_defaults(self, msg: p.LoadDefaults) -> None:
-        if self.fw.state is State.MOVING:
+        fw = self.fw
+        store = fw.store
+        if fw.state is State.MOVING or (drive_on_the_sheet(fw) and any(
+                store.values[pid] != store.factory[pid] for pid in _SHEET_PARAMS)):
             return self._nack(msg, NackReason.BUSY)
         self.fw.store.load_defaults()
         self.fw.apply_params()
@@ -249,7 +260,7 @@ class Endpoint:
 
     def _set_param(self, msg: p.SetParam) -> None:
         fw = self.fw
-        if msg.param in _SHEET_PARAMS and fw.state is State.MOVING:
+        if msg.param in _SHEET_PARAMS and drive_on_the_sheet(fw):
             return self._nack(msg, NackReason.BUSY)
         old = dict(fw.store.values)
         try:

@@ -32,8 +32,12 @@ def apply_params(fw: Firmware) -> None:
                   fw.sheet.ribbon_width, p(fw, "sheet_lx0"), p(fw, "sheet_ly0"),
                   p(fw, "sheet_kx"), p(fw, "sheet_ky"))
     if sheet != fw.sheet:
+        # another sheet model: the home was found on the old one (a homing reads the taut
+        # point off the model's force), so the board is no longer homed; the endpoint takes
+        # a sheet register only with the drive off the sheet
         fw.sheet = fw.feedforward.sheet = sheet
         fw.depth_memo.clear()
+        fw.homed = False
     # the limits in force, read every depth tick: kept here, where every parameter
     # change passes (a set_param, a restore, load_defaults, boot)
     fw.stroke_limit = p(fw, "stroke_hard_fraction") * fw.sheet.dx_max  # (of dx_max)
