@@ -27,13 +27,16 @@ def test_connect_identifies_and_reads_the_depth_limit(spoon):
 @pytest.mark.parametrize("name, value", [("sheet_ly0", 40e-3), ("sheet_lx0", 12e-3)])
 def test_the_cached_limits_follow_a_sheet_write_and_load_defaults(spoon, name, value):
     """Writing the sheet's size moves the board's stroke and depth limits: the client's copy
-    follows, so it neither refuses a depth the board takes nor passes one it refuses."""
+    follows, so it neither refuses a depth the board takes nor passes one it refuses. (The
+    write voids the home, found on the old sheet: the board, not the client, refuses the
+    move, NOT_HOMED.)"""
     before = spoon.depth_limit, spoon.stroke_limit
     spoon.set_param(name, value)
     board = spoon.get_param("depth_limit"), spoon.get_param("stroke_limit")
     assert (spoon.depth_limit, spoon.stroke_limit) == board != before
-    deepest = spoon.set_depth(spoon.depth_limit * 0.99, timeout=6.0)
-    assert deepest.state is hd.State.HOLDING
+    with pytest.raises(hd.CommandRejected) as exc:
+        spoon.set_depth(spoon.depth_limit * 0.99, timeout=6.0)
+    assert exc.value.reason is hd.NackReason.NOT_HOMED
     spoon.load_defaults()
     assert (spoon.depth_limit, spoon.stroke_limit) == before
 
