@@ -211,3 +211,27 @@ def test_a_pull_at_a_count_a_cycle_still_grips_food(fidelity):
         spoon.set_param("impact_envelope", 0)
         st = spoon.set_depth(spoon.depth_limit, speed=65.45e-3, timeout=3.0)
         assert fw.contact and st.flags & StatusFlag.CONTACT, st
+
+
+@pytest.mark.parametrize("fidelity", FIDELITIES)
+def test_a_stop_of_a_plan_a_0_a_current_limit_holds_still_is_no_contact(fidelity):
+    """``current_limit`` 0 A in a hold on sheet A: the sheet pays the rotor out, and a move
+    then plans away from a rotor that cannot follow. The estimate, which takes the plan's
+    friction and acceleration, reads 1.6 N on a rotor at rest with the sheet free; a stop
+    then holds by position, no contact: at rest, what tells an obstacle is the drive's own
+    pull past the model and the friction (truth sequences seed 6040, drawn again)."""
+    board, _ = board_with_monitor(fidelity=fidelity, sheet="A")
+    fw = board.simulator.firmware
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_depth(0.5 * spoon.depth_limit)
+        spoon.set_param("current_limit", 0.0)
+        spoon.link.step(0.5)
+        spoon.set_depth(0.0, wait=False)
+        spoon.link.step(0.04)
+        assert fw.state is State.MOVING and abs(fw.encoder.pulley_speed) < 1e-3
+        assert motion.unexplained_tension(fw), (fw.tension_est, fw.model_tension)
+        spoon.stop()
+        spoon.link.step(0.5)
+        st = spoon.status()
+        assert st.state is State.HOLDING and not st.flags & StatusFlag.CONTACT, st

@@ -242,10 +242,15 @@ class Firmware:
         # plan as tension (opening from a grip on sheet C at 15 mm/s, the released sheet
         # ran the rotor 6 mm/s past the plan: 0.8 N high; a rotor catching up a plan at
         # the current loop's least gain: 1.0 N of estimate on a free sheet at 0.2 N). At
-        # rest the observer is blind (static friction) and the estimate is what tells.
+        # rest the observer is blind (static friction), and so is the estimate while the
+        # plan still moves (its friction and acceleration are the plan's: a rotor a 0 A
+        # current limit held still under a plan paying out at 26 mm/s read 1.6 N): what
+        # tells is the drive's own pull past the model and the friction.
         speed = self.encoder.pulley_speed
         pressed = self.detectors.pulled_back(self.contact_threshold) \
-            if abs(speed) > STILL_SPEED else motion.unexplained_tension(self)
+            if abs(speed) > STILL_SPEED else self.detectors.tension_unexplained(
+                self.config.force_per_amp * self.i_ref, self.model_tension,
+                self.config.friction_force)
         if self.mode in (MODE.POSITION, MODE.CLOSING) and (
                 (pressed and speed > -STILL_SPEED) or held_food):
             # pressed against something the sheet model knows nothing of (a jam met too
