@@ -3,12 +3,15 @@ open at the register map's top speed, a stop opening out of a grip, a pull retar
 drive's own speed, and an opted-out impact on a jam."""
 from __future__ import annotations
 
+import contextlib
+
 import pytest
 
 import host_driver as hd
 from firmware_model.firmware import motion
 from firmware_model.sheet.kirigami import SHEETS
-from firmware_model.sim.truth import BELIEF_MOVING, HARD_TENSION, belief_moving
+from firmware_model.sim.truth import (BELIEF_AT_REST, BELIEF_MOVING, HARD_TENSION,
+                                      belief_moving, pull_belief_error)
 from hil_stubs.reports.move_matrix import TOP_SPEED
 from hil_stubs.reports.truth_sequences import assert_holding_at, board_with_monitor
 from protocol.enums import ActiveLimit, Fault, State, StatusFlag
@@ -105,6 +108,19 @@ def test_an_opted_out_impact_on_a_jam_latches_jam_and_is_said():
     assert belief_moving(HARD_TENSION) == BELIEF_MOVING
 
 
+@contextlib.contextmanager
+def _pull_under_way(fidelity: str, sheet: str, fraction: float):
+    """A board of ``sheet`` under the truth monitor, 0.3 s into a pull at the default speed
+    to ``fraction`` of its depth limit: ``(spoon, board, monitor, target)``."""
+    board, monitor = board_with_monitor(fidelity=fidelity, sheet=sheet)
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        target = fraction * spoon.depth_limit
+        spoon.set_depth(target, wait=False)
+        spoon.link.step(0.3)
+        yield spoon, board, monitor, target
+
+
 @pytest.mark.parametrize("fidelity", FIDELITIES)
 def test_an_acceleration_limit_lowered_mid_move_applies_from_the_next_move(fidelity):
     """``accel_limit`` written to its minimum (0.001 m/s^2) while a pull runs: the move in
@@ -112,13 +128,8 @@ def test_an_acceleration_limit_lowered_mid_move_applies_from_the_next_move(fidel
     inside the hard limit; the next move plans at the written limit. Applied at once, the
     pull at 14 mm/s needed 98 mm to brake and ran past its target into the sheet's stiff
     end, 5.4 N past the hard limit (sheet D, truth sequences seed 6021)."""
-    board, monitor = board_with_monitor(fidelity=fidelity, sheet="D")
-    fw = board.simulator.firmware
-    with hd.connect("sim:", board=board) as spoon:
-        spoon.wait_ready()
-        target = 0.6 * spoon.depth_limit
-        spoon.set_depth(target, wait=False)
-        spoon.link.step(0.3)
+    with _pull_under_way(fidelity, "D", 0.6) as (spoon, board, monitor, target):
+        fw = board.simulator.firmware
         assert fw.state is State.MOVING and fw.depth_loop.trajectory.v > 5e-3
         least = spoon.describe_param("accel_limit").minimum
         spoon.set_param("accel_limit", least)
@@ -137,18 +148,15 @@ def test_a_current_limit_lowered_mid_move_holds_the_move_named_until_raised(fide
     reports), true to the plant, the sheet's own force paying the rotor out where friction
     lets it; written back to 1 A, the same move ends HOLDING at its target (sheet A, whose
     force at that pull is the largest of the paper's sheets)."""
-    board, _ = board_with_monitor(fidelity=fidelity, sheet="A")
-    fw = board.simulator.firmware
-    with hd.connect("sim:", board=board) as spoon:
-        spoon.wait_ready()
-        target = 0.9 * spoon.depth_limit
-        spoon.set_depth(target, wait=False)
-        spoon.link.step(0.3)
+    with _pull_under_way(fidelity, "A", 0.9) as (spoon, board, _, target):
+        fw = board.simulator.firmware
         spoon.set_param("current_limit", 0.0)
         spoon.link.step(2.0)
         held = spoon.status()
         assert held.state is State.MOVING and held.active_limit is ActiveLimit.CURRENT
         assert held.depth < 0.5 * target and fw.current_loop.limit == 0.0
+        # (what it reports, the plant's own: the sheet paid the rotor out)
+        assert board.simulator.plant.state.dx < fw.sheet.dx_for_depth(0.5 * target)
         spoon.set_param("current_limit", 1.0)
         spoon.link.step(3.0)
         assert_holding_at(spoon, board, target)
@@ -178,6 +186,7 @@ def test_a_stop_while_the_rotor_catches_up_its_plan_is_no_contact(fidelity):
         spoon.link.step(0.5)
         st = spoon.status()
         assert st.state is State.HOLDING and not st.flags & StatusFlag.CONTACT, st
+        assert abs(pull_belief_error(board.simulator)) <= BELIEF_AT_REST
 
 
 @pytest.mark.parametrize("fidelity", FIDELITIES)
@@ -235,3 +244,4 @@ def test_a_stop_of_a_plan_a_0_a_current_limit_holds_still_is_no_contact(fidelity
         spoon.link.step(0.5)
         st = spoon.status()
         assert st.state is State.HOLDING and not st.flags & StatusFlag.CONTACT, st
+        assert abs(pull_belief_error(board.simulator)) <= BELIEF_AT_REST
