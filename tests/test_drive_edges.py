@@ -163,6 +163,28 @@ def test_a_current_limit_lowered_mid_move_holds_the_move_named_until_raised(fide
 
 
 @pytest.mark.parametrize("fidelity", FIDELITIES)
+def test_a_rotor_the_current_limit_let_fall_behind_rejoins_inside_the_envelope(fidelity):
+    """Sheet D held at its depth limit, then a slow open (0.1 mm/s): ``current_limit``
+    written 0 A lets the sheet pay the rotor out to the rest stop while the plan stays near
+    the limit. Raised to 0.25 A, the loop drove the rotor back up 13.5 mm at whatever speed
+    the current gave, 17.7 mm/s into the sheet's stiff end, where the impact envelope is
+    6.7 mm/s: 6.4 N, past the hard limit (truth sequences seed 7076). The rotor now rejoins
+    its plan no faster than the envelope at its own pull allows."""
+    board, monitor = board_with_monitor(fidelity=fidelity, sheet="D")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_depth(spoon.depth_limit)
+        spoon.set_depth(0.0, speed=1e-4, wait=False)
+        spoon.set_param("current_limit", 0.0)
+        spoon.link.step(0.3)
+        assert board.simulator.plant.state.dx < 1e-3  # (paid out to the rest stop)
+        spoon.set_param("current_limit", 0.25)
+        spoon.link.step(1.5)
+        assert spoon.status().state is State.MOVING
+    assert 3.0 < monitor.peak_tension <= HARD_TENSION, monitor.peak_tension
+
+
+@pytest.mark.parametrize("fidelity", FIDELITIES)
 def test_a_stop_while_the_rotor_catches_up_its_plan_is_no_contact(fidelity):
     """A pull with no feedforward, soft loops (the current loop at its least gain) and the
     current limit at 0.3 A, on sheet A: the rotor lags its plan and then catches up, and the

@@ -110,11 +110,15 @@ class DepthLoop:
         self.integrator = lim if moved > lim else max(-lim, moved)
 
     def update(self, dx_meas: float, v_meas: float, i_max: float, i_min: float,
-               with_sheet: bool = True, advance: bool = True) -> float:
+               with_sheet: bool = True, advance: bool = True,
+               pull_cap: float = math.inf) -> float:
         """One depth-loop period: advance the trajectory, return the current command (A),
         within ``[i_min, i_max]``. ``with_sheet``: the feedforward includes the sheet's force
         (False while homing, on the wound coordinate); ``advance`` False holds the trajectory
-        where it is (a move from rest waiting for still counts)."""
+        where it is (a move from rest waiting for still counts). ``pull_cap`` (m/s): the
+        pulling speed past which the P and I terms push the rotor no further toward a
+        reference ahead of it, the damping alone acting: a rotor that fell behind its plan
+        (a current limit it could not follow) rejoins it no faster than this."""
         c = self.config
         dt = 1.0 / c.depth_rate
         tr = self.trajectory
@@ -130,6 +134,10 @@ class DepthLoop:
             # where the P term (0.6 mA per um) cannot move it, so feed the friction forward
             # toward the reference; within a count it drops again, and friction holds there
             ff += math.copysign(c.friction_force, e) / c.force_per_amp
+        if e > 0.0 and v_meas > pull_cap:
+            # rejoining the plan faster than the cap allows: no push, and no windup
+            out = ff + self.kd * (v - v_meas)
+            return i_max if out > i_max else (i_min if out < i_min else out)
         out = ff + self.kp * e + self.integrator + self.kd * (v - v_meas)
         if v == 0.0 and abs(e) < counts and ff != 0.0:
             # holding within one count: friction holds, so let the integrator bleed away

@@ -32,7 +32,8 @@ def position_step(fw: Firmware, v_meas: float) -> None:
                               det.config.start_still_ticks, det.config.start_wait_ticks)
     i_limit = limits.current_limit(fw)
     i_cap = min(i_limit, tension_current_cap(fw))
-    fw.i_ref = dl.update(fw.dx_meas, v_meas, i_cap, -i_limit, advance=advance)
+    fw.i_ref = dl.update(fw.dx_meas, v_meas, i_cap, -i_limit, advance=advance,
+                         pull_cap=rejoin_speed(fw))
     fw.active_limit.position(fw.i_ref, i_cap, i_limit, tr.v, tr.v_max, tr.a, tr.a_max)
     model = fw.model_tension  # the sheet's force at dx_meas, and its viscous term
     moving = fw.state is STATE.MOVING
@@ -161,6 +162,23 @@ def drive_speed(fw: Firmware, pulling: bool) -> float:
     volts_per_speed = c.ke * c.gear_ratio / c.pulley_radius \
         + c.resistance * c.viscous_force_per_speed / c.force_per_amp
     return max(volts / volts_per_speed, 1e-3)
+
+
+#: of the impact envelope at the rotor's own pull: the speed a rotor rejoining its plan may
+#: pull at (the tracking ripple of a pull at the envelope stays below it)
+REJOIN_ENVELOPE = 1.25
+
+
+def rejoin_speed(fw: Firmware) -> float:
+    """The fastest the rotor may pull in (m/s) toward a plan ahead of it: the impact
+    envelope at its own pull (times :data:`REJOIN_ENVELOPE`), with the envelope on;
+    otherwise no cap. The plan keeps to the envelope, but a rotor the current limit let
+    fall behind is not on the plan: raised again, the limit drove it back at whatever speed
+    the current gave (17.7 mm/s into sheet D's stiff end, where the envelope is 6.7 mm/s:
+    6.4 N, past the hard limit)."""
+    if not fw.envelope_on:
+        return math.inf
+    return REJOIN_ENVELOPE * pull_speed_envelope(fw, fw.dx_meas)
 
 
 def pull_speed_envelope(fw: Firmware, dx: float) -> float:
