@@ -6,6 +6,7 @@ import dataclasses
 import pathlib
 import re
 
+import pytest
 import firmware_model
 import host_driver as hd
 from firmware_model.firmware.detector_registry import BY_DETECTOR, REGISTRY, Detector
@@ -60,3 +61,22 @@ def test_the_firmware_keys_its_statistics_by_the_registry_not_by_strings():
               "detectors.py").read_text()
     assert "ratios[Detector." in source
     assert not re.search(r"ratios\[['\"]", source)
+
+
+def test_an_impact_past_the_hard_limit_on_the_opt_out_is_no_ordinary_use():
+    """``impact_envelope`` 0 lets a close at 120 mm/s strike an almond at 7 N, past the jam
+    test's 6 N level: a real tension, whatever the test then says. The margins, which
+    measure how near ordinary use comes to a false fault, leave those ticks out (they read
+    the jam test at 0.995 of its level as the impact decayed)."""
+    board, monitor = board_with_monitor(food="almond", fidelity="reduced")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.open()
+        for name, value in (("impact_envelope", 0.0), ("current_limit", 0.85),
+                            ("speed_limit", 0.12)):
+            spoon.set_param(name, value)
+        with pytest.raises(hd.KiriSpoonError):
+            spoon.set_depth(11e-3)
+        assert Fault.JAM in spoon.status().faults
+    assert monitor.opted_out_peak > 6.0  # (N: the jam test's level at the factory limit)
+    assert monitor.margins.debounced[Detector.JAM] < 0.5

@@ -13,6 +13,7 @@ from hypothesis import given, settings, strategies as st, target
 import host_driver as hd
 from firmware_model.plant.food import FOODS
 from firmware_model.serve.embedded_board import open_board
+from firmware_model.sheet.kirigami import SHEETS
 from firmware_model.sim.truth import BELIEF_AT_REST, pull_belief_error
 from hil_stubs.reports.truth_sequences import board_with_monitor
 from hil_stubs.reports.register_sweep import run_one, run_writes, swept_registers
@@ -165,3 +166,23 @@ def test_a_sheet_register_waits_for_the_drive_off_and_then_unhomes(name):
         spoon.home(timeout=6.0)
         spoon.set_depth(6e-3)
         assert abs(pull_belief_error(board.simulator)) <= BELIEF_AT_REST
+
+
+@pytest.mark.parametrize("sheet", sorted(SHEETS))
+def test_a_sheet_written_back_as_it_is_stays_the_same_sheet(sheet):
+    """A sheet's own registers written back arrive as their float32 (0.047 m as
+    0.04699999839): the same sheet, so the home stands, and load_defaults with the drive
+    holding is no change of sheet (it was refused BUSY, as if the registers named another)."""
+    board, monitor = board_with_monitor(fidelity="reduced", sheet=sheet)
+    fw = board.simulator.firmware
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.disable()
+        for name in ("sheet_lx0", "sheet_ly0", "sheet_kx", "sheet_ky"):
+            spoon.set_param(name, spoon.get_param(name))
+        assert fw.homed
+        spoon.set_depth(0.5 * spoon.depth_limit)
+        spoon.load_defaults()
+        assert fw.homed and spoon.status().state is hd.State.HOLDING
+        assert abs(pull_belief_error(board.simulator)) <= BELIEF_AT_REST
+    assert not monitor.misdescribed

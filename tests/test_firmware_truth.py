@@ -312,6 +312,32 @@ def test_shrunk_failures_of_the_random_sequences_stay_fixed(seed):
     assert abs(pull_belief_error(machine.sim)) <= BELIEF_AT_REST
 
 
+@pytest.mark.parametrize("plant, registers, fault", [
+    ("B", "E", Fault.SHEET_MISMATCH), ("E", "C", Fault.JAM), ("E", "D", Fault.NONE)])
+def test_a_board_described_for_another_sheet_finds_out_or_keeps_its_hard_limits(
+        plant, registers, fault):
+    """A sheet's four registers written for another of the paper's sheets (the truth
+    sequences' ``reflash``): homing names a misdescription it measures, SHEET_MISMATCH, or
+    JAM where the registers name a far softer sheet; E's and D's differ too little for it
+    (7 % in homing's travel: calibration's) and the board moves on D's model, the monitor
+    holding it to its hard limits and its faults' causes. Written back for the plant's own
+    sheet, the board homes and holds true again."""
+    machine = type("Reflash", (TruthMachine,), {"fidelity": "reduced"})()
+    try:
+        machine.start(food="grape", sheet=plant)
+        machine.reflash(sheet=registers)
+        assert machine.spoon.status().faults == fault and machine.monitor.misdescribed
+        machine.set_depth(0.9 * machine.spoon.depth_limit, None)
+        machine.command("close")
+        machine.spoon.clear_faults()
+        machine.reflash(sheet=None)
+        assert not machine.monitor.misdescribed
+        machine.spoon.set_depth(3e-3)
+        assert_holding_at(machine.spoon, machine.board, 3e-3)
+    finally:
+        machine.teardown()
+
+
 @pytest.mark.parametrize("off", [0.12, 0.14, 0.18, 0.20])
 def test_homing_after_a_power_cut_mid_close_is_true_within_half_the_rest_bound(off):
     """Power cut during close() for ``off`` s: the rotor is still spinning down when the
@@ -466,9 +492,11 @@ def test_the_random_sequences_draw_what_users_call():
     assert find(SPEEDS, lambda v: v is not None and v >= speed.maximum) == speed.maximum
     assert find(SPEEDS, lambda v: v is not None and v <= speed.minimum) == speed.minimum
     assert find(TIMEOUTS, lambda t: t is None) is None
-    # every paper sheet, and every register a user may write but the sheet's own
-    from hil_stubs.reports.truth_sequences import SHEETS, WRITABLE
+    # every paper sheet, and every register a user may write, the sheet's own included
+    # (and all four at once, for another sheet or the plant's own)
+    from hil_stubs.reports.truth_sequences import SHEETS, SHEET_REGISTERS, WRITABLE
     from firmware_model.sheet.kirigami import SHEETS as PAPER
     assert {find(SHEETS, lambda s, n=n: s == n) for n in PAPER} == set(PAPER)
-    assert set(WRITABLE) == {par.name for par in regmap.PARAMS if par.access is
-                             regmap.Access.RW and not par.name.startswith("sheet_")}
+    assert set(WRITABLE) == {par.name for par in regmap.PARAMS
+                             if par.access is regmap.Access.RW}
+    assert set(SHEET_REGISTERS) == {name for name in WRITABLE if name.startswith("sheet_")}

@@ -18,6 +18,7 @@ from protocol.enums import Fault, NackReason, State
 from protocol.version import release
 
 from .axis import Firmware
+from .limits import SHEET_REGISTERS, describes_another_sheet
 from .modes import MODE
 from .param_store import ParamWriteRefused
 
@@ -62,8 +63,7 @@ def within(value: float, limit: float) -> bool:
 
 
 #: the parameters that make the sheet model: refused while the drive runs on it
-_SHEET_PARAMS = frozenset(regmap.BY_NAME[n].id for n in
-                          ("sheet_lx0", "sheet_ly0", "sheet_kx", "sheet_ky"))
+_SHEET_PARAMS = frozenset(regmap.BY_NAME[n].id for n in SHEET_REGISTERS)
 
 
 def drive_on_the_sheet(fw: Firmware) -> bool:
@@ -239,8 +239,8 @@ class Endpoint:
     def _load_defaults(self, msg: p.LoadDefaults) -> None:
         fw = self.fw
         store = fw.store
-        if fw.state is State.MOVING or (drive_on_the_sheet(fw) and any(
-                store.values[pid] != store.factory[pid] for pid in _SHEET_PARAMS)):
+        if fw.state is State.MOVING or (drive_on_the_sheet(fw) and
+                                        describes_another_sheet(fw.sheet, store.factory)):
             return self._nack(msg, NackReason.BUSY)
         self.fw.store.load_defaults()
         self.fw.apply_params()

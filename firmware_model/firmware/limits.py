@@ -6,6 +6,7 @@ import math
 from typing import TYPE_CHECKING
 
 from protocol import params as regmap
+from protocol.messages import as_float32
 
 from ..sheet.kirigami import Sheet
 from .modes import ACTION, MODE, STATE
@@ -19,6 +20,25 @@ def p(fw: Firmware, name: str) -> float:
     return fw.store.values[regmap.BY_NAME[name].id]
 
 
+#: the registers the sheet model is built from, in :class:`Sheet`'s order (``lx0, ly0`` m,
+#: ``kx, ky`` N/m)
+SHEET_REGISTERS = ("sheet_lx0", "sheet_ly0", "sheet_kx", "sheet_ky")
+_SHEET_IDS = tuple(regmap.BY_NAME[name].id for name in SHEET_REGISTERS)
+
+
+def sheet_values(values: dict[int, float]) -> tuple[float, ...]:
+    """The sheet registers' values in ``values`` (a parameter image, by id)."""
+    return tuple(values[pid] for pid in _SHEET_IDS)
+
+
+def describes_another_sheet(model: Sheet, values: dict[int, float]) -> bool:
+    """The sheet registers in ``values`` name another sheet than ``model``, compared as the
+    wire's float32 carries them: a sheet's own value written back (0.047 m arrives as
+    0.04699999839) is the same sheet, not another."""
+    return any(as_float32(new) != as_float32(old) for new, old in zip(
+        sheet_values(values), (model.lx0, model.ly0, model.kx, model.ky)))
+
+
 def apply_params(fw: Firmware) -> None:
     """Push parameter values into the parts (after boot, set_param, load_defaults)."""
     fw.current_loop.kp = p(fw, "current_kp")
@@ -28,10 +48,10 @@ def apply_params(fw: Firmware) -> None:
     dl.set_feedforward(bool(p(fw, "feedforward")),
                        with_sheet=not (fw.mode is MODE.HOMING and not fw.homed))
     fw.watchdog.timeout = p(fw, "watchdog_timeout")
-    sheet = Sheet(fw.sheet.name, fw.sheet.material, fw.sheet.thickness,
-                  fw.sheet.ribbon_width, p(fw, "sheet_lx0"), p(fw, "sheet_ly0"),
-                  p(fw, "sheet_kx"), p(fw, "sheet_ky"))
-    if sheet != fw.sheet:
+    model = fw.sheet
+    if describes_another_sheet(model, fw.store.values):
+        sheet = Sheet(model.name, model.material, model.thickness, model.ribbon_width,
+                      *sheet_values(fw.store.values))
         # another sheet model: the home was found on the old one (a homing reads the taut
         # point off the model's force), so the board is no longer homed; the endpoint takes
         # a sheet register only with the drive off the sheet

@@ -90,19 +90,27 @@ class DetectorMargins:
             last.clear()
 
     def update(self, sim: "Simulator", recent: Callable[[], Fault],
-               home_void: bool = False) -> None:
+               home_void: bool = False, opted_out: bool = False) -> None:
         """One depth tick of a powered board; ``recent()``: every fault cause the plant held
-        within the monitor's memory (asked only of a new peak); ``home_void``: the plant was
-        changed behind the board's back (a new string fitted slack) and it has not homed
-        since, which is no ordinary use (a move that arrives on a string refitted 2 mm slack
-        mid-move leaves the sheet flat: arrival's statistic reads 33.7 of its threshold)."""
+        within the monitor's memory (asked only of a new peak). Neither of these is
+        ordinary use:
+
+        * ``home_void``: the plant was changed behind the board's back (a new string fitted
+          slack) and it has not homed since (a move that arrives on a string refitted 2 mm
+          slack mid-move leaves the sheet flat: arrival's statistic reads 33.7 of its
+          threshold), or the board's sheet registers describe another sheet;
+        * ``opted_out``: the true tension passed the hard limit within the monitor's memory
+          under ``impact_envelope`` 0, the documented opt-out. Such an impact is a real
+          tension past the jam test's level, not a false reading of one (a close at
+          120 mm/s onto an almond: 7.1 N true against a 6.0 N level, which the estimate
+          reached at 0.995 of it as the impact decayed)."""
         fw, plant = sim.firmware, sim.plant
         det = fw.detectors
         det.track = True  # (a reboot builds the detectors anew)
         ratios = det.ratios
         holding = fw.state is State.HOLDING
         if plant.hbridge.sag > 0.0 or plant.load.jam_at is not None or plant.string.broken \
-                or plant.encoder.lost or fw.faults.latched or home_void:
+                or plant.encoder.lost or fw.faults.latched or home_void or opted_out:
             ratios.clear()
             self._skip()
             self._was_moving = False

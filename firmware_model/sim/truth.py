@@ -99,6 +99,23 @@ def home_travel_ratio(plant_sheet: "Sheet", board_sheet: "Sheet") -> float:
     return travel(plant_sheet) / travel(board_sheet)
 
 
+#: the relative difference beyond which a sheet register and the plant's sheet disagree (the
+#: registers hold float32: 6e-8 relative)
+_REGISTER_MATCH = 1e-6
+
+
+@functools.lru_cache(maxsize=64)
+def registers_misdescribe(plant_sheet: "Sheet", board_sheet: "Sheet") -> bool:
+    """The board's sheet model (its ``sheet_*`` registers) is not the plant's sheet: its
+    depth, its sheet force and the stretch it takes out of the pull are then another
+    sheet's, and the board cannot know its pull or depth to the truth's bounds till the
+    registers describe the sheet again (homing names a misdescription it can measure,
+    SHEET_MISMATCH; closer ones are calibration's)."""
+    return any(abs(getattr(board_sheet, f) - getattr(plant_sheet, f))
+               > _REGISTER_MATCH * abs(getattr(plant_sheet, f))
+               for f in ("lx0", "ly0", "kx", "ky"))
+
+
 def _cause_bits(sim: "Simulator", host_silent_for: float) -> int:
     """:func:`fault_causes` as the int of its bits."""
     plant, fw = sim.plant, sim.firmware
@@ -124,6 +141,12 @@ def _cause_bits(sim: "Simulator", host_silent_for: float) -> int:
         causes |= _SHEET  # the registers name another sheet
         if ratio < 1.0:
             causes |= _JAM  # (a far softer one: the real sheet reads as rigid to homing)
+    if registers_misdescribe(load.sheet, fw.sheet):
+        # the tests that read the tension against the sheet model read another sheet's: a
+        # break, a slack string or a jam is then the model's error as much as the plant's
+        # (``sheet_lx0`` written 52 mm on sheet B, 47 mm: homing passes, and a pull into the
+        # real sheet's end stop read as a break)
+        causes |= _BREAK | _SLACK | _JAM
     if host_silent_for > fw.watchdog.timeout - 2e-4:  # (the board takes a frame at its next
         causes |= _WATCHDOG                           # cycle, 0.1 ms after it was sent)
     if plant.hbridge.supply(s.current) < fw.config.undervoltage:
@@ -213,6 +236,10 @@ class TruthMonitor:
         #: the plant was changed behind the board's back (a new string fitted): the home is
         #: void until the board homes again, and the belief is not checked till then
         self.home_void = False
+        #: the board's sheet registers describe another sheet than the plant's
+        #: (:func:`registers_misdescribe`): its belief and reports are not checked, its hard
+        #: limits and its faults' causes are
+        self.misdescribed = False
         self._seen = self.sim.firmware.faults.latched
         self._in_contact = self.sim.firmware.contact
         self._causes: deque[int] = deque(maxlen=CAUSE_MEMORY)  # (fault bits)
@@ -257,9 +284,9 @@ class TruthMonitor:
                 raise TruthViolation(f"unhomed, the board reported a depth of "
                                      f"{depth * 1e3:.4f} mm, not 'not known'")
             return
-        if self.home_void or fw.state is STATE.FAULT or plant.string.broken \
-                or plant.encoder.lost or fw.faults.latched & FAULT.ENCODER \
-                or fw.state is STATE.HOMING:
+        if self.home_void or self.misdescribed or fw.state is STATE.FAULT \
+                or plant.string.broken or plant.encoder.lost \
+                or fw.faults.latched & FAULT.ENCODER or fw.state is STATE.HOMING:
             return  # (the board cannot know, and says so with a fault)
         bound = BELIEF_AT_REST if self._at_rest else self._belief_moving()
         # (a reply made between ticks carries the belief of the tick before: the truth then
@@ -300,11 +327,13 @@ class TruthMonitor:
             self._seen = FAULT.NONE
             self._in_contact = fw.contact
             return
+        self.misdescribed = registers_misdescribe(plant.load.sheet, fw.sheet)
         self._causes.append(_cause_bits(sim, sim.time - self.last_frame))
         self._tensions.append(s.tension)
         self._past_limit_left = CAUSE_MEMORY if s.tension > 1.05 * HARD_TENSION else \
             max(self._past_limit_left - 1, 0)
-        self.margins.update(sim, self._recent, self.home_void)
+        self.margins.update(sim, self._recent, self.home_void or self.misdescribed,
+                            self._past_limit_left > 0)
         latched = fw.faults.latched
         new = Fault(latched & ~self._seen) if latched != self._seen else FAULT.NONE
         self._seen = latched
@@ -332,9 +361,11 @@ class TruthMonitor:
         self._check_sent(sim)
         new_contact = fw.contact and not self._in_contact
         self._in_contact = fw.contact
-        if self.home_void or not fw.homed or fw.state is STATE.FAULT or plant.string.broken \
-                or plant.encoder.lost or latched & FAULT.ENCODER:
-            return  # (the board cannot know, and says so with a fault, or has no home yet)
+        if self.home_void or self.misdescribed or not fw.homed or fw.state is STATE.FAULT \
+                or plant.string.broken or plant.encoder.lost or latched & FAULT.ENCODER:
+            # (the board cannot know, and says so with a fault, or has no home yet, or its
+            # registers describe another sheet)
+            return
         # (a rotor whose counts froze looks stalled, as against food: an encoder lost within
         # the memory, too briefly for its fault, explains a contact, as a close whose encoder
         # is lost for 15 ms at 15 mm/s and comes back)

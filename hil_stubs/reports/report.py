@@ -258,6 +258,15 @@ def print_margins(rows: list[dict]) -> None:
             print(f"{'':14s}   held peak: {r['where']}")
 
 
+def print_margins_by_sheet(by_sheet: dict[str, dict[str, dict]]) -> None:
+    """Each detector's debounced peak (of its threshold) on each sheet's sequences."""
+    sheets = sorted(by_sheet)
+    print(f"{'held peak by sheet':18s} " + " ".join(f"{s:>5s}" for s in sheets))
+    for name in next(iter(by_sheet.values()), {}):
+        print(f"{name:18s} " + " ".join(f"{by_sheet[s][name]['debounced']:5.2f}"
+                                        for s in sheets))
+
+
 def _print(report: dict) -> None:
     if "rows" in report:
         print(f"{'component':24s} {'variant':26s} {'speed':>12s} {'unit':16s} {'error':>10s} unit")
@@ -303,6 +312,7 @@ def _print(report: dict) -> None:
             for failure in truth["failures"]:
                 print(f"--- failing batch (hypothesis seed {failure['seed']}):\n"
                       f"{failure['reproduction']}")
+            print_margins_by_sheet(truth["margins_by_sheet"])
         matrix = report["move_matrix"]
         print(f"move matrix: {matrix['moves']} moves in {matrix['runs']} runs "
               f"({matrix['points']} depths), {len(matrix['violations'])} violations")

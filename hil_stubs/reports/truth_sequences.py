@@ -43,6 +43,8 @@ from hypothesis.stateful import (RuleBasedStateMachine, initialize, invariant, r
                                  run_state_machine_as_test)
 
 import host_driver as hd
+from firmware_model.firmware.limits import SHEET_REGISTERS
+from firmware_model.firmware.param_store import factory_values
 from firmware_model.serve.embedded_board import open_board
 from firmware_model.plant import FOODS
 from firmware_model.sheet.kirigami import DEFAULT_SHEET, SHEETS as SHEET_TABLE
@@ -66,11 +68,11 @@ STROKE_LIMIT = regmap.lookup("stroke_hard_fraction").default * DEFAULT_SHEET.dx_
 DEPTH_LIMIT = float(DEFAULT_SHEET.depth(STROKE_LIMIT))
 #: the paper's sheets, one per sequence: the board is flashed for it
 SHEETS = st.sampled_from(sorted(SHEET_TABLE))
-#: the writable registers a sequence may write, anywhere in their range: all but the sheet's
-#: own (a sheet register describes the sheet; written alone it misdescribes the plant, which
-#: homing's SHEET_MISMATCH and calibration are for)
-WRITABLE = tuple(par.name for par in regmap.PARAMS if par.access is regmap.Access.RW
-                 and not par.name.startswith("sheet_"))
+#: the writable registers a sequence may write, anywhere in their range, the sheet's own
+#: included: one written alone misdescribes the plant (the monitor then holds the board to
+#: its hard limits and its faults' causes only, and homing names what it can measure,
+#: SHEET_MISMATCH), till :meth:`TruthMachine.reflash` writes a sheet's four again
+WRITABLE = tuple(par.name for par in regmap.PARAMS if par.access is regmap.Access.RW)
 #: m: how far from an edge an aimed target lands (either side), down to 5 um
 EDGE_OFFSETS = st.one_of(st.sampled_from([0.0, 5e-6, -5e-6, 20e-6, -20e-6]),
                          st.floats(-0.4e-3, 0.4e-3))
@@ -126,6 +128,8 @@ class Counts:
     #: the peak of each detector's statistic in ordinary use over the sequences
     #: (:class:`firmware_model.sim.margins.DetectorMargins`)
     margins = DetectorMargins()
+    #: the same, for the sequences on each sheet (by its letter)
+    margins_by_sheet: dict[str, DetectorMargins] = {}
 
 
 class TruthMachine(RuleBasedStateMachine):
@@ -139,6 +143,7 @@ class TruthMachine(RuleBasedStateMachine):
         Counts.sequences += 1
         Counts.steps -= 1  # (and once after initialising)
         Counts.current = -1
+        self.sheet = sheet
         self.board, self.monitor = board_with_monitor(food=food, fidelity=self.fidelity,
                                                       sheet=sheet)
         self.sim = self.board.simulator
@@ -156,8 +161,10 @@ class TruthMachine(RuleBasedStateMachine):
         if currently_in_test_context():
             for name, ratio in self.monitor.margins.debounced.items():
                 hypothesis.target(ratio, label=name.value)
-        Counts.margins.merge(DetectorMargins.from_summary(self.monitor.margins.summary(
-            f"sequence {Counts.sequences} of seed {Counts.seed}: ")))
+        seen = DetectorMargins.from_summary(self.monitor.margins.summary(
+            f"sequence {Counts.sequences} of seed {Counts.seed}: "))
+        Counts.margins.merge(seen)
+        Counts.margins_by_sheet.setdefault(self.sheet, DetectorMargins()).merge(seen)
         self.spoon.disconnect()
 
     def _call(self, fn, *args):
@@ -241,6 +248,16 @@ class TruthMachine(RuleBasedStateMachine):
         else:
             self._call(getattr(self.spoon, cmd))
 
+    @rule(sheet=st.one_of(st.none(), SHEETS))
+    def reflash(self, sheet):
+        """A lab describes its spoon anew: the drive off, the four sheet registers written
+        for one of the paper's sheets (None: the plant's own), and a home."""
+        values = factory_values(SHEET_TABLE[sheet] if sheet else self.sim.plant.load.sheet)
+        self._call(self.spoon.disable)
+        for name in SHEET_REGISTERS:
+            self._call(self.spoon.set_param, name, values[regmap.BY_NAME[name].id])
+        self._call(lambda: self.spoon.home(timeout=6.0))
+
     @rule()
     def home(self):
         self._call(lambda: self.spoon.home(timeout=6.0))
@@ -317,7 +334,10 @@ class TruthMachine(RuleBasedStateMachine):
         self.spoon.link.step(0.1)
         self.spoon.clear_faults()
         self._call(self.spoon.stop)  # (a slow move may still run; not homed: refused)
-        self.spoon.load_defaults()  # (a written limit may make any move slow)
+        # (a written limit may make any move slow; the drive off, as load_defaults needs
+        # where a sheet register names another sheet: under a drive on the sheet, BUSY)
+        self.spoon.disable()
+        self.spoon.load_defaults()
         self.spoon.home(timeout=6.0)
         depth *= self.depth_scale
         self.spoon.set_depth(depth, speed=SAFE_SPEED, timeout=3.0)
@@ -381,7 +401,7 @@ def run_batch(args: tuple[int, int, str]) -> dict:
     report)."""
     examples, seed_value, fidelity = args
     Counts.sequences = Counts.complete = Counts.steps = 0
-    Counts.margins, Counts.seed = DetectorMargins(), seed_value
+    Counts.margins, Counts.margins_by_sheet, Counts.seed = DetectorMargins(), {}, seed_value
     out = io.StringIO()
     # (hypothesis reads the seed off the machine class it runs, not off its TestCase)
     machine = hypothesis_seed(seed_value)(type(f"TruthMachine{seed_value}", (TruthMachine,),
@@ -399,7 +419,9 @@ def run_batch(args: tuple[int, int, str]) -> dict:
                 getattr(e, "__notes__", ())) for e in failures)
             failure = f"{failure}\n{out.getvalue()}".strip()
     return {"sequences": Counts.sequences, "complete": Counts.complete, "steps": Counts.steps,
-            "failure": failure, "seed": seed_value, "margins": Counts.margins.summary()}
+            "failure": failure, "seed": seed_value, "margins": Counts.margins.summary(),
+            "margins_by_sheet": {sheet: m.summary()
+                                 for sheet, m in sorted(Counts.margins_by_sheet.items())}}
 
 
 def run_sequences(total: int, batch: int = 50, workers: int | None = None,
@@ -418,12 +440,16 @@ def run_sequences(total: int, batch: int = 50, workers: int | None = None,
             results.append(r)
             prog.step(f"{sum(x['sequences'] for x in results)} sequences")
     failures = [r for r in results if r["failure"]]
-    margins = DetectorMargins()
+    margins, by_sheet = DetectorMargins(), dict[str, DetectorMargins]()
     for r in results:
         margins.merge(DetectorMargins.from_summary(r["margins"]))
+        for sheet, summary in r["margins_by_sheet"].items():
+            by_sheet.setdefault(sheet, DetectorMargins()).merge(
+                DetectorMargins.from_summary(summary))
     return {"sequences": sum(r["sequences"] for r in results),
             "steps": sum(r["steps"] for r in results), "batches": len(jobs),
             "complete": sum(r["complete"] for r in results),
             "failures": [{"seed": r["seed"], "reproduction": r["failure"]} for r in failures],
             "clean": not failures, "margins": margins.summary(),
+            "margins_by_sheet": {sheet: m.summary() for sheet, m in sorted(by_sheet.items())},
             "seeds": [job[1] for job in jobs], "hypothesis": HYPOTHESIS_VERSION}
