@@ -97,3 +97,18 @@ def taut_step(ks: float, cs: float, k_taut: float, s_pred: float, dp: float, h: 
     delta = (ks * s_pred + cs * dp / h - g) / (gk + k_taut + ks)
     stretch = s_pred - delta
     return delta, stretch, ks * stretch + cs * (dp - delta) / h
+
+
+def adc_code(current: float, lsb: float, bits: int) -> int:
+    """The current sensor's ADC code (``0 .. 2**bits - 1``) for ``current`` (A) on a
+    bipolar converter of ``lsb`` A per code with its zero at mid-scale, rounded to the
+    nearest code and clamped at the rails."""
+    code = int(current / lsb + (1 << (bits - 1)) + 0.5)
+    top = (1 << bits) - 1
+    return 0 if code < 0 else (top if code > top else code)
+
+
+def encoder_counter(angle: float, counts_per_rev: int, bits: int) -> int:
+    """The quadrature counter (``0 .. 2**bits - 1``) at the motor's ``angle`` (rad):
+    ``counts_per_rev`` edges a turn, floored as a counter counts, wrapped at ``bits``."""
+    return math.floor(angle * counts_per_rev / (2.0 * math.pi)) & ((1 << bits) - 1)

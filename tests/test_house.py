@@ -115,6 +115,11 @@ FORMULAS = {
         "(a * b + c * d / e - f) / (g + h + a)", "(a * b + c * (d - e) / f - g) / (h + i + a)")),
     "kernels.current_pi": ("firmware_model/kernels.py", (
         "-1.0 < a < 1.0 or (a >= 1.0) != (b > 0.0)",)),
+    "kernels.adc_code": ("firmware_model/kernels.py", (
+        "int(a / b + (1 << (c - 1)) + 0.5)", "int(a / b + c + 0.5)")),
+    "kernels.encoder_counter": ("firmware_model/kernels.py", (
+        "math.floor(a * b / (2.0 * math.pi)) & ((1 << c) - 1)", "math.floor(a * b / c) & d",
+        "a(b * c / d) & e", "a(b * c) & d")),
 }
 
 
@@ -152,7 +157,8 @@ def test_the_shape_search_finds_a_copy_under_other_names():
 
 def test_every_formula_has_one_definition_and_no_inline_copy():
     """One definition per formula: the friction law, the supply's sag, the sheet's width,
-    the food's load terms, the winding's I2t, the current PI's anti-windup and the taut string's step are each
+    the food's load terms, the winding's I2t, the current PI's anti-windup, the taut
+    string's step and the two sensors' readings are each
     written once (the sheet's own scalar load terms too,
     beside ``Sheet.force_slope``'s array form), and the parts, the fused cycle and
     the reduced cycle call
@@ -171,3 +177,22 @@ def test_every_formula_has_one_definition_and_no_inline_copy():
     assert found == {}
     assert not any("(copy of" in path.read_text() for path in _sources()), \
         "a (copy of ...) marker: call the definition"
+
+
+#: the longest a function in firmware_model may be, in lines (a longer one is a schedule of
+#: steps that want names of their own)
+LONGEST_FUNCTION = 100
+
+
+def _long_functions(tree: ast.AST, limit: int = LONGEST_FUNCTION) -> list[tuple[str, int]]:
+    return [(node.name, node.end_lineno - node.lineno + 1) for node in ast.walk(tree)
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+            and node.end_lineno is not None and node.end_lineno - node.lineno + 1 > limit]
+
+
+def test_no_function_in_the_simulator_is_over_a_hundred_lines():
+    found = {path.relative_to(ROOT).as_posix(): long for path, tree in _sources().items()
+             if path.is_relative_to(ROOT / "firmware_model") and (long := _long_functions(tree))}
+    assert found == {}
+    body = "\n".join(f"    x{i} = {i}" for i in range(LONGEST_FUNCTION))
+    assert _long_functions(ast.parse(f"def f():\n{body}\n")) == [("f", LONGEST_FUNCTION + 1)]

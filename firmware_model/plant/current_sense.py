@@ -4,6 +4,8 @@ from __future__ import annotations
 import random
 from dataclasses import dataclass, field
 
+from ..kernels import adc_code
+
 
 @dataclass
 class CurrentSense:
@@ -34,6 +36,4 @@ class CurrentSense:
         i = current + self.offset
         if self.noise:
             i += self._rng.gauss(0.0, self.noise)
-        code = int(i / self.lsb + (1 << (self.bits - 1)) + 0.5)
-        top = (1 << self.bits) - 1
-        return 0 if code < 0 else (top if code > top else code)
+        return adc_code(i, self.lsb, self.bits)

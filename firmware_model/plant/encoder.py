@@ -1,12 +1,12 @@
 """Magnetic quadrature encoder on the motor shaft, with a 16-bit hardware counter."""
 from __future__ import annotations
 
-import math
 import random
 from dataclasses import dataclass
 from typing import NamedTuple
 
 from .. import hot_state as role
+from ..kernels import encoder_counter
 
 
 class EncoderCounterHot(NamedTuple):
@@ -54,8 +54,9 @@ class Encoder:
         """The raw counter (0 .. 2**bits - 1) for ``motor_angle`` (rad)."""
         if self.lost:
             return self.counter
-        c = math.floor(motor_angle * self.counts_per_rev / (2.0 * math.pi))
+        c = encoder_counter(motor_angle, self.counts_per_rev, self.bits)
         if self.noise_counts and self._rng.random() < self.noise_counts:
-            c += 1 if self._rng.random() < 0.5 else -1
-        self.counter = c & ((1 << self.bits) - 1)
+            # (a count either side, wrapped as the counter wraps)
+            c = (c + (1 if self._rng.random() < 0.5 else -1)) & ((1 << self.bits) - 1)
+        self.counter = c
         return self.counter

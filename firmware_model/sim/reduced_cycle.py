@@ -31,16 +31,18 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, Callable
 
-from ..firmware.modes import MODE, STATE
+from ..firmware.modes import MODE, STATE, Mode
 from ..firmware.current_loop import MIN_SUPPLY
 from ..firmware.encoder_decoder import (FROZEN_EMF_RATE, FROZEN_TRIP, EncoderError,
                                         back_emf_speed, pll_net_force)
 from ..firmware.tension_observer import PLANNED_STILL_SPEED, STILL_SPEED
-from ..kernels import kinetic_friction, thermal_rise
+from ..kernels import adc_code, encoder_counter, kinetic_friction, thermal_rise
 from .fused_cycle import THERMAL_MARGIN
 from .reduced_plant import plant_tick
 
 if TYPE_CHECKING:  # pragma: no cover
+    from ..firmware.axis import Firmware
+    from ..plant import Plant
     from .simulator import Simulator
 
 _TWO_PI = 2.0 * math.pi
@@ -156,7 +158,7 @@ class TickConstants:
                 fw.observer.tau, fw.momentum.gain, sim.plant.motor.resistance)
 
 
-def run(sim: "Simulator", cycles: int,  # noqa: C901
+def run(sim: "Simulator", cycles: int,
         on_tick: Callable[["Simulator"], object] | None = None) -> None:
     """Advance ``sim`` by ``cycles`` cycles, a depth tick at a time where the tick is
     routine, through the parts otherwise; ``on_tick(sim)`` after each tick, as
@@ -167,112 +169,30 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
     the link and the depth task, through their own methods."""
     end = sim.cycle + cycles
     plant = sim.plant
-    s, m, encoder, sense = plant.state, plant.motor, plant.encoder, plant.current_sense
-    hb = plant.hbridge
     # the shaft, string and sheet's tick: fused, or the parts' own (the reference)
     step_with_current = plant_tick(plant) if sim.fused else plant.step_with_current
-    per_rad = encoder.counts_per_rev / _TWO_PI
-    wrap = (1 << encoder.bits) - 1
-    lsb, mid, top_code = sense.lsb, 1 << (sense.bits - 1), (1 << sense.bits) - 1
-    floor, ceil = math.floor, math.ceil  # (copysign and abs as comparisons: fewer calls)
-    still, planned_still = STILL_SPEED, PLANNED_STILL_SPEED
-    OFF, BRAKE, POSITION, CLOSING, BOOT = (MODE.OFF, MODE.BRAKE, MODE.POSITION, MODE.CLOSING,
-                                           STATE.BOOT)
     # readings through the parts' own methods (their seeded noise, a lost encoder's counts)
-    sensed = encoder.noise_counts or sense.noise or sense.offset or encoder.lost
-    fw = None
-    frames = True  # (gains may have changed since the last call)
-    while True:
+    sensed = bool(plant.encoder.noise_counts or plant.current_sense.noise
+                  or plant.current_sense.offset or plant.encoder.lost)
+    fw = sim.firmware
+    k = _constants(sim)
+    frames = False
+    while sim.cycle < end:
         if frames or sim.firmware is not fw:
             # (a new firmware after a reboot or a power cycle; a gain written by a frame)
             frames = False
             fw = sim.firmware
-            if sim.tick_constants is None or sim.tick_constants.key != TickConstants.key_of(sim):
-                sim.tick_constants = TickConstants(sim)
-            k = sim.tick_constants
-            c, cl, enc, obs, mom = fw.config, fw.current_loop, fw.encoder, fw.observer, \
-                fw.momentum
-            thermal, tr_of = cl.thermal, fw.depth_loop
-            fold_start, r_th, tau_th = (thermal.foldback_start, thermal.resistance_thermal,
-                                        thermal.time_constant)
-            n, tick_dt = k.n, k.n * k.dt
-            hot_limit = min(thermal.foldback_start, thermal.fault_level) - THERMAL_MARGIN
-            trip = 0.9 * c.overcurrent_trip
-            c_res, c_ke, c2p, fpa, ffr, vfs, rm = (
-                c.resistance, c.ke, c.counts_to_pulley, c.force_per_amp, c.friction_force,
-                c.viscous_force_per_speed, c.reflected_mass)
-            cpr_fw = c.counts_per_motor_rev
-            k_adc = 2.0 * c.adc_full_scale / (1 << c.adc_bits)
-            # (the tick's matrices as scalars: a tuple subscript a term costs a tenth of
-            # the tick's arithmetic)
-            an0, an1, an2, an3 = k.a_n
-            al0, al1, al2, al3 = k.a_last
-            sn0, sn1, sn2, sn3 = k.s_n
-            sl0, sl1, sl2, sl3 = k.s_last
-            tn0, tn1 = k.t_n[0], k.t_n[1]
-            b_cmd0, b_cmd1, b_emf0 = k.b_cmd[0], k.b_cmd[1], k.b_emf[0]
-            mn0, mn1, mn2, mn3 = k.pll_n
-            pc0, pc1 = k.pll_count
-            pa0, pa1 = k.pll_accel
-            step_from, vsum_from = k.pll_step_from, k.vsum_step_from
-            vs0, vs1, vs_count, vs_accel = (k.vsum_state[0], k.vsum_state[1], k.vsum_count,
-                                            k.vsum_accel)
-            step_n0, step_n1, vsum_n = step_from[n][0], step_from[n][1], vsum_from[n]
-            filter_keep, mom_keep, mom_const = k.filter_keep, k.mom_keep, k.mom_const
-            mom_sum_keep, mom_sum_const = k.mom_sum_keep, k.mom_sum_const
-            m_ke, m_r = m.ke, m.resistance
-        if sim.cycle >= end:
-            return
+            k = _constants(sim)
         mode = fw.mode
-        routine = end - sim.cycle >= n and sim.powered and fw.state is not BOOT \
-            and fw.cycle % n == 0 and enc.last_raw is not None and not cl.errors \
-            and not enc.errors and thermal.rise < hot_limit
+        routine = end - sim.cycle >= k.n and _routine(sim)
+        if routine and sim.to_board:
+            frames = True
+            sim.serve_link()
+            # (a frame may have rebooted the board in place: BOOT, its parts built anew)
+            routine = _routine(sim)
+            mode = fw.mode
         if routine:
-            if sim.to_board:
-                frames = True
-                sim.serve_link()
-                mode = fw.mode
-            # --- the bridge over the tick: the current loop's closed-loop response --------
-            i0 = s.current
-            duty = 0.0
-            if mode is OFF:
-                i_mean = i_end = 0.0
-            elif mode is BRAKE:  # the winding shorted: the R-L step toward -ke w / R
-                i_inf = -m_ke * s.speed / m_r
-                i_end = i_inf + (i0 - i_inf) * k.decay_n
-                total = n * i_inf + (i0 - i_inf) * k.decay_sum  # i_0 .. i_(n-1)
-                i_mean = (2.0 * total - i0 + i_end) / (2 * n)
-            else:
-                limit = fw.current_limit()  # (the parts' drive sets it again if they run)
-                rise = thermal.rise
-                lim = limit * (1.0 if rise <= fold_start else thermal.foldback())
-                i_ref = fw.i_ref
-                cmd = lim if i_ref > lim else (-lim if i_ref < -lim else i_ref)
-                w_est = enc.vel_est * _TWO_PI / cpr_fw
-                ff = c_ke * w_est + c_res * cmd  # the loop's feedforward
-                b0 = cmd * b_cmd0 + (c_ke * w_est - m_ke * s.speed) * b_emf0
-                b1 = cmd * b_cmd1
-                integ = cl.integrator
-                i_end = an0 * i0 + an1 * integ + sn0 * b0 + sn1 * b1
-                integ_end = an2 * i0 + an3 * integ + sn2 * b0 + sn3 * b1
-                i_last = al0 * i0 + al1 * integ + sl0 * b0 + sl1 * b1
-                integ_last = al2 * i0 + al3 * integ + sl2 * b0 + sl3 * b1
-                supply = hb.supply(i0)
-                vmax = supply if supply > MIN_SUPPLY else MIN_SUPPLY  # (MIN_SUPPLY > 0)
-                v_first = cl.kp * (cmd - i0) + integ + ff
-                v_last = cl.kp * (cmd - i_last) + integ_last + ff
-                if not (-vmax < v_first < vmax and -vmax < v_last < vmax) or \
-                        not (-trip <= i0 <= trip and -trip <= i_end <= trip
-                             and -trip <= cmd <= trip):
-                    routine = False  # saturated, or the trip within reach: the parts' ticks
-                else:
-                    total = sn0 * i0 + sn1 * integ + tn0 * b0 + tn1 * b1
-                    i_mean = (2.0 * total - i0 + i_end) / (2 * n)
-                    cl.load_hot(limit=limit, integrator=integ_end,
-                                clamped=i_ref > lim or i_ref < -lim)
-                    thermal.load_hot(rise=thermal_rise(rise, c_res * i_mean * i_mean, r_th,
-                                                       tau_th, tick_dt))  # (its update)
-                    duty = v_last / vmax
+            routine, i_mean, i_end, duty = _bridge_tick(fw, k, plant, mode)
         if not routine:  # through the parts, one PWM period
             frames = True  # (it serves the link itself)
             sim.cycle_once()
@@ -280,101 +200,11 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
                 return
             continue
         # --- the shaft, string and sheet over the tick --------------------------------
-        angle0 = s.angle
-        step_with_current(i_mean, i_end, tick_dt, mode is not OFF)
-        sim.cycle += n
-        # --- the readings at the tick's end (plant.sense()) ---------------------------
-        if sensed:
-            readings = plant.sense()
-            raw, code, supply = readings.encoder, readings.current_adc, readings.supply_voltage
-        else:
-            code = int(s.current / lsb + mid + 0.5)
-            code = 0 if code < 0 else (top_code if code > top_code else code)
-            raw = floor(s.angle * per_rad) & wrap
-            encoder.counter = raw
-            supply = hb.supply(s.current)
-        i_meas = (code - cl.zero_code) * k_adc
-        # --- the estimators over the tick, in closed form -----------------------------
-        tr = tr_of.trajectory
-        active = mode is not OFF and mode is not BRAKE
-        homed = fw.homed
-        model_t = fw.model_tension
-        vel0 = enc.vel_est
-        speed = vel0 * c2p
-        # the PLL's acceleration: what the mean current should give against the model's load
-        accel = pll_net_force(c, i_mean, model_t, speed) / rm / c2p if active and homed else 0.0
-        last_raw = enc.last_raw
-        assert last_raw is not None  # (eligible: the decoder has read the counter)
-        delta = (raw - last_raw + 0x8000) % 0x10000 - 0x8000
-        pos0, count0 = enc.pos_est, float(enc.extended_count)
-        pos = mn0 * pos0 + mn1 * vel0 + pc0 * count0 + pa0 * accel
-        vel = mn2 * pos0 + mn3 * vel0 + pc1 * count0 + pa1 * accel
-        vsum = vs0 * pos0 + vs1 * vel0 + vs_count * count0 + \
-            vs_accel * accel  # counts/s, summed over the tick's readings
-        # each count edge the shaft's travel (linear over the tick) crossed shows from the
-        # first reading after it; a lost or noisy encoder's counts change at the tick's end
-        if sensed or delta == 0:
-            pos += step_n0 * delta
-            vel += step_n1 * delta
-            vsum += vsum_n * delta
-        else:
-            a0 = angle0 * per_rad
-            span = s.angle * per_rad - a0
-            # an edge crossed before the tick and not read yet shows from its first reading:
-            # the parts read the counter as a cycle starts, so a tick through the parts
-            # leaves unread an edge its last cycle crossed (counted here as one the tick's
-            # travel crossed, it fell in the wrong reading, and the PLL's speed and the
-            # momentum observer jumped: a false contact on sheet A, a host's step ending
-            # mid-tick)
-            unread = ((floor(a0) & wrap) - last_raw + 0x8000) % 0x10000 - 0x8000
-            if unread:
-                pos += step_from[1][0] * unread
-                vel += step_from[1][1] * unread
-                vsum += vsum_from[1] * unread
-            crossed = delta - unread
-            sign = 1 if crossed > 0 else -1
-            first = floor(a0) + (1 if crossed > 0 else 0)  # the first edge crossed
-            for edge in range(first, first + crossed, sign) if span else ():
-                j = ceil((edge - a0) / span * n)
-                j = 1 if j < 1 else (n if j > n else j)
-                pos += sign * step_from[j][0]
-                vel += sign * step_from[j][1]
-                vsum += sign * vsum_from[j]
-        frozen = enc.frozen_time
-        emf_speed = back_emf_speed(c, duty, supply, i_meas) if active else 0.0
-        if delta == 0 and abs(emf_speed) * cpr_fw / _TWO_PI > FROZEN_EMF_RATE:
-            frozen += tick_dt
-            if frozen > FROZEN_TRIP:
-                enc.errors |= EncoderError.FROZEN
-        else:
-            frozen = 0.0
-        enc.load_hot(extended_count=enc.extended_count + delta, last_raw=raw, pos_est=pos,
-                     vel_est=vel, frozen_time=frozen)
-        v_pull = vel * c2p
-        # the tension low-pass, its input held over the tick
-        tr_v = tr.v
-        v = tr_v if tr_v > planned_still or tr_v < -planned_still else v_pull
-        fric = kinetic_friction(ffr, vfs, v) if v > still or v < -still else 0.0
-        raw_t = fpa * i_mean - fric - rm * tr.a
-        filtered = raw_t + (obs.filtered - raw_t) * filter_keep
-        obs.load_hot(tension=filtered if filtered > 0.0 else 0.0, filtered=filtered)
-        # the momentum observer, on the PLL's speeds summed over the tick
-        if homed and (mode is POSITION or mode is CLOSING) and \
-                (v_pull > still or v_pull < -still):
-            u = fpa * i_mean - kinetic_friction(ffr, vfs, v_pull) - model_t
-            gain = mom.gain
-            p0 = mom.momentum if speed > still or speed < -still else rm * speed
-            v_total = vsum * c2p  # m/s: v_1 .. v_n
-            v_before = (v_total + speed - v_pull) / n  # the mean of v_0 .. v_(n-1)
-            drive = u + gain * rm * v_before
-            p_end = mom_keep * p0 + mom_const * drive
-            p_total = mom_sum_keep * p0 + mom_sum_const * drive
-            mom.load_hot(momentum=p_end, residual=gain * (rm * v_pull - p_end),
-                         residual_sum=mom.residual_sum + gain * (rm * v_total - p_total))
-        else:  # (MomentumObserver.reset)
-            mom.load_hot(momentum=rm * v_pull, residual=0.0, residual_sum=mom.residual_sum)
-        fw.load_hot(cycle=fw.cycle + n, duty=duty if active else 0.0, supply=supply,
-                    i_meas=i_meas)
+        angle0 = plant.state.angle
+        step_with_current(i_mean, i_end, k.n * k.dt, mode is not MODE.OFF)
+        sim.cycle += k.n
+        _estimators_tick(fw, k, plant, mode, i_mean, duty, _readings(plant, sensed), angle0,
+                         sensed)
         # --- the board's 1 kHz code, through its own methods ----------------------------
         if sim.to_board:
             frames = True
@@ -382,3 +212,211 @@ def run(sim: "Simulator", cycles: int,  # noqa: C901
         fw.depth_task()  # (due: the tick is aligned to the depth rate)
         if on_tick is not None and on_tick(sim):
             return
+
+
+def _constants(sim: "Simulator") -> TickConstants:
+    """The board's tick constants, rebuilt when a gain they are raised from changed."""
+    if sim.tick_constants is None or sim.tick_constants.key != TickConstants.key_of(sim):
+        sim.tick_constants = TickConstants(sim)
+    return sim.tick_constants
+
+
+def _hot_limit(fw: "Firmware") -> float:
+    """K: a winding this hot goes to the parts (the foldback or OVERTEMP within reach)."""
+    thermal = fw.current_loop.thermal
+    return min(thermal.foldback_start, thermal.fault_level) - THERMAL_MARGIN
+
+
+def _routine(sim: "Simulator") -> bool:
+    """The next tick may run in closed form: a powered, booted board at a tick boundary,
+    its decoder read, no part error latched, the winding below :func:`_hot_limit`."""
+    fw = sim.firmware
+    cl, enc = fw.current_loop, fw.encoder
+    return sim.powered and fw.state is not STATE.BOOT and fw.cycle % fw.config.decimation == 0 \
+        and enc.last_raw is not None and not cl.errors and not enc.errors \
+        and cl.thermal.rise < _hot_limit(fw)
+
+
+def _bridge_tick(fw: "Firmware", k: TickConstants, plant: "Plant",
+                 mode: Mode) -> tuple[bool, float, float, float]:
+    """The bridge over the tick, the current loop's closed-loop response to the command:
+    ``(routine, i_mean, i_end, duty)``, the mean and the end current (A) and the last
+    period's duty; ``routine`` False (nothing changed) when the duty would saturate or the
+    overcurrent trip is within reach, for the parts' own ticks. Driving, it leaves the
+    current loop's integrator and limit and the winding's rise at the tick's end."""
+    s, m, n = plant.state, plant.motor, k.n
+    i0 = s.current
+    if mode is MODE.OFF:
+        return True, 0.0, 0.0, 0.0
+    if mode is MODE.BRAKE:  # the winding shorted: the R-L step toward -ke w / R
+        i_inf = -m.ke * s.speed / m.resistance
+        i_end = i_inf + (i0 - i_inf) * k.decay_n
+        total = n * i_inf + (i0 - i_inf) * k.decay_sum  # i_0 .. i_(n-1)
+        return True, (2.0 * total - i0 + i_end) / (2 * n), i_end, 0.0
+    c, cl = fw.config, fw.current_loop
+    thermal = cl.thermal
+    an0, an1, an2, an3 = k.a_n
+    al0, al1, al2, al3 = k.a_last
+    sn0, sn1, sn2, sn3 = k.s_n
+    sl0, sl1, sl2, sl3 = k.s_last
+    limit = fw.current_limit()  # (the parts' drive sets it again if they run)
+    rise = thermal.rise
+    lim = limit * (1.0 if rise <= thermal.foldback_start else thermal.foldback())
+    i_ref = fw.i_ref
+    cmd = lim if i_ref > lim else (-lim if i_ref < -lim else i_ref)
+    w_est = fw.encoder.vel_est * _TWO_PI / c.counts_per_motor_rev
+    ff = c.ke * w_est + c.resistance * cmd  # the loop's feedforward
+    b0 = cmd * k.b_cmd[0] + (c.ke * w_est - m.ke * s.speed) * k.b_emf[0]
+    b1 = cmd * k.b_cmd[1]
+    integ = cl.integrator
+    i_end = an0 * i0 + an1 * integ + sn0 * b0 + sn1 * b1
+    integ_end = an2 * i0 + an3 * integ + sn2 * b0 + sn3 * b1
+    i_last = al0 * i0 + al1 * integ + sl0 * b0 + sl1 * b1
+    integ_last = al2 * i0 + al3 * integ + sl2 * b0 + sl3 * b1
+    supply = plant.hbridge.supply(i0)
+    vmax = supply if supply > MIN_SUPPLY else MIN_SUPPLY  # (MIN_SUPPLY > 0)
+    v_first = cl.kp * (cmd - i0) + integ + ff
+    v_last = cl.kp * (cmd - i_last) + integ_last + ff
+    trip = 0.9 * c.overcurrent_trip
+    if not (-vmax < v_first < vmax and -vmax < v_last < vmax) or \
+            not (-trip <= i0 <= trip and -trip <= i_end <= trip and -trip <= cmd <= trip):
+        return False, 0.0, 0.0, 0.0  # saturated, or the trip within reach: the parts' ticks
+    total = sn0 * i0 + sn1 * integ + k.t_n[0] * b0 + k.t_n[1] * b1
+    i_mean = (2.0 * total - i0 + i_end) / (2 * n)
+    cl.load_hot(limit=limit, integrator=integ_end, clamped=i_ref > lim or i_ref < -lim)
+    thermal.load_hot(rise=thermal_rise(rise, c.resistance * i_mean * i_mean,
+                                       thermal.resistance_thermal, thermal.time_constant,
+                                       n * k.dt))  # (its update)
+    return True, i_mean, i_end, v_last / vmax
+
+
+def _readings(plant: "Plant", sensed: bool) -> tuple[int, int, float]:
+    """The readings at the tick's end, as ``plant.sense()`` takes them: the encoder's
+    counter, the current's ADC code and the supply (V)."""
+    if sensed:
+        readings = plant.sense()
+        return readings.encoder, readings.current_adc, readings.supply_voltage
+    s, encoder, sense = plant.state, plant.encoder, plant.current_sense
+    code = adc_code(s.current, sense.lsb, sense.bits)
+    raw = encoder_counter(s.angle, encoder.counts_per_rev, encoder.bits)
+    encoder.counter = raw
+    return raw, code, plant.hbridge.supply(s.current)
+
+
+def _pll_tick(k: TickConstants, pos0: float, vel0: float, count0: float, accel: float,
+              delta: int, unread: int, a0: float, a1: float,
+              by_edge: bool) -> tuple[float, float, float]:
+    """The PLL over the tick in closed form: ``(pos, vel, vsum)`` in counts, counts/s and
+    counts/s summed over the tick's readings, from ``(pos0, vel0)`` and the extended count
+    ``count0`` with the acceleration ``accel`` (counts/s^2) held. ``delta`` counts came in
+    over the tick: at its end (``by_edge`` False: a lost or noisy encoder's counts), or each
+    at the first reading after the shaft's travel (linear from ``a0`` to ``a1``, in counts)
+    crossed its edge, ``unread`` of them crossed before the tick and shown from its first
+    reading."""
+    n = k.n
+    mn0, mn1, mn2, mn3 = k.pll_n
+    pc0, pc1 = k.pll_count
+    pa0, pa1 = k.pll_accel
+    step_from, vsum_from = k.pll_step_from, k.vsum_step_from
+    pos = mn0 * pos0 + mn1 * vel0 + pc0 * count0 + pa0 * accel
+    vel = mn2 * pos0 + mn3 * vel0 + pc1 * count0 + pa1 * accel
+    vsum = k.vsum_state[0] * pos0 + k.vsum_state[1] * vel0 + k.vsum_count * count0 + \
+        k.vsum_accel * accel  # counts/s, summed over the tick's readings
+    if not by_edge or delta == 0:
+        return (pos + step_from[n][0] * delta, vel + step_from[n][1] * delta,
+                vsum + vsum_from[n] * delta)
+    span = a1 - a0
+    # an edge crossed before the tick and not read yet shows from its first reading: the
+    # parts read the counter as a cycle starts, so a tick through the parts leaves unread
+    # an edge its last cycle crossed (counted as one this tick's travel crossed, it would
+    # fall in the wrong reading and jump the PLL's speed and the momentum observer)
+    if unread:
+        pos += step_from[1][0] * unread
+        vel += step_from[1][1] * unread
+        vsum += vsum_from[1] * unread
+    crossed = delta - unread
+    sign = 1 if crossed > 0 else -1
+    first = math.floor(a0) + (1 if crossed > 0 else 0)  # the first edge crossed
+    for edge in range(first, first + crossed, sign) if span else ():
+        j = math.ceil((edge - a0) / span * n)
+        j = 1 if j < 1 else (n if j > n else j)
+        pos += sign * step_from[j][0]
+        vel += sign * step_from[j][1]
+        vsum += sign * vsum_from[j]
+    return pos, vel, vsum
+
+
+def _estimators_tick(fw: "Firmware", k: TickConstants, plant: "Plant", mode: Mode,
+                     i_mean: float, duty: float, readings: tuple[int, int, float],
+                     angle0: float, sensed: bool) -> None:
+    """The board's PWM-rate estimators over the tick, in closed form, their inputs held:
+    the encoder's PLL and frozen-count watch, the tension low-pass and the momentum
+    observer, from the ``readings`` at the tick's end (counter, ADC code, supply V) and the
+    mean current ``i_mean`` (A); the shaft turned from ``angle0`` (rad) to the plant's
+    angle."""
+    raw, code, supply = readings
+    c, enc = fw.config, fw.encoder
+    tick_dt = k.n * k.dt
+    c2p, rm, cpr_fw = c.counts_to_pulley, c.reflected_mass, c.counts_per_motor_rev
+    k_adc = 2.0 * c.adc_full_scale / (1 << c.adc_bits)
+    i_meas = (code - fw.current_loop.zero_code) * k_adc
+    active = mode is not MODE.OFF and mode is not MODE.BRAKE
+    vel0 = enc.vel_est
+    speed = vel0 * c2p
+    # the PLL's acceleration: what the mean current should give against the model's load
+    accel = pll_net_force(c, i_mean, fw.model_tension, speed) / rm / c2p \
+        if active and fw.homed else 0.0
+    last_raw = enc.last_raw
+    assert last_raw is not None  # (eligible: the decoder has read the counter)
+    delta = (raw - last_raw + 0x8000) % 0x10000 - 0x8000
+    # each count edge the shaft's travel (linear over the tick) crossed shows from the
+    # first reading after it; a lost or noisy encoder's counts change at the tick's end
+    per_rad = plant.encoder.counts_per_rev / _TWO_PI
+    a0 = angle0 * per_rad
+    wrap = (1 << plant.encoder.bits) - 1
+    unread = ((math.floor(a0) & wrap) - last_raw + 0x8000) % 0x10000 - 0x8000
+    pos, vel, vsum = _pll_tick(k, enc.pos_est, vel0, float(enc.extended_count), accel, delta,
+                               unread, a0, plant.state.angle * per_rad, not sensed)
+    frozen = enc.frozen_time
+    emf_speed = back_emf_speed(c, duty, supply, i_meas) if active else 0.0
+    if delta == 0 and abs(emf_speed) * cpr_fw / _TWO_PI > FROZEN_EMF_RATE:
+        frozen += tick_dt
+        if frozen > FROZEN_TRIP:
+            enc.errors |= EncoderError.FROZEN
+    else:
+        frozen = 0.0
+    enc.load_hot(extended_count=enc.extended_count + delta, last_raw=raw, pos_est=pos,
+                 vel_est=vel, frozen_time=frozen)
+    _observers_tick(fw, k, mode, i_mean, speed, vel * c2p, vsum * c2p)
+    fw.load_hot(cycle=fw.cycle + k.n, duty=duty if active else 0.0, supply=supply,
+                i_meas=i_meas)
+
+
+def _observers_tick(fw: "Firmware", k: TickConstants, mode: Mode, i_mean: float,
+                    speed: float, v_pull: float, v_total: float) -> None:
+    """The tension low-pass, its input held over the tick, and the momentum observer on
+    the PLL's speeds summed over it: the pull's speed ``speed`` at the tick's start and
+    ``v_pull`` at its end, ``v_total`` summed over its readings (m/s)."""
+    c, obs, mom = fw.config, fw.observer, fw.momentum
+    ffr, vfs, rm, fpa = c.friction_force, c.viscous_force_per_speed, c.reflected_mass, \
+        c.force_per_amp
+    tr = fw.depth_loop.trajectory
+    tr_v = tr.v
+    v = tr_v if tr_v > PLANNED_STILL_SPEED or tr_v < -PLANNED_STILL_SPEED else v_pull
+    fric = kinetic_friction(ffr, vfs, v) if v > STILL_SPEED or v < -STILL_SPEED else 0.0
+    raw_t = fpa * i_mean - fric - rm * tr.a
+    filtered = raw_t + (obs.filtered - raw_t) * k.filter_keep
+    obs.load_hot(tension=filtered if filtered > 0.0 else 0.0, filtered=filtered)
+    if fw.homed and (mode is MODE.POSITION or mode is MODE.CLOSING) and \
+            (v_pull > STILL_SPEED or v_pull < -STILL_SPEED):
+        u = fpa * i_mean - kinetic_friction(ffr, vfs, v_pull) - fw.model_tension
+        gain = mom.gain
+        p0 = mom.momentum if speed > STILL_SPEED or speed < -STILL_SPEED else rm * speed
+        v_before = (v_total + speed - v_pull) / k.n  # the mean of v_0 .. v_(n-1)
+        drive = u + gain * rm * v_before
+        p_end = k.mom_keep * p0 + k.mom_const * drive
+        p_total = k.mom_sum_keep * p0 + k.mom_sum_const * drive
+        mom.load_hot(momentum=p_end, residual=gain * (rm * v_pull - p_end),
+                     residual_sum=mom.residual_sum + gain * (rm * v_total - p_total))
+    else:  # (MomentumObserver.reset)
+        mom.load_hot(momentum=rm * v_pull, residual=0.0, residual_sum=mom.residual_sum)
