@@ -200,6 +200,11 @@ class _BoardLoop:
         self.ff, self.vfs, self.rm = c.friction_force, c.viscous_force_per_speed, \
             c.reflected_mass
         self.cpr_fw, self.oc_trip = c.counts_per_motor_rev, c.overcurrent_trip
+        # the parts' thresholds as attributes (compiled, an attribute is a load, where
+        # another module's global is a dictionary lookup)
+        self.still, self.planned_still = STILL_SPEED, PLANNED_STILL_SPEED
+        self.frozen_emf_rate, self.frozen_handover = FROZEN_EMF_RATE, FROZEN_HANDOVER
+        self.min_supply = MIN_SUPPLY
         self.config = c
         self.fw = fw
         self.load(fw)
@@ -268,7 +273,7 @@ class _BoardLoop:
     def measure(self, raw: int, i_meas: float, supply: float) -> None:
         """:meth:`Firmware.measure` on a routine cycle: the decoder's PLL with the model's
         acceleration, its frozen-count watch, the tension low-pass, the momentum observer."""
-        c2p, rm, still = self.c2p, self.rm, STILL_SPEED
+        c2p, rm, still = self.c2p, self.rm, self.still
         vel = self.vel
         accel = pll_net_force(self.config, i_meas, self.model_t, vel * c2p) / rm \
             if self.accel_on else 0.0
@@ -282,13 +287,14 @@ class _BoardLoop:
         self.vel = vel
         if count_step == 0 and self.active and abs(back_emf_speed(
                 self.config, self.duty_prev, supply, i_meas)) * self.cpr_fw / _TWO_PI > \
-                FROZEN_EMF_RATE:
+                self.frozen_emf_rate:
             self.frozen += self.dt  # counts still while the back-EMF says the shaft turns
         else:
             self.frozen = 0.0
         v_pull = vel * c2p
         tr_v = self.tr_v
-        v = tr_v if tr_v > PLANNED_STILL_SPEED or tr_v < -PLANNED_STILL_SPEED else v_pull
+        planned_still = self.planned_still
+        v = tr_v if tr_v > planned_still or tr_v < -planned_still else v_pull
         fric = kinetic_friction(self.ff, self.vfs, v) if v > still or v < -still else 0.0
         self.lp += self.k_lp * (self.fpa * i_meas - fric - rm * self.tr_a - self.lp)
         if self.mom_on:
@@ -319,7 +325,7 @@ class _BoardLoop:
         duty, self.integ = current_pi(i_cmd, i_meas, self.integ, self.kp, self.k_int,
                                       self.c_ke * (self.vel * 2.0 * math.pi / self.cpr_fw),
                                       c_res * i_cmd,
-                                      supply if supply > MIN_SUPPLY else MIN_SUPPLY)
+                                      supply if supply > self.min_supply else self.min_supply)
         self.duty_prev = duty
         return duty, True
 
@@ -447,11 +453,12 @@ def _next_segment(bd: _BoardLoop, sim_cycle: int, end: int, decim: int, code: in
     seg = min(end, (sim_cycle // decim + 1) * decim,
               sim_cycle + decim - bd.cycle % decim) - sim_cycle
     frozen, rise, rare_rise, oc_trip = bd.frozen, bd.rise, bd.rare_rise, bd.oc_trip
-    if seg > 1 and (frozen + seg * dt > FROZEN_HANDOVER or rise + seg * dt * (
+    handover = bd.frozen_handover
+    if seg > 1 and (frozen + seg * dt > handover or rise + seg * dt * (
             bd.c_res * oc_trip * oc_trip * bd.r_th + abs(rise)) / bd.tau_th > rare_rise):
         seg = 1
     rare = overcurrent or frames or bd.rare or i_meas > oc_trip or i_meas < -oc_trip or \
-        rise > rare_rise or frozen > FROZEN_HANDOVER
+        rise > rare_rise or frozen > handover
     return seg, rare
 
 

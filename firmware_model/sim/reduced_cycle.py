@@ -158,6 +158,34 @@ class TickConstants:
                 fw.observer.tau, fw.momentum.gain, sim.plant.motor.resistance)
 
 
+class _Board:
+    """What the ticks read of one board and no tick changes: its config's scalars, the
+    thresholds its parts test against and the enum members it is compared with, as
+    attributes (compiled, an attribute is a load, where another module's global is a
+    dictionary lookup)."""
+
+    def __init__(self, fw: "Firmware") -> None:
+        c, thermal = fw.config, fw.current_loop.thermal
+        self.off, self.brake, self.position, self.closing = (MODE.OFF, MODE.BRAKE,
+                                                             MODE.POSITION, MODE.CLOSING)
+        self.boot = STATE.BOOT
+        self.still, self.planned_still = STILL_SPEED, PLANNED_STILL_SPEED
+        self.frozen_emf_rate, self.frozen_trip = FROZEN_EMF_RATE, FROZEN_TRIP
+        self.min_supply = MIN_SUPPLY
+        #: K: a winding this hot goes to the parts (the foldback or OVERTEMP within reach)
+        self.hot_limit = min(thermal.foldback_start, thermal.fault_level) - THERMAL_MARGIN
+        self.fold_start = thermal.foldback_start
+        self.r_th, self.tau_th = thermal.resistance_thermal, thermal.time_constant
+        self.trip = 0.9 * c.overcurrent_trip
+        self.decimation = c.decimation
+        self.c_res, self.c_ke, self.c2p, self.fpa = (c.resistance, c.ke, c.counts_to_pulley,
+                                                     c.force_per_amp)
+        self.ffr, self.vfs, self.rm = (c.friction_force, c.viscous_force_per_speed,
+                                       c.reflected_mass)
+        self.cpr_fw = c.counts_per_motor_rev
+        self.k_adc = 2.0 * c.adc_full_scale / (1 << c.adc_bits)
+
+
 def run(sim: "Simulator", cycles: int,
         on_tick: Callable[["Simulator"], object] | None = None) -> None:
     """Advance ``sim`` by ``cycles`` cycles, a depth tick at a time where the tick is
@@ -175,24 +203,24 @@ def run(sim: "Simulator", cycles: int,
     sensed = bool(plant.encoder.noise_counts or plant.current_sense.noise
                   or plant.current_sense.offset or plant.encoder.lost)
     fw = sim.firmware
-    k = _constants(sim)
+    k, b = _constants(sim), _Board(fw)
     frames = False
     while sim.cycle < end:
         if frames or sim.firmware is not fw:
             # (a new firmware after a reboot or a power cycle; a gain written by a frame)
             frames = False
             fw = sim.firmware
-            k = _constants(sim)
+            k, b = _constants(sim), _Board(fw)
         mode = fw.mode
-        routine = end - sim.cycle >= k.n and _routine(sim)
+        routine = end - sim.cycle >= k.n and _routine(sim, b)
         if routine and sim.to_board:
             frames = True
             sim.serve_link()
             # (a frame may have rebooted the board in place: BOOT, its parts built anew)
-            routine = _routine(sim)
+            routine = _routine(sim, b)
             mode = fw.mode
         if routine:
-            routine, i_mean, i_end, duty = _bridge_tick(fw, k, plant, mode)
+            routine, i_mean, i_end, duty = _bridge_tick(fw, k, b, plant, mode)
         if not routine:  # through the parts, one PWM period
             frames = True  # (it serves the link itself)
             sim.cycle_once()
@@ -201,10 +229,10 @@ def run(sim: "Simulator", cycles: int,
             continue
         # --- the shaft, string and sheet over the tick --------------------------------
         angle0 = plant.state.angle
-        step_with_current(i_mean, i_end, k.n * k.dt, mode is not MODE.OFF)
+        step_with_current(i_mean, i_end, k.n * k.dt, mode is not b.off)
         sim.cycle += k.n
-        _estimators_tick(fw, k, plant, mode, i_mean, duty, _readings(plant, sensed), angle0,
-                         sensed)
+        _estimators_tick(fw, k, b, plant, mode, i_mean, duty, _readings(plant, sensed),
+                         angle0, sensed)
         # --- the board's 1 kHz code, through its own methods ----------------------------
         if sim.to_board:
             frames = True
@@ -221,23 +249,17 @@ def _constants(sim: "Simulator") -> TickConstants:
     return sim.tick_constants
 
 
-def _hot_limit(fw: "Firmware") -> float:
-    """K: a winding this hot goes to the parts (the foldback or OVERTEMP within reach)."""
-    thermal = fw.current_loop.thermal
-    return min(thermal.foldback_start, thermal.fault_level) - THERMAL_MARGIN
-
-
-def _routine(sim: "Simulator") -> bool:
+def _routine(sim: "Simulator", b: _Board) -> bool:
     """The next tick may run in closed form: a powered, booted board at a tick boundary,
-    its decoder read, no part error latched, the winding below :func:`_hot_limit`."""
+    its decoder read, no part error latched, the winding below ``b.hot_limit``."""
     fw = sim.firmware
     cl, enc = fw.current_loop, fw.encoder
-    return sim.powered and fw.state is not STATE.BOOT and fw.cycle % fw.config.decimation == 0 \
+    return sim.powered and fw.state is not b.boot and fw.cycle % b.decimation == 0 \
         and enc.last_raw is not None and not cl.errors and not enc.errors \
-        and cl.thermal.rise < _hot_limit(fw)
+        and cl.thermal.rise < b.hot_limit
 
 
-def _bridge_tick(fw: "Firmware", k: TickConstants, plant: "Plant",
+def _bridge_tick(fw: "Firmware", k: TickConstants, b: _Board, plant: "Plant",
                  mode: Mode) -> tuple[bool, float, float, float]:
     """The bridge over the tick, the current loop's closed-loop response to the command:
     ``(routine, i_mean, i_end, duty)``, the mean and the end current (A) and the last
@@ -246,14 +268,14 @@ def _bridge_tick(fw: "Firmware", k: TickConstants, plant: "Plant",
     current loop's integrator and limit and the winding's rise at the tick's end."""
     s, m, n = plant.state, plant.motor, k.n
     i0 = s.current
-    if mode is MODE.OFF:
+    if mode is b.off:
         return True, 0.0, 0.0, 0.0
-    if mode is MODE.BRAKE:  # the winding shorted: the R-L step toward -ke w / R
+    if mode is b.brake:  # the winding shorted: the R-L step toward -ke w / R
         i_inf = -m.ke * s.speed / m.resistance
         i_end = i_inf + (i0 - i_inf) * k.decay_n
         total = n * i_inf + (i0 - i_inf) * k.decay_sum  # i_0 .. i_(n-1)
         return True, (2.0 * total - i0 + i_end) / (2 * n), i_end, 0.0
-    c, cl = fw.config, fw.current_loop
+    cl = fw.current_loop
     thermal = cl.thermal
     an0, an1, an2, an3 = k.a_n
     al0, al1, al2, al3 = k.a_last
@@ -261,12 +283,12 @@ def _bridge_tick(fw: "Firmware", k: TickConstants, plant: "Plant",
     sl0, sl1, sl2, sl3 = k.s_last
     limit = fw.current_limit()  # (the parts' drive sets it again if they run)
     rise = thermal.rise
-    lim = limit * (1.0 if rise <= thermal.foldback_start else thermal.foldback())
+    lim = limit * (1.0 if rise <= b.fold_start else thermal.foldback())
     i_ref = fw.i_ref
     cmd = lim if i_ref > lim else (-lim if i_ref < -lim else i_ref)
-    w_est = fw.encoder.vel_est * _TWO_PI / c.counts_per_motor_rev
-    ff = c.ke * w_est + c.resistance * cmd  # the loop's feedforward
-    b0 = cmd * k.b_cmd[0] + (c.ke * w_est - m.ke * s.speed) * k.b_emf[0]
+    w_est = fw.encoder.vel_est * _TWO_PI / b.cpr_fw
+    ff = b.c_ke * w_est + b.c_res * cmd  # the loop's feedforward
+    b0 = cmd * k.b_cmd[0] + (b.c_ke * w_est - m.ke * s.speed) * k.b_emf[0]
     b1 = cmd * k.b_cmd[1]
     integ = cl.integrator
     i_end = an0 * i0 + an1 * integ + sn0 * b0 + sn1 * b1
@@ -274,18 +296,17 @@ def _bridge_tick(fw: "Firmware", k: TickConstants, plant: "Plant",
     i_last = al0 * i0 + al1 * integ + sl0 * b0 + sl1 * b1
     integ_last = al2 * i0 + al3 * integ + sl2 * b0 + sl3 * b1
     supply = plant.hbridge.supply(i0)
-    vmax = supply if supply > MIN_SUPPLY else MIN_SUPPLY  # (MIN_SUPPLY > 0)
+    vmax = supply if supply > b.min_supply else b.min_supply  # (min_supply > 0)
     v_first = cl.kp * (cmd - i0) + integ + ff
     v_last = cl.kp * (cmd - i_last) + integ_last + ff
-    trip = 0.9 * c.overcurrent_trip
+    trip = b.trip
     if not (-vmax < v_first < vmax and -vmax < v_last < vmax) or \
             not (-trip <= i0 <= trip and -trip <= i_end <= trip and -trip <= cmd <= trip):
         return False, 0.0, 0.0, 0.0  # saturated, or the trip within reach: the parts' ticks
     total = sn0 * i0 + sn1 * integ + k.t_n[0] * b0 + k.t_n[1] * b1
     i_mean = (2.0 * total - i0 + i_end) / (2 * n)
     cl.load_hot(limit=limit, integrator=integ_end, clamped=i_ref > lim or i_ref < -lim)
-    thermal.load_hot(rise=thermal_rise(rise, c.resistance * i_mean * i_mean,
-                                       thermal.resistance_thermal, thermal.time_constant,
+    thermal.load_hot(rise=thermal_rise(rise, b.c_res * i_mean * i_mean, b.r_th, b.tau_th,
                                        n * k.dt))  # (its update)
     return True, i_mean, i_end, v_last / vmax
 
@@ -346,7 +367,7 @@ def _pll_tick(k: TickConstants, pos0: float, vel0: float, count0: float, accel: 
     return pos, vel, vsum
 
 
-def _estimators_tick(fw: "Firmware", k: TickConstants, plant: "Plant", mode: Mode,
+def _estimators_tick(fw: "Firmware", k: TickConstants, b: _Board, plant: "Plant", mode: Mode,
                      i_mean: float, duty: float, readings: tuple[int, int, float],
                      angle0: float, sensed: bool) -> None:
     """The board's PWM-rate estimators over the tick, in closed form, their inputs held:
@@ -357,10 +378,9 @@ def _estimators_tick(fw: "Firmware", k: TickConstants, plant: "Plant", mode: Mod
     raw, code, supply = readings
     c, enc = fw.config, fw.encoder
     tick_dt = k.n * k.dt
-    c2p, rm, cpr_fw = c.counts_to_pulley, c.reflected_mass, c.counts_per_motor_rev
-    k_adc = 2.0 * c.adc_full_scale / (1 << c.adc_bits)
-    i_meas = (code - fw.current_loop.zero_code) * k_adc
-    active = mode is not MODE.OFF and mode is not MODE.BRAKE
+    c2p, rm, cpr_fw = b.c2p, b.rm, b.cpr_fw
+    i_meas = (code - fw.current_loop.zero_code) * b.k_adc
+    active = mode is not b.off and mode is not b.brake
     vel0 = enc.vel_est
     speed = vel0 * c2p
     # the PLL's acceleration: what the mean current should give against the model's load
@@ -379,39 +399,39 @@ def _estimators_tick(fw: "Firmware", k: TickConstants, plant: "Plant", mode: Mod
                                unread, a0, plant.state.angle * per_rad, not sensed)
     frozen = enc.frozen_time
     emf_speed = back_emf_speed(c, duty, supply, i_meas) if active else 0.0
-    if delta == 0 and abs(emf_speed) * cpr_fw / _TWO_PI > FROZEN_EMF_RATE:
+    if delta == 0 and abs(emf_speed) * cpr_fw / _TWO_PI > b.frozen_emf_rate:
         frozen += tick_dt
-        if frozen > FROZEN_TRIP:
+        if frozen > b.frozen_trip:
             enc.errors |= EncoderError.FROZEN
     else:
         frozen = 0.0
     enc.load_hot(extended_count=enc.extended_count + delta, last_raw=raw, pos_est=pos,
                  vel_est=vel, frozen_time=frozen)
-    _observers_tick(fw, k, mode, i_mean, speed, vel * c2p, vsum * c2p)
+    _observers_tick(fw, k, b, mode is b.position or mode is b.closing, i_mean, speed,
+                    vel * c2p, vsum * c2p)
     fw.load_hot(cycle=fw.cycle + k.n, duty=duty if active else 0.0, supply=supply,
                 i_meas=i_meas)
 
 
-def _observers_tick(fw: "Firmware", k: TickConstants, mode: Mode, i_mean: float,
-                    speed: float, v_pull: float, v_total: float) -> None:
+def _observers_tick(fw: "Firmware", k: TickConstants, b: _Board, tracking: bool,
+                    i_mean: float, speed: float, v_pull: float, v_total: float) -> None:
     """The tension low-pass, its input held over the tick, and the momentum observer on
-    the PLL's speeds summed over it: the pull's speed ``speed`` at the tick's start and
-    ``v_pull`` at its end, ``v_total`` summed over its readings (m/s)."""
-    c, obs, mom = fw.config, fw.observer, fw.momentum
-    ffr, vfs, rm, fpa = c.friction_force, c.viscous_force_per_speed, c.reflected_mass, \
-        c.force_per_amp
+    the PLL's speeds summed over it (``tracking``: the mode is one it runs in, POSITION or
+    CLOSING): the pull's speed ``speed`` at the tick's start and ``v_pull`` at its end,
+    ``v_total`` summed over its readings (m/s)."""
+    obs, mom = fw.observer, fw.momentum
+    ffr, vfs, rm, fpa, still = b.ffr, b.vfs, b.rm, b.fpa, b.still
     tr = fw.depth_loop.trajectory
     tr_v = tr.v
-    v = tr_v if tr_v > PLANNED_STILL_SPEED or tr_v < -PLANNED_STILL_SPEED else v_pull
-    fric = kinetic_friction(ffr, vfs, v) if v > STILL_SPEED or v < -STILL_SPEED else 0.0
+    v = tr_v if tr_v > b.planned_still or tr_v < -b.planned_still else v_pull
+    fric = kinetic_friction(ffr, vfs, v) if v > still or v < -still else 0.0
     raw_t = fpa * i_mean - fric - rm * tr.a
     filtered = raw_t + (obs.filtered - raw_t) * k.filter_keep
     obs.load_hot(tension=filtered if filtered > 0.0 else 0.0, filtered=filtered)
-    if fw.homed and (mode is MODE.POSITION or mode is MODE.CLOSING) and \
-            (v_pull > STILL_SPEED or v_pull < -STILL_SPEED):
+    if fw.homed and tracking and (v_pull > still or v_pull < -still):
         u = fpa * i_mean - kinetic_friction(ffr, vfs, v_pull) - fw.model_tension
         gain = mom.gain
-        p0 = mom.momentum if speed > STILL_SPEED or speed < -STILL_SPEED else rm * speed
+        p0 = mom.momentum if speed > still or speed < -still else rm * speed
         v_before = (v_total + speed - v_pull) / k.n  # the mean of v_0 .. v_(n-1)
         drive = u + gain * rm * v_before
         p_end = k.mom_keep * p0 + k.mom_const * drive
