@@ -164,8 +164,13 @@ class _Board:
     attributes (compiled, an attribute is a load, where another module's global is a
     dictionary lookup)."""
 
-    def __init__(self, fw: "Firmware") -> None:
+    def __init__(self, fw: "Firmware", plant: "Plant") -> None:
         c, thermal = fw.config, fw.current_loop.thermal
+        encoder, sense = plant.encoder, plant.current_sense
+        self.cpr, self.enc_bits = encoder.counts_per_rev, encoder.bits
+        self.per_rad = encoder.counts_per_rev / _TWO_PI
+        self.wrap = (1 << encoder.bits) - 1
+        self.lsb, self.adc_bits = sense.lsb, sense.bits
         self.off, self.brake, self.position, self.closing = (MODE.OFF, MODE.BRAKE,
                                                              MODE.POSITION, MODE.CLOSING)
         self.boot = STATE.BOOT
@@ -203,14 +208,14 @@ def run(sim: "Simulator", cycles: int,
     sensed = bool(plant.encoder.noise_counts or plant.current_sense.noise
                   or plant.current_sense.offset or plant.encoder.lost)
     fw = sim.firmware
-    k, b = _constants(sim), _Board(fw)
+    k, b = _constants(sim), _Board(fw, plant)
     frames = False
     while sim.cycle < end:
         if frames or sim.firmware is not fw:
             # (a new firmware after a reboot or a power cycle; a gain written by a frame)
             frames = False
             fw = sim.firmware
-            k, b = _constants(sim), _Board(fw)
+            k, b = _constants(sim), _Board(fw, plant)
         mode = fw.mode
         routine = end - sim.cycle >= k.n and _routine(sim, b)
         if routine and sim.to_board:
@@ -231,7 +236,7 @@ def run(sim: "Simulator", cycles: int,
         angle0 = plant.state.angle
         step_with_current(i_mean, i_end, k.n * k.dt, mode is not b.off)
         sim.cycle += k.n
-        _estimators_tick(fw, k, b, plant, mode, i_mean, duty, _readings(plant, sensed),
+        _estimators_tick(fw, k, b, plant, mode, i_mean, duty, _readings(plant, b, sensed),
                          angle0, sensed)
         # --- the board's 1 kHz code, through its own methods ----------------------------
         if sim.to_board:
@@ -311,16 +316,16 @@ def _bridge_tick(fw: "Firmware", k: TickConstants, b: _Board, plant: "Plant",
     return True, i_mean, i_end, v_last / vmax
 
 
-def _readings(plant: "Plant", sensed: bool) -> tuple[int, int, float]:
+def _readings(plant: "Plant", b: _Board, sensed: bool) -> tuple[int, int, float]:
     """The readings at the tick's end, as ``plant.sense()`` takes them: the encoder's
     counter, the current's ADC code and the supply (V)."""
     if sensed:
         readings = plant.sense()
         return readings.encoder, readings.current_adc, readings.supply_voltage
-    s, encoder, sense = plant.state, plant.encoder, plant.current_sense
-    code = adc_code(s.current, sense.lsb, sense.bits)
-    raw = encoder_counter(s.angle, encoder.counts_per_rev, encoder.bits)
-    encoder.counter = raw
+    s = plant.state
+    code = adc_code(s.current, b.lsb, b.adc_bits)
+    raw = encoder_counter(s.angle, b.cpr, b.enc_bits)
+    plant.encoder.counter = raw
     return raw, code, plant.hbridge.supply(s.current)
 
 
@@ -391,10 +396,9 @@ def _estimators_tick(fw: "Firmware", k: TickConstants, b: _Board, plant: "Plant"
     delta = (raw - last_raw + 0x8000) % 0x10000 - 0x8000
     # each count edge the shaft's travel (linear over the tick) crossed shows from the
     # first reading after it; a lost or noisy encoder's counts change at the tick's end
-    per_rad = plant.encoder.counts_per_rev / _TWO_PI
+    per_rad = b.per_rad
     a0 = angle0 * per_rad
-    wrap = (1 << plant.encoder.bits) - 1
-    unread = ((math.floor(a0) & wrap) - last_raw + 0x8000) % 0x10000 - 0x8000
+    unread = ((math.floor(a0) & b.wrap) - last_raw + 0x8000) % 0x10000 - 0x8000
     pos, vel, vsum = _pll_tick(k, enc.pos_est, vel0, float(enc.extended_count), accel, delta,
                                unread, a0, plant.state.angle * per_rad, not sensed)
     frozen = enc.frozen_time
