@@ -112,3 +112,29 @@ def encoder_counter(angle: float, counts_per_rev: int, bits: int) -> int:
     """The quadrature counter (``0 .. 2**bits - 1``) at the motor's ``angle`` (rad):
     ``counts_per_rev`` edges a turn, floored as a counter counts, wrapped at ``bits``."""
     return math.floor(angle * counts_per_rev / (2.0 * math.pi)) & ((1 << bits) - 1)
+
+
+def shaft_kick(speed: float, torque: float, dt: float, coulomb: float, viscous: float,
+               inertia: float) -> float:
+    """A shaft's speed (rad/s) after ``dt`` s of ``torque`` (N*m) from ``speed``, on an
+    ``inertia`` (kg*m^2) with ``coulomb`` (N*m) and ``viscous`` (N*m*s/rad) friction, with
+    stick-slip: a shaft at rest stays there while static friction can hold the torque, and
+    friction stops a slowing shaft at 0 instead of reversing it."""
+    if speed == 0.0:  # at the zero already
+        return _through_zero(speed, torque, dt, coulomb, viscous, inertia)
+    new = speed + dt * (torque - kinetic_friction(coulomb, viscous, speed)) / inertia
+    if (new > 0.0) != (speed > 0.0):
+        return _through_zero(speed, torque, dt, coulomb, viscous, inertia)
+    return new
+
+
+def _through_zero(speed: float, torque: float, dt: float, coulomb: float, viscous: float,
+                  inertia: float) -> float:
+    """:func:`shaft_kick` for a shaft that reaches 0 within ``dt``: stuck if static friction
+    holds ``torque``, else reversed, with friction turned round at the zero (applying the
+    old direction's friction for the whole ``dt`` would over-drive the reversal by up to
+    ``2 coulomb dt / J``); from rest, friction opposes the torque that breaks it loose."""
+    if abs(torque) <= coulomb:
+        return 0.0
+    to_zero = speed * inertia / (kinetic_friction(coulomb, viscous, speed) - torque)
+    return (dt - to_zero) * (torque - math.copysign(coulomb, torque)) / inertia

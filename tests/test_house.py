@@ -115,6 +115,8 @@ FORMULAS = {
         "(a * b + c * d / e - f) / (g + h + a)", "(a * b + c * (d - e) / f - g) / (h + i + a)")),
     "kernels.current_pi": ("firmware_model/kernels.py", (
         "-1.0 < a < 1.0 or (a >= 1.0) != (b > 0.0)",)),
+    "kernels.shaft_kick": ("firmware_model/kernels.py", (
+        "(a - b) * (c - math.copysign(d, c)) / e",)),
     "kernels.adc_code": ("firmware_model/kernels.py", (
         "int(a / b + (1 << (c - 1)) + 0.5)", "int(a / b + c + 0.5)")),
     "kernels.encoder_counter": ("firmware_model/kernels.py", (
@@ -158,7 +160,7 @@ def test_the_shape_search_finds_a_copy_under_other_names():
 def test_every_formula_has_one_definition_and_no_inline_copy():
     """One definition per formula: the friction law, the supply's sag, the sheet's width,
     the food's load terms, the winding's I2t, the current PI's anti-windup, the taut
-    string's step and the two sensors' readings are each
+    string's step, the shaft's kick and the two sensors' readings are each
     written once (the sheet's own scalar load terms too,
     beside ``Sheet.force_slope``'s array form), and the parts, the fused cycle and
     the reduced cycle call

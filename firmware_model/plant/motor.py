@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..kernels import kinetic_friction
+from ..kernels import shaft_kick
 
 
 @dataclass
@@ -40,30 +40,7 @@ class DCMotor:
         """
         return math.exp(-dt / self.electrical_time_constant)
 
-    def friction_torque(self, speed: float) -> float:
-        """Coulomb plus viscous torque (N*m) opposing a non-zero ``speed`` (rad/s)."""
-        return kinetic_friction(self.coulomb, self.viscous, speed)
-
     def kick(self, speed: float, torque: float, dt: float) -> float:
         """The shaft speed (rad/s) after ``dt`` s of ``torque`` (N*m) from ``speed``, with
-        stick-slip: a shaft at rest stays there while static friction can hold the torque,
-        and friction stops a slowing shaft at 0 instead of reversing it."""
-        if speed == 0.0:  # at the zero already
-            return self.through_zero(speed, torque, dt)
-        friction = kinetic_friction(self.coulomb, self.viscous, speed)
-        new = speed + dt * (torque - friction) / self.inertia
-        if (new > 0.0) != (speed > 0.0):
-            return self.through_zero(speed, torque, dt)
-        return new
-
-    def through_zero(self, speed: float, torque: float, dt: float) -> float:
-        """The speed after ``dt`` for a shaft that reaches 0 within it: stuck if static
-        friction holds ``torque``, else reversed, with friction turned round at the zero
-        (applying the old direction's friction for the whole ``dt`` would over-drive the
-        reversal by up to ``2 coulomb dt / J``); from rest, friction opposes the torque that
-        breaks the shaft loose."""
-        if abs(torque) <= self.coulomb:
-            return 0.0
-        to_zero = speed * self.inertia / (self.friction_torque(speed) - torque)
-        return (dt - to_zero) * (torque - math.copysign(self.coulomb, torque)) / self.inertia
-
+        stick-slip (:func:`firmware_model.kernels.shaft_kick`)."""
+        return shaft_kick(speed, torque, dt, self.coulomb, self.viscous, self.inertia)

@@ -29,8 +29,8 @@ from ..firmware.encoder_decoder import (FROZEN_EMF_RATE, FROZEN_TRIP, back_emf_s
 from ..firmware.modes import MODE, STATE
 from ..firmware.tension_observer import PLANNED_STILL_SPEED, STILL_SPEED
 from ..kernels import (adc_code, current_pi, encoder_counter, food_load_terms,
-                       kinetic_friction, pll_step, sheet_load_terms, sheet_width, taut_step,
-                       thermal_rise)
+                       kinetic_friction, pll_step, shaft_kick, sheet_load_terms, sheet_width,
+                       taut_step, thermal_rise)
 from ..plant import Plant, SensorReadings
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -65,6 +65,7 @@ class _PlantLoop:
         self.cpr, self.enc_bits = plant.encoder.counts_per_rev, plant.encoder.bits
         self.lsb, self.adc_bits = plant.current_sense.lsb, plant.current_sense.bits
         self.m_r, self.m_ke, self.m_kt = m.resistance, m.ke, m.kt
+        self.coulomb, self.viscous, self.inertia = m.coulomb, m.viscous, m.inertia
         self.decay, self.to_motor = plant.current_decay_factor, plant.tension_to_torque
         self.h = h = plant.substep_dt
         self.half_h = h * 0.5
@@ -120,7 +121,8 @@ class _PlantLoop:
         """One cycle of :meth:`Plant.step` at ``duty`` on ``supply`` (V), the bridge
         ``enabled`` or open: per substep, a half kick, the drift (with the R-L step), the
         string and the sheet, a half kick."""
-        hb, m, load = self.hb, self.motor, self.load
+        hb, load = self.hb, self.load
+        coulomb, viscous, inertia = self.coulomb, self.viscous, self.inertia
         m_kt, to_motor, half_h, h = self.m_kt, self.to_motor, self.half_h, self.h
         current, speed, angle, dx, tension, squeeze, p = (
             self.current, self.speed, self.angle, self.dx, self.tension, self.squeeze, self.p)
@@ -133,7 +135,7 @@ class _PlantLoop:
                 current = 0.0
             w = speed
             torque = m_kt * current - tension * to_motor
-            w_half = m.kick(w, torque, half_h)
+            w_half = shaft_kick(w, torque, half_h, coulomb, viscous, inertia)
             angle += h * w_half
             if enabled:
                 i_inf = (duty * supply - self.m_ke * w_half) / self.m_r
@@ -167,7 +169,7 @@ class _PlantLoop:
                     dx, tension, squeeze = self.plant.contact_step(dx_old, delta, tension,
                                                                    p_old, p, h)
             torque = m_kt * current - tension * to_motor
-            speed = m.kick(w_half, torque, half_h)
+            speed = shaft_kick(w_half, torque, half_h, coulomb, viscous, inertia)
         self.current, self.speed, self.angle, self.dx = current, speed, angle, dx
         self.tension, self.squeeze, self.p = tension, squeeze, p
 
