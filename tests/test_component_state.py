@@ -6,27 +6,87 @@ from __future__ import annotations
 import ast
 import pathlib
 
-from firmware_source import FIRMWARE, assignment_targets
-#: each component, by the Firmware attribute that holds it, and the module that owns it
+from firmware_source import FIRMWARE
+#: each component, by the attribute that holds it, and the module that owns it (writes its
+#: fields); the rest of the firmware reads them and calls their methods
 OWNERS = {"grip_state": "grip", "count_motion": "count_motion", "settling": "settling",
-          "active_limit": "active_limit"}
+          "active_limit": "active_limit", "encoder": "encoder_decoder",
+          "current_loop": "current_loop", "thermal": "current_loop",
+          "observer": "tension_observer", "momentum": "tension_observer",
+          "depth_loop": "depth_loop", "feedforward": "depth_loop",
+          "trajectory": "trajectory", "homing": "homing", "faults": "faults",
+          "watchdog": "watchdog", "detectors": "detectors", "store": "param_store"}
+#: where the firmware's parts are built anew (a reset)
+BUILDERS = {("axis", "power_up"), ("axis", "boot")}
+
+
+def _component_of(node: ast.expr, aliases: dict[str, str]) -> str | None:
+    """The component ``node`` names: ``<anything>.<component>``, or a local name bound to
+    one in the same function (``tr = fw.depth_loop.trajectory``)."""
+    if isinstance(node, ast.Attribute) and node.attr in OWNERS:
+        return node.attr
+    if isinstance(node, ast.Name):
+        return aliases.get(node.id)
+    return None
+
+
+def _aliases(func: ast.AST) -> dict[str, str]:
+    """Local names a function binds to a component (plain and tuple assignments)."""
+    found: dict[str, str] = {}
+    for node in ast.walk(func):
+        if not isinstance(node, ast.Assign):
+            continue
+        for target in node.targets:
+            if isinstance(target, ast.Tuple) and isinstance(node.value, ast.Tuple):
+                pairs = list(zip(target.elts, node.value.elts))
+            else:
+                pairs = [(target, node.value)]
+            for name, value in pairs:
+                if isinstance(name, ast.Name) and isinstance(value, ast.Attribute) and \
+                        value.attr in OWNERS:
+                    found[name.id] = value.attr
+    return found
 
 
 def writes_to_components(root: pathlib.Path = FIRMWARE) -> list[tuple[str, str, int]]:
     """Every write to a component's field outside its owner: (module, what, line). A field
-    write is ``<anything>.<component>.<field> = ...``; rebinding ``<x>.<component>`` itself
-    anywhere but ``axis.power_up`` counts too."""
+    write is ``<anything>.<component>.<field> = ...`` or a write through a local alias of a
+    component; rebinding ``fw.<component>`` or ``self.<component>`` anywhere but where a
+    reset builds the parts (:data:`BUILDERS`) counts too."""
     found = []
-    for module, func, line, target in assignment_targets(root):
-        if not isinstance(target, ast.Attribute):
+    for path in sorted(root.glob("*.py")):
+        module = path.stem
+        tree = ast.parse(path.read_text())
+        for func in ast.walk(tree):
+            if not isinstance(func, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                continue
+            aliases = _aliases(func)
+            for line, target in _targets(func):
+                if not isinstance(target, ast.Attribute):
+                    continue
+                part = _component_of(target.value, aliases)
+                if part is not None and OWNERS[part] != module:
+                    found.append((module, ast.unparse(target), line))
+                rebinds = target.attr in OWNERS and isinstance(target.value, ast.Name) and \
+                    target.value.id in ("fw", "self") and OWNERS[target.attr] != module
+                if rebinds and (module, func.name) not in BUILDERS:
+                    found.append((module, ast.unparse(target), line))
+    return sorted(set(found), key=lambda f: (f[0], f[2], f[1]))
+
+
+def _targets(func: ast.AST):
+    """``(line, target)`` for every target assigned in ``func`` (a tuple's one by one; a
+    subscript's container: ``x.values[k] = v`` writes ``x.values``)."""
+    for node in ast.walk(func):
+        if isinstance(node, ast.Assign):
+            targets = list(node.targets)
+        elif isinstance(node, (ast.AugAssign, ast.AnnAssign)):
+            targets = [node.target]
+        else:
             continue
-        inner = target.value
-        if isinstance(inner, ast.Attribute) and inner.attr in OWNERS and \
-                OWNERS[inner.attr] != module:
-            found.append((module, ast.unparse(target), line))
-        if target.attr in OWNERS and (module, func) != ("axis", "power_up"):
-            found.append((module, ast.unparse(target), line))
-    return found
+        for target in targets:
+            for elt in (target.elts if isinstance(target, ast.Tuple) else [target]):
+                yield node.lineno, (elt.value if isinstance(elt, ast.Subscript) else elt)
 
 
 def test_no_module_writes_another_components_fields():
@@ -35,10 +95,14 @@ def test_no_module_writes_another_components_fields():
 
 def test_the_walk_finds_a_write_from_outside(tmp_path):
     (tmp_path / "motion.py").write_text(
-        "def f(fw):\n    fw.grip_state.until, x = 1.0, 2\n    fw.grip_state = None\n")
+        "def f(fw):\n    fw.grip_state.until, x = 1.0, 2\n    fw.grip_state = None\n"
+        "    tr = fw.depth_loop.trajectory\n    tr.v_max = 0.1\n"
+        "    fw.store.values[3] = 1.0\n")
     (tmp_path / "grip.py").write_text("def g(fw):\n    fw.grip_state.until = 1.0\n")
     assert writes_to_components(tmp_path) == [("motion", "fw.grip_state.until", 2),
-                                              ("motion", "fw.grip_state", 3)]
+                                              ("motion", "fw.grip_state", 3),
+                                              ("motion", "tr.v_max", 5),
+                                              ("motion", "fw.store.values", 6)]
 
 
 def test_the_grip_state_is_one_object_the_firmware_reads():

@@ -213,10 +213,10 @@ class Firmware:
             self.depth_loop.reset(self.dx_meas)
         # from rest, the move waits for still counts (DetectorConfig.start_still_ticks)
         self.settling.start_move(from_rest=self.state is not STATE.MOVING and tr.v == 0.0)
-        tr.target = dx
-        tr.v_max = self.move_speed = speed
-        tr.a_max = limits.accel_limit(self)  # (every move plans at the limit; homing
-        # plans at its own, and a homing that failed leaves it)
+        self.move_speed = speed
+        # (every move plans at the acceleration limit; homing plans at its own, and a
+        # homing that failed leaves it)
+        tr.plan(dx, speed, limits.accel_limit(self))
         self.contact = False
         self.enter(Event.CLOSE if closing else Event.MOVE)
         self.detectors.reset_motion()

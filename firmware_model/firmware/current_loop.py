@@ -105,6 +105,22 @@ class CurrentLoop:
     def reset(self) -> None:
         self.integrator = 0.0
 
+    def set_gains(self, kp: float, ki: float) -> None:
+        """The PI's gains: ``kp`` V/A, ``ki`` V/(A s)."""
+        self.kp, self.ki = kp, ki
+
+    def set_limit(self, limit: float) -> None:
+        """The current limit (A) the next periods clamp the command to."""
+        self.limit = limit
+
+    def set_zero(self, code: float) -> None:
+        """The ADC code at zero current, as calibrated at boot."""
+        self.zero_code = code
+
+    def clear_errors(self) -> None:
+        """A fault cleared: the loop's latched errors go."""
+        self.errors = CurrentLoopError.NONE
+
     def adc_to_amps(self, code: int) -> float:
         """Measured current (A) from the ADC code, less the zero calibrated at boot."""
         c = self.config

@@ -87,6 +87,14 @@ class DepthLoop:
     integrator: float = 0.0
     integrator_limit: float = 0.5  #: A
 
+    def set_gains(self, kp: float, ki: float, kd: float) -> None:
+        """The PID's gains: ``kp`` A/m, ``ki`` A/(m s), ``kd`` A s/m."""
+        self.kp, self.ki, self.kd = kp, ki, kd
+
+    def set_sheet(self, sheet: Sheet) -> None:
+        """The sheet model the feedforward takes the sheet's force from."""
+        self.feedforward.sheet = sheet
+
     def reset(self, x: float) -> None:
         self.trajectory.reset(x)
         self.integrator = 0.0

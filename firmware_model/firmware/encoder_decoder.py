@@ -130,6 +130,14 @@ class EncoderDecoder:
         return self.pos_est * c.counts_to_pulley - tension / c.string_stiffness + \
             self.home_offset
 
+    def set_home_offset(self, offset: float) -> None:
+        """The home found: ``dx = string wound - stretch + offset`` (m)."""
+        self.home_offset = offset
+
+    def clear_errors(self) -> None:
+        """A fault cleared: the decoder's latched errors go."""
+        self.errors = EncoderError.NONE
+
     def set_home(self, dx_here: float, tension: float) -> None:
         """Declare that the sheet is at pull ``dx_here`` now, at ``tension``."""
         self.home_offset = dx_here - (self.pulley_position

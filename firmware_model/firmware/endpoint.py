@@ -255,7 +255,7 @@ class Endpoint:
         self._ack(msg)
 
     def _set_telemetry(self, msg: p.SetTelemetry) -> None:
-        self.fw.store.values[regmap.BY_NAME["telemetry_rate"].id] = float(msg.rate)
+        self.fw.store.publish("telemetry_rate", float(msg.rate))
         self._ack(msg)
 
     def _set_param(self, msg: p.SetParam) -> None:
@@ -274,7 +274,7 @@ class Endpoint:
         except ValueError:  # e.g. sheet axes that make no sheet
             fits = False
         if not fits:  # undo: nothing half-applied
-            fw.store.values = old
+            fw.store.restore(old)
             fw.apply_params()
             return self._nack(msg, NackReason.OUT_OF_RANGE)
         self.outbox.append(p.ParamValue(msg.seq, msg.param, value))

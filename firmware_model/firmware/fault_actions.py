@@ -63,8 +63,8 @@ def clear_faults(fw: Firmware) -> None:
     fw.faults.clear()
     if latched & UNHOMING:
         fw.homed = False
-    fw.current_loop.errors = type(fw.current_loop.errors).NONE
-    fw.encoder.errors = type(fw.encoder.errors).NONE
+    fw.current_loop.clear_errors()
+    fw.encoder.clear_errors()
     if was_holding and fw.mode is MODE.POSITION:
         # the hold stays where the cap left the sheet: food that pushed a capped rotor
         # back out would otherwise be squeezed again by the PID alone, outside any move's

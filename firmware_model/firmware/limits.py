@@ -41,13 +41,12 @@ def describes_another_sheet(model: Sheet, values: dict[int, float]) -> bool:
 
 def apply_params(fw: Firmware) -> None:
     """Push parameter values into the parts (after boot, set_param, load_defaults)."""
-    fw.current_loop.kp = p(fw, "current_kp")
-    fw.current_loop.ki = p(fw, "current_ki")
+    fw.current_loop.set_gains(p(fw, "current_kp"), p(fw, "current_ki"))
     dl = fw.depth_loop
-    dl.kp, dl.ki, dl.kd = p(fw, "depth_kp"), p(fw, "depth_ki"), p(fw, "depth_kd")
+    dl.set_gains(p(fw, "depth_kp"), p(fw, "depth_ki"), p(fw, "depth_kd"))
     dl.set_feedforward(bool(p(fw, "feedforward")),
                        with_sheet=not (fw.mode is MODE.HOMING and not fw.homed))
-    fw.watchdog.timeout = p(fw, "watchdog_timeout")
+    fw.watchdog.set_timeout(p(fw, "watchdog_timeout"))
     model = fw.sheet
     if describes_another_sheet(model, fw.store.values):
         sheet = Sheet(model.name, model.material, model.thickness, model.ribbon_width,
@@ -55,7 +54,8 @@ def apply_params(fw: Firmware) -> None:
         # another sheet model: the home was found on the old one (a homing reads the taut
         # point off the model's force), so the board is no longer homed; the endpoint takes
         # a sheet register only with the drive off the sheet
-        fw.sheet = fw.feedforward.sheet = sheet
+        fw.sheet = sheet
+        dl.set_sheet(sheet)
         fw.depth_memo.clear()
         fw.homed = False
     # the limits in force, read every depth tick: kept here, where every parameter
@@ -82,9 +82,9 @@ def apply_params(fw: Firmware) -> None:
         # 5.4 N past the hard limit on sheet D
         tr = dl.trajectory
         new = accel_limit(fw)
-        tr.a_max = max(new, tr.a_max) if fw.state is STATE.MOVING else new
-    fw.store.values[regmap.BY_NAME["stroke_limit"].id] = fw.reach_limit
-    fw.store.values[regmap.BY_NAME["depth_limit"].id] = fw.depth_limit
+        tr.limit_accel(max(new, tr.a_max) if fw.state is STATE.MOVING else new)
+    fw.store.publish("stroke_limit", fw.reach_limit)
+    fw.store.publish("depth_limit", fw.depth_limit)
 
 
 def depth_limit(fw: Firmware) -> float:

@@ -20,11 +20,12 @@ def position_step(fw: Firmware, v_meas: float) -> None:
     dl = fw.depth_loop
     tr = dl.trajectory
     if tr.target > tr.x:  # pulling in: what the drive follows, inside the impact envelope
-        tr.v_max = min(fw.move_speed, drive_speed(fw, pulling=True))
+        v_max = min(fw.move_speed, drive_speed(fw, pulling=True))
         if fw.envelope_on:
-            tr.v_max = min(tr.v_max, pull_speed_envelope(fw, tr.x))
+            v_max = min(v_max, pull_speed_envelope(fw, tr.x))
     else:  # paying out: what the drive follows
-        tr.v_max = min(tr.v_max, drive_speed(fw, pulling=False))
+        v_max = min(tr.v_max, drive_speed(fw, pulling=False))
+    tr.limit_speed(v_max)
     det = fw.detectors
     fw.grip_state.opened_to(fw.dx_meas, det.config.food_open_margin)
     settling = fw.settling
@@ -217,10 +218,8 @@ def homing_step(fw: Firmware, v_meas: float) -> None:
     if isinstance(outcome, HomeFailed):
         fault_actions.raise_fault(fw, outcome.fault)
     elif isinstance(outcome, HomeFound):
-        fw.encoder.home_offset = outcome.home_offset
+        fw.encoder.set_home_offset(outcome.home_offset)
         fw.homed = True
         fw.dx_meas = fw.encoder.pull(reporting.stretch_tension(fw))
         dl.reset(fw.dx_meas)
-        tr.target = 0.0
-        tr.v_max = 2.0 * fw.homing.config.reel_speed
-        tr.a_max = limits.accel_limit(fw)
+        tr.plan(0.0, 2.0 * fw.homing.config.reel_speed, limits.accel_limit(fw))

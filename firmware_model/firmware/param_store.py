@@ -180,6 +180,15 @@ class ParamStore:
         self.dirty = True
         return v
 
+    def publish(self, name: str, value: float) -> None:
+        """A register's value (SI) the firmware sets itself, past the host write's checks: a
+        read-only register it derives, or one a message other than SetParam carries."""
+        self.values[regmap.BY_NAME[name].id] = value
+
+    def restore(self, values: dict[int, float]) -> None:
+        """Every value back to ``values`` (a copy taken before a write that is undone)."""
+        self.values = dict(values)
+
     def load_defaults(self) -> None:
         for p in regmap.PARAMS:
             if p.access is regmap.Access.RW:

@@ -51,7 +51,7 @@ def drive(fw: Firmware) -> tuple[float, bool]:
         fw.duty = 0.0
         return 0.0, fw.mode is MODE.BRAKE
     cl = fw.current_loop
-    cl.limit = limits.current_limit(fw)
+    cl.set_limit(limits.current_limit(fw))
     duty = cl.update(fw.i_ref, fw.i_meas, fw.encoder.motor_speed, fw.supply)
     collect_part_errors(fw)
     if fw.mode is MODE.OFF or fw.mode is MODE.BRAKE:
@@ -65,7 +65,7 @@ def calibrate_adc(fw: Firmware, code: int) -> None:
     motor drives do at power-up; the mean is the amplifier's offset. Then home."""
     fw.adc_samples.append(code)
     if len(fw.adc_samples) >= fw.config.pwm_rate // 50:
-        fw.current_loop.zero_code = sum(fw.adc_samples) / len(fw.adc_samples)
+        fw.current_loop.set_zero(sum(fw.adc_samples) / len(fw.adc_samples))
         fw.start_homing()
 
 

@@ -35,6 +35,18 @@ class Trajectory:
         self.x = self.target = x
         self.v = self.a = 0.0
 
+    def plan(self, target: float, v_max: float, a_max: float) -> None:
+        """Head for pull ``target`` (m) within ``v_max`` (m/s) and ``a_max`` (m/s^2)."""
+        self.target, self.v_max, self.a_max = target, v_max, a_max
+
+    def limit_speed(self, v_max: float) -> None:
+        """The speed limit (m/s) from this step on."""
+        self.v_max = v_max
+
+    def limit_accel(self, a_max: float) -> None:
+        """The acceleration limit (m/s^2) from this step on."""
+        self.a_max = a_max
+
     def brake(self) -> None:
         """Stop as soon as the acceleration limit allows: the target becomes the point where
         full deceleration from the present speed ends (``v^2 / (2 a)`` on)."""

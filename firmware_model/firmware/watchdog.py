@@ -17,6 +17,10 @@ class Watchdog:
     armed: bool = False
     last_feed: float = 0.0
 
+    def set_timeout(self, seconds: float) -> None:
+        """The silence (s) after which the link counts as lost."""
+        self.timeout = seconds
+
     def feed(self, now: float) -> None:
         self.armed = True
         self.last_feed = now
