@@ -6,7 +6,7 @@ from __future__ import annotations
 import ast
 import pathlib
 
-from firmware_source import FIRMWARE
+from firmware_source import FIRMWARE, targets_in
 #: each component, by the attribute that holds it, and the module that owns it (writes its
 #: fields); the rest of the firmware reads them and calls their methods
 OWNERS = {"grip_state": "grip", "count_motion": "count_motion", "settling": "settling",
@@ -61,7 +61,9 @@ def writes_to_components(root: pathlib.Path = FIRMWARE) -> list[tuple[str, str, 
             if not isinstance(func, (ast.FunctionDef, ast.AsyncFunctionDef)):
                 continue
             aliases = _aliases(func)
-            for line, target in _targets(func):
+            for line, target in targets_in(func):
+                if isinstance(target, ast.Subscript):  # (x.values[k] = v writes x.values)
+                    target = target.value
                 if not isinstance(target, ast.Attribute):
                     continue
                 part = _component_of(target.value, aliases)
@@ -72,21 +74,6 @@ def writes_to_components(root: pathlib.Path = FIRMWARE) -> list[tuple[str, str, 
                 if rebinds and (module, func.name) not in BUILDERS:
                     found.append((module, ast.unparse(target), line))
     return sorted(set(found), key=lambda f: (f[0], f[2], f[1]))
-
-
-def _targets(func: ast.AST):
-    """``(line, target)`` for every target assigned in ``func`` (a tuple's one by one; a
-    subscript's container: ``x.values[k] = v`` writes ``x.values``)."""
-    for node in ast.walk(func):
-        if isinstance(node, ast.Assign):
-            targets = list(node.targets)
-        elif isinstance(node, (ast.AugAssign, ast.AnnAssign)):
-            targets = [node.target]
-        else:
-            continue
-        for target in targets:
-            for elt in (target.elts if isinstance(target, ast.Tuple) else [target]):
-                yield node.lineno, (elt.value if isinstance(elt, ast.Subscript) else elt)
 
 
 def test_no_module_writes_another_components_fields():
