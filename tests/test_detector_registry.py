@@ -2,14 +2,18 @@
 declared once, and what reports on the detectors iterates it."""
 from __future__ import annotations
 
+import ast
 import dataclasses
+import inspect
 import pathlib
 import re
+import textwrap
 
 import pytest
 import firmware_model
 import host_driver as hd
 from firmware_model.firmware.detector_registry import BY_DETECTOR, REGISTRY, Detector
+from firmware_model.firmware import detectors
 from firmware_model.firmware.detectors import DetectorConfig
 from firmware_model.firmware.faults import ACTIONS
 from firmware_model.sim import margins
@@ -31,6 +35,33 @@ def test_every_detector_is_declared_once_with_a_real_config_slice():
                 isinstance(getattr(DetectorConfig(), spec.debounce), int), spec.label
         assert spec.fault == Fault.NONE or spec.fault in ACTIONS, spec.label
         assert spec.statistic and spec.gates and spec.takes, spec.label
+
+
+#: the firmware's component for each detector it tests itself (ENCODER is the decoder's own;
+#: ARRIVAL and GRIP_SETTLE are their rows' debounces, read in motion and grip)
+COMPONENTS = {Detector.CONTACT: detectors.ContactTest,
+              Detector.STRING_BREAK: detectors.StringBreakTest,
+              Detector.JAM: detectors.JamTest,
+              Detector.UNDERVOLTAGE: detectors.UndervoltageTest}
+
+
+def _config_reads(cls: type) -> set[str]:
+    """The :class:`DetectorConfig` fields a class's source reads (``c.x``,
+    ``self.config.x``, ``config.x``)."""
+    tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
+    return {node.attr for node in ast.walk(tree)
+            if isinstance(node, ast.Attribute) and node.attr in CONFIG_FIELDS}
+
+
+@pytest.mark.pure_modules
+@pytest.mark.parametrize("detector", list(COMPONENTS), ids=lambda d: d.value)
+def test_each_detector_component_reads_only_its_config_slice(detector):
+    spec = BY_DETECTOR[detector]
+    reads = _config_reads(COMPONENTS[detector])
+    assert spec.debounce in reads
+    assert reads <= set(spec.config), reads - set(spec.config)
+    # (the search sees a read outside the slice: the jam test's reads are not contact's)
+    assert not _config_reads(detectors.JamTest) <= set(BY_DETECTOR[Detector.CONTACT].config)
 
 
 def test_the_margins_the_latency_report_and_spec_iterate_the_registry():

@@ -247,8 +247,8 @@ class Firmware:
         # current limit held still under a plan paying out at 26 mm/s read 1.6 N): what
         # tells is the drive's own pull past the model and the friction.
         speed = self.encoder.pulley_speed
-        pressed = self.detectors.pulled_back(self.contact_threshold) \
-            if abs(speed) > STILL_SPEED else self.detectors.tension_unexplained(
+        pressed = self.detectors.contact.pulled_back(self.contact_threshold) \
+            if abs(speed) > STILL_SPEED else self.detectors.obstacle.unexplained(
                 self.config.force_per_amp * self.i_ref, self.model_tension,
                 self.config.friction_force)
         if self.mode in (MODE.POSITION, MODE.CLOSING) and (
@@ -324,7 +324,7 @@ class Firmware:
             self.model_tension = load + c.sheet_viscosity * v_meas
         else:
             self.model_tension = 0.0
-        if self.detectors.undervoltage(self.supply, c.undervoltage):
+        if self.detectors.undervoltage.step(self.supply, c.undervoltage):
             fault_actions.raise_fault(self, FAULT.UNDERVOLTAGE)
         pwm_task.track_count_motion(self)
         if self.watchdog.expired(self.cycle / c.pwm_rate) and \

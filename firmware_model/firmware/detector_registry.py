@@ -70,8 +70,7 @@ REGISTRY: tuple[DetectorSpec, ...] = (
          "break_hold_force", "break_hold_margin", "break_paid_out_ticks",
          "break_residual_fraction", "break_residual_floor", "break_residual_hold_floor",
          "break_move_force", "break_move_margin", "beat_band", "break_capped_speed",
-         "quiet_accel",
-         "emf_disagree_travel"),
+         "settle_ticks", "quiet_accel", "emf_disagree_travel"),
         "holding: (model - estimate) / (friction + 0.2 N); moving: residual / 0.7 model and "
         "(model - estimate) / 0.2 N",
         "the sheet's force past 1 N holding (0.5 N moving), the plan quiet, the current "

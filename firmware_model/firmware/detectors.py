@@ -10,7 +10,7 @@ each detector to its cause in the plant (``tests/test_firmware_truth.py``).
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from .detector_registry import Detector
 
@@ -187,104 +187,87 @@ def count_beat(count_rate: float, sample_rate: float) -> float:
     return abs(rate - sample_rate * max(1, round(rate / sample_rate)))
 
 
-@dataclass
-class Detectors:
-    """The detectors' state: one :class:`Debounce` each.
+class ContactTest:
+    """CONTACT: something pulls back beyond the sheet while pulling in. Its slice:
+    ``contact_*``, ``beat_band``."""
 
-    With :attr:`track` set (a test's or report's truth monitor sets it; the board never
-    does), each test also leaves its statistic in :attr:`ratios` as a fraction of its
-    threshold each tick it runs: 1.0 or more is the test's condition holding this tick (the
-    debounce then asks for more ticks), under its :class:`.detector_registry.Detector`
-    (contact, string break and jam here); 0.0 where the test's gates (state, settling,
-    model force) keep it from looking.
-    """
+    def __init__(self, config: DetectorConfig, ratios: dict[Detector, float]) -> None:
+        self.config = config
+        self.ratios = ratios  # (the container's: statistics left with ``track`` set)
+        self.track = False
+        self.debounce = Debounce(config.contact_ticks)
+        self.window: deque[float] = deque(maxlen=config.contact_window)
 
-    config: DetectorConfig = field(default_factory=DetectorConfig)
-    track: bool = False
-    ratios: dict[Detector, float] = field(default_factory=dict)
+    def reset(self) -> None:
+        self.debounce.reset()
+        self.window.clear()
 
-    def __post_init__(self) -> None:
+    def step(self, pull_back: float, threshold: float, pulling: bool, settled: bool,
+             frozen_time: float, beat: float) -> bool:
+        """``pull_back`` (N) is the momentum observer's negated residual over the last tick,
+        averaged here over ``contact_window`` ticks; ``threshold`` (N) the contact
+        threshold, ``pulling`` the plan and the rotor pulling in, ``settled`` the plan quiet
+        long enough for the stricter level, ``frozen_time`` (s) how long the counts have not
+        moved, ``beat`` (Hz) the count rate's distance from the nearest multiple of the PWM
+        rate (:func:`count_beat`)."""
         c = self.config
-        self.contact_debounce = Debounce(c.contact_ticks)
-        self._pull_backs: deque[float] = deque(maxlen=c.contact_window)
-        self.break_debounce = Debounce(c.break_ticks)
-        self.break_still = Debounce(c.break_still_for)
-        self.jam_debounce = Debounce(c.jam_ticks)
-        self.undervoltage_debounce = Debounce(c.undervoltage_ticks)
-        self.arrival = Debounce(c.arrival_ticks)
-        # homing's return to dx = 0 ends at rest for as long as an arrival: the PLL reads a
-        # creeping rotor's speed through zero for a tick, and a motor switched off then
-        # leaves it to creep one more count, whose edge rings the PLL at ~1.8 mm/s; a move
-        # started on that ring reads the PLL's lag as 0.55 N of pull-back (a false contact)
-        self.home_rest = Debounce(c.arrival_ticks)
-        # at rest for the estimate's settling: a rotor that coasts to rest against a capped
-        # pull reads its deceleration as tension until the 5 ms filter has forgotten it
-        self.obstacle = Debounce(c.settle_ticks)
-        self.grip_settled = Debounce(c.grip_settle_ticks)
-
-    def reset_motion(self) -> None:
-        """A new move or grip: the motion detectors start over."""
-        self.contact_debounce.reset()
-        self._pull_backs.clear()
-        self.break_still.reset()
-        self.jam_debounce.reset()
-        self.arrival.reset()
-        self.home_rest.reset()
-        self.obstacle.reset()
-        self.grip_settled.reset()
-
-    def contact(self, pull_back: float, threshold: float, pulling: bool, settled: bool,
-                frozen_time: float, beat: float) -> bool:
-        """Something pulls back beyond the sheet while pulling in: ``pull_back`` (N) is the
-        momentum observer's negated residual over the last tick, averaged here over
-        ``contact_window`` ticks; ``threshold`` (N) the contact threshold, ``frozen_time``
-        (s) how long the counts have not moved, ``beat`` (Hz) the count rate's distance
-        from the nearest multiple of the PWM rate (:func:`count_beat`)."""
-        c = self.config
-        window = self._pull_backs
+        window = self.window
         window.append(pull_back)
         mean = sum(window) / len(window)
         # the thresholds hold for a mean over the whole window: over fewer ticks (a move
         # just started or overtaken) one tick's ripple weighs more (a retarget at 90 mm/s
         # read 0.708 then 0.104 N: a two-tick mean of 0.406 N, past the 0.4 N unsettled level)
         full = len(window) == c.contact_window
-        if self.track:
-            gated = pulling and full and frozen_time < c.contact_frozen and mean > 0.0
         level = threshold if settled else max(threshold, c.contact_unsettled)
         if beat < c.beat_band:
             level = max(level, c.contact_beat)
         if self.track:
             gated = pulling and full and frozen_time < c.contact_frozen and mean > 0.0
             self.ratios[Detector.CONTACT] = mean / level if gated and level > 0.0 else 0.0
-        return self.contact_debounce.update(
+        return self.debounce.update(
             pulling and full and mean > level and frozen_time < c.contact_frozen)
 
     def pulled_back(self, threshold: float) -> bool:
-        """The mean pull-back over the last whole contact window (what :meth:`contact`
+        """The mean pull-back over the last whole contact window (what :meth:`step`
         averages, N) past ``threshold`` (N): something holds the sheet against a rotor
         pulling in, whether or not contact has been declared yet."""
-        window = self._pull_backs
+        window = self.window
         return len(window) == self.config.contact_window and \
             sum(window) / len(window) > threshold
 
-    def string_broken(self, model: float, residual: float, estimate: float, speed: float,
-                      planned_speed: float, steady_ticks: int, friction: float,
-                      capped: bool, since_paid_out: int, beat: float) -> bool:
-        """The string no longer pulls the sheet: ``model`` (N) the sheet's force at the
-        believed pull, ``residual`` (N) the momentum observer's, ``estimate`` (N) the
-        low-pass tension estimate, ``speed``/``planned_speed`` (m/s) measured and planned,
-        ``steady_ticks`` the ticks since the plan last accelerated past ``quiet_accel``
-        (:class:`.settling.Settling`), ``friction`` (N) the
-        gear friction at the string, ``capped`` the current at its limit this tick (then
-        only a rotor pulling in faster than ``break_capped_speed`` can tell),
-        ``since_paid_out`` the ticks since the counter last moved outward, ``beat`` (Hz)
-        as :meth:`contact`'s."""
+
+class StringBreakTest:
+    """STRING_BREAK: the string no longer pulls the sheet. Its slice: ``break_*``,
+    ``settle_ticks``, ``beat_band``."""
+
+    def __init__(self, config: DetectorConfig, ratios: dict[Detector, float]) -> None:
+        self.config = config
+        self.ratios = ratios
+        self.track = False
+        self.debounce = Debounce(config.break_ticks)
+        self.still = Debounce(config.break_still_for)
+
+    def reset(self) -> None:
+        """A new move: the rotor's stillness starts over (a break seen persists)."""
+        self.still.reset()
+
+    def step(self, model: float, residual: float, estimate: float, speed: float,
+             planned_speed: float, steady_ticks: int, friction: float, capped: bool,
+             since_paid_out: int, beat: float) -> bool:
+        """``model`` (N) the sheet's force at the believed pull, ``residual`` (N) the
+        momentum observer's, ``estimate`` (N) the low-pass tension estimate,
+        ``speed``/``planned_speed`` (m/s) measured and planned, ``steady_ticks`` the ticks
+        since the plan last accelerated past ``quiet_accel`` (:class:`.settling.Settling`),
+        ``friction`` (N) the gear friction at the string, ``capped`` the current at its limit
+        this tick (then only a rotor pulling in faster than ``break_capped_speed`` can tell),
+        ``since_paid_out`` the ticks since the counter last moved outward, ``beat`` (Hz) as
+        :meth:`ContactTest.step`'s."""
         c = self.config
-        still = self.break_still.update(abs(speed) < c.break_still_speed
-                                        and since_paid_out >= c.break_paid_out_ticks)
+        still = self.still.update(abs(speed) < c.break_still_speed
+                                  and since_paid_out >= c.break_paid_out_ticks)
         free = not capped or speed >= c.break_capped_speed  # (a capped rotor: only pulling in)
         broken = False
-        ratio = 0.0  # (the statistic, for :attr:`track`; 0 where the gates keep it from looking)
+        ratio = 0.0  # (the statistic, for ``track``; 0 where the gates keep it from looking)
         if planned_speed == 0.0:  # holding: the observer is blind (static friction)
             if free and steady_ticks >= c.break_still_ticks and model > c.break_hold_force:
                 lurch = max(c.break_residual_fraction * model, c.break_residual_hold_floor)
@@ -302,35 +285,116 @@ class Detectors:
                 ratio = max(min(residual / gone, (model - estimate) / c.break_move_margin), 0.0)
         if self.track:
             self.ratios[Detector.STRING_BREAK] = ratio
-        return self.break_debounce.update(broken)
+        return self.debounce.update(broken)
 
-    def tension_unexplained(self, estimate: float, model: float, friction: float) -> bool:
+
+class JamTest:
+    """JAM: a rigid obstruction. Its slice: ``jam_*``."""
+
+    def __init__(self, config: DetectorConfig, ratios: dict[Detector, float]) -> None:
+        self.config = config
+        self.ratios = ratios
+        self.track = False
+        self.debounce = Debounce(config.jam_ticks)
+
+    def reset(self) -> None:
+        self.debounce.reset()
+
+    def step(self, estimate: float, tension_limit: float, sheet_force: float) -> bool:
+        """The tension ``estimate`` (N: what is known of it, the least the tension can be)
+        far past the ``tension_limit`` (N), or past the ``sheet_force`` (N) where a limit
+        was written below what the sheet itself needs (a 0 N limit made the sheet a JAM),
+        and never less than ``jam_least_limit``."""
+        c = self.config
+        level = c.jam_factor * max(tension_limit, sheet_force, c.jam_least_limit)
+        if self.track:
+            self.ratios[Detector.JAM] = estimate / level
+        return self.debounce.update(estimate > level)
+
+
+class UndervoltageTest:
+    """UNDERVOLTAGE: the supply below the brown-out level. Its slice: ``undervoltage_ticks``."""
+
+    def __init__(self, config: DetectorConfig) -> None:
+        self.debounce = Debounce(config.undervoltage_ticks)
+
+    def step(self, supply: float, level: float) -> bool:
+        """The ``supply`` (V) below the brown-out ``level`` (V)."""
+        return self.debounce.update(supply < level)
+
+
+class ObstacleTest:
+    """Held short by something the sheet model does not know (the supervision's, no
+    detector of the registry: it starts a grip). Its slice: ``settle_ticks``,
+    ``break_hold_margin``."""
+
+    def __init__(self, config: DetectorConfig) -> None:
+        self.config = config
+        self.debounce = Debounce(config.settle_ticks)
+
+    def reset(self) -> None:
+        self.debounce.reset()
+
+    def unexplained(self, estimate: float, model: float, friction: float) -> bool:
         """The tension ``estimate`` (N) more than the gear ``friction`` (N) and
         ``break_hold_margin`` above the sheet ``model`` (N): something the model knows
         nothing of holds the sheet (the mirror of a hold's string-break test)."""
         return estimate > model + friction + self.config.break_hold_margin
 
-    def held_by_obstacle(self, at_rest: bool, unexplained: bool) -> bool:
-        """Held short by something the sheet model does not know: the plan done, its last
-        planned acceleration ``settle_ticks`` behind (the estimate subtracts the plan's, and a
-        plan that ends on a rotor stalled short of it ends in a 4 m/s^2 step: 12.8 N of
-        estimate that was never there), the rotor ``at_rest`` for ``settle_ticks`` (at rest
-        the estimate settles on the motor's own pull, which exceeds the model by no more
-        than the friction unless something holds the sheet), and the tension
-        ``unexplained`` (:meth:`tension_unexplained`)."""
-        return self.obstacle.update(at_rest and unexplained)
+    def step(self, at_rest: bool, unexplained: bool) -> bool:
+        """The plan done, its last planned acceleration ``settle_ticks`` behind (the
+        estimate subtracts the plan's, and a plan that ends on a rotor stalled short of it
+        ends in a 4 m/s^2 step: 12.8 N of estimate that was never there), the rotor
+        ``at_rest`` for ``settle_ticks`` (at rest the estimate settles on the motor's own
+        pull, which exceeds the model by no more than the friction unless something holds
+        the sheet), and the tension ``unexplained`` (:meth:`unexplained`)."""
+        return self.debounce.update(at_rest and unexplained)
 
-    def jammed(self, estimate: float, tension_limit: float, sheet_force: float) -> bool:
-        """A rigid obstruction: the tension ``estimate`` (N: what is known of it, the least the
-        tension can be) far past the ``tension_limit`` (N), or past the ``sheet_force`` (N)
-        where a limit was written below what the sheet itself needs (a 0 N limit made the
-        sheet a JAM), and never less than ``jam_least_limit``."""
-        c = self.config
-        level = c.jam_factor * max(tension_limit, sheet_force, c.jam_least_limit)
-        if self.track:
-            self.ratios[Detector.JAM] = estimate / level
-        return self.jam_debounce.update(estimate > level)
 
-    def undervoltage(self, supply: float, level: float) -> bool:
-        """The ``supply`` (V) below the brown-out ``level`` (V)."""
-        return self.undervoltage_debounce.update(supply < level)
+class Detectors:
+    """The depth task's detectors, one component each (the registry's, by
+    :class:`.detector_registry.Detector`), and the supervision's rest and obstacle tests.
+
+    With :attr:`track` set (a test's or report's truth monitor sets it; the board never
+    does), each of contact, string break and jam also leaves its statistic in
+    :attr:`ratios` as a fraction of its threshold each tick it runs: 1.0 or more is the
+    test's condition holding this tick (the debounce then asks for more ticks); 0.0 where
+    the test's gates (state, settling, model force) keep it from looking.
+    """
+
+    def __init__(self, config: DetectorConfig | None = None) -> None:
+        c = self.config = config if config is not None else DetectorConfig()
+        self.ratios: dict[Detector, float] = {}
+        self.contact = ContactTest(c, self.ratios)
+        self.string_break = StringBreakTest(c, self.ratios)
+        self.jam = JamTest(c, self.ratios)
+        self.undervoltage = UndervoltageTest(c)
+        self.arrival = Debounce(c.arrival_ticks)  #: ARRIVAL: the arrive row's debounce
+        self.grip_settle = Debounce(c.grip_settle_ticks)  #: GRIP_SETTLE: the settled row's
+        # homing's return to dx = 0 ends at rest for as long as an arrival: the PLL reads a
+        # creeping rotor's speed through zero for a tick, and a motor switched off then
+        # leaves it to creep one more count, whose edge rings the PLL at ~1.8 mm/s; a move
+        # started on that ring reads the PLL's lag as 0.55 N of pull-back (a false contact)
+        self.home_rest = Debounce(c.arrival_ticks)
+        # at rest for the estimate's settling: a rotor that coasts to rest against a capped
+        # pull reads its deceleration as tension until the 5 ms filter has forgotten it
+        self.obstacle = ObstacleTest(c)
+        self._track = False
+
+    @property
+    def track(self) -> bool:
+        return self._track
+
+    @track.setter
+    def track(self, on: bool) -> None:
+        self._track = self.contact.track = self.string_break.track = self.jam.track = on
+
+    def reset_motion(self) -> None:
+        """A new move or grip: the motion detectors start over."""
+        self.contact.reset()
+        self.string_break.reset()
+        self.jam.reset()
+        self.arrival.reset()
+        self.home_rest.reset()
+        self.obstacle.reset()
+        self.grip_settle.reset()

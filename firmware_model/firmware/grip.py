@@ -104,7 +104,7 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
         fw.grip_state.slip_direction = 1.0 if v_meas > 0.0 else -1.0
         fw.grip_state.still_tension = None
     det = fw.detectors
-    settled = det.grip_settled.update(fw.state is STATE.MOVING and
+    settled = det.grip_settle.update(fw.state is STATE.MOVING and
                                       abs(v_meas) < det.config.rest_speed)
     if fw.grip_state.relief == 0.0:
         if settled:
@@ -118,7 +118,7 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
             fw.grip_state.still_tension = fw.reported_tension
             fw.grip_state.relief = 1.0 / det.config.grip_relax_ticks
             fw.grip_state.slip_direction = -1.0
-            det.grip_settled.reset()
+            det.grip_settle.reset()
     elif fw.grip_state.relief < 1.0:
         fw.grip_state.relief = min(1.0, fw.grip_state.relief + 1.0 / det.config.grip_relax_ticks)
         if fw.grip_state.relief == 1.0:
@@ -195,7 +195,7 @@ def _check_jam(fw: Firmware, v_meas: float, limit: float, sheet_force: float) ->
     # as would the watchdog's cap): the reference follows the known tension down to the
     # limit now in force, never up, so a rigid jam met after still rises past it
     fw.grip_state.jam_reference = max(limit, min(fw.grip_state.jam_reference, known))
-    if fw.detectors.jammed(known, fw.grip_state.jam_reference, sheet_force):
+    if fw.detectors.jam.step(known, fw.grip_state.jam_reference, sheet_force):
         fault_actions.raise_fault(fw, FAULT.JAM)
 
 

@@ -53,7 +53,7 @@ def position_step(fw: Firmware, v_meas: float) -> None:
     # grip force. If what was met is rigid, the grip step sees the tension pass the limit
     # and latches JAM. Set_depth into food therefore grips too, like close.
     beat = count_beat(v_meas / fw.config.counts_to_pulley, fw.config.pwm_rate)
-    if det.contact(-fw.residual, fw.contact_threshold,
+    if det.contact.step(-fw.residual, fw.contact_threshold,
                    fw.mode in (MODE.CLOSING, MODE.POSITION) and moving and tr.v > 0.0
                    and v_meas > 0.0,
                    settling.quiet_ticks >= det.config.settle_ticks, fw.encoder.frozen_time,
@@ -63,9 +63,9 @@ def position_step(fw: Firmware, v_meas: float) -> None:
         return                      # the rotor has come to rest on the food)
     # (at either current limit the plan is not in control, and the residual, which reads
     # the rotor against the plan, cannot tell a missing string: only a capped rotor that
-    # pulls in can, Detectors.string_broken)
+    # pulls in can, StringBreakTest)
     capped = fw.i_ref >= i_cap or fw.i_ref <= -i_limit
-    if det.string_broken(model, fw.residual, fw.tension_est, v_meas, tr.v,
+    if det.string_break.step(model, fw.residual, fw.tension_est, v_meas, tr.v,
                          settling.steady_ticks, fw.config.friction_force, capped,
                          fw.count_motion.since_paid_out, beat):
         # Less pull than the sheet needs, and the counts still: either nothing pulls back
@@ -94,7 +94,7 @@ def position_step(fw: Firmware, v_meas: float) -> None:
     # what the model does not know, the PLL's predicted acceleration reads the extra
     # current as motion: 1.2-1.8 mm/s of a rotor stalled on an almond)
     at_rest = abs(v_meas) < det.config.rest_speed or fw.count_motion.count_still >= det.config.settle_ticks
-    if det.held_by_obstacle(planned_out and at_rest and settling.quiet_ticks >= det.config.settle_ticks,
+    if det.obstacle.step(planned_out and at_rest and settling.quiet_ticks >= det.config.settle_ticks,
                             unexplained):
         # stopped by what the sheet model knows nothing of (a jam met short of the
         # target, not seen as contact on the way: the move stalls there, or would arrive
@@ -122,8 +122,8 @@ def arrived(fw: Firmware, target: float, v_meas: float) -> bool:
 
 def unexplained_tension(fw: Firmware) -> bool:
     """Something the sheet model knows nothing of holds the sheet
-    (:meth:`Detectors.tension_unexplained`, on this tick's estimate and model)."""
-    return fw.detectors.tension_unexplained(fw.tension_est, fw.model_tension,
+    (:meth:`.detectors.ObstacleTest.unexplained`, on this tick's estimate and model)."""
+    return fw.detectors.obstacle.unexplained(fw.tension_est, fw.model_tension,
                                             fw.config.friction_force)
 
 

@@ -135,7 +135,7 @@ class DetectorMargins:
                                                  at - fw.depth_at(target - spread))
                 self._note(Detector.ARRIVAL, abs(fw.depth_at(plant.state.dx) - at) / window, recent,
                            sim)
-            elif det.grip_settled.count >= cfg.grip_settle_ticks:
+            elif det.grip_settle.count >= cfg.grip_settle_ticks:
                 speed = abs(plant.state.speed) * plant.pulley.radius / plant.gearbox.ratio
                 self._note(Detector.GRIP_SETTLE, speed / cfg.grip_creep_speed, recent, sim)
         self._was_moving = fw.state is State.MOVING
