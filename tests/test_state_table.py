@@ -172,6 +172,30 @@ def test_a_row_taken_from_a_pair_it_does_not_list_changes_nothing():
     assert (fw.state, fw.mode) == (State.HOMING, Mode.HOMING)
 
 
+@pytest.mark.parametrize("homed", [False, True])
+@pytest.mark.parametrize("pair", sorted(PAIRS, key=lambda p: (p[0].name, p[1].name)),
+                         ids=lambda p: f"{p[0].name}-{p[1].name}")
+def test_every_fault_takes_a_row_from_every_pair_the_table_reaches(pair, homed):
+    """Whatever the board is doing, a fault its sensors raise takes a row: a watchdog
+    after a cleared undervoltage (READY, the motor braking) raised IllegalTransition
+    (truth sequence seed 8144). Each fault on a fresh board put in ``pair`` (homed or not;
+    BOOT never is)."""
+    if homed and pair[0] is State.BOOT:
+        pytest.skip("BOOT has no home")
+    for fault in Fault:
+        if fault is Fault.NONE:
+            continue
+        fw = Firmware()
+        fw.state, fw.mode = pair  # (as the rows would have left it)
+        fw.homed = homed
+        fault_actions.raise_fault(fw, fault)
+        if fw.faults.blocking:
+            assert fw.state is State.FAULT, (fault, fw.state)
+            assert (fw.mode is Mode.POSITION) == (
+                homed and fw.faults.action.name == "HOLD_CAPPED" and
+                pair[1] not in (Mode.OFF, Mode.BRAKE)), (fault, fw.mode)
+
+
 def _assignments_to(attr: str, root: pathlib.Path = FIRMWARE) -> list[tuple[str, str, int]]:
     """Every ``<x>.<attr> = ...`` in the firmware's modules: (module, function, line)."""
     return [(module, func, line) for module, func, line, target in assignment_targets(root)

@@ -27,11 +27,11 @@ def raise_fault(fw: Firmware, fault: Fault) -> None:
         # the sheet relax)
         fw.enter(Event.FAULT_COAST if action is ACTION.COAST else Event.FAULT_BRAKE)
         fw.current_loop.reset()
-    elif fw.mode is not MODE.OFF:
+    elif fw.mode is not MODE.OFF and fw.mode is not MODE.BRAKE:
         fw.enter(Event.FAULT_HOLD)
         fw.settling.unsettle()
         fw.depth_loop.trajectory.brake()  # (held where full deceleration stops it)
-    else:
+    else:  # (the motor off, or braking as a cleared fault left it: nothing to hold)
         fw.enter(Event.FAULT)
 
 

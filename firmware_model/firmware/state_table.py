@@ -115,8 +115,9 @@ TABLE: tuple[Transition, ...] = (
                State.FAULT, Mode.POSITION,
                "WATCHDOG latched with the home known and the motor on: a hold where full "
                "deceleration stops it, under the hold cap"),
-    Transition(Event.FAULT, frozenset({State.READY}), frozenset({Mode.OFF}), State.FAULT,
-               None, "WATCHDOG latched with the motor off, the home known"),
+    Transition(Event.FAULT, frozenset({State.READY}), frozenset({Mode.OFF, Mode.BRAKE}),
+               State.FAULT, None, "WATCHDOG latched with the motor off, or braking as a "
+               "cleared fault left it, the home known"),
     Transition(Event.CONTACT_IN_HOLD, frozenset({State.FAULT}), frozenset({Mode.POSITION}),
                None, Mode.GRIP,
                "a watchdog's capped hold pressed by food it never felt as contact"),
