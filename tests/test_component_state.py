@@ -120,3 +120,31 @@ def test_the_active_limit_names_what_held_the_tick():
     state.start_tick(hold_capped=False)
     state.grip(i=0.1, i_limit=1.0, asked=3.0, want=2.0, tension_limit=2.0)
     assert state.limit is ActiveLimit.TENSION
+
+
+def test_the_grip_steps_on_typed_inputs_and_returns_its_requests():
+    """GripState.step reads only its inputs: an approach that settles starts the relax
+    (the settle detector starts over, the still tension taken), the pull comes down by two
+    frictions over relax_ticks, and a relaxed grip that settles asks for its row."""
+    from firmware_model.firmware.grip import GripInputs, GripState
+    state = GripState()
+    asked_for = []
+
+    def inputs(settled: bool, v: float = 0.0) -> GripInputs:
+        return GripInputs(dx_meas=5e-3, v_meas=v, asked=1.5, limit=4.0, settled=settled,
+                          tension_now=lambda: asked_for.append(1) or 1.7, relax_ticks=4,
+                          still_speed=1e-3, creep_speed=1.5e-3, friction=0.3,
+                          hard_tension=6.0, force_per_amp=18.0, damping=2.0, i_limit=1.0)
+
+    out = state.step(inputs(settled=False, v=0.01))
+    assert (out.want, out.restart_settle, out.settled_row) == (1.5, False, False)
+    assert out.current == (1.5 + 0.3) / 18.0 - 2.0 * (0.01 - 1.5e-3)
+    assert state.food_pull == 5e-3 and state.slip_direction == 1.0
+    out = state.step(inputs(settled=True))
+    assert out.restart_settle and not out.settled_row and asked_for == [1]
+    assert state.still_tension == 1.7 and state.slip_direction == -1.0
+    for _ in range(3):
+        out = state.step(inputs(settled=False))
+    assert state.relief == 1.0 and state.still_tension is None
+    assert out.i_ref == (1.5 + 0.3 - 2 * 0.3) / 18.0
+    assert state.step(inputs(settled=True)).settled_row

@@ -4,7 +4,7 @@ against the gear friction within the hard limit."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable, NamedTuple
 
 from . import fault_actions, limits, motion, reporting
 from .modes import FAULT, MODE, STATE
@@ -66,6 +66,96 @@ class GripState:
         self.relief = 0.0
         self.ceiling = None
 
+    def step(self, t: "GripInputs") -> "GripOutputs":
+        """One depth tick of force control short of the move's target: the tension to hold
+        (what is asked, within the limit and any ceiling), the slip seen, the settle and
+        the relax from the approach's pull to the hold's, and the current that holds it,
+        damped on the rotor's speed past a creep."""
+        want = min(t.asked, t.limit) if self.ceiling is None else \
+            min(t.asked, t.limit, self.ceiling)
+        self.tension = want
+        if self.food_pull is None or t.dx_meas < self.food_pull:
+            self.food_pull = t.dx_meas  # (the least pull the grip has held the food at)
+        # (while the pull comes down, or stays down under a ceiling, the rotor can slip only
+        # outward: a count's blip inward on the PLL's speed there read as a slip in, and the
+        # tension as two frictions short: 1.2 N, and the belief's stretch 58 um off)
+        paid_out = 0.0 < self.relief < 1.0 or self.ceiling is not None
+        v = t.v_meas
+        if v < -t.still_speed or (v > t.still_speed and not paid_out):
+            self.slip_direction = 1.0 if v > 0.0 else -1.0
+            self.still_tension = None
+        restart_settle = settled_row = False
+        if self.relief == 0.0:
+            if t.settled:
+                # The approach pulled ``want + friction``: the rotor stopped with the tension
+                # anywhere from ``want`` up to 2 frictions past it (the impact's squeeze,
+                # which the gear's static friction keeps: 0.5 N of squeeze on a grape at a
+                # 0 N grip_force). Relaxed to ``want - friction``, it pays out until the
+                # tension is ``want``, from above: the friction now holds it there, and the
+                # tension is known to be the pull plus the friction. The grip holds once it
+                # rests again. While the pull comes down the still rotor's tension stays
+                self.still_tension = t.tension_now()
+                self.relief = 1.0 / t.relax_ticks
+                self.slip_direction = -1.0
+                restart_settle = True
+        elif self.relief < 1.0:
+            self.relief = min(1.0, self.relief + 1.0 / t.relax_ticks)
+            if self.relief == 1.0:
+                self.still_tension = None  # (relaxed: the pull plus the friction again)
+        elif t.settled:
+            settled_row = True  # settled on the food, relaxed: the grip holds
+        # brake the rotor's impact, not its creep: below 1.5 mm/s (a count every 4 ms) the
+        # PLL's speed is one count's blip, and braking on it makes the grip stick and slip
+        # for half a second short of its force
+        creep = t.creep_speed
+        excess = v - (creep if v > creep else (-creep if v < -creep else v))
+        # (the approach reaches ``want`` at least, or where the hard limit stops its pull
+        # short of ``want + friction``, that pull less the friction: the relax comes down
+        # from there)
+        ff = t.friction
+        approach = min(want + ff, t.hard_tension - ff)  # (:func:`static_pull`)
+        pull = approach - self.relief * 2.0 * ff
+        i = pull / t.force_per_amp - t.damping * excess
+        i_limit = t.i_limit
+        self.pull = min(pull, i_limit * t.force_per_amp)
+        return GripOutputs(i, max(-i_limit, min(i, i_limit)), want, restart_settle,
+                           settled_row)
+
+    def jam_level(self, limit: float, known: float) -> float:
+        """The tension (N) the jam test reads against: the ``limit`` in force, or while a
+        grip comes down from a higher one, the ``known`` tension, never up."""
+        self.jam_reference = max(limit, min(self.jam_reference, known))
+        return self.jam_reference
+
+
+class GripInputs(NamedTuple):
+    """What a grip's tick reads (SI)."""
+
+    dx_meas: float        #: m, the believed pull
+    v_meas: float         #: m/s, the pull's speed
+    asked: float          #: N, the sheet's force plus grip_force through the linkage
+    limit: float          #: N, the tension limit in force
+    settled: bool         #: the grip-settle detector's debounce holds
+    tension_now: Callable[[], float]  #: the tension the status reports now (N)
+    relax_ticks: int      #: ticks a settled grip's pull takes to come down
+    still_speed: float    #: m/s below which the rotor has not slipped
+    creep_speed: float    #: m/s the damping leaves alone
+    friction: float       #: N, the gear's at the string
+    hard_tension: float   #: N, the hard limit
+    force_per_amp: float  #: N/A at the string
+    damping: float        #: A per m/s past the creep
+    i_limit: float        #: A, the current limit in force
+
+
+class GripOutputs(NamedTuple):
+    """A grip tick's command and requests."""
+
+    current: float        #: A, the current the grip asks for, unclamped
+    i_ref: float          #: A, that within the current limit
+    want: float           #: N, the tension held
+    restart_settle: bool  #: the relax began: the settle detector starts over
+    settled_row: bool     #: the grip settled: take the grip settled row
+
 
 def start_grip(fw: Firmware, target: float) -> None:
     """Contact, met while pulling in toward pull ``target`` (m): force control from
@@ -83,7 +173,8 @@ def start_grip(fw: Firmware, target: float) -> None:
 
 
 def grip_step(fw: Firmware, v_meas: float) -> None:
-    """Force control: tension = sheet force + grip force through the linkage, damped."""
+    """Force control: tension = sheet force + grip force through the linkage, damped
+    (:meth:`GripState.step`), its requests taken here."""
     c = fw.config
     dx = min(max(fw.dx_meas, 0.0), fw.sheet.model_top)
     sheet_force = fw.feedforward.sheet_force(dx)
@@ -91,54 +182,20 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
         return
     asked = sheet_force + fw.grip_force * lever(fw, dx)
     limit = limits.tension_limit(fw)
-    ceiling = fw.grip_state.ceiling
-    want = min(asked, limit) if ceiling is None else min(asked, limit, ceiling)
-    fw.grip_state.tension = want
-    if fw.grip_state.food_pull is None or fw.dx_meas < fw.grip_state.food_pull:
-        fw.grip_state.food_pull = fw.dx_meas  # (the least pull the grip has held the food at)
-    # (while the pull comes down, or stays down under a ceiling, the rotor can slip only
-    # outward: a count's blip inward on the PLL's speed there read as a slip in, and the
-    # tension as two frictions short: 1.2 N, and the belief's stretch 58 um off)
-    paid_out = 0.0 < fw.grip_state.relief < 1.0 or fw.grip_state.ceiling is not None
-    if v_meas < -STILL_SPEED or (v_meas > STILL_SPEED and not paid_out):
-        fw.grip_state.slip_direction = 1.0 if v_meas > 0.0 else -1.0
-        fw.grip_state.still_tension = None
     det = fw.detectors
     settled = det.grip_settle.update(fw.state is STATE.MOVING and
                                       abs(v_meas) < det.config.rest_speed)
-    if fw.grip_state.relief == 0.0:
-        if settled:
-            # The approach pulled ``want + friction``: the rotor stopped with the tension
-            # anywhere from ``want`` up to 2 frictions past it (the impact's squeeze, which
-            # the gear's static friction keeps: 0.5 N of squeeze on a grape at a 0 N
-            # grip_force). Relaxed to ``want - friction``, it pays out until the tension is
-            # ``want``, from above: the friction now holds it there, and the tension is
-            # known to be the pull plus the friction. The grip holds once it rests again.
-            # While the pull comes down the still rotor's tension stays what it was
-            fw.grip_state.still_tension = fw.reported_tension
-            fw.grip_state.relief = 1.0 / det.config.grip_relax_ticks
-            fw.grip_state.slip_direction = -1.0
-            det.grip_settle.reset()
-    elif fw.grip_state.relief < 1.0:
-        fw.grip_state.relief = min(1.0, fw.grip_state.relief + 1.0 / det.config.grip_relax_ticks)
-        if fw.grip_state.relief == 1.0:
-            fw.grip_state.still_tension = None  # (relaxed: the pull plus the friction again)
-    elif settled:
-        fw.enter(Event.GRIP_SETTLED)  # settled on the food, relaxed: the grip holds
-    # brake the rotor's impact, not its creep: below 1.5 mm/s (a count every 4 ms) the
-    # PLL's speed is one count's blip, and braking on it makes the grip stick and slip
-    # for half a second short of its force
-    creep = fw.detectors.config.grip_creep_speed
-    excess = v_meas - (creep if v_meas > creep else (-creep if v_meas < -creep else v_meas))
-    # (the approach reaches ``want`` at least, or where the hard limit stops its pull short
-    # of ``want + friction``, that pull less the friction: the relax comes down from there)
-    approach = static_pull(fw, want)
-    pull = approach - fw.grip_state.relief * 2.0 * c.friction_force
-    i = pull / c.force_per_amp - c.grip_damping * excess
     i_limit = limits.current_limit(fw)
-    fw.i_ref = max(-i_limit, min(i, i_limit))
-    fw.grip_state.pull = min(pull, i_limit * c.force_per_amp)
-    fw.active_limit.grip(i, i_limit, asked, want, limit)
+    out = fw.grip_state.step(GripInputs(
+        fw.dx_meas, v_meas, asked, limit, settled, lambda: fw.reported_tension,
+        det.config.grip_relax_ticks, STILL_SPEED, det.config.grip_creep_speed,
+        c.friction_force, fw.hard_tension, c.force_per_amp, c.grip_damping, i_limit))
+    if out.restart_settle:
+        det.grip_settle.reset()
+    if out.settled_row:
+        fw.enter(Event.GRIP_SETTLED)
+    fw.i_ref = out.i_ref
+    fw.active_limit.grip(out.current, i_limit, asked, out.want, limit)
     fw.depth_loop.trajectory.reset(fw.dx_meas)
     fw.settling.unsettle()  # braking the rotor is no planned acceleration: nothing is settled
     if fw.dx_meas > fw.stroke_limit:
@@ -194,8 +251,7 @@ def _check_jam(fw: Firmware, v_meas: float, limit: float, sheet_force: float) ->
     # to a lower one (a tension_limit written from 4 to 2 N in a grip on cheese latched JAM,
     # as would the watchdog's cap): the reference follows the known tension down to the
     # limit now in force, never up, so a rigid jam met after still rises past it
-    fw.grip_state.jam_reference = max(limit, min(fw.grip_state.jam_reference, known))
-    if fw.detectors.jam.step(known, fw.grip_state.jam_reference, sheet_force):
+    if fw.detectors.jam.step(known, fw.grip_state.jam_level(limit, known), sheet_force):
         fault_actions.raise_fault(fw, FAULT.JAM)
 
 
