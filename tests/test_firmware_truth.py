@@ -14,6 +14,7 @@ import pytest
 import host_driver as hd
 from hil_stubs.reports.truth_sequences import (SAFE_SPEED, STEPS, TruthMachine, assert_holding_at,
                                         board_with_monitor, run_sequences)
+from firmware_model.firmware.modes import Mode
 from firmware_model.sim.truth import BELIEF_AT_REST, pull_belief_error
 from protocol.enums import Fault, State
 
@@ -500,3 +501,23 @@ def test_the_random_sequences_draw_what_users_call():
     assert set(WRITABLE) == {par.name for par in regmap.PARAMS
                              if par.access is regmap.Access.RW}
     assert set(SHEET_REGISTERS) == {name for name in WRITABLE if name.startswith("sheet_")}
+
+
+def test_a_grip_whose_string_breaks_names_the_break_not_the_stroke():
+    """A grip held at a jam on sheet A; the string breaks and the grip reels in with
+    nothing pulling back until the wound length passes the stroke: STRING_BREAK (the
+    estimate far below the sheet's force there), not a STROKE_LIMIT the plant's pull does
+    not have (truth sequences seed 9037)."""
+    machine = type("BrokenGrip", (TruthMachine,), {"fidelity": "default"})()
+    try:
+        machine.start(food=None, sheet="A")
+        machine.encoder_lost()
+        machine.recover(depth=7.8125e-3)
+        machine.jam(beyond=3.90625e-3)
+        machine.edge_target(edge="depth_limit", offset=0.0, speed=None)
+        assert machine.sim.firmware.mode is Mode.GRIP
+        machine.string_break()
+        machine.edge_target(edge="grip", offset=0.0, speed=None)
+        assert machine.spoon.status().faults == Fault.STRING_BREAK
+    finally:
+        machine.teardown()

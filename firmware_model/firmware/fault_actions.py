@@ -35,6 +35,15 @@ def raise_fault(fw: Firmware, fault: Fault) -> None:
         fw.enter(Event.FAULT)
 
 
+def stroke_passed(fw: Firmware) -> None:
+    """The pull believed past the stroke: STROKE_LIMIT, or STRING_BREAK where nothing pulls
+    back (the tension estimate below half the sheet model's force there: near its stroke
+    the sheet pulls hardest, and a rotor reeling in that freely has lost its string, whose
+    wound length alone then passes the stroke)."""
+    model = fw.feedforward.sheet_force(min(fw.dx_meas, fw.sheet.model_top))
+    raise_fault(fw, FAULT.STRING_BREAK if fw.tension_est < 0.5 * model else FAULT.STROKE_LIMIT)
+
+
 def causes_present(fw: Firmware) -> Fault:
     """Latched faults whose cause is still there (clear_faults refuses while any is)."""
     present = FAULT.NONE

@@ -199,7 +199,7 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
     fw.depth_loop.trajectory.reset(fw.dx_meas)
     fw.settling.unsettle()  # braking the rotor is no planned acceleration: nothing is settled
     if fw.dx_meas > fw.stroke_limit:
-        fault_actions.raise_fault(fw, FAULT.STROKE_LIMIT)
+        fault_actions.stroke_passed(fw)
     _check_jam(fw, v_meas, limit, sheet_force)
 
 

@@ -76,7 +76,7 @@ def position_step(fw: Firmware, v_meas: float) -> None:
         fault_actions.raise_fault(fw, FAULT.ENCODER if frozen else FAULT.STRING_BREAK)
         return
     if fw.dx_meas > fw.stroke_limit + det.config.stroke_margin:
-        fault_actions.raise_fault(fw, FAULT.STROKE_LIMIT)
+        fault_actions.stroke_passed(fw)
         return
     # a tension the sheet model does not explain (an obstacle holding the sheet short: the
     # belief would arrive on the model's stretch, short by that tension, 38 um a newton)
