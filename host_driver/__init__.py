@@ -8,9 +8,11 @@ from __future__ import annotations
 from protocol import __version__
 from protocol.enums import ActiveLimit, Fault, NackReason, State
 
+from .calibration import Calibration
 from .client import DeviceInfo, KiriSpoon, Status, TelemetrySample
-from .errors import (CommandRejected, DeviceFault, InvalidArgument, KiriSpoonError, LinkLost,
-                     LinkTimeout, MoveTimeout, NoDevice, NotConnected, ProtocolMismatch)
+from .errors import (CalibrationError, CommandRejected, DeviceFault, InvalidArgument,
+                     KiriSpoonError, LinkLost, LinkTimeout, MoveTimeout, NoDevice, NotConnected,
+                     ProtocolMismatch)
 from .transports.target import open_link, parse_target
 
 _CLIENT_OPTIONS = ("reply_timeout", "retries", "heartbeat_period")
@@ -38,7 +40,7 @@ def connect(target: str, **options) -> KiriSpoon:
     return spoon
 
 
-__all__ = ["ActiveLimit", "CommandRejected", "DeviceFault", "DeviceInfo", "Fault",
+__all__ = ["ActiveLimit", "Calibration", "CalibrationError", "CommandRejected", "DeviceFault", "DeviceInfo", "Fault",
            "InvalidArgument", "KiriSpoon", "KiriSpoonError", "LinkLost", "LinkTimeout",
            "MoveTimeout", "NackReason", "NoDevice", "NotConnected", "ProtocolMismatch", "State",
            "Status", "TelemetrySample", "connect", "parse_target"]

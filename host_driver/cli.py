@@ -30,6 +30,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--rate", type=int, default=1000, help="telemetry rate, Hz (default 1000)")
     r.add_argument("--seconds", type=float, help="stop after this long (default: Ctrl-C)")
     r.set_defaults(func=_record)
+    k = sub.add_parser("calibrate", help="measure the sheet's kx, ky on the board (any target)")
+    k.add_argument("target", help="as for connect(): /dev/pts/3, socket://..., sim:, ...")
+    k.add_argument("--save", action="store_true", help="write them, keep them, and home")
+    k.add_argument("--json", action="store_true", help="the report as one JSON object")
+    k.add_argument("--plot", metavar="FILE", help="PNG: tension against pull in and out, "
+                   "the fit, the residual")
+    k.set_defaults(func=_calibrate)
     g = sub.add_parser("plot-mcap", help="the shipped Foxglove layout's panels from an MCAP "
                        "file, as a PNG (no Foxglove needed)")
     g.add_argument("mcap", help="a file from `kirispoon record` or `kirispoon scene --mcap`")
@@ -54,6 +61,24 @@ def _record(args) -> int:
     from .record import record
     summary = record(args.target, args.out, args.rate, args.seconds)
     return 0 if summary["ended"] in ("time", "interrupted") else 1
+
+
+def _calibrate(args) -> int:
+    import json
+
+    from . import connect
+    from .errors import CalibrationError
+    with connect(args.target) as spoon:
+        try:
+            result = spoon.calibrate(save=args.save)
+        except CalibrationError as exc:
+            print(json.dumps({"error": exc.reason}) if args.json else exc, file=sys.stderr)
+            return 1
+    if args.plot:
+        from .calibration import plot
+        plot(result, args.plot)
+    print(json.dumps(result.as_dict()) if args.json else result.summary())
+    return 0
 
 
 def _plot_mcap(args) -> int:

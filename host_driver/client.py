@@ -23,12 +23,15 @@ import protocol as p
 from protocol import params as regmap
 from protocol.enums import ActiveLimit, Fault, NackReason, State, StatusFlag
 
+from .calibration import Calibration, fault_reason, judge
 from .commands import make_set_depth, make_set_displacement, motion_timeout
-from .errors import (CommandRejected, DeviceFault, InvalidArgument, KiriSpoonError, LinkLost,
+from .errors import (CalibrationError, CommandRejected, DeviceFault, InvalidArgument, KiriSpoonError, LinkLost,
                      LinkTimeout, MoveTimeout, NoDevice, NotConnected, ProtocolMismatch)
 from .transports.base import Link
 
 _REPLIES = (p.Ack, p.Nack, p.ParamValue, p.IdentifyReply)
+#: s of board time a calibration may take by default (the sweep takes at most ~10 s)
+CALIBRATION_TIMEOUT = 20.0
 R = TypeVar("R", bound=p.Message)  #: the reply type a request expects
 #: the parameters the board's stroke and depth limits derive from: ``stroke_limit`` is
 #: ``stroke_hard_fraction`` times the sheet's full stroke, which its size sets, and
@@ -134,6 +137,9 @@ class KiriSpoon:
         self._last_counter: int | None = None
         self.telemetry_gaps = 0
         self.fault_events: list[p.FaultEvent] = []
+        #: the calibration report of the sweep in flight, by message type, and its samples
+        self._calibration: dict[type, p.Message] = {}
+        self._calibration_samples: list[p.CalibrationSample] = []
         self.info: DeviceInfo | None = None
         #: m: the board's ``depth_limit`` and ``stroke_limit``, read at connect and again
         #: after every write that changes them (:data:`LIMIT_INPUTS`, ``load_defaults``)
@@ -175,6 +181,10 @@ class KiriSpoon:
                 self._status[type(item)] = item
         elif isinstance(item, p.Telemetry):
             self._on_telemetry(item)
+        elif isinstance(item, (p.CalibrationFit, p.CalibrationResult)):
+            self._calibration[type(item)] = item
+        elif isinstance(item, p.CalibrationSample):
+            self._calibration_samples.append(item)
         elif isinstance(item, p.FaultEvent):
             self.fault_events.append(item)
             del self.fault_events[:-100]
@@ -417,6 +427,54 @@ class KiriSpoon:
         """Re-run homing (also done by the board at power-up)."""
         self._command(p.Home, "home")
         return self.wait_ready(timeout) if wait else None
+
+    def calibrate(self, save: bool = False, timeout: float | None = None) -> Calibration:
+        """Measure the sheet's ``kx, ky`` on the board: it pays out, sweeps the pull slowly in
+        and out inside the tension limit, with the stiffness registers untrusted, and fits
+        the paper's force model (SPEC, *Calibration*). Raises :class:`CalibrationError`
+        naming why where the result is implausible, :class:`CommandRejected` where the board
+        cannot start (FAULTED). Sent while the board homes it waits for the homing first, as
+        a move does. The board is READY and not
+        homed after the sweep; with ``save`` the stiffnesses are written, kept in flash,
+        and the board homes on them (then :attr:`Calibration.saved`). ``timeout``: s,
+        default :data:`CALIBRATION_TIMEOUT`."""
+        if not isinstance(save, bool):
+            raise InvalidArgument(f"save must be a bool, not {type(save).__name__}")
+        limit = CALIBRATION_TIMEOUT if timeout is None else motion_timeout(timeout)
+        self._calibration.clear()
+        self._calibration_samples.clear()
+        start = self._link.now()
+        faults_before = len(self.fault_events)
+        try:
+            self._command(p.Calibrate, "calibrate")
+        except CommandRejected as exc:  # (booting or homing: as a move, wait for the home)
+            if exc.reason is not NackReason.BUSY or \
+                    self.status().state not in (State.BOOT, State.HOMING):
+                raise
+            self._wait_state((State.READY, State.HOLDING), HOMING_WAIT, "calibrate")
+            start = self._link.now()
+            self._command(p.Calibrate, "calibrate")
+        done = self._link.wait(lambda: len(self._calibration) == 2 or self._lost is not None
+                               or len(self.fault_events) > faults_before, limit)
+        self._check_link()
+        if len(self._calibration) < 2:
+            st = self.status()
+            if st.state is State.FAULT:
+                raise CalibrationError(fault_reason(st.faults))
+            if not done:
+                raise MoveTimeout(f"calibrate: still {st.state} after {limit} s", st)
+            self._link.wait(lambda: len(self._calibration) == 2, 1.0)
+        report = self._calibration
+        result = judge(cast(p.CalibrationFit, report[p.CalibrationFit]),
+                       cast(p.CalibrationResult, report[p.CalibrationResult]),
+                       self._link.now() - start, self._calibration_samples)
+        if not save:
+            return result
+        self.set_param("sheet_kx", result.kx)
+        self.set_param("sheet_ky", result.ky)
+        self.save_params()
+        self.home()
+        return dataclasses.replace(result, saved=True)
 
     def stop(self) -> None:
         """Stop and hold where it is."""

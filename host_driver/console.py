@@ -26,6 +26,7 @@ close                wrap the food (close_depth, stops on contact)
 depth MM             bowl depth in mm
 disp MM              raw pull in mm
 home | stop | disable | clear
+calibrate [save]     measure the sheet's kx, ky on the board (save: keep them, home)
 status               one status line
 watch [HZ] [S] [--foxglove [HOST:PORT]]
                      live telemetry (Ctrl-C stops; in a script: for S seconds, default 1);
@@ -36,7 +37,7 @@ info                 device identity
 help | quit"""
 
 COMMANDS = ["open", "close", "depth", "disp", "home", "stop", "disable", "clear", "status",
-            "watch", "param", "info", "help", "quit"]
+            "calibrate", "watch", "param", "info", "help", "quit"]
 
 #: Hz of the status group a watch serves to its live view (the telemetry: at its rate)
 VIEW_STATUS_RATE = 10.0
@@ -97,6 +98,10 @@ class Console:
             self.out("ok")
         elif cmd == "status":
             self.out(str(s.status()))
+        elif cmd == "calibrate":
+            if args not in ([], ["save"]):
+                raise ConsoleError("usage: calibrate [save]")
+            self.out(s.calibrate(save=bool(args)).summary())
         elif cmd == "info":
             i = s.identify()
             self.out(f"firmware {'.'.join(map(str, i.firmware_version))} protocol "

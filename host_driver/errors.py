@@ -71,5 +71,14 @@ class DeviceFault(KiriSpoonError):
         self.names = Fault(faults).names
 
 
+class CalibrationError(KiriSpoonError):
+    """A calibration measured nothing plausible; ``reason`` says why (no response, a fit the
+    model does not describe, values outside the registers' ranges). No register changed."""
+
+    def __init__(self, reason: str):
+        super().__init__(f"calibration: {reason}")
+        self.reason = reason
+
+
 class InvalidArgument(KiriSpoonError, ValueError):
     """A bad argument at the API (wrong type, NaN, out of range); nothing was sent."""

@@ -419,6 +419,14 @@ class SetTelemetry(Command):
 
 
 # ---- replies tied to a command ---------------------------------------------------------
+@message(0x12, SEQ, command=True)
+class Calibrate(SeqCommand):
+    """Measure the sheet's stiffnesses: pay out until slack, sweep the pull slowly in and
+    out inside the tension limit with the stiffness registers untrusted, fit ``kx, ky``;
+    then CalibrationFit and CalibrationResult, READY and not homed. The registers are not
+    written (the host writes them, and saves, if it keeps the result)."""
+
+
 @message(0x20, SEQ, Field("command", "u8", doc="id of the acknowledged command"))
 class Ack(Message):
     """The command was accepted (executed, or started for motion)."""
@@ -533,6 +541,44 @@ class FaultEvent(Message):
     fault: Fault
     faults: Fault
     cycle: int
+
+
+@message(0x2A, Field("kx", "f32", "N/m", doc="x stiffness fitted (NaN: no fit)"),
+         Field("ky", "f32", "N/m", doc="y stiffness fitted (NaN: no fit)"))
+class CalibrationResult(Message):
+    """A calibration's stiffnesses, sent once after its CalibrationFit."""
+
+    kx: float
+    ky: float
+
+
+@message(0x2B, Field("kx_uncertainty", "u16", "N/m", scale=0.01, minimum=0.0,
+                     doc="kx's expanded uncertainty (2 standard uncertainties)"),
+         Field("ky_uncertainty", "u16", "N/m", scale=0.01, minimum=0.0,
+               doc="ky's expanded uncertainty (2 standard uncertainties)"),
+         Field("residual", "u16", "N", scale=1e-4, minimum=0.0, doc="RMS of the fit"),
+         Field("samples", "u16", doc="taut samples the fit took (0: no fit)"))
+class CalibrationFit(Message):
+    """How well a calibration's sweep fits the sheet's force model."""
+
+    kx_uncertainty: float
+    ky_uncertainty: float
+    residual: float
+    samples: int
+
+
+@message(0x2C, Field("index", "u16", doc="the sample's place in the sweep, from 0"),
+         Field("pull", "i16", "m", scale=2e-6, doc="past the taut point the fit found"),
+         Field("tension", "i16", "N", scale=2e-4, doc="the estimate the sweep read"),
+         Field("fit", "i16", "N", scale=2e-4, doc="the fitted model there"))
+class CalibrationSample(Message):
+    """One sample of a calibration's sweep and its fit, sent after the sweep, in order (in,
+    then out), before CalibrationFit."""
+
+    index: int
+    pull: float
+    tension: float
+    fit: float
 
 
 STATUS_GROUP: tuple[Type[Message], ...] = (StatusState, StatusMotion, StatusEffort, StatusCounts)

@@ -15,7 +15,8 @@ OWNERS = {"grip_state": "grip", "count_motion": "count_motion", "settling": "set
           "observer": "tension_observer", "momentum": "tension_observer",
           "depth_loop": "depth_loop", "feedforward": "depth_loop",
           "trajectory": "trajectory", "homing": "homing", "faults": "faults",
-          "watchdog": "watchdog", "detectors": "detectors", "store": "param_store"}
+          "watchdog": "watchdog", "detectors": "detectors", "store": "param_store",
+          "calibration": "calibration"}
 #: where the firmware's parts are built anew (a reset)
 BUILDERS = {("axis", "power_up"), ("axis", "boot")}
 

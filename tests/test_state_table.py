@@ -136,6 +136,11 @@ def test_every_row_is_driven_and_every_pair_is_reached():
             spoon.clear_faults()
             spoon.home()
 
+        def a_calibration_and_a_home():
+            spoon.set_depth(0.4 * limit)
+            assert spoon.calibrate().samples > 0  # (from a hold: MOVING, then READY)
+            spoon.home()
+
         def an_overcurrent():
             # (the bridge's comparator raises it, past 1.8 A, which no move reaches: the
             # fault is raised as the comparator does, its action the row under test, the
@@ -152,7 +157,7 @@ def test_every_row_is_driven_and_every_pair_is_reached():
              close_on_a_grape, deeper_into_the_grip_then_stop,
              food_out_a_close_on_nothing_and_home,
              watchdog_in_a_hold_then_a_grip_in_it, watchdog_at_rest, a_jam,
-             a_string_break_then_disable, an_overcurrent)
+             a_string_break_then_disable, a_calibration_and_a_home, an_overcurrent)
     assert rows.taken == set(Event), sorted(e.name for e in set(Event) - rows.taken)
     assert rows.pairs == PAIRS, (rows.pairs ^ PAIRS)
     assert monitor.ticks > 0

@@ -27,6 +27,7 @@ from ..errors import IllegalTransition
 from ..sheet.kirigami import DEFAULT_SHEET, Sheet
 from . import fault_actions, grip, limits, motion, pwm_task, reporting
 from .active_limit import ActiveLimitState
+from .calibration import SheetCalibration
 from .config import BoardConfig
 from .count_motion import CountMotion
 from .current_loop import CurrentLoop
@@ -76,6 +77,7 @@ class Firmware:
         self.feedforward = Feedforward(c, self.sheet)
         self.depth_loop = DepthLoop(c, self.feedforward)
         self.homing = Homing(c, c.homing)
+        self.calibration = SheetCalibration(c.calibration)  #: the sheet's calibration sweep
         self.faults = FaultManager()
         self.watchdog = Watchdog()
         self.state = STATE.BOOT  # (a reset: the state table starts here)
@@ -194,6 +196,22 @@ class Firmware:
         wound = self.encoder.pulley_position
         self.depth_loop.reset(wound)
         self.homing.start(self.depth_loop.trajectory, wound, self.sheet, self.observer.tau)
+        self.settling.unsettle()
+        self.detectors.reset_motion()
+
+    def start_calibration(self) -> None:
+        """Sweep the sheet to measure its stiffnesses (:mod:`.calibration`): the home is
+        void (the sweep trusts no stiffness register), the food forgotten."""
+        c = self.config
+        self.homed = False
+        self.contact = False
+        self.grip_state.forget_food()
+        self.enter(Event.CALIBRATE)
+        wound = self.encoder.pulley_position
+        self.depth_loop.reset(wound)
+        self.calibration.start(self.depth_loop.trajectory, wound,
+                               self.stroke_limit + self.calibration.config.slack_travel,
+                               self.tension_limit(), c.friction_force, c.force_per_amp)
         self.settling.unsettle()
         self.detectors.reset_motion()
 
@@ -337,6 +355,9 @@ class Firmware:
             return
         if mode is MODE.HOMING:
             motion.homing_step(self, v_meas)
+            return
+        if mode is MODE.CALIBRATE:
+            motion.calibration_step(self, v_meas)
             return
         if mode is MODE.GRIP:
             grip.grip_step(self, v_meas)

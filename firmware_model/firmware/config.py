@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 from ..errors import ConfigError
 from .detectors import DetectorConfig
+from .calibration import CalibrationConfig
 from .homing_config import HomingConfig
 
 
@@ -56,6 +57,7 @@ class BoardConfig:
     #: so that the depth loop still has something to arrive and hold with
     reach_margin: float = 0.2
     homing: HomingConfig = field(default_factory=HomingConfig)
+    calibration: CalibrationConfig = field(default_factory=CalibrationConfig)
     detectors: DetectorConfig = field(default_factory=DetectorConfig)
 
     # derived constants, computed once (the control loops read them every cycle)

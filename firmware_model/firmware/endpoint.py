@@ -8,7 +8,7 @@ executed twice.
 from __future__ import annotations
 
 import math
-from collections import OrderedDict
+from collections import OrderedDict, deque
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -18,8 +18,10 @@ from protocol.enums import Fault, NackReason, State
 from protocol.version import release
 
 from .axis import Firmware
+from .calibration import CalibrationDone
 from .limits import SHEET_REGISTERS, describes_another_sheet
 from .modes import MODE
+from .state_table import ROWS, Event
 from .param_store import ParamWriteRefused
 
 #: what Identify reports: the model is this package's firmware, so its version is the package's
@@ -88,6 +90,8 @@ class Endpoint:
     _telemetry_acc: float = 0.0
     _status_acc: float = 0.0
     _telemetry_counter: int = 0
+    #: a calibration's report still to send (:data:`CALIBRATION_MESSAGES_PER_TICK` a tick)
+    _calibration_report: "deque[p.Message]" = field(default_factory=deque)
     reboot_pending: bool = False
     #: called with each command before it executes (a bench counts executions with it)
     on_execute: Callable[[p.Message], object] | None = None
@@ -215,6 +219,17 @@ class Endpoint:
         self.fw.start_homing()
         self._ack(msg)
 
+    def _calibrate(self, msg: p.Calibrate) -> None:
+        fw = self.fw
+        if fw.faults.blocking:
+            return self._nack(msg, NackReason.FAULTED)
+        if not ROWS[Event.CALIBRATE].allows(fw.state, fw.mode):  # (booting, homing)
+            return self._nack(msg, NackReason.BUSY)
+        if not fw.calibration.can_sweep(fw.tension_limit()):  # (a limit written near 0)
+            return self._nack(msg, NackReason.OUT_OF_RANGE)
+        fw.start_calibration()
+        self._ack(msg)
+
     def _disable(self, msg: p.Disable) -> None:
         self.fw.disable()
         self._ack(msg)
@@ -306,6 +321,11 @@ class Endpoint:
         if new:
             self.outbox.extend(p.FaultEvent(bit, fw.faults.latched, fw.cycle & 0xFFFFFFFF)
                                for bit in Fault if bit and bit in new)
+        outcome = fw.calibration.take_outcome()
+        if outcome is not None:
+            self._calibration_report.extend(calibration_report(outcome))
+        for _ in range(min(CALIBRATION_MESSAGES_PER_TICK, len(self._calibration_report))):
+            self.outbox.append(self._calibration_report.popleft())
         dt = 1.0 / fw.config.depth_rate
         values = fw.store.values
         rate = values[_TELEMETRY_RATE]
@@ -346,4 +366,39 @@ HANDLERS: dict[type[p.Command], Callable[[Endpoint, Any], None]] = {
     p.SetParam: Endpoint._set_param, p.SaveParams: Endpoint._save_params,
     p.LoadDefaults: Endpoint._load_defaults, p.Reboot: Endpoint._reboot,
     p.RequestStatus: Endpoint._request_status, p.SetTelemetry: Endpoint._set_telemetry,
+    p.Calibrate: Endpoint._calibrate,
 }
+
+
+#: messages of a calibration's report sent each depth tick (its samples: ~1 500, in 30 ms)
+CALIBRATION_MESSAGES_PER_TICK = 50
+
+
+def _field_clamp(value: float, top: float) -> float:
+    return top if value > top else (-top if value < -top else value)
+
+
+def calibration_report(outcome: CalibrationDone) -> list[p.Message]:
+    """Each CalibrationSample, CalibrationFit, then CalibrationResult: a sweep's samples and
+    its fit, its uncertainties expanded to :data:`COVERAGE` standard uncertainties, or NaN
+    and 0 samples where its samples determined none. A value past its field's range is sent
+    at the range's end (an uncertainty that large says the same: implausible)."""
+    fit = outcome.fit
+    if fit is None:
+        return [p.CalibrationFit(0.0, 0.0, 0.0, 0), p.CalibrationResult(math.nan, math.nan)]
+    samples: list[p.Message] = [
+        p.CalibrationSample(i, _field_clamp(pull, _PULL_TOP), _field_clamp(t, _TENSION_TOP),
+                            _field_clamp(m, _TENSION_TOP) if math.isfinite(m) else 0.0)
+        for i, (pull, t, m) in enumerate(outcome.samples[:0xFFFF])]
+    return samples + [p.CalibrationFit(min(COVERAGE * fit.kx_sigma, _SIGMA_TOP),
+                             min(COVERAGE * fit.ky_sigma, _SIGMA_TOP),
+                             min(fit.residual, _RESIDUAL_TOP), min(fit.samples, 0xFFFF)),
+            p.CalibrationResult(fit.kx, fit.ky)]
+
+
+#: standard uncertainties in the expanded uncertainty a calibration reports (~95 %)
+COVERAGE = 2.0
+_SIGMA_TOP = 0xFFFF * 0.01  #: N/m, CalibrationFit's uncertainty fields' range
+_PULL_TOP = 0x7FFF * 2e-6  #: m, CalibrationSample's pull's
+_TENSION_TOP = 0x7FFF * 2e-4  #: N, its tension's and fit's
+_RESIDUAL_TOP = 0xFFFF * 1e-4  #: N, its residual's

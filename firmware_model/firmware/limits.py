@@ -140,9 +140,12 @@ def accel_limit(fw: Firmware) -> float:
 def current_limit(fw: Firmware) -> float:
     """The current clamp in force (A): never above the hard limit. Homing drives at its
     own cap (60 mA, ~1.1 N at the string) whatever ``current_limit`` says: a limit written
-    to 0 must not leave the board unable to find its home."""
+    to 0 must not leave the board unable to find its home; a calibration likewise at its
+    own (:attr:`.calibration.SheetCalibration.current_cap`)."""
     if fw.mode is MODE.HOMING and not fw.homed:
         return fw.homing.current_cap
+    if fw.mode is MODE.CALIBRATE:  # (its own cap, as homing's: ~0.2 A, ~3.6 N)
+        return fw.calibration.current_cap
     return fw.current_limit_set
 
 

@@ -20,6 +20,7 @@ class Mode(enum.Enum):
     POSITION = "tracking a pull reference"
     CLOSING = "closing toward close_depth, watching for contact"
     GRIP = "holding food at the grip force"
+    CALIBRATE = "sweeping the sheet to measure its stiffnesses"
 
 
 MODE, STATE, ACTION = members(Mode), members(State), members(Action)

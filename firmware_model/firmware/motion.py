@@ -7,6 +7,7 @@ import math
 from typing import TYPE_CHECKING
 
 from . import fault_actions, grip, limits, reporting
+from .calibration import CalibrationDone, CalibrationFailed
 from .detectors import count_beat
 from .homing import HomeFailed, HomeFound
 from .modes import ACTION, FAULT, MODE, STATE
@@ -196,6 +197,27 @@ def pull_speed_envelope(fw: Firmware, dx: float) -> float:
     margin = fw.hard_tension - fw.feedforward.sheet_force(dx) - \
         fw.config.friction_force
     return max(margin / fw.impact_impedance, 1e-3)
+
+
+def calibration_step(fw: Firmware, v_meas: float) -> None:
+    """The calibration sweep (:mod:`.calibration`) on the wound coordinate, within its own
+    current cap (whatever ``current_limit`` says, as homing); its outcome ends it: a fault named for why it could
+    not measure, or READY with the fit kept for the link to report."""
+    dl = fw.depth_loop
+    cal = fw.calibration
+    wound = fw.encoder.pulley_position
+    cap = cal.current_cap  # (limits.current_limit's while calibrating)
+    # no sheet model in the loop: the feedforward gives friction and inertia only
+    fw.i_ref = dl.update(wound, v_meas, cap, -cap, with_sheet=False)
+    tension = fw.observer.unclamped
+    outcome = cal.step(dl.trajectory, wound - tension / fw.config.string_stiffness,
+                       tension, fw.sheet)
+    if isinstance(outcome, CalibrationFailed):
+        fault_actions.raise_fault(fw, outcome.fault)
+    elif isinstance(outcome, CalibrationDone):
+        cal.finish(outcome)
+        fw.enter(Event.CALIBRATED)
+        fw.i_ref = 0.0
 
 
 def homing_step(fw: Firmware, v_meas: float) -> None:

@@ -43,6 +43,8 @@ class Event(enum.Enum):
     HOLD_BY_POSITION = "hold by position"
     CLEAR = "clear"
     CLEAR_TO_HOLD = "clear to a hold"
+    CALIBRATE = "calibrate"
+    CALIBRATED = "calibrated"
 
 
 _ANY_STATE = frozenset(State)
@@ -95,7 +97,8 @@ TABLE: tuple[Transition, ...] = (
                "sheet model does not know, or a stop on food a grip held"),
     Transition(Event.GRIP_SETTLED, frozenset({State.MOVING}), frozenset({Mode.GRIP}),
                State.HOLDING, None, "the grip relaxed onto its force and at rest"),
-    Transition(Event.STOP, _RUNNING, _ANY_MODE - {Mode.GRIP, Mode.HOMING}, State.HOLDING,
+    Transition(Event.STOP, _RUNNING, _ANY_MODE - {Mode.GRIP, Mode.HOMING, Mode.CALIBRATE},
+               State.HOLDING,
                Mode.POSITION, "Stop accepted: brake along the limiter and hold where it stops"),
     Transition(Event.STOP_GRIP, frozenset({State.MOVING, State.HOLDING}),
                frozenset({Mode.GRIP}), State.HOLDING, None,
@@ -128,6 +131,11 @@ TABLE: tuple[Transition, ...] = (
     Transition(Event.CLEAR_TO_HOLD, frozenset({State.FAULT}),
                frozenset({Mode.POSITION, Mode.GRIP}), State.HOLDING, None,
                "ClearFaults after a watchdog's capped hold, which keeps its shape"),
+    Transition(Event.CALIBRATE, _RUNNING, _ANY_MODE - {Mode.HOMING}, State.MOVING,
+               Mode.CALIBRATE, "Calibrate accepted (no blocking fault): the sweep, the home "
+               "void"),
+    Transition(Event.CALIBRATED, frozenset({State.MOVING}), frozenset({Mode.CALIBRATE}),
+               State.READY, Mode.OFF, "the sweep ended and its fit is reported: not homed"),
 )
 
 ROWS: dict[Event, Transition] = {row.event: row for row in TABLE}

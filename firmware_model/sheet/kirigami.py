@@ -402,3 +402,120 @@ def loocv_mae(sheet: Sheet, dx, force) -> float:
     k, *_ = np.linalg.lstsq(a, f, rcond=None)
     resid = f - a @ k
     return float(np.mean(np.abs(resid / (1.0 - leverage))))
+
+
+class SweepFit(NamedTuple):
+    """:func:`fit_sweep`'s result: ``kx, ky`` (N/m) with their standard uncertainties
+    ``kx_sigma, ky_sigma`` (N/m: the fit's, and half the in and out strokes' disagreement),
+    ``offset`` (m: the pull coordinate's zero, where the sheet's force starts), ``zero``
+    (N: what the tension read with the string slack), ``friction`` (N: what it read more
+    moving in than out, halved), ``residual`` (N, RMS) and ``samples`` (how many were
+    taut)."""
+
+    kx: float
+    ky: float
+    kx_sigma: float
+    ky_sigma: float
+    offset: float
+    zero: float
+    friction: float
+    residual: float
+    samples: int
+
+
+def _sweep_design(sheet: Sheet, x: np.ndarray, force: np.ndarray,
+                  columns: list[np.ndarray], offset: float) -> tuple[np.ndarray, np.ndarray]:
+    """The design ``[dx, dy lx/ly, *columns]`` of the samples inside the sheet's domain at
+    ``offset`` (slack below it: the sheet's columns 0 there), and their forces."""
+    dx = x - offset
+    inside = dx < sheet.dx_max
+    pull = np.maximum(dx[inside], 0.0)
+    ly, dy = sheet._width_dy(pull, np)
+    a = np.column_stack([pull, dy * (sheet.lx0 + pull) / ly, *(c[inside] for c in columns)])
+    return a, force[inside]
+
+
+def _sweep_rss(sheet: Sheet, x: np.ndarray, force: np.ndarray, columns: list[np.ndarray],
+               offset: float) -> tuple[np.ndarray, float, np.ndarray]:
+    a, f = _sweep_design(sheet, x, force, columns, offset)
+    k, *_ = np.linalg.lstsq(a, f, rcond=None)
+    r = f - a @ k
+    return k, float(r @ r), a
+
+
+def sweep_model(sheet: Sheet, fit: SweepFit, x, direction) -> np.ndarray:
+    """The force (N) ``fit`` gives at pulls ``x`` (m, the sweep's coordinate) and
+    ``direction`` (+1 in, -1 out); a pull past the sheet's domain gives NaN."""
+    xs, d = np.asarray(x, dtype=float), np.asarray(direction, dtype=float)
+    out = np.full(xs.shape, np.nan)
+    inside = xs - fit.offset < sheet.dx_max
+    a, _ = _sweep_design(sheet, xs, np.zeros_like(xs), [d, np.ones_like(d)], fit.offset)
+    out[inside] = a @ np.array([fit.kx, fit.ky, fit.friction, fit.zero])
+    return out
+
+
+def fit_sweep(sheet: Sheet, x, force, direction, search: float = 6e-3) -> SweepFit:
+    """``kx, ky`` from a sweep in and out: pulls ``x`` (m, on a coordinate whose zero is not
+    known: the taut point is fitted, within ``search`` m below the first sample that
+    carries force), the tension ``force`` (N) read there and each sample's ``direction``
+    (+1 pulling in, -1 paying out). The paper's force model with the sheet's geometry
+    (``lx0, ly0``; its own ``kx, ky`` ignored), plus what the reading adds whatever the
+    pull: a zero (read with the string slack) and a term that reads more moving in than
+    out by the same amount (the gear's Coulomb friction the estimate did not subtract);
+    fitted with it, the two strokes' average is what cancels it. Raises
+    :class:`FitError` where the data cannot determine ``kx, ky``."""
+    xs, f, d = (np.asarray(v, dtype=float) for v in (x, force, direction))
+    if not (xs.shape == f.shape == d.shape) or xs.ndim != 1:
+        raise FitError("x, force and direction must be 1-D of equal length")
+    if not (np.all(np.isfinite(xs)) and np.all(np.isfinite(f))):
+        raise FitError("the samples must be finite")
+    if not (np.any(d > 0) and np.any(d < 0)):
+        raise FitError("a sweep needs samples both pulling in and paying out")
+    base = float(np.percentile(f, 5.0))  # (what the reading gives slack, near enough)
+    span = float(f.max()) - base
+    loaded = f - base > 0.1 * span
+    if span <= 0.0 or np.count_nonzero(loaded) < 8:
+        raise FitError("the sweep carries no force: nothing pulls back")
+    columns = [d, np.ones_like(d)]
+    top = float(xs[loaded].min())
+    # the zero of the pull: golden-section search of the residual over [top - search, top]
+    lo, hi = top - search, top
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    a_, b_ = hi - g * (hi - lo), lo + g * (hi - lo)
+    fa, fb = (_sweep_rss(sheet, xs, f, columns, o)[1] for o in (a_, b_))
+    for _ in range(60):
+        if fa <= fb:
+            hi, b_, fb = b_, a_, fa
+            a_ = hi - g * (hi - lo)
+            fa = _sweep_rss(sheet, xs, f, columns, a_)[1]
+        else:
+            lo, a_, fa = a_, b_, fb
+            b_ = lo + g * (hi - lo)
+            fb = _sweep_rss(sheet, xs, f, columns, b_)[1]
+    offset = (lo + hi) / 2.0
+    k, rss, design = _sweep_rss(sheet, xs, f, columns, offset)
+    taut = int(np.count_nonzero((xs > offset) & (xs - offset < sheet.dx_max)))
+    n = len(design)
+    if taut < 8 or np.linalg.matrix_rank(design) < 4:
+        raise FitError("the sweep does not separate kx from ky")
+    # the fit's own uncertainty, the offset's included (its column the model's slope)
+    h = 1e-7
+    up = _sweep_design(sheet, xs, f, columns, offset - h)[0] @ k
+    down = _sweep_design(sheet, xs, f, columns, offset + h)[0] @ k
+    jac = design if len(up) != n or len(down) != n else \
+        np.column_stack([design, (up - down) / (2.0 * h)])
+    sigma2 = rss / max(n - jac.shape[1], 1)
+    cov = sigma2 * np.linalg.pinv(jac.T @ jac)
+    # and the strokes' disagreement: each fitted alone at the common zero, with its own
+    # reading's zero (the friction one way is a constant)
+    strokes = []
+    for sign in (1.0, -1.0):
+        one = d == sign
+        a1, f1 = _sweep_design(sheet, xs[one], f[one], [np.ones(int(one.sum()))], offset)
+        if np.count_nonzero(a1[:, 0] > 0.0) >= 4 and np.linalg.matrix_rank(a1) == 3:
+            strokes.append(np.linalg.lstsq(a1, f1, rcond=None)[0][:2])
+    spread = np.abs(strokes[0] - strokes[1]) / 2.0 if len(strokes) == 2 else np.zeros(2)
+    return SweepFit(float(k[0]), float(k[1]),
+                    float(math.hypot(math.sqrt(cov[0, 0]), spread[0])),
+                    float(math.hypot(math.sqrt(cov[1, 1]), spread[1])), float(offset),
+                    float(k[3]), float(k[2]), float(math.sqrt(rss / n)), taut)

@@ -99,9 +99,11 @@ def home_travel_ratio(plant_sheet: "Sheet", board_sheet: "Sheet") -> float:
     return travel(plant_sheet) / travel(board_sheet)
 
 
-#: the relative difference beyond which a sheet register and the plant's sheet disagree (the
-#: registers hold float32: 6e-8 relative)
-_REGISTER_MATCH = 1e-6
+#: relative differences within which the board's sheet registers describe the plant's
+#: sheet: its geometry as the wire's float32 carries it, its stiffnesses within what a
+#: calibration measures (the suite's sweeps of the paper's sheets come within 0.6 % on kx
+#: and 1.9 % on ky): a calibrated board is held to the whole truth again
+_REGISTER_MATCH = {"lx0": 1e-6, "ly0": 1e-6, "kx": 0.01, "ky": 0.03}
 
 
 @functools.lru_cache(maxsize=64)
@@ -112,8 +114,7 @@ def registers_misdescribe(plant_sheet: "Sheet", board_sheet: "Sheet") -> bool:
     registers describe the sheet again (homing names a misdescription it can measure,
     SHEET_MISMATCH; closer ones are calibration's)."""
     return any(abs(getattr(board_sheet, f) - getattr(plant_sheet, f))
-               > _REGISTER_MATCH * abs(getattr(plant_sheet, f))
-               for f in ("lx0", "ly0", "kx", "ky"))
+               > match * abs(getattr(plant_sheet, f)) for f, match in _REGISTER_MATCH.items())
 
 
 def _cause_bits(sim: "Simulator", host_silent_for: float) -> int:

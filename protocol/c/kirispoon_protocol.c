@@ -70,6 +70,9 @@ static const ks_field_t ks_fields_set_telemetry[] = {
     {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
     {"rate", 1, 1, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 1000.0, 0},
 };
+static const ks_field_t ks_fields_calibrate[] = {
+    {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
+};
 static const ks_field_t ks_fields_ack[] = {
     {"seq", 0, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
     {"command", 0, 1, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
@@ -125,6 +128,22 @@ static const ks_field_t ks_fields_fault_event[] = {
     {"faults", 1, 2, 2, 0, NULL, 0x7FFu, 1.0, 0.0, 0.0, 65535.0, 0},
     {"cycle", 3, 4, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 4294967295.0, 0},
 };
+static const ks_field_t ks_fields_calibration_result[] = {
+    {"kx", 4, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, -0x1.ff933c0000000p+127, 0x1.ff933c0000000p+127, 0},
+    {"ky", 4, 4, 0, 0, NULL, 0x0u, 1.0, 0.0, -0x1.ff933c0000000p+127, 0x1.ff933c0000000p+127, 0},
+};
+static const ks_field_t ks_fields_calibration_fit[] = {
+    {"kx_uncertainty", 1, 0, 0, 0, NULL, 0x0u, 0x1.47ae147ae147bp-7, 0.0, 0.0, 0x1.47acccccccccdp+9, 0},
+    {"ky_uncertainty", 1, 2, 0, 0, NULL, 0x0u, 0x1.47ae147ae147bp-7, 0.0, 0.0, 0x1.47acccccccccdp+9, 0},
+    {"residual", 1, 4, 0, 0, NULL, 0x0u, 0x1.a36e2eb1c432dp-14, 0.0, 0.0, 0x1.a36c8b4395811p+2, 0},
+    {"samples", 1, 6, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 65535.0, 0},
+};
+static const ks_field_t ks_fields_calibration_sample[] = {
+    {"index", 1, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 65535.0, 0},
+    {"pull", 2, 2, 0, 0, NULL, 0x0u, 0x1.0c6f7a0b5ed8dp-19, 0.0, -0x1.0c6f7a0b5ed8dp-4, 0x1.0c6d612c6ac21p-4, 0},
+    {"tension", 2, 4, 0, 0, NULL, 0x0u, 0x1.a36e2eb1c432dp-13, 0.0, -0x1.a36e2eb1c432dp+2, 0x1.a36ae7d566cf4p+2, 0},
+    {"fit", 2, 6, 0, 0, NULL, 0x0u, 0x1.a36e2eb1c432dp-13, 0.0, -0x1.a36e2eb1c432dp+2, 0x1.a36ae7d566cf4p+2, 0},
+};
 
 static const ks_message_t ks_messages[] = {
     {0x01, 2, 2, 1, "Identify", ks_fields_identify},
@@ -144,6 +163,7 @@ static const ks_message_t ks_messages[] = {
     {0x0F, 1, 1, 1, "Reboot", ks_fields_reboot},
     {0x10, 1, 1, 1, "RequestStatus", ks_fields_request_status},
     {0x11, 2, 3, 1, "SetTelemetry", ks_fields_set_telemetry},
+    {0x12, 1, 1, 1, "Calibrate", ks_fields_calibrate},
     {0x20, 2, 2, 0, "Ack", ks_fields_ack},
     {0x21, 3, 3, 0, "Nack", ks_fields_nack},
     {0x22, 7, 7, 0, "IdentifyReply", ks_fields_identify_reply},
@@ -154,6 +174,9 @@ static const ks_message_t ks_messages[] = {
     {0x27, 3, 8, 0, "StatusCounts", ks_fields_status_counts},
     {0x28, 4, 8, 0, "Telemetry", ks_fields_telemetry},
     {0x29, 3, 8, 0, "FaultEvent", ks_fields_fault_event},
+    {0x2A, 2, 8, 0, "CalibrationResult", ks_fields_calibration_result},
+    {0x2B, 4, 8, 0, "CalibrationFit", ks_fields_calibration_fit},
+    {0x2C, 4, 8, 0, "CalibrationSample", ks_fields_calibration_sample},
 };
 
 static int ks_finite(double x) {
@@ -655,6 +678,24 @@ int ks_set_telemetry_unpack(const uint8_t *payload, size_t len, ks_set_telemetry
     return KS_OK;
 }
 
+int ks_calibrate_pack(const ks_calibrate_t *m, uint8_t payload[KS_MAX_PAYLOAD]) {
+    double v[1];
+    int bad;
+    v[0] = (double)m->seq;
+    return ks_pack_values(0x12, v, payload, &bad);
+}
+
+int ks_calibrate_unpack(const uint8_t *payload, size_t len, ks_calibrate_t *m) {
+    double v[1];
+    int bad;
+    int rc = ks_unpack_values(0x12, payload, len, v, &bad);
+    if (rc != KS_OK) {
+        return rc;
+    }
+    m->seq = (uint8_t)v[0];
+    return KS_OK;
+}
+
 int ks_ack_pack(const ks_ack_t *m, uint8_t payload[KS_MAX_PAYLOAD]) {
     double v[2];
     int bad;
@@ -882,6 +923,74 @@ int ks_fault_event_unpack(const uint8_t *payload, size_t len, ks_fault_event_t *
     m->fault = (uint16_t)v[0];
     m->faults = (uint16_t)v[1];
     m->cycle = (uint32_t)v[2];
+    return KS_OK;
+}
+
+int ks_calibration_result_pack(const ks_calibration_result_t *m, uint8_t payload[KS_MAX_PAYLOAD]) {
+    double v[2];
+    int bad;
+    v[0] = (double)m->kx;
+    v[1] = (double)m->ky;
+    return ks_pack_values(0x2A, v, payload, &bad);
+}
+
+int ks_calibration_result_unpack(const uint8_t *payload, size_t len, ks_calibration_result_t *m) {
+    double v[2];
+    int bad;
+    int rc = ks_unpack_values(0x2A, payload, len, v, &bad);
+    if (rc != KS_OK) {
+        return rc;
+    }
+    m->kx = (float)v[0];
+    m->ky = (float)v[1];
+    return KS_OK;
+}
+
+int ks_calibration_fit_pack(const ks_calibration_fit_t *m, uint8_t payload[KS_MAX_PAYLOAD]) {
+    double v[4];
+    int bad;
+    v[0] = (double)m->kx_uncertainty;
+    v[1] = (double)m->ky_uncertainty;
+    v[2] = (double)m->residual;
+    v[3] = (double)m->samples;
+    return ks_pack_values(0x2B, v, payload, &bad);
+}
+
+int ks_calibration_fit_unpack(const uint8_t *payload, size_t len, ks_calibration_fit_t *m) {
+    double v[4];
+    int bad;
+    int rc = ks_unpack_values(0x2B, payload, len, v, &bad);
+    if (rc != KS_OK) {
+        return rc;
+    }
+    m->kx_uncertainty = (double)v[0];
+    m->ky_uncertainty = (double)v[1];
+    m->residual = (double)v[2];
+    m->samples = (uint16_t)v[3];
+    return KS_OK;
+}
+
+int ks_calibration_sample_pack(const ks_calibration_sample_t *m, uint8_t payload[KS_MAX_PAYLOAD]) {
+    double v[4];
+    int bad;
+    v[0] = (double)m->index;
+    v[1] = (double)m->pull;
+    v[2] = (double)m->tension;
+    v[3] = (double)m->fit;
+    return ks_pack_values(0x2C, v, payload, &bad);
+}
+
+int ks_calibration_sample_unpack(const uint8_t *payload, size_t len, ks_calibration_sample_t *m) {
+    double v[4];
+    int bad;
+    int rc = ks_unpack_values(0x2C, payload, len, v, &bad);
+    if (rc != KS_OK) {
+        return rc;
+    }
+    m->index = (uint16_t)v[0];
+    m->pull = (double)v[1];
+    m->tension = (double)v[2];
+    m->fit = (double)v[3];
     return KS_OK;
 }
 

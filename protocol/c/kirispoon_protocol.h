@@ -55,6 +55,7 @@ enum ks_msg_id {
     KS_MSG_REBOOT = 0x0F,
     KS_MSG_REQUEST_STATUS = 0x10,
     KS_MSG_SET_TELEMETRY = 0x11,
+    KS_MSG_CALIBRATE = 0x12,
     KS_MSG_ACK = 0x20,
     KS_MSG_NACK = 0x21,
     KS_MSG_IDENTIFY_REPLY = 0x22,
@@ -65,6 +66,9 @@ enum ks_msg_id {
     KS_MSG_STATUS_COUNTS = 0x27,
     KS_MSG_TELEMETRY = 0x28,
     KS_MSG_FAULT_EVENT = 0x29,
+    KS_MSG_CALIBRATION_RESULT = 0x2A,
+    KS_MSG_CALIBRATION_FIT = 0x2B,
+    KS_MSG_CALIBRATION_SAMPLE = 0x2C,
 };
 
 /* State: The board's state machine (transitions in ``protocol/SPEC.md``). */
@@ -192,6 +196,9 @@ typedef struct {  /* 0x11 SetTelemetry */
     uint8_t seq;
     uint16_t rate;  /* [Hz] */
 } ks_set_telemetry_t;
+typedef struct {  /* 0x12 Calibrate */
+    uint8_t seq;
+} ks_calibrate_t;
 typedef struct {  /* 0x20 Ack */
     uint8_t seq;
     uint8_t command;
@@ -247,6 +254,22 @@ typedef struct {  /* 0x29 FaultEvent */
     uint16_t faults;
     uint32_t cycle;
 } ks_fault_event_t;
+typedef struct {  /* 0x2A CalibrationResult */
+    float kx;  /* [N/m] */
+    float ky;  /* [N/m] */
+} ks_calibration_result_t;
+typedef struct {  /* 0x2B CalibrationFit */
+    double kx_uncertainty;  /* [N/m] */
+    double ky_uncertainty;  /* [N/m] */
+    double residual;  /* [N] */
+    uint16_t samples;
+} ks_calibration_fit_t;
+typedef struct {  /* 0x2C CalibrationSample */
+    uint16_t index;
+    double pull;  /* [m] */
+    double tension;  /* [N] */
+    double fit;  /* [N] */
+} ks_calibration_sample_t;
 
 /* the table-driven codec: one row per field, in wire order */
 typedef struct {
@@ -316,6 +339,8 @@ int ks_request_status_pack(const ks_request_status_t *m, uint8_t payload[KS_MAX_
 int ks_request_status_unpack(const uint8_t *payload, size_t len, ks_request_status_t *m);
 int ks_set_telemetry_pack(const ks_set_telemetry_t *m, uint8_t payload[KS_MAX_PAYLOAD]);
 int ks_set_telemetry_unpack(const uint8_t *payload, size_t len, ks_set_telemetry_t *m);
+int ks_calibrate_pack(const ks_calibrate_t *m, uint8_t payload[KS_MAX_PAYLOAD]);
+int ks_calibrate_unpack(const uint8_t *payload, size_t len, ks_calibrate_t *m);
 int ks_ack_pack(const ks_ack_t *m, uint8_t payload[KS_MAX_PAYLOAD]);
 int ks_ack_unpack(const uint8_t *payload, size_t len, ks_ack_t *m);
 int ks_nack_pack(const ks_nack_t *m, uint8_t payload[KS_MAX_PAYLOAD]);
@@ -336,6 +361,12 @@ int ks_telemetry_pack(const ks_telemetry_t *m, uint8_t payload[KS_MAX_PAYLOAD]);
 int ks_telemetry_unpack(const uint8_t *payload, size_t len, ks_telemetry_t *m);
 int ks_fault_event_pack(const ks_fault_event_t *m, uint8_t payload[KS_MAX_PAYLOAD]);
 int ks_fault_event_unpack(const uint8_t *payload, size_t len, ks_fault_event_t *m);
+int ks_calibration_result_pack(const ks_calibration_result_t *m, uint8_t payload[KS_MAX_PAYLOAD]);
+int ks_calibration_result_unpack(const uint8_t *payload, size_t len, ks_calibration_result_t *m);
+int ks_calibration_fit_pack(const ks_calibration_fit_t *m, uint8_t payload[KS_MAX_PAYLOAD]);
+int ks_calibration_fit_unpack(const uint8_t *payload, size_t len, ks_calibration_fit_t *m);
+int ks_calibration_sample_pack(const ks_calibration_sample_t *m, uint8_t payload[KS_MAX_PAYLOAD]);
+int ks_calibration_sample_unpack(const uint8_t *payload, size_t len, ks_calibration_sample_t *m);
 
 /* CRC-16/CCITT-FALSE: poly 0x1021, init 0xFFFF; ks_crc16("123456789", 9) == KS_CRC_CHECK */
 uint16_t ks_crc16(const uint8_t *data, size_t len);

@@ -1,0 +1,207 @@
+"""The board calibrates its sheet (``KiriSpoon.calibrate``): ``kx, ky`` from the motor's
+current, held to the plant's own stiffnesses under the truth monitor, on every paper sheet,
+on a sheet no table lists and on a board whose registers are another sheet's; a sweep that
+cannot measure ends in a named error, never in a fit."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import host_driver as hd
+from firmware_model.plant import Plant, SheetLoad
+from firmware_model.serve.embedded_board import EmbeddedBoard
+from firmware_model.sheet.kirigami import SHEETS, FitError, Sheet, fit_sweep
+from firmware_model.sim.simulator import Simulator
+from firmware_model.sim.truth import TruthMonitor
+from hil_stubs.reports.truth_sequences import assert_holding_at, board_with_monitor
+from protocol.enums import NackReason, State
+
+#: the issue's accuracy: of the plant's values
+KX_TOLERANCE, KY_TOLERANCE = 0.03, 0.10
+#: s of board time a calibration may take
+BUDGET = 10.0
+
+
+def _calibrated(board, save: bool = False) -> tuple[hd.Calibration, Sheet]:
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        result = spoon.calibrate(save=save)
+        if not save:
+            assert spoon.status().state is State.READY and not spoon.status().homed
+    return result, board.simulator.plant.load.sheet
+
+
+def _assert_true_to(result: hd.Calibration, plant: Sheet) -> None:
+    """Within the issue's accuracy of the plant's stiffnesses, and within the uncertainty
+    the board stated, in the board-time budget."""
+    kx_error, ky_error = result.kx - plant.kx, result.ky - plant.ky
+    assert abs(kx_error) <= KX_TOLERANCE * plant.kx, (result, plant)
+    assert abs(ky_error) <= KY_TOLERANCE * plant.ky, (result, plant)
+    assert abs(kx_error) <= result.kx_uncertainty and abs(ky_error) <= result.ky_uncertainty, \
+        (result, plant)
+    assert 0.0 < result.duration <= BUDGET and result.samples > 100 and result.residual < 0.05
+
+
+@pytest.mark.parametrize("fidelity", ["reduced", "default"])
+@pytest.mark.parametrize("sheet", sorted(SHEETS))
+def test_every_paper_sheet_calibrates_to_its_own_stiffnesses(sheet, fidelity):
+    board, monitor = board_with_monitor(fidelity=fidelity, sheet=sheet)
+    result, plant = _calibrated(board)
+    _assert_true_to(result, plant)
+    assert not result.saved and monitor.ticks > 0
+    fw = board.simulator.firmware
+    assert (fw.p("sheet_kx"), fw.p("sheet_ky")) == pytest.approx((plant.kx, plant.ky))
+
+
+@pytest.mark.parametrize("plant, registers", [("E", "D"), ("B", "A"), ("C", "B"), ("A", "C")])
+def test_a_board_on_another_sheets_stiffnesses_measures_its_own_and_saves_them(plant, registers):
+    """The stiffness registers written for another paper sheet of the same geometry:
+    calibrate(save=True) measures the plant's, keeps them, and the board homed on them
+    holds true."""
+    board, monitor = board_with_monitor(fidelity="reduced", sheet=plant)
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.disable()
+        spoon.set_param("sheet_kx", SHEETS[registers].kx)
+        spoon.set_param("sheet_ky", SHEETS[registers].ky)
+        result = spoon.calibrate(save=True)
+        _assert_true_to(result, SHEETS[plant])
+        assert result.saved and spoon.status().homed
+        assert spoon.get_param("sheet_kx") == pytest.approx(result.kx, rel=1e-6)
+        spoon.set_depth(0.5 * spoon.depth_limit)
+        assert_holding_at(spoon, board, 0.5 * spoon.depth_limit)
+    assert not monitor.misdescribed
+
+
+def test_a_sheet_no_table_lists_calibrates_too():
+    """E's geometry, stiffnesses of its own, on a board flashed for E."""
+    e = SHEETS["E"]
+    odd = Sheet("X", e.material, e.thickness, e.ribbon_width, e.lx0, e.ly0, 262.5, 17.3)
+    board = EmbeddedBoard(Simulator(plant=Plant(load=SheetLoad(odd)), sheet=e))
+    monitor = TruthMonitor(board)
+    with hd.connect("sim:", board=board) as spoon:
+        # (homing on E's stiffnesses names the misdescription it measures)
+        with pytest.raises(hd.DeviceFault, match="SHEET_MISMATCH"):
+            spoon.wait_ready()
+        spoon.clear_faults()
+        result = spoon.calibrate(save=True)
+        _assert_true_to(result, odd)
+        spoon.set_depth(0.5 * spoon.depth_limit)
+        assert_holding_at(spoon, board, 0.5 * spoon.depth_limit)
+    assert monitor.ticks > 0 and not monitor.misdescribed
+
+
+def _sweep_with(event, at: float):
+    """Start a calibration on sheet E, let ``event(sim)`` happen ``at`` s into it, and
+    return what calibrate() raised."""
+    board, _ = board_with_monitor(fidelity="reduced")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        sim = board.simulator
+        link = spoon.link
+        start, beat, fired = link.now(), link.tick_hook, []
+
+        def hook():  # (after each chunk of board time: the heartbeat, then the event)
+            beat()
+            if not fired and link.now() - start >= at:
+                fired.append(event(sim))
+        link.tick_hook = hook
+        with pytest.raises(hd.CalibrationError) as err:
+            spoon.calibrate()
+        assert spoon.get_param("sheet_kx") == pytest.approx(SHEETS["E"].kx)  # (unchanged)
+        return err.value
+
+
+def test_a_broken_string_ends_the_sweep_in_no_response():
+    err = _sweep_with(lambda sim: setattr(sim.plant.string, "broken", True), at=0.0)
+    assert err.reason.startswith("no response")
+
+
+def test_an_encoder_lost_mid_sweep_ends_in_a_named_error():
+    err = _sweep_with(lambda sim: setattr(sim.plant.encoder, "lost", True), at=2.0)
+    assert "encoder" in err.reason
+
+
+def test_a_jam_mid_sweep_ends_in_a_named_error_not_a_fit():
+    def jam(sim):
+        sim.plant.load.jam_at = sim.plant.state.dx + 0.5e-3
+    err = _sweep_with(jam, at=2.0)
+    assert err.reason.startswith("the model does not describe the sheet")
+
+
+def test_calibrate_refuses_bad_arguments_and_a_faulted_board():
+    board, _ = board_with_monitor(fidelity="reduced")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        with pytest.raises(hd.InvalidArgument):
+            spoon.calibrate(save="yes")  # type: ignore[arg-type]
+        with pytest.raises(hd.InvalidArgument):
+            spoon.calibrate(timeout=math.nan)
+        board.simulator.plant.hbridge.sag = 2.0  # (a brown-out: UNDERVOLTAGE latches)
+        spoon.link.step(0.05)
+        board.simulator.plant.hbridge.sag = 0.0
+        assert spoon.status().state is State.FAULT
+        with pytest.raises(hd.CommandRejected) as err:
+            spoon.calibrate()
+        assert err.value.reason is NackReason.FAULTED
+
+
+def test_the_sweep_fit_recovers_a_model_sweep_and_refuses_what_cannot_fit():
+    """fit_sweep on the model's own forces, its zero, the friction and noise added, finds
+    the stiffnesses and the taut point; a sweep one way, or with no force, raises."""
+    sheet = SHEETS["D"]
+    rng = np.random.default_rng(3)
+    dx = np.concatenate([np.linspace(-1.5e-3, 10e-3, 300), np.linspace(10e-3, -1.5e-3, 300)])
+    d = np.repeat([1.0, -1.0], 300)
+    f = np.where(dx > 0, sheet.force(np.clip(dx, 0.0, None)), 0.0) + 0.05 * d + 0.02 + \
+        rng.normal(0.0, 0.01, dx.size)
+    fit = fit_sweep(sheet, dx + 3e-3, f, d)
+    assert fit.kx == pytest.approx(sheet.kx, rel=0.01) and fit.ky == pytest.approx(sheet.ky,
+                                                                                     rel=0.03)
+    assert fit.offset == pytest.approx(3e-3, abs=20e-6)
+    assert (fit.friction, fit.zero) == pytest.approx((0.05, 0.02), abs=5e-3)
+    with pytest.raises(FitError, match="both"):
+        fit_sweep(sheet, dx[:300], f[:300], d[:300])
+    with pytest.raises(FitError, match="no force"):
+        fit_sweep(sheet, dx, np.zeros_like(dx), d)
+
+
+def test_the_command_line_and_the_console_calibrate(capsys):
+    """``kirispoon calibrate TARGET --json`` prints the report; the console's
+    ``calibrate save`` keeps it and homes."""
+    import json
+
+    from host_driver.cli import main
+    from host_driver.console import Console
+    assert main(["calibrate", "sim:?sheet=C&fidelity=reduced", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["kx"] == pytest.approx(SHEETS["C"].kx, rel=KX_TOLERANCE)
+    assert not report["saved"] and report["samples"] > 100
+    lines: list[str] = []
+    with hd.connect("sim:?fidelity=reduced") as spoon:
+        Console(spoon, out=lines.append).run_line("calibrate save")
+        assert spoon.status().homed
+    assert "saved, homed" in lines[-1]
+    with pytest.raises(hd.KiriSpoonError, match="usage"):
+        with hd.connect("sim:?fidelity=reduced") as spoon:
+            Console(spoon).run_line("calibrate now")
+
+
+def test_calibrate_drives_at_its_own_cap_and_refuses_a_limit_it_cannot_sweep_under():
+    """A current_limit written to 0 A leaves the sweep its own cap (the release still pays
+    out; truth sequences seeds 503 and 505 latched JAM); a tension limit whose share is
+    under 1 N is refused OUT_OF_RANGE, and nothing moves."""
+    board, monitor = board_with_monitor(fidelity="reduced", sheet="A")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_depth(2e-3)
+        spoon.set_param("current_limit", 0.0)
+        _assert_true_to(spoon.calibrate(), SHEETS["A"])
+        spoon.set_param("tension_limit", 1.2)
+        with pytest.raises(hd.CommandRejected) as err:
+            spoon.calibrate()
+        assert err.value.reason is NackReason.OUT_OF_RANGE
+        assert spoon.status().state is State.READY
+    assert monitor.ticks > 0
