@@ -67,13 +67,14 @@ def _calibrate(args) -> int:
     import json
 
     from . import connect
-    from .errors import CalibrationError
-    with connect(args.target) as spoon:
-        try:
+    from .errors import CalibrationError, KiriSpoonError
+    try:
+        with connect(args.target) as spoon:
             result = spoon.calibrate(save=args.save)
-        except CalibrationError as exc:
-            print(json.dumps({"error": exc.reason}) if args.json else exc, file=sys.stderr)
-            return 1
+    except KiriSpoonError as exc:  # (a named error: said, not a traceback)
+        reason = exc.reason if isinstance(exc, CalibrationError) else str(exc)
+        print(json.dumps({"error": str(reason)}) if args.json else exc, file=sys.stderr)
+        return 1
     if args.plot:
         from .calibration import plot
         plot(result, args.plot)
