@@ -25,7 +25,7 @@ NO_RESPONSE = {Fault.STRING_SLACK: "no response: the string pulled nothing (slac
 @dataclass(frozen=True)
 class Calibration:
     """A calibration's result: ``kx, ky`` (N/m) and their expanded uncertainties
-    ``kx_uncertainty, ky_uncertainty`` (N/m, two standard uncertainties of the fit and the
+    ``kx_uncertainty, ky_uncertainty`` (N/m, three standard uncertainties of the fit and the
     in and out strokes' disagreement), the fit's RMS ``residual`` (N), the taut ``samples`` it
     took, the sweep's ``duration`` (s of board time), whether it was ``saved`` (the
     registers written and kept in flash), and the sweep's ``points``: each sample as

@@ -553,9 +553,9 @@ class CalibrationResult(Message):
 
 
 @message(0x2B, Field("kx_uncertainty", "u16", "N/m", scale=0.01, minimum=0.0,
-                     doc="kx's expanded uncertainty (2 standard uncertainties)"),
+                     doc="kx's expanded uncertainty (3 standard uncertainties)"),
          Field("ky_uncertainty", "u16", "N/m", scale=0.01, minimum=0.0,
-               doc="ky's expanded uncertainty (2 standard uncertainties)"),
+               doc="ky's expanded uncertainty (3 standard uncertainties)"),
          Field("residual", "u16", "N", scale=1e-4, minimum=0.0, doc="RMS of the fit"),
          Field("samples", "u16", doc="taut samples the fit took (0: no fit)"))
 class CalibrationFit(Message):
