@@ -16,6 +16,7 @@ from firmware_model.sheet.kirigami import SHEETS, FitError, Sheet, fit_sweep
 from firmware_model.sim.simulator import Simulator
 from firmware_model.sim.truth import TruthMonitor
 from hil_stubs.reports.truth_sequences import assert_holding_at, board_with_monitor
+from protocol import params as regmap
 from protocol.enums import NackReason, State
 
 #: the issue's accuracy: of the plant's values
@@ -205,3 +206,25 @@ def test_calibrate_drives_at_its_own_cap_and_refuses_a_limit_it_cannot_sweep_und
         assert err.value.reason is NackReason.OUT_OF_RANGE
         assert spoon.status().state is State.READY
     assert monitor.ticks > 0
+
+
+def test_a_tension_limit_lowered_mid_sweep_turns_it_back_sooner():
+    """tension_limit written to 2 N while the sweep pulls in: it turns back at 0.8 of it,
+    and the true tension never passes the new limit."""
+    board, monitor = board_with_monitor(fidelity="reduced", sheet="A")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        sim = board.simulator
+        link = spoon.link
+        start, beat, peak = link.now(), link.tick_hook, [0.0]
+
+        def hook():
+            beat()
+            peak[0] = max(peak[0], sim.plant.state.tension)
+            if link.now() - start >= 1.0 and sim.firmware.p("tension_limit") != 2.0:
+                sim.firmware.store.set_from_host(regmap.BY_NAME["tension_limit"].id, 2.0)
+                sim.firmware.apply_params()
+        link.tick_hook = hook
+        result = spoon.calibrate()
+    assert 1.0 < peak[0] <= 2.0, peak
+    assert abs(result.kx - SHEETS["A"].kx) <= result.kx_uncertainty

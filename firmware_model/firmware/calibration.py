@@ -141,12 +141,13 @@ class SheetCalibration:
         outcome, self.outcome = self.outcome, None
         return outcome
 
-    def step(self, trajectory: Trajectory, x: float, tension: float,
-             sheet: Sheet) -> CalibrationDone | CalibrationFailed | None:
+    def step(self, trajectory: Trajectory, x: float, tension: float, sheet: Sheet,
+             tension_limit: float) -> CalibrationDone | CalibrationFailed | None:
         """One depth tick, after the trajectory moved: ``x`` (m) the string wound less its
         stretch, ``tension`` (N) the current-based estimate, unclamped; ``sheet`` the
-        registers' (its geometry is what the fit takes). Plans the next reference; returns
-        the outcome once there is one."""
+        registers' (its geometry is what the fit takes); ``tension_limit`` (N) the limit in
+        force now (one written lower mid-sweep turns it back sooner). Plans the next
+        reference; returns the outcome once there is one."""
         cfg = self.config
         tr = trajectory
         quiet = tr.a == 0.0
@@ -171,7 +172,8 @@ class SheetCalibration:
             self._tension.append(tension)
             self._direction.append(1.0 if self.phase is PHASE.IN else -1.0)
         if self.phase is PHASE.IN:
-            if tension >= self._turn or tr.done:  # (the tension to turn at, or the stroke)
+            turn = min(self._turn, cfg.tension_share * tension_limit)
+            if tension >= turn or tr.done:  # (the tension to turn at, or the stroke)
                 if self._rise() < cfg.response_tension:
                     return CalibrationFailed(Fault.STRING_SLACK, "no tension rose over the "
                                              f"{self._stroke * 1e3:.1f} mm sweep")

@@ -211,7 +211,7 @@ def calibration_step(fw: Firmware, v_meas: float) -> None:
     fw.i_ref = dl.update(wound, v_meas, cap, -cap, with_sheet=False)
     tension = fw.observer.unclamped
     outcome = cal.step(dl.trajectory, wound - tension / fw.config.string_stiffness,
-                       tension, fw.sheet)
+                       tension, fw.sheet, limits.tension_limit(fw))
     if isinstance(outcome, CalibrationFailed):
         fault_actions.raise_fault(fw, outcome.fault)
     elif isinstance(outcome, CalibrationDone):
