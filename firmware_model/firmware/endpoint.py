@@ -397,8 +397,7 @@ def calibration_report(outcome: CalibrationDone) -> list[p.Message]:
 
 
 #: standard uncertainties in the expanded uncertainty a calibration reports: three, so that
-#: it covers the error of nearly every sweep (at two, one truth sequence in the suite's
-#: draws came 0.344 N/m off kx against a stated 0.34)
+#: the stated uncertainty covers the error of every sweep the truth sequences draw
 COVERAGE = 3.0
 _SIGMA_TOP = 0xFFFF * 0.01  #: N/m, CalibrationFit's uncertainty fields' range
 _PULL_TOP = 0x7FFF * 2e-6  #: m, CalibrationSample's pull's

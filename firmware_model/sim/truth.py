@@ -101,8 +101,8 @@ def home_travel_ratio(plant_sheet: "Sheet", board_sheet: "Sheet") -> float:
 
 #: relative differences within which the board's sheet registers describe the plant's
 #: sheet: its geometry as the wire's float32 carries it, its stiffnesses within what a
-#: calibration measures (the suite's sweeps of the paper's sheets come within 0.6 % on kx
-#: and 1.9 % on ky): a calibrated board is held to the whole truth again
+#: calibration measures (``tests/test_calibration.py`` holds it inside these): a
+#: calibrated board is held to the whole truth again
 _REGISTER_MATCH = {"lx0": 1e-6, "ly0": 1e-6, "kx": 0.01, "ky": 0.03}
 
 
