@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import host_driver as hd
-from firmware_model.plant import Plant, SheetLoad
+from firmware_model.plant import FIDELITIES, Plant, SheetLoad
 from firmware_model.serve.embedded_board import EmbeddedBoard
 from firmware_model.sheet.kirigami import SHEETS, FitError, Sheet, fit_sweep
 from firmware_model.sim.simulator import Simulator
@@ -56,12 +56,14 @@ def test_every_paper_sheet_calibrates_to_its_own_stiffnesses(sheet, fidelity):
     assert (fw.p("sheet_kx"), fw.p("sheet_ky")) == pytest.approx((plant.kx, plant.ky))
 
 
+@pytest.mark.parametrize("fidelity", ["reduced", "default"])
 @pytest.mark.parametrize("plant, registers", [("E", "D"), ("B", "A"), ("C", "B"), ("A", "C")])
-def test_a_board_on_another_sheets_stiffnesses_measures_its_own_and_saves_them(plant, registers):
+def test_a_board_on_another_sheets_stiffnesses_measures_its_own_and_saves_them(plant, registers,
+                                                                              fidelity):
     """The stiffness registers written for another paper sheet of the same geometry:
     calibrate(save=True) measures the plant's, keeps them, and the board homed on them
     holds true."""
-    board, monitor = board_with_monitor(fidelity="reduced", sheet=plant)
+    board, monitor = board_with_monitor(fidelity=fidelity, sheet=plant)
     with hd.connect("sim:", board=board) as spoon:
         spoon.wait_ready()
         spoon.disable()
@@ -76,11 +78,13 @@ def test_a_board_on_another_sheets_stiffnesses_measures_its_own_and_saves_them(p
     assert not monitor.misdescribed
 
 
-def test_a_sheet_no_table_lists_calibrates_too():
+@pytest.mark.parametrize("fidelity", ["reduced", "default"])
+def test_a_sheet_no_table_lists_calibrates_too(fidelity):
     """E's geometry, stiffnesses of its own, on a board flashed for E."""
     e = SHEETS["E"]
     odd = Sheet("X", e.material, e.thickness, e.ribbon_width, e.lx0, e.ly0, 262.5, 17.3)
-    board = EmbeddedBoard(Simulator(plant=Plant(load=SheetLoad(odd)), sheet=e))
+    board = EmbeddedBoard(Simulator(plant=Plant(load=SheetLoad(odd),
+                                                fidelity=FIDELITIES[fidelity]), sheet=e))
     monitor = TruthMonitor(board)
     with hd.connect("sim:", board=board) as spoon:
         # (homing on E's stiffnesses names the misdescription it measures)
