@@ -232,3 +232,20 @@ def test_a_tension_limit_lowered_mid_sweep_turns_it_back_sooner():
         result = spoon.calibrate()
     assert 1.0 < peak[0] <= 2.0, peak
     assert abs(result.kx - SHEETS["A"].kx) <= result.kx_uncertainty
+
+
+def test_calibrations_in_a_row_do_not_drift_out():
+    """Each sweep ends where the string went slack, less its slack travel, so the next
+    starts there: calibrations in a row take the same board time and end at the same place
+    (each one began 3.4 mm further out, till a soft sheet's sweep ran out of stroke short of
+    any tension and latched STRING_SLACK: truth sequences seed 11017, sheet C)."""
+    board, monitor = board_with_monitor(fidelity="reduced", sheet="C")
+    ends, durations = [], []
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        for _ in range(5):
+            result = spoon.calibrate()
+            _assert_true_to(result, SHEETS["C"])
+            ends.append(board.simulator.firmware.encoder.pulley_position)
+            durations.append(result.duration)
+    assert max(ends) - min(ends) < 1e-3 and max(durations) - min(durations) < 0.5

@@ -210,7 +210,7 @@ class Firmware:
         wound = self.encoder.pulley_position
         self.depth_loop.reset(wound)
         self.calibration.start(self.depth_loop.trajectory, wound,
-                               self.stroke_limit + self.calibration.config.slack_travel,
+                               self.calibration.config.stroke_share * self.stroke_limit,
                                self.tension_limit(), c.friction_force, c.force_per_amp)
         self.settling.unsettle()
         self.detectors.reset_motion()

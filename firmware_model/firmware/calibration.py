@@ -58,6 +58,10 @@ class CalibrationConfig:
     #: too little of the sheet's curve to fit (Calibrate is refused OUT_OF_RANGE)
     tension: float = 3.0
     tension_share: float = 0.8
+    #: of the stroke limit: the most the sweep pulls past where the string took tension
+    #: (deeper, the sheet's stiff end: the estimate's lag on its steep force, and the in and
+    #: out strokes disagree)
+    stroke_share: float = 0.85
     least_tension: float = 1.0
     #: N: a sweep in whose samples never rose this far above its first ``baseline_samples``
     #: (the string slack) got no response (a slack or broken string); the softest sheet of
@@ -116,11 +120,14 @@ class SheetCalibration:
     _ticks: int = 0
     _turn: float = 0.0
     _stroke: float = 0.0
+    #: m: the wound coordinate where the sweep in first read the string taking tension
+    _taut: float | None = None
 
     def start(self, trajectory: Trajectory, wound: float, stroke: float,
               tension_limit: float, friction: float, force_per_amp: float) -> None:
         """Begin at ``wound`` (m), whatever the sheet is doing: ``stroke`` (m) the most the
-        sweep pulls in past where it starts, ``tension_limit`` (N) the limit in force."""
+        sweep pulls in past where the string takes tension, ``tension_limit`` (N) the limit
+        in force."""
         cfg = self.config
         trajectory.reset(wound)
         trajectory.plan(wound - cfg.release_travel, cfg.release_speed, cfg.accel)
@@ -130,6 +137,7 @@ class SheetCalibration:
         self._slack = self._ticks = 0
         self._turn = min(cfg.tension, cfg.tension_share * tension_limit)
         self._stroke = stroke
+        self._taut = None
         self.current_cap = (self._turn + 2.0 * friction) / force_per_amp
 
     def can_sweep(self, tension_limit: float) -> bool:
@@ -164,7 +172,8 @@ class SheetCalibration:
             if tr.done:
                 self.phase = PHASE.IN
                 self._start = tr.x
-                tr.plan(tr.x + self._stroke, cfg.sweep_speed, cfg.accel)
+                # (as far as the release may have paid out, and the stroke past taut)
+                tr.plan(tr.x + cfg.release_travel + self._stroke, cfg.sweep_speed, cfg.accel)
             return None
         self._ticks += 1
         if quiet and self._ticks % cfg.sample_ticks == 0:
@@ -172,13 +181,20 @@ class SheetCalibration:
             self._tension.append(tension)
             self._direction.append(1.0 if self.phase is PHASE.IN else -1.0)
         if self.phase is PHASE.IN:
+            if self._taut is None and len(self._tension) > cfg.baseline_samples and \
+                    self._rise() > 2.0 * cfg.slack_tension:
+                self._taut = tr.x
             turn = min(self._turn, cfg.tension_share * tension_limit)
-            if tension >= turn or tr.done:  # (the tension to turn at, or the stroke)
+            stroked = self._taut is not None and tr.x - self._taut >= self._stroke
+            if tension >= turn or stroked or tr.done:  # (the tension, the stroke, or all)
                 if self._rise() < cfg.response_tension:
-                    return CalibrationFailed(Fault.STRING_SLACK, "no tension rose over the "
-                                             f"{self._stroke * 1e3:.1f} mm sweep")
+                    return CalibrationFailed(Fault.STRING_SLACK, "no tension rose over "
+                                             f"{(tr.x - self._start) * 1e3:.1f} mm of sweep")
                 self.phase = PHASE.OUT
-                tr.plan(self._start, cfg.sweep_speed, cfg.accel)
+                # back to slack: where the string took tension, less the slack travel (a
+                # sweep that ends where the next one begins does not drift out)
+                back = self._start if self._taut is None else self._taut - cfg.slack_travel
+                tr.plan(back, cfg.sweep_speed, cfg.accel)
             return None
         if not tr.done:
             return None

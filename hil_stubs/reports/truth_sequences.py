@@ -251,15 +251,19 @@ class TruthMachine(RuleBasedStateMachine):
     @rule(save=st.booleans())
     def calibrate(self, save):
         """The board measures its sheet (kept, and homed on, with ``save``). On a plant
-        with nothing but the sheet at the string, a result's uncertainty (and the field's
-        resolution, 0.01 N/m) covers its error against the plant's stiffnesses, whatever
-        the registers written."""
+        with nothing but the sheet at the string, and geometry registers that are the
+        sheet's (the fit takes its geometry from them), a result's uncertainty (and the
+        field's resolution, 0.01 N/m) covers its error against the plant's stiffnesses,
+        whatever else the registers say."""
         plant = self.sim.plant
+        board, sheet = self.sim.firmware.sheet, plant.load.sheet
+        geometry = all(abs(getattr(board, f) - getattr(sheet, f)) <= 1e-6 * getattr(sheet, f)
+                       for f in ("lx0", "ly0"))
         clean = plant.food is None and plant.load.jam_at is None and \
-            not plant.string.broken and not plant.encoder.lost and plant.hbridge.sag == 0.0
+            not plant.string.broken and not plant.encoder.lost and \
+            plant.hbridge.sag == 0.0 and geometry
         result = self._call(lambda: self.spoon.calibrate(save=save))
         if result is not None and clean:
-            sheet = plant.load.sheet
             assert abs(result.kx - sheet.kx) <= result.kx_uncertainty + 0.01, (result, sheet)
             assert abs(result.ky - sheet.ky) <= result.ky_uncertainty + 0.01, (result, sheet)
 
