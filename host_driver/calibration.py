@@ -11,10 +11,10 @@ from protocol.enums import Fault
 
 from .errors import CalibrationError
 
-#: N (RMS): a fit this far off its samples does not describe the sheet (a sweep of the
-#: paper's sheets on the simulator fits within ~0.02 N; a jam met mid-sweep, or food in the
-#: spoon, is a force the model cannot follow)
-RESIDUAL_LIMIT = 0.1
+#: N (RMS): a fit this far off its samples does not describe the sheet: a jam met mid-sweep,
+#: or food in the spoon, is a force the model cannot follow (``tests/test_calibration.py``
+#: holds the paper's sheets well inside it, and a jam outside)
+RESIDUAL_LIMIT = 0.04
 #: why a fault during the sweep means it could not measure
 NO_RESPONSE = {Fault.STRING_SLACK: "no response: the string pulled nothing (slack or broken)",
                Fault.STRING_BREAK: "no response: the string broke",

@@ -249,3 +249,19 @@ def test_calibrations_in_a_row_do_not_drift_out():
             ends.append(board.simulator.firmware.encoder.pulley_position)
             durations.append(result.duration)
     assert max(ends) - min(ends) < 1e-3 and max(durations) - min(durations) < 0.5
+
+
+@pytest.mark.parametrize("sheet", ["A", "E"])
+def test_a_sheet_jammed_before_the_sweep_is_refused_not_saved(sheet):
+    """A jam 4 mm past a hold's pull when calibrate(save=True) starts: the fit bends round
+    it (0.069 N RMS on sheet A, a confident 256 N/m saved: truth sequences seed 12025), and
+    is refused by name; no register changes."""
+    board, _ = board_with_monitor(fidelity="reduced", sheet=sheet)
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_depth(5e-3)
+        plant = board.simulator.plant
+        plant.load.jam_at = plant.state.dx + 4.16e-3
+        with pytest.raises(hd.CalibrationError, match="does not describe"):
+            spoon.calibrate(save=True)
+        assert spoon.get_param("sheet_kx") == pytest.approx(SHEETS[sheet].kx)

@@ -234,6 +234,8 @@ class TruthMonitor:
         #: N: the peak tension past the hard limit while ``impact_envelope`` was 0 (the
         #: opt-out, not checked against the limit); 0 if none
         self.opted_out_peak = 0.0
+        #: the tension past the hard limit now arose under the opt-out
+        self._opted_out_impact = False
         #: the plant was changed behind the board's back (a new string fitted): the home is
         #: void until the board homes again, and the belief is not checked till then
         self.home_void = False
@@ -345,11 +347,18 @@ class TruthMonitor:
                     f"{Fault(new & ~recent)} latched without its cause (plant: dx={s.dx:.6f} m "
                     f"T={s.tension:.3f} N squeeze={s.squeeze:.3f} N)")
         self.peak_tension = max(self.peak_tension, s.tension)
-        if s.tension > 1.05 * HARD_TENSION:
-            if fw.envelope_on:
+        over = s.tension > 1.05 * HARD_TENSION
+        # (impact_envelope 0 is the documented opt-out: an impact may pass the hard limit;
+        # neither a pass nor a failure, it is said. The tension it left stays the opt-out's
+        # until it falls back under the limit: a reboot that reloads the envelope from the
+        # flash cannot undo a sheet held past the limit by the jam the impact met)
+        if over and not fw.envelope_on:
+            self._opted_out_impact = True
+        elif not over:
+            self._opted_out_impact = False
+        if over:
+            if not self._opted_out_impact:
                 raise TruthViolation(f"tension {s.tension:.2f} N past the hard limit")
-            # (impact_envelope 0 is the documented opt-out: an impact may pass the hard
-            # limit; neither a pass nor a failure, it is said)
             self.opted_out_peak = max(self.opted_out_peak, s.tension)
         if abs(s.current) > fw.config.overcurrent_trip + 1e-6:
             raise TruthViolation(f"current {s.current:.2f} A past the overcurrent trip")
