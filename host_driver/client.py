@@ -444,7 +444,6 @@ class KiriSpoon:
         self._calibration.clear()
         self._calibration_samples.clear()
         start = self._link.now()
-        faults_before = len(self.fault_events)
         try:
             self._command(p.Calibrate, "calibrate")
         except CommandRejected as exc:  # (booting or homing: as a move, wait for the home)
@@ -454,16 +453,23 @@ class KiriSpoon:
             self._wait_state((State.READY, State.HOLDING), HOMING_WAIT, "calibrate")
             start = self._link.now()
             self._command(p.Calibrate, "calibrate")
-        done = self._link.wait(lambda: len(self._calibration) == 2 or self._lost is not None
-                               or len(self.fault_events) > faults_before, limit)
-        self._check_link()
-        if len(self._calibration) < 2:
+        deadline = start + limit
+        while len(self._calibration) < 2:  # (the report, a fault, a restart, or the time)
+            seen = len(self.fault_events)
+            self._link.wait(lambda: len(self._calibration) == 2 or self._lost is not None
+                            or len(self.fault_events) > seen,
+                            max(deadline - self._link.now(), 0.0))
+            self._check_link()
+            if len(self._calibration) == 2:
+                break
             st = self.status()
             if st.state is State.FAULT:
                 raise CalibrationError(fault_reason(st.faults))
-            if not done:
+            if st.state is not State.MOVING:  # (a reboot or a power loss ended the sweep)
+                raise CalibrationError(f"the sweep ended without a report (the board is "
+                                       f"{st.state})")
+            if self._link.now() >= deadline:
                 raise MoveTimeout(f"calibrate: still {st.state} after {limit} s", st)
-            self._link.wait(lambda: len(self._calibration) == 2, 1.0)
         report = self._calibration
         result = judge(cast(p.CalibrationFit, report[p.CalibrationFit]),
                        cast(p.CalibrationResult, report[p.CalibrationResult]),

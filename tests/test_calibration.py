@@ -265,3 +265,11 @@ def test_a_sheet_jammed_before_the_sweep_is_refused_not_saved(sheet):
         with pytest.raises(hd.CalibrationError, match="does not describe"):
             spoon.calibrate(save=True)
         assert spoon.get_param("sheet_kx") == pytest.approx(SHEETS[sheet].kx)
+
+
+def test_a_sweep_cut_short_by_a_power_loss_ends_in_a_named_error():
+    """Power lost mid-sweep: the board boots and homes, no report comes, and calibrate
+    names it (it waited for the pair of report messages and raised KeyError: truth
+    sequences seed 13007)."""
+    err = _sweep_with(lambda sim: (sim.power_off(), sim.power_on()), at=2.0)
+    assert err.reason.startswith("the sweep ended without a report")
