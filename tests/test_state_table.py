@@ -177,16 +177,18 @@ def test_a_row_taken_from_a_pair_it_does_not_list_changes_nothing():
     assert (fw.state, fw.mode) == (State.HOMING, Mode.HOMING)
 
 
-@pytest.mark.parametrize("homed", [False, True])
-@pytest.mark.parametrize("pair", sorted(PAIRS, key=lambda p: (p[0].name, p[1].name)),
-                         ids=lambda p: f"{p[0].name}-{p[1].name}")
+#: every reachable (state, mode) pair, homed and not (BOOT never has a home)
+_PAIRS_HOMED = [(pair, homed) for pair in sorted(PAIRS, key=lambda p: (p[0].name, p[1].name))
+                for homed in (False, True) if not (homed and pair[0] is State.BOOT)]
+
+
+@pytest.mark.parametrize("pair, homed", _PAIRS_HOMED,
+                         ids=[f"{p[0].name}-{p[1].name}-{h}" for p, h in _PAIRS_HOMED])
 def test_every_fault_takes_a_row_from_every_pair_the_table_reaches(pair, homed):
     """Whatever the board is doing, a fault its sensors raise takes a row: a watchdog
     after a cleared undervoltage (READY, the motor braking) raised IllegalTransition
-    (truth sequence seed 8144). Each fault on a fresh board put in ``pair`` (homed or not;
-    BOOT never is)."""
-    if homed and pair[0] is State.BOOT:
-        pytest.skip("BOOT has no home")
+    (truth sequence seed 8144). Each fault on a fresh board put in ``pair``, homed or
+    not."""
     for fault in Fault:
         if fault is Fault.NONE:
             continue
