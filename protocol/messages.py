@@ -543,8 +543,8 @@ class FaultEvent(Message):
     cycle: int
 
 
-@message(0x2A, Field("kx", "f32", "N/m", doc="x stiffness fitted (NaN: no fit)"),
-         Field("ky", "f32", "N/m", doc="y stiffness fitted (NaN: no fit)"))
+@message(0x2A, Field("kx", "f32", "N/m", unknown=True, doc="x stiffness fitted (NaN: no fit)"),
+         Field("ky", "f32", "N/m", unknown=True, doc="y stiffness fitted (NaN: no fit)"))
 class CalibrationResult(Message):
     """A calibration's stiffnesses, sent once after its CalibrationFit."""
 

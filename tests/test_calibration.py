@@ -136,6 +136,22 @@ def test_a_jam_mid_sweep_ends_in_a_named_error_not_a_fit():
     assert err.reason.startswith("the model does not describe the sheet")
 
 
+def test_a_sweep_whose_samples_fit_nothing_is_named_and_the_board_goes_on():
+    """Registers of the smallest geometry (lx0 = ly0 = 5 mm, ky 0) on sheet E: the sweep's
+    samples determine no ``kx, ky``. The board reports NaN, "no fit", which the wire carries
+    as not known (the message's NaN once raised out of the simulated firmware), and
+    calibrate() names it; the registers stay, and the board still answers."""
+    board, _ = board_with_monitor(fidelity="reduced")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        for name in ("sheet_lx0", "sheet_ly0", "sheet_ky"):
+            spoon.set_param(name, regmap.lookup(name).minimum)
+        with pytest.raises(hd.CalibrationError, match="no fit"):
+            spoon.calibrate()
+        assert spoon.get_param("sheet_kx") == pytest.approx(SHEETS["E"].kx)
+        assert spoon.status().state is not State.FAULT
+
+
 def test_calibrate_refuses_bad_arguments_and_a_faulted_board():
     board, _ = board_with_monitor(fidelity="reduced")
     with hd.connect("sim:", board=board) as spoon:

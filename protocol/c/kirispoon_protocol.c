@@ -129,8 +129,8 @@ static const ks_field_t ks_fields_fault_event[] = {
     {"cycle", 3, 4, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 4294967295.0, 0},
 };
 static const ks_field_t ks_fields_calibration_result[] = {
-    {"kx", 4, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, -0x1.ff933c0000000p+127, 0x1.ff933c0000000p+127, 0},
-    {"ky", 4, 4, 0, 0, NULL, 0x0u, 1.0, 0.0, -0x1.ff933c0000000p+127, 0x1.ff933c0000000p+127, 0},
+    {"kx", 4, 0, 0, 0, NULL, 0x0u, 1.0, 0.0, -0x1.ff933c0000000p+127, 0x1.ff933c0000000p+127, 1},
+    {"ky", 4, 4, 0, 0, NULL, 0x0u, 1.0, 0.0, -0x1.ff933c0000000p+127, 0x1.ff933c0000000p+127, 1},
 };
 static const ks_field_t ks_fields_calibration_fit[] = {
     {"kx_uncertainty", 1, 0, 0, 0, NULL, 0x0u, 0x1.47ae147ae147bp-7, 0.0, 0.0, 0x1.47acccccccccdp+9, 0},
