@@ -91,6 +91,8 @@ def test_reliability_report_counts():
     assert can_["duplicate_executions"] == 0 and can_["acked"] + can_["timed_out"] == 300
     matrix = r["move_matrix"]
     assert matrix["clean"] and matrix["moves"] == matrix["runs"] * 3 * 2  # (2 depths: 2 pairs)
+    fed = r["feeding_sessions"]  # (the quick form: 2 sessions of 3 bites)
+    assert fed["clean"] and fed["bites"] == 6 and fed["moves"] >= 3 * 6, fed
     margins = {row["detector"]: row for row in r["detector_margins"]}
     assert list(margins) == [spec.detector.value for spec in REGISTRY]
     for row in margins.values():  # every detector came short of its threshold, and found

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import random
 import time
+from pathlib import Path
 
 import host_driver as hd
 from host_driver.demo import simulator_process
@@ -332,7 +333,7 @@ def persistence() -> dict:
 #: own 1 kHz code at twice the default's speed (10 000 in ~1.5 h on 2 cores: drawn at the
 #: default speeds and timeouts, a sequence runs about twice as long as at 1-15 mm/s); the
 #: default, 10 kHz current loop and PWM-cycle plant included, catches what only it shows
-#: (sequence 86001's PLL ring was one)
+#: (a single count edge ringing the encoder's PLL as pull-back is one)
 TRUTH_SEQUENCES = {"reduced": 10_000, "default": 1_000}
 
 
@@ -356,17 +357,21 @@ def detector_margins(*runs: dict) -> list[dict]:
     return rows
 
 
-def run_all(quick: bool) -> dict:
-    from firmware_model.sheet.kirigami import SHEETS
-    from .move_matrix import SPEEDS, TOP_SPEED, run_all as run_matrix
-    from .truth_sequences import run_sequences
-    truth = {f"truth_sequences_{fidelity}": run_sequences(
-        4 if quick else total, batch=4 if quick else 50, fidelity=fidelity)
-        for fidelity, total in TRUTH_SEQUENCES.items()}
-    matrix = run_matrix(points=2, fidelities=("reduced",), speeds=(None, TOP_SPEED)) \
-        if quick else run_matrix(points=6, speeds=SPEEDS, sheets=tuple(sorted(SHEETS)))
-    return {**truth, "move_matrix": matrix,
-            "detector_margins": detector_margins(matrix, *truth.values()),
+#: feeding sessions of a full report (20 bites, about 70 ordinary moves, each): 35 000
+#: moves of ordinary use at the factory registers, the reliability goal's workload
+FEEDING_SESSIONS = 500
+
+
+def run_all(quick: bool, scheduler: str | None = None, results: Path | None = None) -> dict:
+    """Every measurement; the campaign's part (the truth sequences, the move matrix, the
+    feeding sessions: :func:`hil_stubs.campaign.campaign_jobs`) on this machine's cores or
+    on the dask scheduler at ``scheduler``, its results kept in the file ``results`` (a
+    rerun resumes it)."""
+    from hil_stubs.campaign import campaign_jobs, run_campaign, run_on_scheduler, summarize
+    jobs = campaign_jobs(quick)
+    parts = summarize(jobs, run_on_scheduler(jobs, scheduler, results) if scheduler
+                      else run_campaign(jobs, results=results))
+    return {**parts, "detector_margins": detector_margins(*parts.values()),
             "lossy_link": lossy_link(1000 if quick else 10_000),
             "lossy_can_link": lossy_can_link(300 if quick else 10_000),
             "wire_fuzz_pty": wire_fuzz(10_000 if quick else 1_000_000),

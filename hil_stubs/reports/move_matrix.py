@@ -18,15 +18,12 @@ made it. The suite runs a coarse grid on both fidelities (``tests/test_move_matr
 from __future__ import annotations
 
 import itertools
-import multiprocessing
-import os
+from typing import Callable
 
 import host_driver as hd
 from firmware_model.serve.embedded_board import open_board
 from firmware_model.plant import FOODS
-from firmware_model.sim.margins import DetectorMargins
 from firmware_model.sim.truth import TruthMonitor, TruthViolation
-from hil_stubs.progress import Progress
 from protocol import params as regmap
 from protocol.enums import Fault, State
 
@@ -63,6 +60,20 @@ def _between(spoon: hd.KiriSpoon, what: str, depth: float, speed: float | None) 
         getattr(spoon, what)()
 
 
+def ordinary_move(spoon: hd.KiriSpoon, run: Callable[[], object]) -> str | None:
+    """Run one move; what was wrong with it, or None: a move of ordinary use ends HOLDING
+    with no fault, and raises neither a driver error nor a
+    :class:`~firmware_model.sim.truth.TruthViolation` (the board's monitor's)."""
+    try:
+        run()
+        st = spoon.status()
+        if st.faults != Fault.NONE or st.state is not State.HOLDING:
+            raise AssertionError(f"ended {st.state.name} faults={st.faults!r}")
+    except (TruthViolation, hd.KiriSpoonError, AssertionError) as exc:
+        return f"{type(exc).__name__}: {exc}"
+    return None
+
+
 def run_matrix(fidelity: str = "reduced", food: str | None = None,
                speed: float | None = None, points: int = 4, sheet: str = "E") -> dict:
     """Every ordered pair of a ``points``-depth grid at ``speed`` (m/s, or None: the default)
@@ -86,15 +97,10 @@ def run_matrix(fidelity: str = "reduced", food: str | None = None,
                                lambda: spoon.set_depth(b, speed=speed, timeout=timeout)),
                               (what, lambda: _between(spoon, what, a, speed))):
                 moves += 1
-                try:
-                    run()
-                    st = spoon.status()
-                    if st.faults != Fault.NONE or st.state is not State.HOLDING:
-                        raise AssertionError(f"ended {st.state} faults={st.faults}")
-                except (TruthViolation, hd.KiriSpoonError, AssertionError) as exc:
+                wrong = ordinary_move(spoon, run)
+                if wrong:
                     violations.append(f"{fidelity} sheet {sheet} food={food} speed={speed} pair "
-                                      f"{a * 1e3:.2f}->{b * 1e3:.2f} mm, {step}: "
-                                      f"{type(exc).__name__}: {exc}")
+                                      f"{a * 1e3:.2f}->{b * 1e3:.2f} mm, {step}: {wrong}")
                     break
             if violations:
                 break
@@ -103,29 +109,13 @@ def run_matrix(fidelity: str = "reduced", food: str | None = None,
                                                f"food={food} speed={speed}: ")}
 
 
-def _run_job(job: tuple[str, str | None, float | None, int, str]) -> dict:
-    fidelity, food, speed, points, sheet = job
-    return {"fidelity": fidelity, "food": food, "speed": speed, "sheet": sheet,
-            **run_matrix(fidelity, food, speed, points, sheet)}
-
-
 def run_all(points: int = 6, fidelities: tuple[str, ...] = ("reduced", "default"),
             speeds: tuple[float | None, ...] = SPEEDS, workers: int | None = None,
             progress: bool = True, sheets: tuple[str, ...] = ("E",)) -> dict:
     """The matrix for every sheet, fidelity, food and speed on every core, with progress;
-    the summary counts moves and lists every violation."""
-    jobs = [(f, food, s, points, sheet) for sheet in sheets for f in fidelities
-            for food in FOOD_CHOICES for s in speeds]
-    results = []
-    with Progress("move matrix", len(jobs), enabled=progress) as prog, \
-            multiprocessing.get_context("spawn").Pool(workers or os.cpu_count() or 1) as pool:
-        for r in pool.imap_unordered(_run_job, jobs):
-            results.append(r)
-            prog.step(f"{sum(x['moves'] for x in results)} moves")
-    violations = [v for r in results for v in r["violations"]]
-    margins = DetectorMargins()
-    for r in results:
-        margins.merge(DetectorMargins.from_summary(r["margins"]))
-    return {"points": points, "runs": len(jobs), "sheets": list(sheets),
-            "moves": sum(r["moves"] for r in results),
-            "violations": violations, "clean": not violations, "margins": margins.summary()}
+    the summary counts moves and lists every violation (a campaign of one part:
+    :mod:`hil_stubs.campaign`, which runs it on a cluster too)."""
+    from hil_stubs.campaign import matrix_jobs, run_campaign
+    from hil_stubs.campaign.summary import matrix_summary
+    jobs = matrix_jobs(points, fidelities, speeds, sheets)
+    return matrix_summary(jobs, run_campaign(jobs, workers=workers, progress=progress))

@@ -14,20 +14,41 @@ from pathlib import Path
 def add_report_command(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("report", help="speed-against-error, reliability, the user study "
                        "(Kiri-Spoon against a rigid spoon), a food's grip window")
-    p.add_argument("which", choices=["speed", "reliability", "study", "grip"])
+    p.add_argument("which", choices=["speed", "reliability", "campaign", "study", "grip"])
     p.add_argument("--json", action="store_true")
     p.add_argument("--quick", action="store_true", help="smaller runs (under 2 minutes)")
     p.add_argument("--plot", type=Path, help="speed: log-log speed vs error PNG; study: "
                    "carried and spilled mass per food, both utensils (PNG)")
     p.add_argument("--food", default="grape", help="grip: the carry food (grape, cheese, "
                    "sausage, almond)")
+    cluster = p.add_argument_group("the campaign (reliability's truth sequences, move matrix "
+                                   "and feeding sessions; campaign: those alone)")
+    cluster.add_argument("--scheduler", metavar="ADDRESS", help="run its jobs on the dask "
+                         "scheduler at ADDRESS (tcp://host:8786; needs kiri-spoon[cluster] "
+                         "here and on the workers)")
+    cluster.add_argument("--results", type=Path, metavar="FILE", help="keep each job's "
+                         "result in FILE as it lands; a rerun with FILE resumes")
+    cluster.add_argument("--sequences", type=int, default=2000, metavar="N",
+                         help="campaign: truth sequences on the reduced order (default 2000)")
+    cluster.add_argument("--sessions", type=int, default=100, metavar="N",
+                         help="campaign: feeding sessions of --bites bites (default 100)")
+    cluster.add_argument("--bites", type=int, default=20, metavar="N")
+    cluster.add_argument("--seed", type=int, default=0, help="campaign: the first seed")
     p.set_defaults(func=_run)
 
 
 def _run(args) -> int:
     if args.which in ("study", "grip"):
         return _run_study(args)
-    report = speed_report(args.quick) if args.which == "speed" else reliability_report(args.quick)
+    from ..campaign import CampaignError
+    from ..campaign.ledger import LedgerError
+    try:
+        report = speed_report(args.quick) if args.which == "speed" else \
+            campaign_report(args) if args.which == "campaign" else \
+            reliability_report(args.quick, args.scheduler, args.results)
+    except (CampaignError, LedgerError) as exc:
+        print(f"kirispoon report: {exc}", file=sys.stderr)
+        return 2
     if args.plot and args.which == "speed":
         plot_pareto(report["rows"], args.plot)
     if args.json:
@@ -238,9 +259,24 @@ def plot_pareto(rows: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
-def reliability_report(quick: bool) -> dict:
+def reliability_report(quick: bool, scheduler: str | None = None,
+                       results: Path | None = None) -> dict:
     from .bench_reliability import run_all
-    return run_all(quick)
+    return run_all(quick, scheduler, results)
+
+
+def campaign_report(args) -> dict:
+    """The campaign alone, sized by ``--sequences``, ``--sessions`` and ``--bites``, from
+    ``--seed``: the truth sequences on the reduced order and feeding sessions."""
+    from ..campaign import (CampaignError, run_campaign, run_on_scheduler, sequence_jobs,
+                            session_jobs, summarize)
+    if min(args.sequences, args.sessions, args.bites) < 0 or args.bites == 0:
+        raise CampaignError("--sequences and --sessions must be >= 0 and --bites >= 1")
+    jobs = [*sequence_jobs(args.sequences, seed=args.seed),
+            *session_jobs(args.sessions, bites=args.bites, seed=args.seed)]
+    results = run_on_scheduler(jobs, args.scheduler, args.results) if args.scheduler \
+        else run_campaign(jobs, results=args.results)
+    return summarize(jobs, results)
 
 
 def print_margins(rows: list[dict]) -> None:
@@ -256,6 +292,16 @@ def print_margins(rows: list[dict]) -> None:
               f"  {cases}{flag}")
         if r["where"]:
             print(f"{'':14s}   held peak: {r['where']}")
+
+
+def print_held_peaks(parts: dict[str, dict]) -> None:
+    """Each detector's debounced peak (of its threshold) in each part of a campaign."""
+    names = list(parts)
+    labels = [n.replace("truth_sequences_", "sequences ").replace("_", " ") for n in names]
+    print(f"{'held peak':18s} " + " ".join(f"{label:>18s}" for label in labels))
+    for detector in next(iter(parts.values()))["margins"]:
+        print(f"{detector:18s} " + " ".join(
+            f"{parts[n]['margins'][detector]['debounced']:18.2f}" for n in names))
 
 
 def print_margins_by_sheet(by_sheet: dict[str, dict[str, dict]]) -> None:
@@ -313,11 +359,21 @@ def _print(report: dict) -> None:
                 print(f"--- failing batch (hypothesis seed {failure['seed']}):\n"
                       f"{failure['reproduction']}")
             print_margins_by_sheet(truth["margins_by_sheet"])
-        matrix = report["move_matrix"]
-        print(f"move matrix: {matrix['moves']} moves in {matrix['runs']} runs "
-              f"({matrix['points']} depths), {len(matrix['violations'])} violations")
-        for violation in matrix["violations"]:
-            print(f"--- {violation}")
-        print_margins(report["detector_margins"])
-        json.dump(report, sys.stdout, indent=2)
-        print()
+        for name, run in report.items():
+            if name == "move_matrix":
+                print(f"move matrix: {run['moves']} moves in {run['runs']} runs "
+                      f"({run['points']} depths), {len(run['violations'])} violations")
+            elif name == "feeding_sessions":
+                print(f"feeding sessions: {run['moves']} moves in {run['bites']} bites of "
+                      f"{run['sessions']} sessions ({run['board_time_s']:.0f} s of board "
+                      f"time), {len(run['violations'])} false faults")
+            else:
+                continue
+            for violation in run["violations"]:
+                print(f"--- {violation}")
+        if "detector_margins" in report:
+            print_margins(report["detector_margins"])
+            json.dump(report, sys.stdout, indent=2)
+            print()
+        else:
+            print_held_peaks(report)

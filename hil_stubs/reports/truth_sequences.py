@@ -29,8 +29,7 @@ import contextlib
 import inspect
 import io
 import math
-import multiprocessing
-import os
+import threading
 from typing import Iterator
 from unittest import mock
 
@@ -50,7 +49,6 @@ from firmware_model.plant import FOODS
 from firmware_model.sheet.kirigami import DEFAULT_SHEET, SHEETS as SHEET_TABLE
 from firmware_model.sim.margins import DetectorMargins
 from firmware_model.sim.truth import BELIEF_AT_REST, TruthMonitor, pull_belief_error
-from hil_stubs.progress import Progress
 from host_driver.console import Console
 from protocol import params as regmap
 from protocol.enums import Fault, State
@@ -374,16 +372,12 @@ class TruthMachine(RuleBasedStateMachine):
 #: the suite's test checks the floor on CI's pinned version)
 _FLOOR = {"_min_steps": _HYPOTHESIS_STEPS} if "_min_steps" in inspect.signature(
     run_state_machine_as_test).parameters else {}
-#: the version the seeds draw their sequences with (a seed draws the same ones only on it)
-HYPOTHESIS_VERSION = hypothesis.__version__
-
 
 def _settings(examples: int) -> settings:
     """``print_blob``: a failure's report carries hypothesis's exact choice sequence
-    (``@reproduce_failure``), since its printed steps alone have not always replayed: the
-    shrunk sequences of seeds 62 and 132 ran clean when replayed step by step (hypothesis
+    (``@reproduce_failure``), since its printed steps alone do not always replay: hypothesis
     goes on generating for 10 s of wall clock after a first failure and shrinks for at most
-    300 s, so what it reports depends on the machine's speed)."""
+    300 s, so what it prints depends on the machine's speed."""
     return settings(max_examples=examples, stateful_step_count=_HYPOTHESIS_STEPS, deadline=None,
                     database=None, suppress_health_check=list(HealthCheck), print_blob=True)
 
@@ -394,9 +388,8 @@ def _seed_alone() -> Iterator[None]:
     floats and integers from a pool of the literals in the source of every local module
     imported (``hypothesis.internal.constants_ast``): the compiled build's modules have no
     source, an installed package counts as none (site-packages), and any edit to a literal
-    anywhere changes the pool, so a seed drew other sequences on each build and after each
-    edit (seed 1, example 3: ``dx=0.0003`` pure, ``0.011`` compiled, the boards identical
-    tick for tick until then). Here the pool is empty (a private hook: where a version has
+    anywhere changes the pool, so a seed would draw other sequences on each build and after
+    each edit. Here the pool is empty (a private hook: where a version has
     none, nothing is patched and the pool stays as it was)."""
     try:
         from hypothesis.internal.conjecture import providers
@@ -414,11 +407,21 @@ def _seed_alone() -> Iterator[None]:
         yield
 
 
+#: one batch at a time in a process: a batch's counts, hypothesis's reporter and its
+#: constants pool (:func:`_seed_alone`) are the process's, so two batches on two threads of
+#: one worker (a dask worker of several threads) would mix their counts and their draws
+_ONE_BATCH = threading.Lock()
+
+
 def run_batch(args: tuple[int, int, str]) -> dict:
     """``examples`` sequences from hypothesis seed ``seed`` on boards of ``fidelity``, in
-    this process: counts, and the first failure's shrunk reproduction (hypothesis's own
-    report)."""
-    examples, seed_value, fidelity = args
+    this process (after any other batch of its threads): counts, and the first failure's
+    shrunk reproduction (hypothesis's own report)."""
+    with _ONE_BATCH:
+        return _run_batch(*args)
+
+
+def _run_batch(examples: int, seed_value: int, fidelity: str) -> dict:
     Counts.sequences = Counts.complete = Counts.steps = 0
     Counts.margins, Counts.margins_by_sheet, Counts.seed = DetectorMargins(), {}, seed_value
     out = io.StringIO()
@@ -448,27 +451,9 @@ def run_sequences(total: int, batch: int = 50, workers: int | None = None,
     """``total`` random sequences in batches on every core (hypothesis seeds ``seed``,
     ``seed + 1``, ...: repeatable) on boards of ``fidelity``, with progress; the summary
     counts sequences started and complete (all ``STEPS`` rules) and the rules run, and lists
-    each failing batch's shrunk reproduction."""
-    jobs = [(min(batch, total - k), seed + i, fidelity)
-            for i, k in enumerate(range(0, total, batch))]
-    workers = workers or os.cpu_count() or 1
-    results = []
-    with Progress("truth sequences", len(jobs), enabled=progress) as prog, \
-            multiprocessing.get_context("spawn").Pool(workers) as pool:
-        for r in pool.imap_unordered(run_batch, jobs):
-            results.append(r)
-            prog.step(f"{sum(x['sequences'] for x in results)} sequences")
-    failures = [r for r in results if r["failure"]]
-    margins, by_sheet = DetectorMargins(), dict[str, DetectorMargins]()
-    for r in results:
-        margins.merge(DetectorMargins.from_summary(r["margins"]))
-        for sheet, summary in r["margins_by_sheet"].items():
-            by_sheet.setdefault(sheet, DetectorMargins()).merge(
-                DetectorMargins.from_summary(summary))
-    return {"sequences": sum(r["sequences"] for r in results),
-            "steps": sum(r["steps"] for r in results), "batches": len(jobs),
-            "complete": sum(r["complete"] for r in results),
-            "failures": [{"seed": r["seed"], "reproduction": r["failure"]} for r in failures],
-            "clean": not failures, "margins": margins.summary(),
-            "margins_by_sheet": {sheet: m.summary() for sheet, m in sorted(by_sheet.items())},
-            "seeds": [job[1] for job in jobs], "hypothesis": HYPOTHESIS_VERSION}
+    each failing batch's shrunk reproduction (a campaign of one part:
+    :mod:`hil_stubs.campaign`, which runs it on a cluster too)."""
+    from hil_stubs.campaign import run_campaign, sequence_jobs
+    from hil_stubs.campaign.summary import sequences_summary
+    jobs = sequence_jobs(total, batch, seed, fidelity)
+    return sequences_summary(jobs, run_campaign(jobs, workers=workers, progress=progress))
