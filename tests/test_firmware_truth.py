@@ -296,6 +296,12 @@ SHRUNK = {
     "6088": ("reduced", """start(food=None, sheet='A'); recover(depth=0.0005);
         power_cycle(off=0.8716960123760121); host_silent(silence=1.19325922656069);
         string_break(); recover(depth=0.008644721574408867)"""),
+    # a broken string paid out at the slowest plan: the rotor stalls in the gear's
+    # stiction for 300 ms, and the back-EMF's own drift over that time, summed unsigned,
+    # passed the frozen-counter travel: ENCODER for a break
+    "20088": ("default", """start(food=None, sheet='A'); recover(depth=0.005859375);
+        string_break(); set_depth(depth=0.0, speed=0.00010000000000000002, timeout=None);
+        recover(depth=0.005)"""),
 }
 
 

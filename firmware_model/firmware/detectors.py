@@ -111,6 +111,11 @@ class DetectorConfig:
     #: (ENCODER), not the string. One ADC code of current is 0.16 mm/s of back-EMF: 4 um
     #: over the 25 ms a hold waits, a fifth of this
     emf_disagree_travel: float = 19.5e-6
+    #: m/s: the back-EMF's own error, one ADC code of current, allowed over the time the
+    #: counter has been still: a shaft stalled in the gear's stiction for 300 ms (a 0.1 mm/s
+    #: plan paying out a broken string) reads 10 um of signed drift, which a plain limit
+    #: would call a frozen counter (and 39 um unsigned)
+    emf_error_speed: float = 0.16e-3
     #: A rigid obstruction drives the tension far past the limit in an impact (a stiff food
     #: met at the safe speed peaks near it); this multiple of the tension limit means JAM
     jam_factor: float = 1.5

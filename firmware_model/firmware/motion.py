@@ -73,7 +73,8 @@ def position_step(fw: Firmware, v_meas: float) -> None:
         # (the string is gone) or the sheet back-drives a shaft whose counts have frozen.
         # The back-EMF tells them apart: a shaft that turned counts' worth while the
         # counter did not move is the encoder's fault.
-        frozen = fw.count_motion.emf_travel > det.config.emf_disagree_travel
+        frozen = fw.count_motion.emf_disagrees(det.config.emf_disagree_travel,
+                                               det.config.emf_error_speed, fw.config.depth_rate)
         fault_actions.raise_fault(fw, FAULT.ENCODER if frozen else FAULT.STRING_BREAK)
         return
     if fw.dx_meas > fw.stroke_limit + det.config.stroke_margin:

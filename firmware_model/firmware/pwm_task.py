@@ -79,8 +79,8 @@ def collect_part_errors(fw: Firmware) -> None:
 
 def track_count_motion(fw: Firmware) -> None:
     """The counter's motion this depth tick (:class:`.count_motion.CountMotion`), with the
-    string the back-EMF says the shaft wound over the tick (m, either way)."""
+    string the back-EMF says the shaft wound over the tick (m, + winding in)."""
     c = fw.config
     emf = back_emf_speed(c, fw.duty, fw.supply, fw.i_meas)  # rad/s
     fw.count_motion.update(fw.encoder.extended_count,
-                           abs(emf) * c.pulley_radius / c.gear_ratio / c.depth_rate)
+                           emf * c.pulley_radius / c.gear_ratio / c.depth_rate)
