@@ -50,8 +50,9 @@ HOT_MODULES: tuple[str, ...] = tuple(f"firmware_model.{name}" for name in (
     "plant.continuous", "plant.current_sense", "plant.encoder", "plant.food", "plant.gearbox",
     "plant.hbridge", "plant.motor", "plant.plant", "plant.pulley", "plant.sheet_load",
     "plant.string",
-    "sheet.kirigami",
-    "sim.fused_cycle", "sim.reduced_cycle", "sim.reduced_plant", "sim.simulator",
+    "scenes.recorder", "sheet.kirigami",
+    "sim.fused_cycle", "sim.margins", "sim.reduced_cycle", "sim.reduced_plant", "sim.simulator",
+    "sim.truth",
 ))
 
 #: the build's record, beside the package's ``__init__.py``: ``{"sources": {module: sha256},

@@ -55,6 +55,12 @@ def decode_body(encoded: bytes, version: int = PROTOCOL_VERSION) -> Message:
     Raises :class:`FrameError` (COBS, length, CRC), :class:`VersionError`, or the payload
     decoder's errors: always a :class:`ProtocolError`, never anything else.
     """
+    return decode_payload(*unframe(encoded, version))
+
+
+def unframe(encoded: bytes, version: int = PROTOCOL_VERSION) -> tuple[int, bytes]:
+    """One frame's message id and payload, its COBS, length, CRC and version checked (the
+    errors of :func:`decode_body`), the payload not decoded."""
     if len(encoded) > MAX_ENCODED:
         raise LengthError(f"frame of {len(encoded)} bytes exceeds {MAX_ENCODED}")
     try:
@@ -70,7 +76,7 @@ def decode_body(encoded: bytes, version: int = PROTOCOL_VERSION) -> Message:
     if raw[0] != version:
         raise VersionError(f"protocol version {raw[0]} (this side speaks {version})",
                            version=raw[0], msg_id=msg_id, seq=payload[0] if payload else None)
-    return decode_payload(msg_id, payload)
+    return msg_id, payload
 
 
 @dataclass
@@ -91,11 +97,14 @@ class Deframer:
     """Streaming receiver: feed bytes in any chunks, get messages and errors out.
 
     It holds at most :data:`MAX_ENCODED` bytes: an over-long run is dropped and counted as a
-    length error, and reception restarts at the next delimiter.
+    length error, and reception restarts at the next delimiter. ``only``: the message ids
+    a reader wants; a good frame of another id is counted and skipped, its payload not
+    decoded (a monitor that checks two messages of the board's stream).
     """
 
-    def __init__(self, version: int = PROTOCOL_VERSION):
+    def __init__(self, version: int = PROTOCOL_VERSION, only: frozenset[int] | None = None):
         self.version = version
+        self.only = only
         self.stats = DeframerStats()
         self._buf = bytearray()
         self._overflow = False
@@ -120,7 +129,9 @@ class Deframer:
                 self.stats.length_errors += 1
                 yield LengthError(f"frame longer than {MAX_ENCODED} bytes dropped")
             elif frame:  # (back-to-back delimiters are an idle line, not an error)
-                yield self._decode(frame)
+                item = self._decode(frame)
+                if item is not None:
+                    yield item
         if not self._overflow:
             if len(self._buf) + len(tail) > MAX_ENCODED:
                 self._overflow = True
@@ -128,9 +139,13 @@ class Deframer:
             else:
                 self._buf += tail
 
-    def _decode(self, frame: bytes) -> Message | ProtocolError:
+    def _decode(self, frame: bytes) -> Message | ProtocolError | None:
         try:
-            msg = decode_body(frame, self.version)
+            msg_id, payload = unframe(frame, self.version)
+            if self.only is not None and msg_id not in self.only:
+                self.stats.frames += 1
+                return None
+            msg = decode_payload(msg_id, payload)
         except CrcError as exc:
             self.stats.crc_errors += 1
             return exc

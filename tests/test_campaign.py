@@ -133,7 +133,7 @@ def test_the_campaign_on_a_dask_cluster_equals_the_local_run_with_a_worker_kille
     same counts and margins as the run at home."""
     import distributed  # (the test extra has it)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster, \
+                                  dashboard_address=":0") as cluster, \
             distributed.Client(cluster) as client:
         killed: list[int] = []
 
@@ -172,7 +172,7 @@ def test_the_command_line_sends_the_campaign_to_a_scheduler_and_resumes(tmp_path
     args = ["report", "campaign", "--sequences", "2", "--sessions", "1", "--bites", "2",
             "--seed", "3", "--results", str(path), "--json"]
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=True,
-                                  dashboard_address=None) as cluster:
+                                  dashboard_address=":0") as cluster:
         assert main([*args, "--scheduler", cluster.scheduler_address]) == 0
     first = json.loads(capsys.readouterr().out)
     assert first["truth_sequences_reduced"]["sequences"] == 2
@@ -181,3 +181,5 @@ def test_the_command_line_sends_the_campaign_to_a_scheduler_and_resumes(tmp_path
     assert json.loads(capsys.readouterr().out) == first
     assert main(["report", "campaign", "--sessions", "2", "--results", str(path)]) == 2
     assert "another campaign" in capsys.readouterr().err
+    assert main(["report", "campaign", "--bites", "0"]) == 2
+    assert "--bites >= 1" in capsys.readouterr().err

@@ -93,7 +93,7 @@ def test_sweep_runs_on_a_dask_cluster_with_one_workers_results():
     with Sweeper(1) as one:
         reference = [r.metrics for r in one.run("step-depth", sets)]
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster, \
+                                  dashboard_address=":0") as cluster, \
             distributed.Client(cluster) as client, \
             Sweeper(executor=client.get_executor()) as on_dask:
         results = on_dask.run("step-depth", sets)

@@ -102,6 +102,18 @@ def test_deframer_resynchronises_after_garbage_and_counts():
     assert d.stats.length_errors == 1 and d.stats.errors == 2 and d.stats.frames == 2
 
 
+def test_a_deframer_for_some_ids_checks_every_frame_and_decodes_those_alone():
+    """``only``: a good frame of another id is counted and skipped undecoded; a bad frame
+    of any id is still an error."""
+    wanted, other = p.encode(p.Home(5)), p.encode(p.Open(6))
+    d = p.Deframer(only=frozenset({p.Home.ID}))
+    bad = bytearray(other)
+    bad[2] ^= 0x10
+    out = list(d.feed(other + wanted + bytes(bad) + other))
+    assert out[0] == p.Home(5) and isinstance(out[1], p.CrcError) and len(out) == 2
+    assert d.stats.frames == 3 and d.stats.crc_errors == 1
+
+
 @settings(max_examples=300, deadline=None)
 @given(st.lists(any_message, min_size=1, max_size=8), st.binary(max_size=60), st.data())
 def test_deframer_any_chunking_never_holds_more_than_one_frame(msgs, junk, data):

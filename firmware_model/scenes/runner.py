@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 from typing import Callable, NamedTuple, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -19,30 +19,10 @@ from ..plant.encoder import Encoder
 from ..plant.string import String
 from .catalog import SCENES, Event, Scene
 from ..sim.simulator import Simulator
-from ..sim.truth import RestBelief
+from .recorder import Recorder, Trace
 
 RECORD_EVERY = 10  #: cycles between trace samples (1 kHz at the default 10 kHz)
 HEARTBEAT_PERIOD = 0.1  #: s, what the host driver sends
-
-
-@dataclass
-class Trace:
-    """Samples at 1 kHz: time (s), true depth/pull (m), tension (N), current (A), squeeze (N),
-    the firmware's state, its depth estimate (m) and its pull reference (m)."""
-
-    t: list = field(default_factory=list)
-    depth: list = field(default_factory=list)
-    dx: list = field(default_factory=list)
-    tension: list = field(default_factory=list)
-    current: list = field(default_factory=list)
-    squeeze: list = field(default_factory=list)
-    state: list = field(default_factory=list)
-    contact: list = field(default_factory=list)
-    faults: list = field(default_factory=list)
-    dx_ref: list = field(default_factory=list)
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        return {k: np.asarray(v) for k, v in self.__dict__.items()}
 
 
 @dataclass
@@ -224,42 +204,6 @@ def _apply(ev: Event, sim: Simulator, host: _Host) -> None:
         sim.power_on()
     else:
         raise SceneError(f"unknown scene event {kind!r}")
-
-
-class Recorder:
-    """Samples the simulation at the depth-loop rate (``Simulator.step``'s ``on_tick``);
-    the depths are computed at the end, in one vectorised call."""
-
-    def __init__(self, t0: float, observe: Callable[[Simulator], object] | None = None):
-        self.t0 = t0
-        self.observe = observe
-        self.event_times: dict[str, float] = {}
-        self.jam_at: float | None = None
-        self.jams: list[float] = []  # times a jam was placed
-        self.rows: list[tuple] = []
-        self.rest_belief = RestBelief()  # the belief error at rest, against the plant
-
-    def __call__(self, sim: Simulator) -> None:
-        self.rest_belief.update(sim)
-        s = sim.plant.state
-        fw = sim.firmware
-        t = sim.time - self.t0
-        self.rows.append((t, s.dx, s.tension, s.current, s.squeeze, int(fw.state),
-                          fw.contact, int(fw.faults.latched), fw.depth_loop.trajectory.x))
-        if self.jam_at is not None and "jam_contact" not in self.event_times and \
-                s.dx >= self.jam_at - 1e-6:
-            self.event_times["jam_contact"] = t
-        if self.observe is not None:
-            self.observe(sim)
-
-    def trace(self, sheet: Sheet) -> Trace:
-        tr = Trace()
-        if self.rows:
-            (tr.t, tr.dx, tr.tension, tr.current, tr.squeeze, tr.state, tr.contact,
-             tr.faults, tr.dx_ref) = (list(col) for col in zip(*self.rows))
-            dx = np.clip(np.asarray(tr.dx), 0.0, sheet.last_pull)
-            tr.depth = sheet.depth(dx).tolist()
-        return tr
 
 
 def compute_metrics(scene: Scene, trace: Trace, event_times: dict, sheet: Sheet,

@@ -180,9 +180,10 @@ class RestBelief:
         """Call once a depth tick; returns the error now when at rest, else None."""
         plant, fw = sim.plant, sim.firmware
         self.still = self.still + 1 if plant.state.speed == 0.0 else 0
-        if not (sim.powered and fw.homed and fw.state in (STATE.READY, STATE.HOLDING)
-                and self.still >= REST_TICKS and not plant.string.broken
-                and not plant.encoder.lost and not fw.faults.latched & FAULT.ENCODER):
+        # (the cheap tests first, and the fault bit as an int: see :data:`_ENCODER`)
+        if not (self.still >= REST_TICKS and sim.powered and fw.homed
+                and fw.state in (STATE.READY, STATE.HOLDING) and not plant.string.broken
+                and not plant.encoder.lost and not int(fw.faults.latched) & _ENCODER):
             return None
         err = abs(pull_belief_error(sim))
         self.worst = max(self.worst, err)
@@ -253,7 +254,8 @@ class TruthMonitor:
         self.margins = DetectorMargins(belief=BELIEF_AT_REST)
         board.on_host_write = self._stamp
         board.on_tick = self
-        self._deframer = p.Deframer()
+        #: the board's stream as the host will decode it: the messages that carry a depth
+        self._deframer = p.Deframer(only=frozenset((p.StatusMotion.ID, p.Telemetry.ID)))
         self._at_rest = False
         self._sent_checked = 0  # of the frames waiting for the host, those already checked
         self._pull_before = 0.0  # m, the true pull at the tick before

@@ -14,9 +14,10 @@ timed part carries a wrapper's cost (~0.3 us a call), so the ratio printed here 
 below the one ``kirispoon report speed`` measures on whole scenes.
 
 On the compiled build (:mod:`firmware_model.compiled`) the parts' methods are native and
-cannot be wrapped, so the split is taken on the pure modules, in a child process with
-``KIRISPOON_PURE=1``, and the compiled build's whole millisecond (both fidelities, and the
-scene recorder, which stays pure) is given beside it.
+cannot be wrapped, so the wrapped split is taken on the pure modules, in a child process
+with ``KIRISPOON_PURE=1``; the compiled build's whole millisecond at both fidelities is
+given beside it, split by part from the C-level profile
+(:mod:`hil_stubs.reports.native_profile`, ``py-spy --native``).
 
 ``python -m hil_stubs.reports.bench_cycle_budget [--json]``.
 """
@@ -31,7 +32,7 @@ import firmware_model
 from firmware_model.firmware.axis import Firmware
 from firmware_model.plant import FIDELITIES, Fidelity
 from firmware_model.scenes.runner import run_scene
-from firmware_model.scenes.runner import Recorder
+from firmware_model.scenes.recorder import Recorder
 from firmware_model.sim import reduced_cycle
 from firmware_model.sim.simulator import Simulator
 
@@ -119,20 +120,33 @@ def _split(scene: str, repeats: int, fidelity: Fidelity) -> dict:
             "shared_us_per_ms": shared / ms * 1e6}
 
 
-def _compiled_totals(scene: str, repeats: int) -> dict:
+def _compiled_totals(scene: str, repeats: int, native: bool) -> dict:
     """The compiled build's whole millisecond of ``scene`` at both fidelities (best of
-    ``repeats``), and the scene recorder's share (pure Python, so it can be timed)."""
+    ``repeats``, nothing wrapped), and its split by part from the C-level profile
+    (:mod:`.native_profile`: the compiled methods cannot be wrapped) where ``py-spy`` is
+    installed and ``native``, or why not."""
+    from .native_profile import NativeProfileError, profile
     out = {}
     for name, fidelity in (("default", Fidelity()), ("reduced", FIDELITIES["reduced"])):
-        split = _split(scene, repeats, fidelity)
-        recorder = next(r for r in split["rows"] if r["part"].startswith("scene recorder"))
-        out[name] = {"us_per_ms": split["us_per_ms"],
-                     "realtime_factor": split["realtime_factor"],
-                     "recorder_us_per_ms": recorder["us_per_ms"]}
+        best, cycles = float("inf"), 0
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            cycles = run_scene(scene, fidelity=fidelity).cycles
+            best = min(best, time.perf_counter() - t0)
+        ms = cycles / 10
+        split: dict = {"parts": [], "why_no_split": "not asked for (a quick run)"}
+        try:
+            if native:
+                split = {"parts": profile(name, seconds=10.0, scene=scene,
+                                          duration=30.0)["parts"]}
+        except NativeProfileError as exc:
+            split["why_no_split"] = str(exc)
+        out[name] = {"us_per_ms": best / ms * 1e6, "realtime_factor": ms / 1e3 / best,
+                     **split}
     return out
 
 
-def measure(scene: str = "step-depth", repeats: int = 3) -> dict:
+def measure(scene: str = "step-depth", repeats: int = 3, native: bool = True) -> dict:
     """The best of ``repeats`` runs of ``scene``, split by part, at the default fidelity and
     at the reduced order; and the 10 kHz ceiling. On the compiled build: that split on the
     pure modules (a child process), with the compiled build's totals under ``compiled``."""
@@ -141,7 +155,7 @@ def measure(scene: str = "step-depth", repeats: int = 3) -> dict:
                                                 "--json", "--scene", scene,
                                                 "--repeats", str(repeats))
         return {**pure, "build": "pure (the split), compiled (totals)",
-                "compiled": _compiled_totals(scene, repeats)}
+                "compiled": _compiled_totals(scene, repeats, native)}
     default = _split(scene, repeats, Fidelity())
     reduced = _split(scene, repeats, FIDELITIES["reduced"])
     alone = _ten_khz_alone()
@@ -179,9 +193,12 @@ def print_table(out: dict) -> None:
           f"({own:.1f} us/ms) must cost {out['reduced_own_budget_3x_us_per_ms']:.1f}")
     for name, row in out.get("compiled", {}).items():
         print(f"compiled, {name}: {row['us_per_ms']:.1f} us per simulated ms = "
-              f"{row['realtime_factor']:.1f}x real time, of it the scene recorder (pure) "
-              f"{row['recorder_us_per_ms']:.1f}; the "
-              f"compiled methods cannot be wrapped, so their split is the pure one above")
+              f"{row['realtime_factor']:.1f}x real time; by part, from the C-level profile "
+              f"(30 s of board time a run):")
+        for r in row["parts"]:
+            print(f"  {r['part']:36s} {r['us_per_ms']:7.2f} {r['share'] * 100:5.0f}%")
+        if not row["parts"]:
+            print(f"  (no C-level split: {row['why_no_split']})")
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -45,7 +45,7 @@ _PYTHON = re.compile(r"^(.+) \((.+\.py):\d+\)$")
 #: listed nowhere is the firmware's (``firmware_model/firmware``)
 PARTS: dict[str, tuple[str, ...]] = {
     "truth monitor": ("truth", "margins"),
-    "scene recorder": ("runner", "mcap_trace", "catalog"),
+    "scene recorder": ("recorder", "runner", "mcap_trace", "catalog"),
     "link: codec, endpoint": ("endpoint", "messages", "framing", "can", "wire_ports",
                               "os_ports", "server", "embedded_board"),
     "sheet model (firmware and plant)": ("kirigami", "catenary"),
@@ -134,21 +134,26 @@ def profile(fidelity: str = "reduced", seconds: float = 20.0, scene: str = "step
             rate: int = 500, duration: float = 30.0) -> dict:
     """Sample ``scene`` at ``fidelity`` for ``duration`` s of board time, run over and over
     for ``seconds`` s of wall time in a child process of this Python, at ``rate`` Hz:
-    :func:`split`, with each share as µs per simulated ms."""
+    :func:`split`, each share as µs per simulated ms of the same child run unsampled for a
+    quarter of ``seconds`` first (sampling a C stack stops the process: the profiled run is
+    slower, and its shares, not its speed, are what it measures)."""
     spy = shutil.which("py-spy")
     if spy is None:
         raise NativeProfileError("py-spy is not installed (pip install py-spy): it reads the "
                                  "compiled modules' C stacks")
     with tempfile.TemporaryDirectory() as tmp:
         out, timing = Path(tmp) / "raw.txt", Path(tmp) / "timing.txt"
+        child = [sys.executable, "-c", _CHILD, fidelity, str(seconds / 4), scene,
+                 str(duration), str(timing)]
+        subprocess.run(child, check=True, capture_output=True)
+        ms, wall = (float(v) for v in timing.read_text().split())
+        child[4] = str(seconds)
         run = subprocess.run([spy, "record", "--native", "--rate", str(rate), "--format",
-                              "raw", "--output", str(out), "--", sys.executable, "-c", _CHILD,
-                              fidelity, str(seconds), scene, str(duration), str(timing)],
+                              "raw", "--output", str(out), "--", *child],
                              capture_output=True, text=True,
                              env={**os.environ, "PYTHONUNBUFFERED": "1"})
-        if run.returncode != 0 or not out.exists() or not timing.exists():
+        if run.returncode != 0 or not out.exists():
             raise NativeProfileError(f"py-spy failed: {run.stderr.strip()[-400:]}")
-        ms, wall = (float(v) for v in timing.read_text().split())
         result = split(out.read_text())
     import firmware_model
     us_per_ms = wall / ms * 1e6
@@ -161,8 +166,8 @@ def profile(fidelity: str = "reduced", seconds: float = 20.0, scene: str = "step
 def print_profile(out: dict, functions: int = 25) -> None:
     build = "compiled" if out["compiled"] else "pure"
     print(f"{out['scene']}, {out['fidelity']} order, {build} build: {out['us_per_ms']:.2f} us "
-          f"per simulated ms = {out['realtime_factor']:.0f}x real time "
-          f"({out['samples']} samples, the profiler's own cost included)")
+          f"per simulated ms = {out['realtime_factor']:.0f}x real time unsampled; "
+          f"{out['samples']} samples")
     print(f"  {'part':30s} {'us/ms':>6s} {'share':>6s}")
     for r in out["parts"]:
         print(f"  {r['part']:30s} {r['us_per_ms']:6.2f} {r['share'] * 100:5.1f}%")

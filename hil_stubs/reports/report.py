@@ -30,6 +30,8 @@ def add_report_command(sub: argparse._SubParsersAction) -> None:
                          "result in FILE as it lands; a rerun with FILE resumes")
     cluster.add_argument("--sequences", type=int, default=2000, metavar="N",
                          help="campaign: truth sequences on the reduced order (default 2000)")
+    cluster.add_argument("--default-sequences", type=int, default=0, metavar="N",
+                         help="campaign: truth sequences on the default fidelity (default 0)")
     cluster.add_argument("--sessions", type=int, default=100, metavar="N",
                          help="campaign: feeding sessions of --bites bites (default 100)")
     cluster.add_argument("--bites", type=int, default=20, metavar="N")
@@ -171,7 +173,7 @@ def speed_report(quick: bool) -> dict:
                                                 "within_tolerance")} for r in reduced]},
             "vs_solve_ivp_setting": f"{user['method']} rtol {user['rtol']:g}" if user else None,
             "rows": rows, "flags": flags, "sweep": sweep, "builds": builds,
-            "budget": bench_cycle_budget.measure(repeats=1 if quick else 3),
+            "budget": bench_cycle_budget.measure(repeats=1 if quick else 3, native=not quick),
             "targets": {**bench_build.TARGETS, "depth_error_m": 1e-6,
                         "vs_solve_ivp": 20.0, "sweep_ratio": 1.8,
                         "reduced_speedup": bench_simulation.REDUCED_SPEEDUP,
@@ -266,13 +268,16 @@ def reliability_report(quick: bool, scheduler: str | None = None,
 
 
 def campaign_report(args) -> dict:
-    """The campaign alone, sized by ``--sequences``, ``--sessions`` and ``--bites``, from
-    ``--seed``: the truth sequences on the reduced order and feeding sessions."""
+    """The campaign alone, sized by ``--sequences``, ``--default-sequences``, ``--sessions``
+    and ``--bites``, from ``--seed``: the truth sequences on the reduced order and on the
+    default fidelity, and feeding sessions."""
     from ..campaign import (CampaignError, run_campaign, run_on_scheduler, sequence_jobs,
                             session_jobs, summarize)
-    if min(args.sequences, args.sessions, args.bites) < 0 or args.bites == 0:
-        raise CampaignError("--sequences and --sessions must be >= 0 and --bites >= 1")
+    if min(args.sequences, args.default_sequences, args.sessions) < 0 or args.bites < 1:
+        raise CampaignError("--sequences, --default-sequences and --sessions must be >= 0 "
+                            "and --bites >= 1")
     jobs = [*sequence_jobs(args.sequences, seed=args.seed),
+            *sequence_jobs(args.default_sequences, seed=args.seed, fidelity="default"),
             *session_jobs(args.sessions, bites=args.bites, seed=args.seed)]
     results = run_on_scheduler(jobs, args.scheduler, args.results) if args.scheduler \
         else run_campaign(jobs, results=args.results)
