@@ -73,6 +73,9 @@ def add_scene_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-feedforward", action="store_true", help="switch the feedforward off")
     p.add_argument("--mcap", type=Path, help="write the run as MCAP: the board's belief "
                    "(/board/...) and the plant's truth (/truth/plant), for Foxglove")
+    p.add_argument("--profile", choices=["json", "ros2"], default="json",
+                   help="--mcap's: JSON schemas (Foxglove), or ros2: standard ROS 2 messages "
+                        "in CDR (a JointState for the pull), for ros2 bag, rosbags, PlotJuggler")
     p.add_argument("--fidelity", choices=["default", "reduced"],
                    help="override the scene's own: reduced steps plant and board once a "
                         "depth tick (1 kHz; no 10 kHz current dynamics)")
@@ -91,6 +94,10 @@ def _run_scene(args) -> int:
         for name, c in contributed.items():
             print(f"{name:14s} {c.description}")
         return 0
+    if args.name in contributed and args.mcap and args.profile != "json":
+        print(f"kirispoon scene: {args.name} writes its MCAP with JSON schemas only (the "
+              f"ros2 profile is the catalog scenes')", file=sys.stderr)
+        return 2
     if args.name in contributed:  # (the user study's: on the embedded board, reduced order)
         result = contributed[args.name].run(args.name, fidelity=args.fidelity or "reduced",
                                             mcap=args.mcap)
@@ -117,8 +124,8 @@ def _run_catalog_scene(args, run_scene, sheets):
     from .plant import FIDELITIES
     trace = None
     if args.mcap:
-        from .scenes.mcap_trace import McapTrace
-        trace = McapTrace(args.mcap, args.name)
+        from .scenes.mcap_trace import open_trace
+        trace = open_trace(args.mcap, args.name, args.profile)
     try:
         result = run_scene(args.name, sheet=sheets[args.sheet.upper()], seed=args.seed,
                            feedforward=not args.no_feedforward,

@@ -29,6 +29,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", required=True, help="MCAP file to write")
     r.add_argument("--rate", type=int, default=1000, help="telemetry rate, Hz (default 1000)")
     r.add_argument("--seconds", type=float, help="stop after this long (default: Ctrl-C)")
+    r.add_argument("--profile", choices=["json", "ros2"], default="json",
+                   help="JSON schemas (Foxglove), or ros2: standard ROS 2 messages in CDR "
+                        "(a JointState for the pull), for ros2 bag, rosbags, PlotJuggler")
     r.set_defaults(func=_record)
     k = sub.add_parser("calibrate", help="measure the sheet's kx, ky on the board (any target)")
     k.add_argument("target", help="as for connect(): /dev/pts/3, socket://..., sim:, ...")
@@ -59,7 +62,7 @@ def _demo(args) -> int:
 
 def _record(args) -> int:
     from .record import record
-    summary = record(args.target, args.out, args.rate, args.seconds)
+    summary = record(args.target, args.out, args.rate, args.seconds, profile=args.profile)
     return 0 if summary["ended"] in ("time", "interrupted") else 1
 
 

@@ -3,7 +3,9 @@ from any target the driver reaches (a pty, ``socket://``, SLCAN, ``sim:``).
 
 Topics are ``/board/<Message>``, one per protocol message with its JSON schema
 (:mod:`protocol.json_schema`): ``Telemetry`` at ``--rate`` Hz and the four status messages
-at 10 Hz. Log times are the link's clock (ns): the host's monotonic clock on a port,
+at 10 Hz. ``--profile ros2`` writes standard ROS 2 messages instead (:mod:`protocol.ros2`):
+the depth at ``--rate`` Hz, the pull as a JointState and the diagnostics at the status
+rate. Log times are the link's clock (ns): the host's monotonic clock on a port,
 simulated time on ``sim:`` (so ``--seconds`` there is simulated seconds). The file is
 finished whatever ends the recording: ``--seconds``, Ctrl-C, or a link that drops mid-run
 (what arrived until then stays readable).
@@ -22,10 +24,11 @@ from mcap.writer import Writer
 
 import protocol as p
 from protocol.json_schema import as_json, schema, topic
+from protocol.ros2 import Ros2Log
 
 from . import connect
 from .client import KiriSpoon
-from .errors import KiriSpoonError
+from .errors import InvalidArgument, KiriSpoonError
 
 
 class McapLog:
@@ -54,9 +57,46 @@ class McapLog:
                                  publish_time=stamp_ns, sequence=seq)
         self.counts[name] = seq + 1
 
+    def log_status(self, messages: list[p.Message], stamp_ns: int) -> None:
+        for msg in messages:
+            self.log(msg, stamp_ns)
+
+    @property
+    def telemetry_count(self) -> int:
+        return self.counts.get(topic(p.Telemetry), 0)
+
     def close(self) -> None:
         self._writer.finish()
         self._file.close()
+
+
+class Ros2RecordLog:
+    """The same recording with the ``ros2`` profile (:class:`protocol.ros2.Ros2Log`)."""
+
+    def __init__(self, path: Path | str, target: str):
+        self._log = Ros2Log(path, hardware_id=target)
+        self.counts = self._log.counts
+        self.gaps = 0
+
+    def log(self, msg: p.Message, stamp_ns: int) -> None:
+        """A telemetry sample: its depth."""
+        if isinstance(msg, p.Telemetry):
+            self._log.depth(msg.depth, stamp_ns)
+
+    def log_status(self, messages: list[p.Message], stamp_ns: int) -> None:
+        self._log.status(messages, stamp_ns)
+
+    @property
+    def telemetry_count(self) -> int:
+        return self.counts["/kirispoon/depth"]
+
+    def close(self) -> None:
+        self._log.close()
+
+
+#: the profiles a recording is written in: JSON schemas (Foxglove), or ROS 2's
+PROFILES: dict[str, type[McapLog] | type[Ros2RecordLog]] = {"json": McapLog,
+                                                           "ros2": Ros2RecordLog}
 
 
 @contextlib.contextmanager
@@ -80,14 +120,16 @@ def _ctrl_c_as_flag() -> Iterator[list[bool]]:
 
 
 def record(target: str, out: Path | str, rate: int = 1000, seconds: float | None = None,
-           status_rate: float = 10.0, progress: bool = True, spoon: KiriSpoon | None = None
-           ) -> dict:
-    """Record until ``seconds`` pass (None: until Ctrl-C or the link drops); returns
-    ``{"counts", "telemetry_gaps", "seconds", "ended"}``. ``spoon``: an open connection to
-    use instead of connecting to ``target``."""
+           status_rate: float = 10.0, progress: bool = True, spoon: KiriSpoon | None = None,
+           profile: str = "json") -> dict:
+    """Record until ``seconds`` pass (None: until Ctrl-C or the link drops) in ``profile``
+    (one of :data:`PROFILES`); returns ``{"counts", "telemetry_gaps", "seconds", "ended"}``.
+    ``spoon``: an open connection to use instead of connecting to ``target``."""
+    if profile not in PROFILES:
+        raise InvalidArgument(f"profile must be one of {', '.join(PROFILES)}, not {profile!r}")
     own = spoon is None
     spoon = spoon or connect(target)
-    log = McapLog(out, target)
+    log = PROFILES[profile](out, target)
     clock = spoon.link.now
     t0 = clock()
     try:
@@ -106,16 +148,18 @@ def record(target: str, out: Path | str, rate: int = 1000, seconds: float | None
             except KiriSpoonError:
                 pass  # (the link is gone: nothing to switch off)
             spoon.disconnect()
-    summary = {"counts": log.counts, "telemetry_gaps": log.gaps, "seconds": clock() - t0,
+    counts = {t: n for t, n in log.counts.items() if n}
+    summary = {"counts": counts, "telemetry_gaps": log.gaps, "seconds": clock() - t0,
                "ended": ended}
     if progress:
         sys.stderr.write(f"record: wrote {out} in {summary['seconds']:.1f} s ({ended}): "
-                         + ", ".join(f"{t} {n}" for t, n in log.counts.items())
+                         + ", ".join(f"{t} {n}" for t, n in counts.items())
                          + f"; {log.gaps} telemetry gaps\n")
     return summary
 
 
-def _record_loop(spoon: KiriSpoon, log: McapLog, rate: int, seconds: float | None,
+def _record_loop(spoon: KiriSpoon, log: McapLog | Ros2RecordLog, rate: int,
+                 seconds: float | None,
                  status_rate: float, progress: bool, interrupted: list[bool]) -> str:
     """Log telemetry and status until ``seconds``, Ctrl-C (``interrupted[0]``) or a second
     without telemetry; returns how it ended."""
@@ -130,11 +174,10 @@ def _record_loop(spoon: KiriSpoon, log: McapLog, rate: int, seconds: float | Non
         log.gaps += sample.gap
         log.log(sample.message(), round(sample.time * 1e9))
         if now >= next_status and status_rate > 0:
-            for msg in spoon.status().messages():
-                log.log(msg, round(clock() * 1e9))
+            log.log_status(spoon.status().messages(), round(clock() * 1e9))
             next_status = now + 1.0 / status_rate
         if progress and now >= next_report:
-            done = log.counts.get(topic(p.Telemetry), 0)
+            done = log.telemetry_count
             sys.stderr.write(f"record: {now - t0:6.1f} s, {done} telemetry, "
                              f"{log.gaps} gaps\n")
             next_report = now + 1.0

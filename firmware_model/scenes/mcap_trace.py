@@ -8,6 +8,9 @@ about the sheet.
 * ``/truth/plant``: the plant's own pull, depth, tension, squeeze on the food and current.
 
 Log times are the simulator's (ns since it started); the writer is the ``mcap`` package's.
+With ``profile="ros2"`` the same run is written as standard ROS 2 messages
+(:mod:`protocol.ros2`: the pull as a JointState, the depth, the status as diagnostics, and
+the plant's truth on ``/truth/...``) for ROS 2's tools.
 """
 from __future__ import annotations
 
@@ -19,6 +22,9 @@ from mcap.writer import Writer
 
 import protocol as p
 from protocol.json_schema import as_json, schema, topic
+from protocol.ros2 import Ros2Log
+
+from ..errors import SceneError
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..sim.simulator import Simulator
@@ -49,6 +55,35 @@ def truth_json(sim: "Simulator") -> dict:
     depth = float(sim.sheet.depth(min(max(s.dx, 0.0), top)))
     return {"dx": s.dx, "depth": depth, "tension": s.tension, "squeeze": s.squeeze,
             "current": s.current}
+
+
+#: the profiles a trace is written in: JSON schemas (Foxglove), or ROS 2's
+PROFILES = ("json", "ros2")
+
+
+class Ros2Trace:
+    """:class:`McapTrace`'s run in the ``ros2`` profile (:class:`protocol.ros2.Ros2Log`)."""
+
+    def __init__(self, path: Path | str, scene: str):
+        self.path = Path(path)
+        self._log = Ros2Log(path, hardware_id=f"kirispoon scene {scene}")
+        self.counts = self._log.counts
+
+    def __call__(self, sim: "Simulator") -> None:
+        stamp = round(sim.time * 1e9)
+        self._log.status(list(sim.endpoint.status_group()), stamp)
+        truth = truth_json(sim)
+        self._log.truth(truth["dx"], truth["tension"], truth["depth"], stamp)
+
+    def close(self) -> None:
+        self._log.close()
+
+
+def open_trace(path: Path | str, scene: str, profile: str = "json") -> "McapTrace | Ros2Trace":
+    """A trace of ``scene`` to ``path`` in ``profile`` (one of :data:`PROFILES`)."""
+    if profile not in PROFILES:
+        raise SceneError(f"profile must be one of {', '.join(PROFILES)}, not {profile!r}")
+    return Ros2Trace(path, scene) if profile == "ros2" else McapTrace(path, scene)
 
 
 class McapTrace:
