@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from importlib.metadata import entry_points
 
@@ -33,6 +34,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="JSON schemas (Foxglove), or ros2: standard ROS 2 messages in CDR "
                         "(a JointState for the pull), for ros2 bag, rosbags, PlotJuggler")
     r.set_defaults(func=_record)
+    b = sub.add_parser("ros2-bridge", help="the board on a ROS 2 domain over DDS: joint "
+                       "state, depth, diagnostics; depth commands (the ros2 extra)")
+    b.add_argument("target", help="as for connect(): /dev/pts/3, socket://..., sim:, ...")
+    b.add_argument("--rate", type=float, default=100.0, help="status samples a second")
+    b.add_argument("--domain", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0")),
+                   help="DDS domain (default ROS_DOMAIN_ID, else 0)")
+    b.add_argument("--seconds", type=float, help="stop after this long (default: Ctrl-C)")
+    b.set_defaults(func=_ros2_bridge)
     k = sub.add_parser("calibrate", help="measure the sheet's kx, ky on the board (any target)")
     k.add_argument("target", help="as for connect(): /dev/pts/3, socket://..., sim:, ...")
     k.add_argument("--save", action="store_true", help="write them, keep them, and home")
@@ -64,6 +73,11 @@ def _record(args) -> int:
     from .record import record
     summary = record(args.target, args.out, args.rate, args.seconds, profile=args.profile)
     return 0 if summary["ended"] in ("time", "interrupted") else 1
+
+
+def _ros2_bridge(args) -> int:
+    from .ros2_bridge import main as bridge
+    return bridge(args.target, args.rate, args.domain, args.seconds)
 
 
 def _calibrate(args) -> int:

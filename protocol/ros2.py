@@ -12,6 +12,8 @@ Topics, in ROS 2's naming:
   board's: its level from the state (OK; WARN homing or not homed; ERROR faulted), the
   state's name as its message, and the state, faults, active limit, flags, grip force,
   winding's temperature rise and target depth as key-values;
+* ``/kirispoon/depth_command`` (the live bridge's, taken): ``std_msgs/msg/Float64``, a depth
+  (m) to move to;
 * for a scene, the plant's truth beside them: ``/truth/joint_states`` (the true pull, its
   rate and the true tension) and ``/truth/depth``.
 
@@ -58,6 +60,8 @@ MSGDEFS: dict[str, str] = {
         ("std_msgs/Header", _HEADER), ("builtin_interfaces/Time", _TIME)),
 }
 
+#: the topic the bridge takes a depth command on (m), ``std_msgs/msg/Float64``
+DEPTH_COMMAND = "/kirispoon/depth_command"
 #: topic: its ROS 2 type
 TOPICS: dict[str, str] = {
     "/kirispoon/joint_states": "sensor_msgs/msg/JointState",
@@ -106,6 +110,40 @@ def _names(flags: Any) -> str:
     return "|".join(names) if names else "NONE"
 
 
+class PullRate:
+    """A pull's rate (m/s) between one sample and the last (0 for the first): the wire
+    carries no speed, so the joint's velocity is its position's difference."""
+
+    def __init__(self) -> None:
+        self._last: tuple[int, float] | None = None
+
+    def __call__(self, stamp_ns: int, pull: float) -> float:
+        last, self._last = self._last, (stamp_ns, pull)
+        if last is None or stamp_ns <= last[0]:
+            return 0.0
+        return (pull - last[1]) / ((stamp_ns - last[0]) * 1e-9)
+
+
+def status_samples(messages: list[Message], stamp_ns: int, rate: PullRate,
+                   hardware_id: str) -> dict[str, dict]:
+    """A status group (any of its four messages) as ROS 2 messages by topic: the joint
+    state (StatusMotion, with StatusEffort's tension), the depth (StatusMotion) and the
+    diagnostics (StatusState, with StatusCounts)."""
+    group = {type(m): m for m in messages}
+    motion, effort = group.get(StatusMotion), group.get(StatusEffort)
+    out: dict[str, dict] = {}
+    if isinstance(motion, StatusMotion):
+        tension = effort.tension if isinstance(effort, StatusEffort) else math.nan
+        out["/kirispoon/joint_states"] = joint_state(stamp_ns, motion.dx,
+                                                     rate(stamp_ns, motion.dx), tension)
+        out["/kirispoon/depth"] = {"data": motion.depth}
+    state, counts = group.get(StatusState), group.get(StatusCounts)
+    if isinstance(state, StatusState):
+        out["/kirispoon/diagnostics"] = diagnostics(
+            stamp_ns, state, counts if isinstance(counts, StatusCounts) else None, hardware_id)
+    return out
+
+
 class Ros2Log:
     """An MCAP file with the ``ros2`` profile: call :meth:`status` with each status group
     (any of its four messages), :meth:`depth` with a depth alone (telemetry's), and for a
@@ -121,7 +159,7 @@ class Ros2Log:
                          for name, text in MSGDEFS.items()}
         self.hardware_id = hardware_id
         self.counts = dict.fromkeys(TOPICS, 0)
-        self._last_pull: dict[str, tuple[int, float]] = {}
+        self._board_rate, self._truth_rate = PullRate(), PullRate()
 
     def _write(self, topic: str, message: dict, stamp_ns: int) -> None:
         self._writer.write_message(topic, self._schemas[TOPICS[topic]], message,
@@ -129,30 +167,11 @@ class Ros2Log:
                                    sequence=self.counts[topic])
         self.counts[topic] += 1
 
-    def _velocity(self, key: str, stamp_ns: int, pull: float) -> float:
-        """m/s between this pull and the last one of ``key`` (0 for the first)."""
-        last = self._last_pull.get(key)
-        self._last_pull[key] = (stamp_ns, pull)
-        if last is None or stamp_ns <= last[0]:
-            return 0.0
-        return (pull - last[1]) / ((stamp_ns - last[0]) * 1e-9)
-
     def status(self, messages: list[Message], stamp_ns: int) -> None:
-        """A status group: the joint state (StatusMotion with StatusEffort), the depth
-        (StatusMotion) and the diagnostics (StatusState, with StatusCounts)."""
-        group = {type(m): m for m in messages}
-        motion, effort = group.get(StatusMotion), group.get(StatusEffort)
-        if isinstance(motion, StatusMotion):
-            tension = effort.tension if isinstance(effort, StatusEffort) else math.nan
-            self._write("/kirispoon/joint_states", joint_state(
-                stamp_ns, motion.dx, self._velocity("board", stamp_ns, motion.dx), tension),
-                stamp_ns)
-            self.depth(motion.depth, stamp_ns)
-        state, counts = group.get(StatusState), group.get(StatusCounts)
-        if isinstance(state, StatusState):
-            self._write("/kirispoon/diagnostics", diagnostics(
-                stamp_ns, state, counts if isinstance(counts, StatusCounts) else None,
-                self.hardware_id), stamp_ns)
+        """A status group (:func:`status_samples`)."""
+        for name, message in status_samples(messages, stamp_ns, self._board_rate,
+                                            self.hardware_id).items():
+            self._write(name, message, stamp_ns)
 
     def depth(self, depth: float, stamp_ns: int) -> None:
         """The believed depth (m)."""
@@ -162,7 +181,7 @@ class Ros2Log:
         """The plant's own pull (m), tension (N) and depth (m); the velocity is the true
         pull's rate between samples, as the board's is its belief's."""
         self._write("/truth/joint_states", joint_state(
-            stamp_ns, dx, self._velocity("truth", stamp_ns, dx), tension), stamp_ns)
+            stamp_ns, dx, self._truth_rate(stamp_ns, dx), tension), stamp_ns)
         self._write("/truth/depth", {"data": depth}, stamp_ns)
 
     def close(self) -> None:
