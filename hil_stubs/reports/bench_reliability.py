@@ -330,10 +330,10 @@ def persistence() -> dict:
 
 
 #: the truth sequences of a full report, by fidelity: the reduced order runs the firmware's
-#: own 1 kHz code at twice the default's speed (10 000 in ~1.5 h on 2 cores: drawn at the
-#: default speeds and timeouts, a sequence runs about twice as long as at 1-15 mm/s); the
-#: default, 10 kHz current loop and PWM-cycle plant included, catches what only it shows
-#: (a single count edge ringing the encoder's PLL as pull-back is one)
+#: own 1 kHz code faster than the default (most of the report's time is these: the
+#: campaign's progress line gives the rate); the default, 10 kHz current loop and PWM-cycle
+#: plant included, catches what only it shows (a single count edge ringing the encoder's
+#: PLL as pull-back is one)
 TRUTH_SEQUENCES = {"reduced": 10_000, "default": 1_000}
 
 
