@@ -56,6 +56,22 @@ def test_every_paper_sheet_calibrates_to_its_own_stiffnesses(sheet, fidelity):
     assert (fw.p("sheet_kx"), fw.p("sheet_ky")) == pytest.approx((plant.kx, plant.ky))
 
 
+@pytest.mark.parametrize("register, end", [("depth_ki", "minimum"), ("depth_kp", "minimum"),
+                                           ("depth_kp", "maximum"), ("depth_kd", "minimum"),
+                                           ("depth_kd", "maximum"), ("depth_ki", "maximum")])
+def test_the_sweep_drives_on_its_own_gains_whatever_the_depth_loops_are(register, end):
+    """A depth-loop gain at either end of its range changes nothing the sweep measures:
+    it drives on the factory's gains (the strokes' friction cancels only for strokes driven
+    alike: with ``depth_ki`` 0, sheet E came 1.1 N/m off kx against a stated 0.8)."""
+    board, _ = board_with_monitor(fidelity="reduced")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_param(register, getattr(regmap.lookup(register), end))
+        result = spoon.calibrate()
+        assert spoon.get_param(register) == pytest.approx(getattr(regmap.lookup(register), end))
+    _assert_true_to(result, board.simulator.plant.load.sheet)
+
+
 @pytest.mark.parametrize("fidelity", ["reduced", "default"])
 @pytest.mark.parametrize("plant, registers", [("E", "D"), ("B", "A"), ("C", "B"), ("A", "C")])
 def test_a_board_on_another_sheets_stiffnesses_measures_its_own_and_saves_them(plant, registers,

@@ -302,6 +302,31 @@ SHRUNK = {
     "20088": ("default", """start(food=None, sheet='A'); recover(depth=0.005859375);
         string_break(); set_depth(depth=0.0, speed=0.00010000000000000002, timeout=None);
         recover(depth=0.005)"""),
+    # a sweep on the registers' gains: with the depth loop's integrator written to 0 (and
+    # the current limit to 0, overtaken moves before) sheet E's ky came 0.22 N/m off,
+    # against a stated 0.21
+    "30085": ("reduced", """start(food=None, sheet='E');
+        overtaken(commands=[('set_depth', 0.0, 0.005859375), ('set_depth', 1.0, 0.25),
+                            ('close', 0.0, 0.125), ('depth_ki', 0.0, 0.25)]);
+        write_limit(fraction=0.0, name='current_limit'); calibrate(save=False);
+        recover(depth=0.005)"""),
+    # a home read on the registers' gains: sheet B with depth_kp and depth_ki written near
+    # their tops and the feedforward off homed 67 um off (a jam and a grape in the spoon,
+    # neither touched at rest)
+    "30017": ("default", """start(food=None, sheet='B'); set_depth(depth=0.0, speed=None, timeout=None);
+        overtaken(commands=[('stop', 0.0, 0.25), ('open_depth', 0.890625, 0.25),
+                            ('impact_envelope', 0.0, 0.25)]);
+        overtaken(commands=[('feedforward', 0.0, 0.25), ('open', 0.0, 0.125),
+                            ('current_kp', 0.25, 0.25)]);
+        overtaken(commands=[('sheet_lx0', 0.8494587537731277, 0.18168254336964682),
+                            ('stop', 0.8141411015286024, 0.1329552417109226)]);
+        overtaken(commands=[('close_depth', 0.9999999999999999, 0.1275863436237489),
+                            ('depth_ki', 0.7035631438244508, 0.03344695231031126),
+                            ('impact_envelope', 0.5282074408164844, 0.0926678082515306),
+                            ('depth_kp', 0.9038252078071112, 0.24999999999999997)]);
+        edge_target(edge='depth_limit', offset=0.0, speed=None);
+        jam(beyond=0.005656478806998542); food(food='grape'); reflash(sheet='B');
+        reflash(sheet='B')"""),
 }
 
 

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from protocol.enums import Fault
 
 from ..sheet.kirigami import FitError, Sheet, SweepFit, fit_sweep, sweep_model
+from .loop_gains import FACTORY_GAINS
 from .enum_members import members
 from .trajectory import Trajectory
 
@@ -70,6 +71,11 @@ class CalibrationConfig:
     baseline_samples: int = 20
     #: depth ticks between samples
     sample_ticks: int = 4
+    #: the depth loop's gains the sweep drives on: the factory's, whatever the registers
+    #: say, as it drives within its own current cap. The fit's friction cancels only for
+    #: strokes driven alike: a loop with no integrator (``depth_ki`` 0) swept sheet E
+    #: 1.1 N/m (0.6 %) off kx, past the 0.8 N/m it stated
+    depth_gains: tuple[float, float, float] = FACTORY_GAINS
 
 
 class CalibrationPhase(enum.Enum):

@@ -119,15 +119,19 @@ class DepthLoop:
 
     def update(self, dx_meas: float, v_meas: float, i_max: float, i_min: float,
                with_sheet: bool = True, advance: bool = True,
-               pull_cap: float = math.inf) -> float:
+               pull_cap: float = math.inf,
+               gains: tuple[float, float, float] | None = None) -> float:
         """One depth-loop period: advance the trajectory, return the current command (A),
         within ``[i_min, i_max]``. ``with_sheet``: the feedforward includes the sheet's force
         (False while homing, on the wound coordinate); ``advance`` False holds the trajectory
         where it is (a move from rest waiting for still counts). ``pull_cap`` (m/s): the
         pulling speed past which the P and I terms push the rotor no further toward a
         reference ahead of it, the damping alone acting: a rotor that fell behind its plan
-        (a current limit it could not follow) rejoins it no faster than this."""
+        (a current limit it could not follow) rejoins it no faster than this. ``gains``:
+        ``(kp, ki, kd)`` for this period instead of the loop's own (homing's and the
+        calibration sweep's: :data:`.loop_gains.FACTORY_GAINS`)."""
         c = self.config
+        kp, ki, kd = (self.kp, self.ki, self.kd) if gains is None else gains
         dt = 1.0 / c.depth_rate
         tr = self.trajectory
         if advance:
@@ -144,9 +148,9 @@ class DepthLoop:
             ff += math.copysign(c.friction_force, e) / c.force_per_amp
         if e > 0.0 and v_meas > pull_cap:
             # rejoining the plan faster than the cap allows: no push, and no windup
-            out = ff + self.kd * (v - v_meas)
+            out = ff + kd * (v - v_meas)
             return i_max if out > i_max else (i_min if out < i_min else out)
-        out = ff + self.kp * e + self.integrator + self.kd * (v - v_meas)
+        out = ff + kp * e + self.integrator + kd * (v - v_meas)
         if v == 0.0 and abs(e) < counts and ff != 0.0:
             # holding within one count: friction holds, so let the integrator bleed away
             # (50 ms) and the current settle on the model's force instead of anywhere in the
@@ -154,7 +158,7 @@ class DepthLoop:
             # (Without the feedforward the integrator is what holds: it stays.)
             self.integrator *= 0.98
         elif i_min < out < i_max or (out >= i_max) != (e > 0.0):
-            self.integrator += self.ki * dt * e
+            self.integrator += ki * dt * e
             lim = self.integrator_limit
             self.integrator = lim if self.integrator > lim else max(-lim, self.integrator)
         return i_max if out > i_max else (i_min if out < i_min else out)

@@ -5,10 +5,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .loop_gains import FACTORY_GAINS
+
 
 @dataclass(frozen=True)
 class HomingConfig:
     """Homing's settings, SI units, each with the reason for its value."""
+
+    #: the depth loop's gains the reel-in drives on: the factory's, whatever the registers
+    #: say, as it drives within its own current cap (the home is read off the drive's
+    #: current: sheet B homed with ``depth_kp`` and ``depth_ki`` written near their tops
+    #: and the feedforward off came 67 um off, past the 50 um the belief keeps at rest)
+    depth_gains: tuple[float, float, float] = FACTORY_GAINS
 
     #: m/s. Releasing is not limited by the impact envelope (nothing is hit paying out), and the
     #: sheet relaxes in ~1 ms, so at 20 mm/s it trails the string end by ~20 um

@@ -208,8 +208,10 @@ def calibration_step(fw: Firmware, v_meas: float) -> None:
     cal = fw.calibration
     wound = fw.encoder.pulley_position
     cap = cal.current_cap  # (limits.current_limit's while calibrating)
-    # no sheet model in the loop: the feedforward gives friction and inertia only
-    fw.i_ref = dl.update(wound, v_meas, cap, -cap, with_sheet=False)
+    # no sheet model in the loop: the feedforward gives friction and inertia only; on the
+    # sweep's own gains
+    fw.i_ref = dl.update(wound, v_meas, cap, -cap, with_sheet=False,
+                         gains=cal.config.depth_gains)
     tension = fw.observer.unclamped
     outcome = cal.step(dl.trajectory, wound - tension / fw.config.string_stiffness,
                        tension, fw.sheet, limits.tension_limit(fw))
@@ -235,8 +237,10 @@ def homing_step(fw: Firmware, v_meas: float) -> None:
         return
     wound = fw.encoder.pulley_position
     cap = fw.homing.current_cap
-    # no sheet model before the home: the feedforward gives friction and inertia only
-    fw.i_ref = dl.update(wound, v_meas, cap, -cap, with_sheet=False)
+    # no sheet model before the home: the feedforward gives friction and inertia only; on
+    # homing's own gains (the home is read off the drive's current)
+    fw.i_ref = dl.update(wound, v_meas, cap, -cap, with_sheet=False,
+                         gains=fw.homing.config.depth_gains)
     outcome = fw.homing.step(tr, wound, v_meas, fw.observer.unclamped, abs(fw.i_ref) >= cap)
     if isinstance(outcome, HomeFailed):
         fault_actions.raise_fault(fw, outcome.fault)
