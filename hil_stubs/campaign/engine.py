@@ -31,7 +31,11 @@ class CampaignInterrupted(CampaignError):
     """The executor broke (a local pool whose worker died): what landed is in the ledger."""
 
 
-def _tally(prog: Progress, totals: dict[str, int], result: dict) -> None:
+def _land(ledger: Ledger, job: Job, result: dict, prog: Progress,
+          totals: dict[str, int]) -> None:
+    """Keep ``job``'s ``result``, and count it in the progress line unless it had landed."""
+    if not ledger.record(job, result):
+        return
     for key in ("sequences", "moves"):
         totals[key] += int(result.get(key, 0))
     prog.step(f"{totals['sequences']} sequences, {totals['moves']} moves")
@@ -57,8 +61,7 @@ def _drain(jobs: Sequence[Job], executor: Executor, ledger: Ledger, prog: Progre
                 tries[job] += 1
                 futures[executor.submit(execute, job)] = job
                 continue
-            if ledger.record(job, result):
-                _tally(prog, totals, result)
+            _land(ledger, job, result, prog, totals)
 
 
 def run_campaign(jobs: Sequence[Job], executor: Executor | None = None,
@@ -77,8 +80,7 @@ def run_campaign(jobs: Sequence[Job], executor: Executor | None = None,
             _drain(todo, executor, ledger, prog, totals, retries)
         elif (workers or os.cpu_count() or 1) == 1:
             for job in todo:
-                ledger.record(job, execute(job))
-                _tally(prog, totals, ledger[job])
+                _land(ledger, job, execute(job), prog, totals)
         else:
             _run_local(todo, workers or os.cpu_count() or 1, ledger, prog, totals, retries)
     return [ledger[job] for job in jobs]

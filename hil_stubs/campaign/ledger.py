@@ -16,7 +16,7 @@ import hashlib
 import json
 import os
 from pathlib import Path
-from typing import Iterator, Sequence
+from typing import Sequence
 
 import hypothesis
 
@@ -99,6 +99,3 @@ class Ledger:
 
     def __len__(self) -> int:
         return len(self._results)
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._results)
