@@ -327,6 +327,13 @@ SHRUNK = {
         edge_target(edge='depth_limit', offset=0.0, speed=None);
         jam(beyond=0.005656478806998542); food(food='grape'); reflash(sheet='B');
         reflash(sheet='B')"""),
+    # a PID-only drive (feedforward 0) that overshot an ended plan, was run back by the
+    # sheet and turned round within one count: still by its counts, its filtered estimate
+    # still carried the backward leg's friction, and the board gripped a free sheet
+    "30017b": ("default", """start(food=None, sheet='B'); food(food=None);
+        overtaken(commands=[('stop', 0.0, 0.25), ('open_depth', 0.890625, 0.25),
+                            ('impact_envelope', 0.0, 0.25)]);
+        overtaken(commands=[('feedforward', 0.0, 0.25), ('open', 0.0, 0.25)])"""),
 }
 
 

@@ -97,7 +97,7 @@ def position_step(fw: Firmware, v_meas: float) -> None:
     # current as motion: 1.2-1.8 mm/s of a rotor stalled on an almond)
     at_rest = abs(v_meas) < det.config.rest_speed or fw.count_motion.count_still >= det.config.settle_ticks
     if det.obstacle.step(planned_out and at_rest and settling.quiet_ticks >= det.config.settle_ticks,
-                            unexplained):
+                            held_short(fw)):
         # stopped by what the sheet model knows nothing of (a jam met short of the
         # target, not seen as contact on the way: the move stalls there, or would arrive
         # on a stretch short by what presses): that is contact, and the grip's stretch
@@ -126,6 +126,19 @@ def unexplained_tension(fw: Firmware) -> bool:
     """Something the sheet model knows nothing of holds the sheet
     (:meth:`.detectors.ObstacleTest.unexplained`, on this tick's estimate and model)."""
     return fw.detectors.obstacle.unexplained(fw.tension_est, fw.model_tension,
+                                            fw.config.friction_force)
+
+
+def held_short(fw: Firmware) -> bool:
+    """At rest, something the sheet model knows nothing of holds the sheet: the drive's
+    own pull (``force_per_amp i_ref``) or the estimate, whichever is less, is unexplained.
+    At rest the tension lies within the friction of the drive's pull, while the estimate's
+    5 ms filter still remembers a motion that has ended: a rotor that the sheet ran back
+    and the PID turned round within one count is still by its counts, and its estimate
+    carries the backward leg's friction and none of its deceleration (a PID-only drive,
+    feedforward 0, read 3.10 N on a free sheet at 2.26 N)."""
+    pull = fw.config.force_per_amp * fw.i_ref
+    return fw.detectors.obstacle.unexplained(min(fw.tension_est, pull), fw.model_tension,
                                             fw.config.friction_force)
 
 
