@@ -334,6 +334,18 @@ SHRUNK = {
         overtaken(commands=[('stop', 0.0, 0.25), ('open_depth', 0.890625, 0.25),
                             ('impact_envelope', 0.0, 0.25)]);
         overtaken(commands=[('feedforward', 0.0, 0.25), ('open', 0.0, 0.25)])"""),
+    # a hold arrived at 20.00 um of depth from its target, its belief settling 11 nm of
+    # pull further after the arrival tick: the status read 20.02 um (the check's window is
+    # the board's, and a hundredth of a count of pull for that settling)
+    "31018": ("reduced", """start(food=None, sheet='E'); console_line(line='depth 6.1');
+        overtaken(commands=[('accel_limit', 0.38341798656061055, 0.16859467932678862),
+                            ('hold_tension_limit', 0.0, 0.0625),
+                            ('hold_tension_limit', 0.0, 0.0625)]);
+        set_displacement(dx=0.0018940527499488873, speed=None, timeout=None);
+        reflash(sheet=None); set_displacement(dx=0.002997872635299858, speed=None, timeout=None);
+        encoder_lost(); reflash(sheet=None); recover(depth=0.009999999999999998);
+        console_line(line='depth 0.1'); edge_target(edge='grip', offset=-2e-05, speed=None);
+        string_break(); recover(depth=0.0017735374633417763)"""),
 }
 
 

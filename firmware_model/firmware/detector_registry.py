@@ -26,6 +26,10 @@ class Detector(enum.Enum):
     ARRIVAL = "arrival"
     GRIP_SETTLE = "grip_settle"
 
+    # by identity, as members compare: Enum's own hash is a Python call on the name, and
+    # the monitor's margins look a detector up in four dicts a tick
+    __hash__ = object.__hash__
+
 
 @dataclass(frozen=True)
 class DetectorSpec:

@@ -135,8 +135,8 @@ def held_short(fw: Firmware) -> bool:
     At rest the tension lies within the friction of the drive's pull, while the estimate's
     5 ms filter still remembers a motion that has ended: a rotor that the sheet ran back
     and the PID turned round within one count is still by its counts, and its estimate
-    carries the backward leg's friction and none of its deceleration (a PID-only drive,
-    feedforward 0, read 3.10 N on a free sheet at 2.26 N)."""
+    carries the backward leg's friction and none of its deceleration (``docs/DECISIONS.md``:
+    the obstacle test at rest)."""
     pull = fw.config.force_per_amp * fw.i_ref
     return fw.detectors.obstacle.unexplained(min(fw.tension_est, pull), fw.model_tension,
                                             fw.config.friction_force)

@@ -9,7 +9,7 @@ Integrators, chosen per part (the hard cases are in ``tests/test_plant.py``):
   Euler alone puts the position half a step ahead, 6 um at 0.12 m/s) with stick-slip Coulomb
   friction (:meth:`DCMotor.kick`: a shaft at rest stays while static friction holds, and a
   kick through zero turns friction round at the zero). Stable while ``w_n dt < 2``; the
-  stiffest case, a 1e6 N/m string on the reflected inertia, has ``w_n dt = 0.06``.
+  stiffest case, a 1e6 N/m string on the reflected inertia, has ``w_n dt = 0.072``.
 * **String and sheet**: the sheet is massless, so its pull ``dx`` follows from the force
   balance ``T(p - dx) = Ft(dx) + c dx' + food(dx)``. It is solved implicitly (one linearised
   backward-Euler step of ``dx``, which is exact for the string's linear spring and damper);

@@ -7,7 +7,8 @@ from dataclasses import dataclass
 @dataclass
 class String:
     """Braided UHMWPE line (MODEL.md): ``stiffness`` 2.6e4 N/m over the ~40 mm free length,
-    ``damping`` 5 N*s/m (a damping ratio ~0.05 against the 3 kg reflected inertia).
+    ``damping`` 5 N*s/m (lightly damped: a damping ratio ``c / (2 sqrt(k m))`` ~0.011
+    against the reflected mass).
 
     Tension is ``k*s + c*ds/dt`` for stretch ``s > 0`` and exactly 0 otherwise (slack); the
     damping never makes a taut string push. ``broken`` makes it 0 for good.

@@ -110,7 +110,7 @@ class DetectorMargins:
         ratios = det.ratios
         holding = fw.state is State.HOLDING
         if plant.hbridge.sag > 0.0 or plant.load.jam_at is not None or plant.string.broken \
-                or plant.encoder.lost or fw.faults.latched or home_void or opted_out:
+                or plant.encoder.lost or int(fw.faults.latched) or home_void or opted_out:
             ratios.clear()
             self._skip()
             self._was_moving = False

@@ -69,7 +69,9 @@ def fault_causes(sim: "Simulator", host_silent_for: float = 0.0) -> Fault:
     """The faults whose physical cause is in the plant now (a fault may latch only when its
     bit is here). ``host_silent_for`` (s): how long no frame has reached the board, which
     only the host side knows."""
-    return Fault(_cause_bits(sim, host_silent_for))
+    sheets = SheetPair()
+    sheets.update(sim.plant.load.sheet, sim.firmware.sheet)
+    return Fault(_cause_bits(sim, host_silent_for, sheets))
 
 
 #: the fault bits as plain ints: the monitor asks every tick, and an operation on a Flag
@@ -117,8 +119,30 @@ def registers_misdescribe(plant_sheet: "Sheet", board_sheet: "Sheet") -> bool:
                > match * abs(getattr(plant_sheet, f)) for f, match in _REGISTER_MATCH.items())
 
 
-def _cause_bits(sim: "Simulator", host_silent_for: float) -> int:
-    """:func:`fault_causes` as the int of its bits."""
+class SheetPair:
+    """What the monitor asks every tick of the plant's sheet and the registers'
+    (:func:`home_travel_ratio`, :func:`registers_misdescribe`), worked out again only when
+    either sheet is another object. Both are frozen, so the same objects are the same
+    sheets; hashing a frozen dataclass for a cache key (a tuple of its fields) each tick
+    cost a twentieth of a truth sequence."""
+
+    def __init__(self) -> None:
+        self._plant: "Sheet | None" = None
+        self._board: "Sheet | None" = None
+        self.travel_ratio = 1.0      #: :func:`home_travel_ratio` of the pair
+        self.misdescribe = False     #: :func:`registers_misdescribe` of the pair
+
+    def update(self, plant_sheet: "Sheet", board_sheet: "Sheet") -> None:
+        """The pair now: the plant's sheet and the one the board's registers describe."""
+        if plant_sheet is self._plant and board_sheet is self._board:
+            return
+        self._plant, self._board = plant_sheet, board_sheet
+        self.travel_ratio = home_travel_ratio(plant_sheet, board_sheet)
+        self.misdescribe = registers_misdescribe(plant_sheet, board_sheet)
+
+
+def _cause_bits(sim: "Simulator", host_silent_for: float, sheets: SheetPair) -> int:
+    """:func:`fault_causes` as the int of its bits; ``sheets`` updated to this tick's."""
     plant, fw = sim.plant, sim.firmware
     s = plant.state
     causes = 0
@@ -137,12 +161,12 @@ def _cause_bits(sim: "Simulator", host_silent_for: float) -> int:
         # against an obstruction: a jam, the end stop, or food (which homing also reads as
         # a force curve its registers do not describe)
         causes |= _JAM | _SHEET
-    ratio = home_travel_ratio(load.sheet, fw.sheet)
+    ratio = sheets.travel_ratio
     if not 1.0 / SHEET_CAUSE <= ratio <= SHEET_CAUSE:
         causes |= _SHEET  # the registers name another sheet
         if ratio < 1.0:
             causes |= _JAM  # (a far softer one: the real sheet reads as rigid to homing)
-    if registers_misdescribe(load.sheet, fw.sheet):
+    if sheets.misdescribe:
         # the tests that read the tension against the sheet model read another sheet's: a
         # break, a slack string or a jam is then the model's error as much as the plant's
         # (``sheet_lx0`` written 52 mm on sheet B, 47 mm: homing passes, and a pull into the
@@ -244,6 +268,7 @@ class TruthMonitor:
         #: (:func:`registers_misdescribe`): its belief and reports are not checked, its hard
         #: limits and its faults' causes are
         self.misdescribed = False
+        self._sheets = SheetPair()
         self._seen = self.sim.firmware.faults.latched
         self._in_contact = self.sim.firmware.contact
         self._causes: deque[int] = deque(maxlen=CAUSE_MEMORY)  # (fault bits)
@@ -291,7 +316,7 @@ class TruthMonitor:
             return
         if self.home_void or self.misdescribed or fw.state is STATE.FAULT \
                 or plant.string.broken or plant.encoder.lost \
-                or fw.faults.latched & FAULT.ENCODER or fw.state is STATE.HOMING:
+                or int(fw.faults.latched) & _ENCODER or fw.state is STATE.HOMING:
             return  # (the board cannot know, and says so with a fault)
         bound = BELIEF_AT_REST if self._at_rest else self._belief_moving()
         # (a reply made between ticks carries the belief of the tick before: the truth then
@@ -332,21 +357,23 @@ class TruthMonitor:
             self._seen = FAULT.NONE
             self._in_contact = fw.contact
             return
-        self.misdescribed = registers_misdescribe(plant.load.sheet, fw.sheet)
-        self._causes.append(_cause_bits(sim, sim.time - self.last_frame))
+        self._sheets.update(plant.load.sheet, fw.sheet)
+        self.misdescribed = self._sheets.misdescribe
+        self._causes.append(_cause_bits(sim, sim.time - self.last_frame, self._sheets))
         self._tensions.append(s.tension)
         self._past_limit_left = CAUSE_MEMORY if s.tension > 1.05 * HARD_TENSION else \
             max(self._past_limit_left - 1, 0)
         self.margins.update(sim, self._recent, self.home_void or self.misdescribed,
                             self._past_limit_left > 0)
         latched = fw.faults.latched
-        new = Fault(latched & ~self._seen) if latched != self._seen else FAULT.NONE
-        self._seen = latched
-        if new:
-            recent = self._recent()
-            if new & ~recent:
+        # (the bits as plain ints: an operation on a Flag member is Python's, a microsecond
+        # or two a tick)
+        if latched != self._seen:
+            uncaused = int(latched) & ~int(self._seen) & ~int(self._recent())
+            self._seen = latched
+            if uncaused:
                 raise TruthViolation(
-                    f"{Fault(new & ~recent)} latched without its cause (plant: dx={s.dx:.6f} m "
+                    f"{Fault(uncaused)} latched without its cause (plant: dx={s.dx:.6f} m "
                     f"T={s.tension:.3f} N squeeze={s.squeeze:.3f} N)")
         self.peak_tension = max(self.peak_tension, s.tension)
         over = s.tension > 1.05 * HARD_TENSION
@@ -374,7 +401,7 @@ class TruthMonitor:
         new_contact = fw.contact and not self._in_contact
         self._in_contact = fw.contact
         if self.home_void or self.misdescribed or not fw.homed or fw.state is STATE.FAULT \
-                or plant.string.broken or plant.encoder.lost or latched & FAULT.ENCODER:
+                or plant.string.broken or plant.encoder.lost or int(latched) & _ENCODER:
             # (the board cannot know, and says so with a fault, or has no home yet, or its
             # registers describe another sheet)
             return

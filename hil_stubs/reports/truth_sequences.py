@@ -100,13 +100,14 @@ def assert_holding_at(spoon: hd.KiriSpoon, board, depth: float) -> None:
     st_ = spoon.status()
     assert st_.state is State.HOLDING and st_.faults == Fault.NONE, st_
     target, count = fw.sheet.dx_for_depth(depth), fw.config.counts_to_pulley
-    # (or one count of pull either side, as the board arrives, and a hundredth of one: the
-    # belief reads the PLL's position, which still settles after the arrival tick, 8 nm
-    # seen at 0.5 mm of depth, where the count is the window; deeper, the 20 um of depth is)
-    count *= 1.01
-    window = max(fw.detectors.config.arrival_depth,
-                 fw.depth_at(target + count) - fw.depth_at(target),
-                 fw.depth_at(target) - fw.depth_at(target - count))
+
+    def spread(pull: float) -> float:  # m of depth that ``pull`` (m) either side makes
+        return max(fw.depth_at(target + pull) - fw.depth_at(target),
+                   fw.depth_at(target) - fw.depth_at(target - pull))
+    # the board's arrival window (20 um of depth, or one count of pull where a count is
+    # more), and a hundredth of a count more either way: the belief reads the PLL's
+    # position, which still settles after the arrival tick (8-11 nm of pull seen)
+    window = max(fw.detectors.config.arrival_depth, spread(count)) + spread(0.01 * count)
     assert abs(st_.depth - depth) <= window + 1e-9, (st_.depth, depth)
     assert abs(pull_belief_error(sim)) <= BELIEF_AT_REST, pull_belief_error(sim)
 
