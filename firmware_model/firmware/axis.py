@@ -267,7 +267,7 @@ class Firmware:
         speed = self.encoder.pulley_speed
         pressed = self.detectors.contact.pulled_back(self.contact_threshold) \
             if abs(speed) > STILL_SPEED else self.detectors.obstacle.unexplained(
-                self.config.force_per_amp * self.i_ref, self.model_tension,
+                motion.drive_pull(self), self.model_tension,
                 self.config.friction_force)
         if self.mode in (MODE.POSITION, MODE.CLOSING) and (
                 (pressed and speed > -STILL_SPEED) or held_food):

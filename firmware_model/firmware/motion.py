@@ -137,9 +137,14 @@ def held_short(fw: Firmware) -> bool:
     and the PID turned round within one count is still by its counts, and its estimate
     carries the backward leg's friction and none of its deceleration (``docs/DECISIONS.md``:
     the obstacle test at rest)."""
-    pull = fw.config.force_per_amp * fw.i_ref
-    return fw.detectors.obstacle.unexplained(min(fw.tension_est, pull), fw.model_tension,
-                                            fw.config.friction_force)
+    return fw.detectors.obstacle.unexplained(min(fw.tension_est, drive_pull(fw)),
+                                            fw.model_tension, fw.config.friction_force)
+
+
+def drive_pull(fw: Firmware) -> float:
+    """The pull the drive asks of the motor (N at the string): ``force_per_amp i_ref``. At
+    rest the tension lies within the friction of it."""
+    return fw.config.force_per_amp * fw.i_ref
 
 
 def tension_current_cap(fw: Firmware) -> float:

@@ -35,7 +35,7 @@ from unittest import mock
 
 import hypothesis
 import scipy.optimize
-from hypothesis import HealthCheck, reporting, seed as hypothesis_seed, settings
+from hypothesis import HealthCheck, Phase, reporting, seed as hypothesis_seed, settings
 from hypothesis import currently_in_test_context
 from hypothesis import strategies as st
 from hypothesis.stateful import (RuleBasedStateMachine, initialize, invariant, rule,
@@ -378,9 +378,13 @@ def _settings(examples: int) -> settings:
     """``print_blob``: a failure's report carries hypothesis's exact choice sequence
     (``@reproduce_failure``), since its printed steps alone do not always replay: hypothesis
     goes on generating for 10 s of wall clock after a first failure and shrinks for at most
-    300 s, so what it prints depends on the machine's speed."""
+    300 s, so what it prints depends on the machine's speed. No ``explain`` phase: once a
+    sequence fails, it traces every line each later sequence runs (to say which lines only
+    failing runs reached), which makes each one several times slower; a failing batch took
+    over 15 minutes instead of 15 s, and the shrunk sequence is the report that matters."""
     return settings(max_examples=examples, stateful_step_count=_HYPOTHESIS_STEPS, deadline=None,
-                    database=None, suppress_health_check=list(HealthCheck), print_blob=True)
+                    database=None, suppress_health_check=list(HealthCheck), print_blob=True,
+                    phases=[phase for phase in Phase if phase is not Phase.explain])
 
 
 @contextlib.contextmanager
