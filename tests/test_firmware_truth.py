@@ -346,6 +346,14 @@ SHRUNK = {
         encoder_lost(); reflash(sheet=None); recover(depth=0.009999999999999998);
         console_line(line='depth 0.1'); edge_target(edge='grip', offset=-2e-05, speed=None);
         string_break(); recover(depth=0.0017735374633417763)"""),
+    # a re-home from a move cut short on the soft sheet C: the release's rotor, still
+    # catching up the pay-out, read its own acceleration as slack under a sheet pulled in
+    # 1.3 mm, the baseline took up tension, and the home came 63 um off (64 um on the
+    # default fidelity)
+    "32027": ("reduced", """start(food=None, sheet='C');
+        set_depth(depth=0.0078125, speed=None, timeout=0.0546875); recover(depth=0.0078125)"""),
+    "32027d": ("default", """start(food=None, sheet='C');
+        set_depth(depth=0.0078125, speed=None, timeout=0.0546875); recover(depth=0.0078125)"""),
 }
 
 

@@ -30,6 +30,8 @@ within ``max_travel`` of reel-in (a broken string, or one slacker than that).
 from __future__ import annotations
 
 import enum
+import math
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -84,6 +86,8 @@ class Homing:
     _slack: int = 0
     _baseline: list[float] = field(default_factory=list)
     _speeds: list[float] = field(default_factory=list)
+    #: the release's last ``2 baseline_speed_ticks`` measured speeds (m/s)
+    _release_speeds: deque[float] = field(default_factory=deque)
     _zero: float | None = None
     _retries: int = 0
     #: the baseline's first REEL tick and the one past its last (indices into ``_speeds``)
@@ -114,6 +118,7 @@ class Homing:
         self._sheet, self._lag = sheet, lag
         self._start = wound
         self._quiet = self._slack = 0
+        self._release_speeds = deque(maxlen=2 * cfg.baseline_speed_ticks)
         self._zero = None
         self._retries = 0
         self._reset_baseline()
@@ -158,7 +163,9 @@ class Homing:
         self._quiet = self._quiet + 1 if steady else 0
         quiet = self._quiet > cfg.quiet_ticks
         if self.phase is PHASE.RELEASE:
-            self._slack = self._slack + 1 if quiet and tension < cfg.slack_tension else 0
+            self._release_speeds.append(speed)
+            self._slack = self._slack + 1 if quiet and tension - self._rotor_pull() \
+                < cfg.slack_tension else 0
             if self._slack >= cfg.slack_ticks:
                 self.phase = PHASE.SLACKEN
                 tr.target = tr.x - self.slacken_travel(self._sheet)
@@ -201,6 +208,21 @@ class Homing:
             return HomeFailed(Fault.STRING_SLACK, "no tension within "
                               f"{cfg.max_travel * 1e3:.0f} mm of reel-in")
         return None
+
+    def _rotor_pull(self) -> float:
+        """N: what the rotor's own acceleration puts into the estimate during the release,
+        ``m a`` over its last ``2 baseline_speed_ticks`` (the mean speeds of their halves;
+        -inf until there are that many: no slack yet). The estimate subtracts only the plan's
+        acceleration: a rotor still catching up the pay-out's speed reads its own
+        acceleration as tension, and on a soft sheet its estimate can read "slack" under
+        a sheet still pulled in (``docs/DECISIONS.md``: the release's slack test)."""
+        speeds = self._release_speeds
+        n = self.config.baseline_speed_ticks
+        if len(speeds) < 2 * n:
+            return -math.inf
+        first = sum(speeds[i] for i in range(n)) / n
+        second = sum(speeds[i] for i in range(n, 2 * n)) / n
+        return self.board.reflected_mass * (second - first) * self.board.depth_rate / n
 
     def _baseline_unsteady(self) -> bool:
         """The slack baseline cannot give the zero: too short to take the rotor's own
