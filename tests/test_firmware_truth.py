@@ -13,7 +13,7 @@ import os
 import pytest
 import host_driver as hd
 from hil_stubs.reports.truth_sequences import (SAFE_SPEED, STEPS, TruthMachine, assert_holding_at,
-                                        board_with_monitor, run_sequences)
+                                        board_with_monitor, run_batch, run_sequences)
 from firmware_model.firmware.modes import Mode
 from firmware_model.sim.truth import BELIEF_AT_REST, pull_belief_error
 from protocol.enums import Fault, State
@@ -354,6 +354,15 @@ SHRUNK = {
         set_depth(depth=0.0078125, speed=None, timeout=0.0546875); recover(depth=0.0078125)"""),
     "32027d": ("default", """start(food=None, sheet='C');
         set_depth(depth=0.0078125, speed=None, timeout=0.0546875); recover(depth=0.0078125)"""),
+    # a home from a sheet coasting open at 66 mm/s, against a release that took a braking
+    # rotor's lagging deceleration out of the estimate: 0.256 N read as slack under a sheet
+    # at 0.12 N, and the home came 109 um off
+    "40137": ("reduced", """start(food=None, sheet='B');
+        set_depth(depth=0.010808048202398888, speed=None, timeout=None); encoder_lost();
+        set_depth(depth=0.0, speed=None, timeout=None);
+        write_limit(fraction=0.0, name='current_limit');
+        write_limit(fraction=0.0, name='current_limit'); reflash(sheet=None);
+        recover(depth=0.0078125)"""),
 }
 
 
@@ -579,3 +588,19 @@ def test_a_grip_whose_string_breaks_names_the_break_not_the_stroke():
         assert machine.spoon.status().faults == Fault.STRING_BREAK
     finally:
         machine.teardown()
+
+
+def test_a_failing_batch_goes_straight_to_one_shrunk_reproduction(monkeypatch):
+    """A batch whose sequences fail reports the failure once, shrunk to its shortest steps,
+    with hypothesis's blob to replay it."""
+    def planted(self, *args, **kwargs):
+        raise AssertionError("planted: home() never returns well")
+    monkeypatch.setattr(hd.KiriSpoon, "home", planted)
+    out = run_batch((20, 3, "reduced"))
+    failure = out["failure"]
+    assert failure is not None and failure.count("planted: home() never returns well") == 1
+    assert "state.home()" in failure and "@reproduce_failure" in failure
+    # (the shrunk steps: the board started, then the rule that fails; nothing between)
+    steps = [line for line in failure.splitlines() if line.startswith("state.")
+             and "link_alive" not in line and "teardown" not in line]
+    assert len(steps) == 2 and steps[0].startswith("state.start("), steps

@@ -164,7 +164,11 @@ class Homing:
         quiet = self._quiet > cfg.quiet_ticks
         if self.phase is PHASE.RELEASE:
             self._release_speeds.append(speed)
-            self._slack = self._slack + 1 if quiet and tension - self._rotor_pull() \
+            # (a rotor speeding up the pay-out reads low by its acceleration: that is added
+            # back; one slowing reads high, and is left to read high, which only pays out
+            # more: its acceleration, measured over the last 20 ms, lags a deceleration that
+            # is dying away, and taken out it read a sheet still at 0.12 N as slack)
+            self._slack = self._slack + 1 if quiet and tension - min(self._rotor_pull(), 0.0) \
                 < cfg.slack_tension else 0
             if self._slack >= cfg.slack_ticks:
                 self.phase = PHASE.SLACKEN

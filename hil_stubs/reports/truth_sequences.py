@@ -378,12 +378,15 @@ def _settings(examples: int) -> settings:
     """``print_blob``: a failure's report carries hypothesis's exact choice sequence
     (``@reproduce_failure``), since its printed steps alone do not always replay: hypothesis
     goes on generating for 10 s of wall clock after a first failure and shrinks for at most
-    300 s, so what it prints depends on the machine's speed. No ``explain`` phase: once a
-    sequence fails, it traces every line each later sequence runs (to say which lines only
-    failing runs reached), which makes each one several times slower; a failing batch took
-    over 15 minutes instead of 15 s, and the shrunk sequence is the report that matters."""
+    300 s, so what it prints depends on the machine's speed. Once a sequence fails, the
+    batch goes straight to shrinking it: one failure a batch (``report_multiple_bugs``
+    off: otherwise the search goes on for more, and a batch's target search is bounded by
+    its count of sequences only while none has failed), and no ``explain`` phase (it
+    traces every line each later sequence runs, several times slower). A failing batch
+    ran 25 minutes where its sequences take 15 s; the shrunk sequence is the report."""
     return settings(max_examples=examples, stateful_step_count=_HYPOTHESIS_STEPS, deadline=None,
                     database=None, suppress_health_check=list(HealthCheck), print_blob=True,
+                    report_multiple_bugs=False,
                     phases=[phase for phase in Phase if phase is not Phase.explain])
 
 
@@ -440,7 +443,7 @@ def _run_batch(examples: int, seed_value: int, fidelity: str) -> dict:
         try:
             run_state_machine_as_test(machine, settings=_settings(examples), **_FLOOR)
         except Exception as exc:  # a violation, shrunk: reported, not raised
-            # (several distinct failures come as a group: each with its falsifying steps)
+            # (one failure a batch; a group, should a version still report several)
             failures = getattr(exc, "exceptions", None) or (exc,)
             failure = "\n\n".join(f"{type(e).__name__}: {e}\n" + "\n".join(
                 getattr(e, "__notes__", ())) for e in failures)
