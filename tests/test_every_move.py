@@ -139,14 +139,16 @@ def test_a_stop_after_the_food_is_taken_from_a_grip_is_no_contact(fidelity):
         assert monitor.worst_rest_error <= 50e-6  # (a contact with no cause raises at once)
 
 
-def _release_a_gripped_jam_and_take_it_away(spoon: hd.KiriSpoon, board, pull: float):
-    """A pull that grips a jam 0.56 mm in, a move back to ``pull`` (m), then the jam gone
-    (seed 91 of the 10 000); the move's status."""
+def _release_a_gripped_jam_and_take_it_away(spoon: hd.KiriSpoon, board, beyond: float):
+    """A pull that grips a jam 0.56 mm in, a move to ``beyond`` (m) past the pull the board
+    believes the grip holds at, then the jam gone (seed 91 of the 10 000); the move's
+    status. (Relative to the grip's pull, not to the home: the geometry stays the case's
+    whatever the home's few um of error.)"""
     plant = board.simulator.plant
     spoon.wait_ready()
     plant.load.jam_at = plant.state.dx + 0.559e-3
     assert spoon.set_depth(7.8e-3).contact  # (the grip holds the jam)
-    st_ = spoon.set_displacement(pull)
+    st_ = spoon.set_displacement(board.simulator.firmware.dx_meas + beyond)
     plant.load.jam_at = None
     return st_
 
@@ -154,12 +156,13 @@ def _release_a_gripped_jam_and_take_it_away(spoon: hd.KiriSpoon, board, pull: fl
 @pytest.mark.parametrize("fidelity", ["reduced", "default"])
 def test_a_stop_in_a_hold_released_from_a_grip_is_no_contact(fidelity):
     """Seed 91 of the 10 000 on round 5's firmware: a pull gripped a jam 0.56 mm in, a move
-    released it 14 um short of the grip's pull (a hold by position, nothing pressing), the
+    to 14 um past the pull the grip held at released it (a hold by position, nothing
+    pressing), the
     jam was taken away, and a stop in that hold gripped again: contact with nothing there.
     A stop grips on what a grip held only while a move runs."""
     board, monitor = board_with_monitor(fidelity=fidelity)
     with hd.connect("sim:", board=board) as spoon:
-        st_ = _release_a_gripped_jam_and_take_it_away(spoon, board, 0.574e-3)
+        st_ = _release_a_gripped_jam_and_take_it_away(spoon, board, 14e-6)
         assert st_.state is State.HOLDING and not st_.contact, st_
         spoon.link.step(0.1)
         spoon.stop()
@@ -170,14 +173,14 @@ def test_a_stop_in_a_hold_released_from_a_grip_is_no_contact(fidelity):
 
 
 def test_a_stop_of_a_slow_pull_past_where_a_grip_held_is_no_contact():
-    """Seed 91 again, on the fix above: the grip's jam taken away, the hold released 64 um,
+    """Seed 91 again, on the fix above: the grip's jam taken away, the hold released 60 um,
     then a pull at 0.1 mm/s went on 0.34 mm past the grip's pull with no contact, and a stop
     gripped on what was no longer there. A stop grips on it only within the distance the
     pull covers while contact shows (24 ms at its speed) past the food_open_margin."""
     board, monitor = board_with_monitor(fidelity="reduced")
     fw = board.simulator.firmware
     with hd.connect("sim:", board=board) as spoon:
-        _release_a_gripped_jam_and_take_it_away(spoon, board, 0.5e-3)
+        _release_a_gripped_jam_and_take_it_away(spoon, board, -60e-6)
         assert fw.grip_state.food_pull is not None  # (not opened past it: the board keeps the food)
         spoon.set_displacement(5e-3, speed=0.1e-3, wait=False)
         spoon.link.step(4.0)

@@ -110,13 +110,16 @@ def test_a_grip_at_a_low_tension_limit_is_no_jam_and_a_rigid_jam_still_is(width)
         assert err.value.names == ["JAM"]
 
 
+@pytest.mark.parametrize("food", ["cheese", "sausage", "grape"])
 @pytest.mark.parametrize("limit", [2.0, 1.0])
-def test_a_tension_limit_lowered_in_a_grip_is_no_jam(limit):
+def test_a_tension_limit_lowered_in_a_grip_is_no_jam(limit, food):
     """The 10 000's jam margin, 0.88 (seed 139): a grip on cheese at grip_force 2.6 N held
     the factory 4 N cap, and tension_limit was written lower. The tension the grip held
     before read against the new limit: 2 N or less latched JAM. The grip comes down to the
-    new limit and says so; the truth monitor holds the rest."""
-    board, monitor = board_with_monitor(food="cheese", fidelity="reduced")
+    new limit and says so; the truth monitor holds the rest. On every food that fits a 4 N
+    grip: a reference that followed the estimate of a still rotor, or the dip of one
+    starting to pay out, latched JAM on the grape and the sausage."""
+    board, monitor = board_with_monitor(food=food, fidelity="reduced")
     plant = board.simulator.plant
     with hd.connect("sim:", board=board) as spoon:
         spoon.wait_ready()
@@ -363,6 +366,13 @@ SHRUNK = {
         write_limit(fraction=0.0, name='current_limit');
         write_limit(fraction=0.0, name='current_limit'); reflash(sheet=None);
         recover(depth=0.0078125)"""),
+    # reboots on a sheet C the gear let coast open: the last home, from a rotor back-driven
+    # at 51 mm/s, took the rotor's acceleration out of the baseline's zero on 10 ms speed
+    # windows (-1.7 mN of zero, 34 um of home); a hold pressed on a grape below the
+    # obstacle band then added its unfelt stretch, and it held 53 um off
+    "50083": ("reduced", "start(food='grape', sheet='C'); edge_target(edge='food', offset=0.0, "
+              "speed=None); " + "reboot(); " * 24
+              + "edge_target(edge='food', offset=9.325145063156329e-05, speed=None)"),
 }
 
 

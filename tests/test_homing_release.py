@@ -1,4 +1,5 @@
-"""A re-home from a sheet left pulled in, and a PID-only open, against the plant's truth.
+"""Homes from a sheet left pulled in or coasting open, and a PID-only open, against the
+plant's truth.
 
 The release's slack test and the obstacle test at rest (``docs/DECISIONS.md``) are read off
 the tension estimate, which subtracts only the plan's acceleration. Each case here is one
@@ -41,6 +42,38 @@ def test_a_home_after_a_move_cut_short_is_true(sheet, fidelity):
         spoon.set_depth(2e-3, timeout=3.0)
         spoon.link.step(0.3)
         _held_true(spoon, board)
+
+
+def _home_share(board) -> float:
+    """m of the belief's budget at rest a home may take: the rest is a press a position hold
+    does not feel, up to the obstacle band (the friction and ``break_hold_margin`` above the
+    model), stretching the string by as much past the model's stretch."""
+    fw = board.simulator.firmware
+    band = fw.config.friction_force + fw.detectors.config.break_hold_margin
+    return BELIEF_AT_REST - band / fw.config.string_stiffness
+
+
+@pytest.mark.parametrize("coast", [0.06, 0.15])
+@pytest.mark.parametrize("fidelity", ["reduced", "default"])
+@pytest.mark.parametrize("sheet", list("ABCDE"))
+def test_a_boot_on_a_sheet_coasting_open_homes_within_its_share(sheet, fidelity, coast):
+    """A reboot ``coast`` s into a deep move: the sheet springs open against the gear,
+    back-driving the rotor, while the board boots and homes. The home's reel-in then starts
+    on a rotor still settling onto its speed, whose acceleration the slack baseline's zero
+    must take out, and the soft sheets turn a zero's error into the most home."""
+    board, _ = board_with_monitor(fidelity=fidelity, sheet=sheet)
+    with hd.connect("sim:", board=board, reply_timeout=0.05) as spoon:
+        spoon.wait_ready()
+        with pytest.raises(hd.MoveTimeout):
+            spoon.set_depth(0.9 * spoon.depth_limit, timeout=coast)
+        spoon.reboot()
+        spoon.wait_ready(timeout=6.0)
+        spoon.set_depth(2e-3, timeout=3.0)
+        spoon.link.step(0.3)
+        _held_true(spoon, board)
+        fw, plant = board.simulator.firmware, board.simulator.plant
+        assert abs(fw.dx_meas - plant.state.dx) <= _home_share(board), \
+            (fw.dx_meas, plant.state.dx, _home_share(board))
 
 
 def test_a_pid_only_open_on_sheet_b_grips_nothing():

@@ -124,6 +124,10 @@ class DetectorConfig:
     jam_least_limit: float = 0.5
     #: ticks the jam condition must hold (one tick is an impact's first sample)
     jam_ticks: int = 2
+    #: depth ticks (ms) of estimates a grip coming down to a lowered limit keeps its jam
+    #: reference above: 4 time constants of the 5 ms estimate, which dips while a rotor
+    #: starting to pay out accelerates
+    jam_reference_ticks: int = 20
     #: ms the supply must stay below the undervoltage level: a 5 ms sag of a loaded supply
     #: is not brown-out
     undervoltage_ticks: int = 5

@@ -3,7 +3,9 @@ linkage, damped, never past the move's own target, and the static pull that hold
 against the gear friction within the hard limit."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from collections import deque
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Callable, NamedTuple
 
 from . import fault_actions, limits, motion, reporting
@@ -30,6 +32,8 @@ class GripState:
     #: N: the tension the jam test reads against: the limit in force, or while a limit
     #: lowered mid-grip is still being come down to, what is left of the tension
     jam_reference: float = 0.0
+    #: N: the estimates the jam reference follows, the grip's last ticks, newest last
+    jam_recent: deque[float] = field(default_factory=deque)
     #: +1 or -1: which way the rotor last slipped while gripping. A rotor that stopped
     #: moving in was held back by the gear friction: the string pulls its motor's pull less
     #: the friction, and static friction keeps it there (the sheet is massless, the food a
@@ -121,10 +125,18 @@ class GripState:
         return GripOutputs(i, max(-i_limit, min(i, i_limit)), want, restart_settle,
                            settled_row)
 
-    def jam_level(self, limit: float, known: float) -> float:
+    def jam_level(self, limit: float, reading: float, ticks: int) -> float:
         """The tension (N) the jam test reads against: the ``limit`` in force, or while a
-        grip comes down from a higher one, the ``known`` tension, never up."""
-        self.jam_reference = max(limit, min(self.jam_reference, known))
+        grip comes down from a higher one, the most of the ``reading`` (N; -inf: none this
+        tick) over the last ``ticks``, never up."""
+        recent = self.jam_recent
+        recent.append(reading)
+        if len(recent) > ticks:
+            recent.popleft()
+        most = max(recent) if len(recent) == ticks else math.inf
+        if most == -math.inf:  # (a window that read only a still rotor keeps the reference)
+            most = math.inf
+        self.jam_reference = max(limit, min(self.jam_reference, most))
         return self.jam_reference
 
 
@@ -169,6 +181,7 @@ def start_grip(fw: Firmware, target: float) -> None:
     fw.grip_state.still_tension = None
     fw.grip_state.pull = fw.tension_est + fw.config.friction_force  # (until its first step)
     fw.grip_state.jam_reference = limits.tension_limit(fw)
+    fw.grip_state.jam_recent.clear()
     fw.detectors.reset_motion()
 
 
@@ -245,13 +258,20 @@ def _check_jam(fw: Firmware, v_meas: float, limit: float, sheet_force: float) ->
     # the true tension anywhere in the pull +- the friction, so what is known is the pull
     # less the friction (a grip at its cap holds a pull of cap + friction: under a 1 N
     # limit that read as 1.6x the cap, and a 22 mm food latched JAM on close())
-    known = fw.tension_est if abs(v_meas) > STILL_SPEED else \
-        max(0.0, fw.tension_est - c.friction_force)
+    moving = abs(v_meas) > STILL_SPEED
+    known = fw.tension_est if moving else max(0.0, fw.tension_est - c.friction_force)
     # and a tension the board held under a higher limit is no jam while the grip comes down
     # to a lower one (a tension_limit written from 4 to 2 N in a grip on cheese latched JAM,
-    # as would the watchdog's cap): the reference follows the known tension down to the
-    # limit now in force, never up, so a rigid jam met after still rises past it
-    if fw.detectors.jam.step(known, fw.grip_state.jam_level(limit, known), sheet_force):
+    # as would the watchdog's cap): the reference follows the tension down to the limit now
+    # in force, never up, so a rigid jam met after still rises past it. It follows the most
+    # the estimate read while the rotor turned over the last ``jam_reference_ticks``: held
+    # still, the estimate is only the least the tension may be (the gear's static friction
+    # holds a share of the load that grows with it), and a rotor starting to pay out
+    # accelerates unplanned, its estimate dipping below the tension it still carries
+    # (``docs/DECISIONS.md``)
+    level = fw.grip_state.jam_level(limit, known if moving else -math.inf,
+                                    fw.detectors.config.jam_reference_ticks)
+    if fw.detectors.jam.step(known, level, sheet_force):
         fault_actions.raise_fault(fw, FAULT.JAM)
 
 

@@ -15,8 +15,9 @@ since boot, m) and runs three phases:
    registers' sheet's pull, and ``slack_margin``), so that the reel-in starts with the sheet
    at rest and the string surely slack for the baseline.
 3. **REEL**: reel in at ``reel_speed``. Once the estimate passes ``taut_tension``, every
-   depth tick gives one estimate of the home from the sheet model, ``dx_for_force(T) + v tau
-   + T/k - wound`` (the estimate lags the truth by the observer's ``tau``); their median is
+   depth tick gives one estimate of the home from the sheet model, ``dx_for_force(T - c v)
+   + v tau + T/k - wound`` (the estimate lags the truth by the observer's ``tau``; ``c v`` is
+   the sheet's viscous share of the tension at the reel speed ``v``); their median is
    the home. The spread of those estimates tells the sheet from something rigid: the sheet's
    gentle force curve gives estimates that agree, a jam gives a tension that rises far faster
    than the model allows, and estimates that do not.
@@ -86,7 +87,7 @@ class Homing:
     _slack: int = 0
     _baseline: list[float] = field(default_factory=list)
     _speeds: list[float] = field(default_factory=list)
-    #: the release's last ``2 baseline_speed_ticks`` measured speeds (m/s)
+    #: the release's last ``2 release_speed_ticks`` measured speeds (m/s)
     _release_speeds: deque[float] = field(default_factory=deque)
     _zero: float | None = None
     _retries: int = 0
@@ -118,7 +119,7 @@ class Homing:
         self._sheet, self._lag = sheet, lag
         self._start = wound
         self._quiet = self._slack = 0
-        self._release_speeds = deque(maxlen=2 * cfg.baseline_speed_ticks)
+        self._release_speeds = deque(maxlen=2 * cfg.release_speed_ticks)
         self._zero = None
         self._retries = 0
         self._reset_baseline()
@@ -215,13 +216,13 @@ class Homing:
 
     def _rotor_pull(self) -> float:
         """N: what the rotor's own acceleration puts into the estimate during the release,
-        ``m a`` over its last ``2 baseline_speed_ticks`` (the mean speeds of their halves;
+        ``m a`` over its last ``2 release_speed_ticks`` (the mean speeds of their halves;
         -inf until there are that many: no slack yet). The estimate subtracts only the plan's
         acceleration: a rotor still catching up the pay-out's speed reads its own
         acceleration as tension, and on a soft sheet its estimate can read "slack" under
         a sheet still pulled in (``docs/DECISIONS.md``: the release's slack test)."""
         speeds = self._release_speeds
-        n = self.config.baseline_speed_ticks
+        n = self.config.release_speed_ticks
         if len(speeds) < 2 * n:
             return -math.inf
         first = sum(speeds[i] for i in range(n)) / n
@@ -262,10 +263,16 @@ class Homing:
 
         With the string slack the estimate is the motor's pull less the friction and the
         planned inertia (none, at the reel's cruise): whatever the rotor really accelerates
-        reads as tension, ``m a``. Over the baseline that averages to ``m (v_end - v_start) /
+        reads as tension, ``m a``. Over an interval that averages to ``m (v_end - v_start) /
         span``, with the speeds taken one estimate lag earlier (the estimate is a low-pass of
         ``m a``). A rotor that happens to slow by 0.4 mm/s over the baseline otherwise biases
-        the zero by 4 mN: 25 um of home on the 176 N/m slope the home is read on."""
+        the zero by 4 mN: 25 um of home on the 176 N/m slope the home is read on.
+
+        Each end's speed is the mean of ``baseline_speed_ticks`` measured speeds, which is
+        the speed at the window's centre: the interval is the one between the centres, and
+        the estimate's mean is taken over that interval too. (Over the whole baseline it
+        would count the acceleration of the first half window, the largest on a rotor still
+        settling onto the reel speed, that the speeds leave out.)"""
         n = self.config.baseline_speed_ticks
         lag = round(self._lag * self.board.depth_rate)
         # (a steady baseline spans 2 n + lag ticks, and starts past the reel's first quiet
@@ -276,7 +283,8 @@ class Homing:
         v_end = sum(v[end - n:end]) / n
         span = (end - start - n) / self.board.depth_rate
         accel = (v_end - v_start) / span
-        return sum(self._baseline) / len(self._baseline) - self.board.reflected_mass * accel
+        inner = self._baseline[n // 2:len(self._baseline) - (n - n // 2)]
+        return sum(inner) / len(inner) - self.board.reflected_mass * accel
 
     def _home(self) -> HomeFound | HomeFailed:
         """The home from the samples, or JAM if the tension rose over far less travel than
@@ -288,10 +296,11 @@ class Homing:
         t = np.array([s[0] for s in self.samples])
         wound = np.array([s[1] for s in self.samples])
         top = sheet.model_top
-        # a jolt (a jam met while reeling) can put a sample past the stroke, where the model
-        # has no force: clamp it there, and let the travel test tell
-        dx_true = np.minimum(sheet.dx_for_force(np.minimum(t, float(sheet.force(top))))
-                             + cfg.reel_speed * self._lag, top)
+        # the force curve's share of the tension: less the sheet's viscous force at the
+        # reel speed. A jolt (a jam met while reeling) can put a sample past the stroke,
+        # where the model has no force: clamp it there, and let the travel test tell
+        curve = np.clip(t - cfg.sheet_viscosity * cfg.reel_speed, 0.0, float(sheet.force(top)))
+        dx_true = np.minimum(sheet.dx_for_force(curve) + cfg.reel_speed * self._lag, top)
         stretched = dx_true + sheet.force(dx_true) / self.board.string_stiffness
         ends = min(cfg.min_samples // 2, len(t) // 2)
         travel = float(wound[-ends:].mean() - wound[:ends].mean())

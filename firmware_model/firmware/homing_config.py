@@ -50,8 +50,14 @@ class HomingConfig:
     baseline_travel: float = 0.8e-3
     #: depth ticks of measured speed averaged at each end of the baseline: the reel-in's
     #: speed swings +-0.4 mm/s (the PID and the gear friction), and the PLL's speed ripples
-    #: at the count rate (a count every ~0.7 ms at the reel speed) on top
-    baseline_speed_ticks: int = 10
+    #: at the count rate on top. Each end's mean speed is divided by the span into the
+    #: zero's acceleration term, so its noise is the zero's, and a soft sheet turns each mN
+    #: of zero into the most home (``docs/DECISIONS.md``: the slack baseline's zero)
+    baseline_speed_ticks: int = 30
+    #: depth ticks of measured speed in each half of the window the release's slack test
+    #: reads the rotor's own acceleration from: short, as it follows a rotor still
+    #: catching up the pay-out's speed
+    release_speed_ticks: int = 10
     #: N the baseline's halves may differ by, either way. Rising more means the string took
     #: up tension inside it (the release ended on a rotor it could not track, with the sheet
     #: still pulled in: a power cut mid-move boots on a rotor back-driven at 30 mm/s), and
@@ -66,6 +72,11 @@ class HomingConfig:
     #: m/s. Slow enough that the estimate's 5 ms lag is 20 um (and corrected), and that the
     #: impact on a jam met while reeling stays at v*sqrt(k*m) ~ 0.9 N
     reel_speed: float = 4e-3
+    #: N*s/m: the sheet's viscous force per speed of pull, the plant's nominal value
+    #: (:class:`firmware_model.plant.sheet_load.SheetLoad`). While the reel-in pulls it, the
+    #: tension carries this times the reel speed on top of the force curve; read as force
+    #: it is pull the sheet does not have, a bias on every home, largest on the softest sheet
+    sheet_viscosity: float = 0.2
     #: N. The string is taut and pulling the sheet: ~0.45 mm into the sheet's force curve,
     #: past the jolt of the slack being taken up
     taut_tension: float = 0.08
