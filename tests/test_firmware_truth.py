@@ -373,6 +373,12 @@ SHRUNK = {
     "50083": ("reduced", "start(food='grape', sheet='C'); edge_target(edge='food', offset=0.0, "
               "speed=None); " + "reboot(); " * 24
               + "edge_target(edge='food', offset=9.325145063156329e-05, speed=None)"),
+    # a stop 10 ms after a move out arrived on its outward overshoot: the PID pulling the
+    # rotor back drew more than the model, the friction and the margin, and the stop read
+    # that instant's drive as a press
+    "60132": ("reduced", """start(food=None, sheet='D'); console_line(line='depth 7.2');
+        edge_target(edge='grip', offset=-0.00016393632168351232, speed=None);
+        console_line(line='stop'); recover(depth=0.005)"""),
 }
 
 

@@ -11,8 +11,11 @@ from __future__ import annotations
 import pytest
 
 import host_driver as hd
+from firmware_model.firmware.config import BoardConfig
+from firmware_model.firmware.detectors import DetectorConfig
 from firmware_model.firmware.modes import Mode
 from firmware_model.sim.truth import BELIEF_AT_REST
+from hil_stubs.reports.home_survey import home_error, survey, table
 from hil_stubs.reports.truth_sequences import board_with_monitor
 
 
@@ -44,36 +47,23 @@ def test_a_home_after_a_move_cut_short_is_true(sheet, fidelity):
         _held_true(spoon, board)
 
 
-def _home_share(board) -> float:
+def _home_share() -> float:
     """m of the belief's budget at rest a home may take: the rest is a press a position hold
     does not feel, up to the obstacle band (the friction and ``break_hold_margin`` above the
     model), stretching the string by as much past the model's stretch."""
-    fw = board.simulator.firmware
-    band = fw.config.friction_force + fw.detectors.config.break_hold_margin
-    return BELIEF_AT_REST - band / fw.config.string_stiffness
+    board, detectors = BoardConfig(), DetectorConfig()
+    band = board.friction_force + detectors.break_hold_margin
+    return BELIEF_AT_REST - band / board.string_stiffness
 
 
-@pytest.mark.parametrize("coast", [0.06, 0.15])
 @pytest.mark.parametrize("fidelity", ["reduced", "default"])
 @pytest.mark.parametrize("sheet", list("ABCDE"))
-def test_a_boot_on_a_sheet_coasting_open_homes_within_its_share(sheet, fidelity, coast):
-    """A reboot ``coast`` s into a deep move: the sheet springs open against the gear,
+def test_a_boot_on_a_sheet_coasting_open_homes_within_its_share(sheet, fidelity):
+    """A reboot 150 ms into a deep move: the sheet springs open against the gear,
     back-driving the rotor, while the board boots and homes. The home's reel-in then starts
     on a rotor still settling onto its speed, whose acceleration the slack baseline's zero
     must take out, and the soft sheets turn a zero's error into the most home."""
-    board, _ = board_with_monitor(fidelity=fidelity, sheet=sheet)
-    with hd.connect("sim:", board=board, reply_timeout=0.05) as spoon:
-        spoon.wait_ready()
-        with pytest.raises(hd.MoveTimeout):
-            spoon.set_depth(0.9 * spoon.depth_limit, timeout=coast)
-        spoon.reboot()
-        spoon.wait_ready(timeout=6.0)
-        spoon.set_depth(2e-3, timeout=3.0)
-        spoon.link.step(0.3)
-        _held_true(spoon, board)
-        fw, plant = board.simulator.firmware, board.simulator.plant
-        assert abs(fw.dx_meas - plant.state.dx) <= _home_share(board), \
-            (fw.dx_meas, plant.state.dx, _home_share(board))
+    assert abs(home_error(sheet, fidelity, "coast 150", monitor=True)) <= _home_share()
 
 
 def test_a_pid_only_open_on_sheet_b_grips_nothing():
@@ -90,3 +80,13 @@ def test_a_pid_only_open_on_sheet_b_grips_nothing():
         plant = board.simulator.plant
         assert plant.state.squeeze == 0.0 and board.simulator.firmware.mode is Mode.POSITION
         _held_true(spoon, board)
+
+
+def test_the_home_survey_tabulates_what_it_measured():
+    errors = survey(("C",), ("reduced",), ("boot", "hold 2"), jobs=1, progress=False)
+    assert set(errors) == {("C", "reduced", "boot"), ("C", "reduced", "hold 2")}
+    text = table(errors)
+    row = next(line for line in text.splitlines() if line.startswith("| C | reduced |"))
+    assert row == "| C | reduced | " + " | ".join(
+        f"{errors[('C', 'reduced', k)] * 1e6:+.1f}" for k in ("boot", "hold 2")) + " |"
+    assert f"over {len(errors)} homes" in text

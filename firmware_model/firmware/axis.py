@@ -263,12 +263,18 @@ class Firmware:
         # rest the observer is blind (static friction), and so is the estimate while the
         # plan still moves (its friction and acceleration are the plan's: a rotor a 0 A
         # current limit held still under a plan paying out at 26 mm/s read 1.6 N): what
-        # tells is the drive's own pull past the model and the friction.
+        # tells is the drive's own pull past the model and the friction. A hold (HOLDING)
+        # is no move: the supervision's obstacle test judges it every tick, at rest and
+        # debounced, while the drive's pull of one instant also carries the hold's own
+        # corrections (a rotor the PID pulls back after a move's outward overshoot draws
+        # the friction and its acceleration on top of the tension: ``docs/DECISIONS.md``)
         speed = self.encoder.pulley_speed
-        pressed = self.detectors.contact.pulled_back(self.contact_threshold) \
-            if abs(speed) > STILL_SPEED else self.detectors.obstacle.unexplained(
-                motion.drive_pull(self), self.model_tension,
-                self.config.friction_force)
+        moving = self.state is STATE.MOVING
+        pressed = moving and (self.detectors.contact.pulled_back(self.contact_threshold)
+                              if abs(speed) > STILL_SPEED else
+                              self.detectors.obstacle.unexplained(
+                                  motion.drive_pull(self), self.model_tension,
+                                  self.config.friction_force))
         if self.mode in (MODE.POSITION, MODE.CLOSING) and (
                 (pressed and speed > -STILL_SPEED) or held_food):
             # pressed against something the sheet model knows nothing of (a jam met too
