@@ -45,6 +45,10 @@ DEPTH_PRESETS = frozenset({"open_depth", "close_depth"})
 BEATS_PER_WATCHDOG = 4
 #: s a motion command waits for a homing in progress (the boot homing takes 1.5-2.5 s)
 HOMING_WAIT = 10.0
+#: s a wait for a state reads the status at least this often: the board tells each change
+#: of state (StateEvent) and the wait reads the status on each, so this only bounds what a
+#: lost event (a lossy link) or a board that sends none costs
+STATE_POLL = 0.1
 
 
 @dataclass(frozen=True)
@@ -137,6 +141,8 @@ class KiriSpoon:
         self._last_counter: int | None = None
         self.telemetry_gaps = 0
         self.fault_events: list[p.FaultEvent] = []
+        #: StateEvents received: a wait for a state reads the status again on each
+        self.state_events = 0
         #: the calibration report of the sweep in flight, by message type, and its samples
         self._calibration: dict[type, p.Message] = {}
         self._calibration_samples: list[p.CalibrationSample] = []
@@ -185,6 +191,8 @@ class KiriSpoon:
             self._calibration[type(item)] = item
         elif isinstance(item, p.CalibrationSample):
             self._calibration_samples.append(item)
+        elif isinstance(item, p.StateEvent):
+            self.state_events += 1
         elif isinstance(item, p.FaultEvent):
             self.fault_events.append(item)
             del self.fault_events[:-100]
@@ -339,8 +347,12 @@ class KiriSpoon:
         return self._wait_state((State.READY, State.HOLDING), timeout, "wait_ready")
 
     def _wait_state(self, states, timeout: float, what: str) -> Status:
+        """The status once the board is in one of ``states``, read on each StateEvent and
+        at least every :data:`STATE_POLL` s; :class:`DeviceFault` on a fault,
+        :class:`MoveTimeout` after ``timeout`` s."""
         end = self._link.now() + timeout
         while True:
+            told = self.state_events  # (before the read: a change after it wakes the wait)
             try:
                 st = self.status()
             except LinkTimeout:  # a lossy link lost a group: poll on until the deadline
@@ -356,7 +368,8 @@ class KiriSpoon:
                     f", held by the {st.active_limit} limit"
                 raise MoveTimeout(f"{what}: still {st.state} after {timeout} s at "
                                   f"{st.depth * 1e3:.2f} mm deep{held}", st)
-            self._link.wait(lambda: False, 0.01)
+            self._link.wait(lambda: self.state_events != told,
+                            min(STATE_POLL, end - self._link.now()))
 
     # --- motion -------------------------------------------------------------------------
     def _motion(self, make: Callable[[int], p.Command], what: str) -> None:

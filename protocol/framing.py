@@ -20,7 +20,7 @@ from cobs import cobs
 from .errors import CrcError, FrameError, LengthError, ProtocolError, VersionError
 from .messages import MAX_PAYLOAD, Message, decode_payload, encode_payload
 
-PROTOCOL_VERSION = 2
+PROTOCOL_VERSION = 3  #: (the history of each version: protocol/SPEC.md)
 CRC_INIT = 0xFFFF
 CRC_CHECK = 0x29B1  # crc16(b"123456789"), asserted by the tests
 _HEADER = 2

@@ -581,6 +581,19 @@ class CalibrationSample(Message):
     fit: float
 
 
+@message(0x2D, Field("state", "u8", enum=State, doc="the state just entered"),
+         Field("faults", "u16", enum=Fault, doc="all latched faults"),
+         Field("cycle", "u32", doc="board cycle counter at the change"))
+class StateEvent(Message):
+    """Sent once when the state changes (a move starts or arrives, homing ends, a fault
+    latches or clears, a reboot begins): a host waits on it for a state instead of polling
+    the status, and polls only as a guard against a lost event."""
+
+    state: State
+    faults: Fault
+    cycle: int
+
+
 STATUS_GROUP: tuple[Type[Message], ...] = (StatusState, StatusMotion, StatusEffort, StatusCounts)
 
 

@@ -56,8 +56,10 @@ def test_a_board_meets_the_drivers_contract(board):
         info = spoon.identify()
         assert info.protocol_version == p.PROTOCOL_VERSION and info.sheet == "E"
         spoon.wait_ready(timeout=10.0)
+        told = spoon.state_events
         st = spoon.set_depth(5e-3, timeout=5.0)
         assert st.state is hd.State.HOLDING and abs(st.depth - 5e-3) <= 50e-6, st
+        assert spoon.state_events > told  # (the move told its states: StateEvent)
         # the board itself refuses a depth past its limit, whatever the host believes
         limit = spoon.depth_limit
         spoon.depth_limit = 0.1

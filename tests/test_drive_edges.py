@@ -47,18 +47,21 @@ def test_an_open_at_the_top_speed_follows_the_drive(name, fidelity):
 @pytest.mark.parametrize("food", ["grape", "sausage"])
 def test_a_stop_opening_out_of_a_grip_holds_by_position(food, fidelity):
     """On sheet C (the softest), a pull to the depth limit grips the food; an open at
-    15 mm/s stopped 20 ms later, 0.3 mm off the food, holds by position: no contact, no
-    fault, the plant free of the food. The released sheet runs the rotor past the plan, and
-    the PID's braking read 0.8 N of tension the model did not explain: the stop gripped
-    nothing and latched JAM braking the rotor."""
+    15 mm/s stopped 0.3 mm off the food holds by position: no contact, no fault, the plant
+    free of the food. The released sheet runs the rotor past the plan, and the PID's braking
+    read 0.8 N of tension the model did not explain: the stop gripped nothing and latched
+    JAM braking the rotor. (0.3 mm off by the plant's pull, not by a time: the open waits
+    for the gripping rotor's counts to be still, and how long depends on when it is sent.)"""
     board, monitor = board_with_monitor(fidelity=fidelity, sheet="C", food=food)
     plant = board.simulator.plant
     with hd.connect("sim:", board=board) as spoon:
         spoon.wait_ready()
         spoon.set_depth(spoon.depth_limit, speed=15e-3, timeout=10.0)
         assert plant.state.squeeze > 0.0  # (gripped: the food is in the spoon)
+        gripped_at = plant.state.dx
         spoon.set_depth(0.0, speed=15e-3, wait=False)
-        spoon.link.step(0.02)
+        assert spoon.link.wait(lambda: plant.state.dx < gripped_at - 0.3e-3, 0.2)
+        assert plant.state.squeeze == 0.0
         spoon.stop()
         spoon.link.step(0.3)
         st = spoon.status()

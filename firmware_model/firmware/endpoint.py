@@ -93,6 +93,8 @@ class Endpoint:
     #: a calibration's report still to send (:data:`CALIBRATION_MESSAGES_PER_TICK` a tick)
     _calibration_report: "deque[p.Message]" = field(default_factory=deque)
     reboot_pending: bool = False
+    #: the state the last StateEvent told (None: none sent since boot)
+    _told_state: State | None = None
     #: called with each command before it executes (a bench counts executions with it)
     on_execute: Callable[[p.Message], object] | None = None
 
@@ -315,12 +317,17 @@ class Endpoint:
         ]
 
     def periodic(self) -> None:
-        """Called once per depth-loop tick: fault events, telemetry and status broadcasts."""
+        """Called once per depth-loop tick: fault and state events, telemetry and status
+        broadcasts."""
         fw = self.fw
         new = fw.take_new_faults()
         if new:
             self.outbox.extend(p.FaultEvent(bit, fw.faults.latched, fw.cycle & 0xFFFFFFFF)
                                for bit in Fault if bit and bit in new)
+        state = fw.state
+        if state is not self._told_state:  # (a command's change goes out at the next tick)
+            self._told_state = state
+            self.outbox.append(p.StateEvent(state, fw.faults.latched, fw.cycle & 0xFFFFFFFF))
         outcome = fw.calibration.take_outcome()
         if outcome is not None:
             self._calibration_report.extend(calibration_report(outcome))

@@ -144,6 +144,11 @@ static const ks_field_t ks_fields_calibration_sample[] = {
     {"tension", 2, 4, 0, 0, NULL, 0x0u, 0x1.a36e2eb1c432dp-13, 0.0, -0x1.a36e2eb1c432dp+2, 0x1.a36ae7d566cf4p+2, 0},
     {"fit", 2, 6, 0, 0, NULL, 0x0u, 0x1.a36e2eb1c432dp-13, 0.0, -0x1.a36e2eb1c432dp+2, 0x1.a36ae7d566cf4p+2, 0},
 };
+static const ks_field_t ks_fields_state_event[] = {
+    {"state", 0, 0, 1, 6, ks_members_state, 0x0u, 1.0, 0.0, 0.0, 255.0, 0},
+    {"faults", 1, 1, 2, 0, NULL, 0x7FFu, 1.0, 0.0, 0.0, 65535.0, 0},
+    {"cycle", 3, 3, 0, 0, NULL, 0x0u, 1.0, 0.0, 0.0, 4294967295.0, 0},
+};
 
 static const ks_message_t ks_messages[] = {
     {0x01, 2, 2, 1, "Identify", ks_fields_identify},
@@ -177,6 +182,7 @@ static const ks_message_t ks_messages[] = {
     {0x2A, 2, 8, 0, "CalibrationResult", ks_fields_calibration_result},
     {0x2B, 4, 8, 0, "CalibrationFit", ks_fields_calibration_fit},
     {0x2C, 4, 8, 0, "CalibrationSample", ks_fields_calibration_sample},
+    {0x2D, 3, 7, 0, "StateEvent", ks_fields_state_event},
 };
 
 static int ks_finite(double x) {
@@ -991,6 +997,28 @@ int ks_calibration_sample_unpack(const uint8_t *payload, size_t len, ks_calibrat
     m->pull = (double)v[1];
     m->tension = (double)v[2];
     m->fit = (double)v[3];
+    return KS_OK;
+}
+
+int ks_state_event_pack(const ks_state_event_t *m, uint8_t payload[KS_MAX_PAYLOAD]) {
+    double v[3];
+    int bad;
+    v[0] = (double)m->state;
+    v[1] = (double)m->faults;
+    v[2] = (double)m->cycle;
+    return ks_pack_values(0x2D, v, payload, &bad);
+}
+
+int ks_state_event_unpack(const uint8_t *payload, size_t len, ks_state_event_t *m) {
+    double v[3];
+    int bad;
+    int rc = ks_unpack_values(0x2D, payload, len, v, &bad);
+    if (rc != KS_OK) {
+        return rc;
+    }
+    m->state = (uint8_t)v[0];
+    m->faults = (uint16_t)v[1];
+    m->cycle = (uint32_t)v[2];
     return KS_OK;
 }
 

@@ -12,7 +12,7 @@ extern "C" {
 #endif
 
 /* framing: COBS(version | msg_id | payload | crc16 big-endian) 0x00 */
-#define KS_PROTOCOL_VERSION 2
+#define KS_PROTOCOL_VERSION 3
 #define KS_MAX_PAYLOAD 8
 #define KS_MIN_RAW 4
 #define KS_MAX_RAW 12
@@ -69,6 +69,7 @@ enum ks_msg_id {
     KS_MSG_CALIBRATION_RESULT = 0x2A,
     KS_MSG_CALIBRATION_FIT = 0x2B,
     KS_MSG_CALIBRATION_SAMPLE = 0x2C,
+    KS_MSG_STATE_EVENT = 0x2D,
 };
 
 /* State: The board's state machine (transitions in ``protocol/SPEC.md``). */
@@ -270,6 +271,11 @@ typedef struct {  /* 0x2C CalibrationSample */
     double tension;  /* [N] */
     double fit;  /* [N] */
 } ks_calibration_sample_t;
+typedef struct {  /* 0x2D StateEvent */
+    uint8_t state;
+    uint16_t faults;
+    uint32_t cycle;
+} ks_state_event_t;
 
 /* the table-driven codec: one row per field, in wire order */
 typedef struct {
@@ -367,6 +373,8 @@ int ks_calibration_fit_pack(const ks_calibration_fit_t *m, uint8_t payload[KS_MA
 int ks_calibration_fit_unpack(const uint8_t *payload, size_t len, ks_calibration_fit_t *m);
 int ks_calibration_sample_pack(const ks_calibration_sample_t *m, uint8_t payload[KS_MAX_PAYLOAD]);
 int ks_calibration_sample_unpack(const uint8_t *payload, size_t len, ks_calibration_sample_t *m);
+int ks_state_event_pack(const ks_state_event_t *m, uint8_t payload[KS_MAX_PAYLOAD]);
+int ks_state_event_unpack(const uint8_t *payload, size_t len, ks_state_event_t *m);
 
 /* CRC-16/CCITT-FALSE: poly 0x1021, init 0xFFFF; ks_crc16("123456789", 9) == KS_CRC_CHECK */
 uint16_t ks_crc16(const uint8_t *data, size_t len);

@@ -52,6 +52,7 @@ static param_value_t params[] = {
 static struct {
     int fd;
     uint8_t state;
+    int told_state;  /* the state the last StateEvent told; -1: none yet */
     uint16_t faults;
     double depth, target;
     uint32_t cycle;
@@ -270,6 +271,19 @@ static void refuse(int rc, uint8_t id, const uint8_t *payload, size_t len) {
     nack(payload[0], id, reason);
 }
 
+/* StateEvent once per change of state, at the tick after it */
+static void tell_state(void) {
+    double v[3];
+    if (board.state == board.told_state) {
+        return;
+    }
+    board.told_state = board.state;
+    v[0] = board.state;
+    v[1] = board.faults;
+    v[2] = board.cycle;
+    send_values(KS_MSG_STATE_EVENT, v);
+}
+
 static void tick(void) {
     board.cycle += 10;  /* (the 10 kHz cycle counter of a real board) */
     board.depth += (board.target - board.depth) * TICK_S / TAU_S;
@@ -281,6 +295,7 @@ static void tick(void) {
             board.now - board.last_frame > find_param(KS_PARAM_WATCHDOG_TIMEOUT)->value) {
         raise_fault(KS_FAULT_WATCHDOG);
     }
+    tell_state();
 }
 
 int main(void) {
@@ -309,6 +324,7 @@ int main(void) {
     fflush(stdout);
     ks_deframer_init(&deframer, KS_PROTOCOL_VERSION);
     board.state = KS_STATE_READY;  /* homed at once: it has no sheet to find */
+    board.told_state = -1;
     board.now = now_s();
     next_tick = board.now + TICK_S;
     for (;;) {
