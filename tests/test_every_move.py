@@ -272,6 +272,30 @@ def test_a_move_deeper_into_the_food_the_grip_holds_stays_a_grip(food, deeper):
     assert monitor.worst_rest_error <= 50e-6, monitor.worst_rest_error
 
 
+@pytest.mark.parametrize("fidelity", ["reduced", "default"])
+@pytest.mark.parametrize("food", ["grape", "cheese", "sausage", "almond"])
+def test_a_stop_of_a_move_deeper_into_a_grip_keeps_the_grip_s_tension(food, fidelity):
+    """Found by the dense move matrix (sheet E, default fidelity, a sausage): from a grip
+    short of the depth limit, a move deeper stopped 20 ms in. The approach's pull rose
+    two frictions under a rotor static friction held, and the tension read as that pull
+    plus the friction (the way it had last slipped, out) was 1.2 N over the true 2.2 N: the
+    hold at rest believed its pull 52 um short. Until the rotor slips in, the string keeps
+    the tension the grip had."""
+    board, monitor = board_with_monitor(food=food, fidelity=fidelity)
+    plant, fw = board.simulator.plant, board.simulator.firmware
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        assert spoon.set_depth(spoon.depth_limit).contact  # (held short of it, on the food)
+        spoon.set_depth(spoon.depth_limit, wait=False)  # (deeper than the grip holds)
+        spoon.link.step(0.02)
+        spoon.stop()
+        spoon.link.step(0.3)
+        st_ = spoon.status()
+        assert st_.state is State.HOLDING and st_.contact and not st_.faults, st_
+        assert abs(fw.dx_meas - plant.state.dx) <= 20e-6, (fw.dx_meas, plant.state.dx)
+        assert abs(st_.tension - plant.state.tension) <= 0.2, (st_.tension, plant.state.tension)
+
+
 @pytest.mark.parametrize("food", ["grape", "cheese", "sausage", "almond"])
 def test_a_watchdog_hold_on_a_strong_grip_clears_where_the_cap_left_it(food):
     """Found by the 10 000 (seed 76): a grip at 2.6 N whose host fell silent tripped the

@@ -223,7 +223,7 @@ class Firmware:
             # food still squeezes, so the stretch must keep coming from the estimate: a
             # position move takes it from the sheet model, short by the squeeze (1.5 N on a
             # grape is 57 um of belief). tests/test_every_move.py guards it
-            self.grip_state.go_deeper(dx)
+            self.grip_state.go_deeper(dx, self.reported_tension)
             self.move_speed = speed
             self.enter(Event.GRIP_DEEPER)
             return

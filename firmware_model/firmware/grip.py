@@ -63,12 +63,17 @@ class GripState:
         if self.food_pull is not None and dx < self.food_pull - margin:
             self.food_pull = None
 
-    def go_deeper(self, dx: float) -> None:
-        """A move to pull ``dx`` (m) deeper into the food the grip holds: it approaches
-        again, pulled in at the grip's tension, with no ceiling."""
+    def go_deeper(self, dx: float, tension: float) -> None:
+        """A move to pull ``dx`` (m) deeper into the food the grip holds, whose ``tension``
+        (N) is reported now: it approaches again, pulled in at the grip's tension, with no
+        ceiling. The approach's pull rises two frictions over the hold's under a rotor
+        static friction holds, and until that rotor slips in the string keeps the tension
+        it had (read as the new pull less the friction the way it last slipped, out, it
+        was two frictions high: 44 um of belief on a sausage stopped there)."""
         self.until = dx
         self.relief = 0.0
         self.ceiling = None
+        self.still_tension = tension
 
     def step(self, t: "GripInputs") -> "GripOutputs":
         """One depth tick of force control short of the move's target: the tension to hold
