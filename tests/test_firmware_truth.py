@@ -379,6 +379,13 @@ SHRUNK = {
     "60132": ("reduced", """start(food=None, sheet='D'); console_line(line='depth 7.2');
         edge_target(edge='grip', offset=-0.00016393632168351232, speed=None);
         console_line(line='stop'); recover(depth=0.005)"""),
+    # a grip on an almond held what it had at its own target (a set_depth to the grip's
+    # depth); the almond taken away, its pull still pulled the sheet in, past the target
+    # to the stroke limit: STROKE_LIMIT, whose cause stayed (clear_faults CAUSE_PRESENT)
+    "80122": ("reduced", """start(food=None, sheet='C'); food(food='almond');
+        set_depth(depth=0.0, speed=None, timeout=None); calibrate(save=False); home();
+        edge_target(edge='depth_limit', offset=0.0, speed=None);
+        edge_target(edge='grip', offset=0.0, speed=None); recover(depth=0.0078125)"""),
 }
 
 

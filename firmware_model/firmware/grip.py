@@ -237,7 +237,11 @@ def _ends_at_target(fw: Firmware, sheet_force: float, v_meas: float) -> bool:
         fw.grip_state.ceiling = measured
         fw.grip_state.relief = 1.0  # (pulled no further: what it has there is what it holds,
         fw.grip_state.slip_direction = -1.0  # from above once the rotor has stopped on it)
-    if fw.dx_meas >= fw.grip_state.until and fw.grip_state.ceiling is None:
+    # (a grip holding what it has at its target creeps past it only once nothing holds it
+    # there: the food taken away, the held pull less the friction still pulls the sheet
+    # in, toward the stroke limit; ``docs/DECISIONS.md``)
+    past = 0.0 if fw.grip_state.ceiling is None else fw.detectors.config.food_open_margin
+    if fw.dx_meas >= fw.grip_state.until + past:
         # it crept to the move's target: nothing held it short (no food, or a contact
         # the residual misread near the stiff end of the stroke): the move ends at its
         # target, and a grip never creeps past it toward the stroke limit; nor is there
