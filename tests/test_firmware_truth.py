@@ -386,6 +386,14 @@ SHRUNK = {
         set_depth(depth=0.0, speed=None, timeout=None); calibrate(save=False); home();
         edge_target(edge='depth_limit', offset=0.0, speed=None);
         edge_target(edge='grip', offset=0.0, speed=None); recover(depth=0.0078125)"""),
+    # a close paying out at 15 mm/s on a counter frozen for 1.4 s under a 0 N limit: the
+    # gear held the shaft, then the PID drove it out 28 um; the back-EMF's sum since the
+    # last count carried 67 um of drift it allowed 251 um for, and STRING_BREAK latched
+    # where the counts had frozen
+    "80074": ("reduced", """start(food=None, sheet='A');
+        set_depth(depth=0.0, speed=None, timeout=None);
+        overtaken(commands=[('set_depth', 1.0, 0.25), ('tension_limit', 0.0, 0.25)]);
+        encoder_lost(); console_line(line='close'); recover(depth=0.005)"""),
 }
 
 

@@ -100,7 +100,8 @@ class Firmware:
         self.detectors = Detectors(c.detectors)
         self.grip_state = GripState()  #: the grip's own (:mod:`.grip` writes it)
         self.move_speed = 0.0  # m/s, the speed the move in progress was asked for
-        self.count_motion = CountMotion()  #: the counter's motion (its module writes it)
+        #: the counter's motion (its module writes it)
+        self.count_motion = CountMotion(window=c.detectors.emf_window_ticks)
         self.settling = Settling()  #: the settling counts (its module writes them)
         self.new_faults = FAULT.NONE
         self.decimation = c.decimation  # (read every cycle: kept at hand)

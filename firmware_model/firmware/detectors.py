@@ -116,6 +116,9 @@ class DetectorConfig:
     #: plan paying out a broken string) reads 10 um of signed drift, which a plain limit
     #: would call a frozen counter (and 39 um unsigned)
     emf_error_speed: float = 0.16e-3
+    #: depth ticks (ms) over which the back-EMF's travel is also summed: a shaft that
+    #: starts to turn after a long stillness shows there, above its own drift
+    emf_window_ticks: int = 20
     #: A rigid obstruction drives the tension far past the limit in an impact (a stiff food
     #: met at the safe speed peaks near it); this multiple of the tension limit means JAM
     jam_factor: float = 1.5
