@@ -69,7 +69,9 @@ def test_a_node_on_the_domain_sees_the_spoon_as_a_joint_and_moves_it():
                                   stderr=subprocess.PIPE, text=True)
         try:
             node = Node(domain)
-            assert node.until(lambda: node.state() == "READY", 20.0), node.got
+            # (each topic arrives on its own: READY may come before the first joint state)
+            assert node.until(lambda: node.state() == "READY" and
+                              bool(node.got["/kirispoon/joint_states"]), 20.0), node.got
             joint = node.got["/kirispoon/joint_states"][-1]
             assert list(joint.name) == [ros2.JOINT] and math.isfinite(joint.position[0])
             # a refused command changes nothing; a good one moves the spoon there
