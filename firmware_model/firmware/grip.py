@@ -138,10 +138,10 @@ class GripState:
         recent.append(reading)
         if len(recent) > ticks:
             recent.popleft()
-        most = max(recent) if len(recent) == ticks else math.inf
-        if most == -math.inf:  # (a window that read only a still rotor keeps the reference)
-            most = math.inf
-        self.jam_reference = max(limit, min(self.jam_reference, most))
+        most = max(recent)
+        if len(recent) == ticks and most > -math.inf:  # (else the reference keeps what it had)
+            self.jam_reference = min(self.jam_reference, most)
+        self.jam_reference = max(limit, self.jam_reference)
         return self.jam_reference
 
 
