@@ -14,6 +14,7 @@ import pytest
 import host_driver as hd
 from hil_stubs.reports.truth_sequences import (SAFE_SPEED, STEPS, TruthMachine, assert_holding_at,
                                         board_with_monitor, run_batch, run_sequences)
+from firmware_model.firmware.detector_registry import Detector
 from firmware_model.firmware.modes import Mode
 from firmware_model.sim.truth import BELIEF_AT_REST, pull_belief_error
 from protocol.enums import Fault, State
@@ -133,6 +134,23 @@ def test_a_tension_limit_lowered_in_a_grip_is_no_jam(limit, food):
         assert st.state is State.HOLDING and not st.faults, st
         assert st.active_limit is hd.ActiveLimit.TENSION
         assert plant.state.tension < held
+
+
+def test_a_limit_lowered_after_a_grip_s_approach_reads_against_what_is_left():
+    """Campaign 100000's jam margin, 0.94 (seed 100098, reduced, sheet D): a grip on a
+    grape, and ``tension_limit`` written 0 N once it held. The jam reference came down on
+    the approach's last moving estimates, 1 N under the 2.76 N the string held, and the
+    paying-out rotor's estimate then read 0.93 of 1.5x that. Read against what the
+    estimate says after the limit fell, the margin stays under 0.75 (0.71 measured)."""
+    board, monitor = board_with_monitor(food="grape", fidelity="reduced", sheet="D")
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_depth(11.71875e-3)
+        assert spoon.status().contact
+        spoon.set_param("tension_limit", 0.0)
+        spoon.link.step(1.0)
+        assert not spoon.status().faults
+    assert monitor.margins.debounced[Detector.JAM] < 0.75, monitor.margins.debounced
 
 
 def test_a_tension_limit_written_to_0_n_is_no_jam():

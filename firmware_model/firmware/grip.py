@@ -32,8 +32,11 @@ class GripState:
     #: N: the tension the jam test reads against: the limit in force, or while a limit
     #: lowered mid-grip is still being come down to, what is left of the tension
     jam_reference: float = 0.0
-    #: N: the estimates the jam reference follows, the grip's last ticks, newest last
+    #: N: the estimates the jam reference follows, the grip's last ticks under the limit
+    #: in force, newest last
     jam_recent: deque[float] = field(default_factory=deque)
+    #: N: the limit in force the jam reference last read against
+    jam_limit: float = 0.0
     #: +1 or -1: which way the rotor last slipped while gripping. A rotor that stopped
     #: moving in was held back by the gear friction: the string pulls its motor's pull less
     #: the friction, and static friction keeps it there (the sheet is massless, the food a
@@ -133,8 +136,12 @@ class GripState:
     def jam_level(self, limit: float, reading: float, ticks: int) -> float:
         """The tension (N) the jam test reads against: the ``limit`` in force, or while a
         grip comes down from a higher one, the most of the ``reading`` (N; -inf: none this
-        tick) over the last ``ticks``, never up."""
+        tick) over the last ``ticks`` under that limit, never up. A reading taken before
+        the limit changed is of the grip's approach, not of what is left of its tension."""
         recent = self.jam_recent
+        if limit != self.jam_limit:
+            recent.clear()
+            self.jam_limit = limit
         recent.append(reading)
         if len(recent) > ticks:
             recent.popleft()
@@ -185,7 +192,7 @@ def start_grip(fw: Firmware, target: float) -> None:
     fw.grip_state.ceiling = None
     fw.grip_state.still_tension = None
     fw.grip_state.pull = fw.tension_est + fw.config.friction_force  # (until its first step)
-    fw.grip_state.jam_reference = limits.tension_limit(fw)
+    fw.grip_state.jam_reference = fw.grip_state.jam_limit = limits.tension_limit(fw)
     fw.grip_state.jam_recent.clear()
     fw.detectors.reset_motion()
 
