@@ -109,8 +109,8 @@ class FaultyBoard:
     def pending(self) -> bool:
         return self.board.pending
 
-    def step(self, seconds: float, until=None) -> None:
-        self.board.step(seconds, until)
+    def step(self, seconds: float, until_sent: bool = False) -> None:
+        self.board.step(seconds, until_sent)
 
 
 class FaultyCanBus:

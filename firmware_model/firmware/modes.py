@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import enum
 
-from protocol.enums import ActiveLimit, Fault, State, StatusFlag
+from protocol.enums import ActiveLimit, Fault, State
 
 from .enum_members import members
 from .faults import Action
@@ -24,4 +24,4 @@ class Mode(enum.Enum):
 
 
 MODE, STATE, ACTION = members(Mode), members(State), members(Action)
-LIMIT, FAULT, FLAG = members(ActiveLimit), members(Fault), members(StatusFlag)
+LIMIT, FAULT = members(ActiveLimit), members(Fault)

@@ -70,11 +70,14 @@ def calibrate_adc(fw: Firmware, code: int) -> None:
 
 
 def collect_part_errors(fw: Firmware) -> None:
+    """The parts' own errors (the current loop's, the decoder's) latched, once each.
+    (The bits as plain ints, the enum built only for a new one: an operation on a Flag
+    member is Python's, and a lost encoder's error stands every cycle until cleared.)"""
     if not (fw.current_loop.errors or fw.encoder.errors):
         return  # the common case, kept cheap: no enum arithmetic every cycle
-    errs = Fault(int(fw.current_loop.errors) | int(fw.encoder.errors))
-    if errs & ~fw.faults.latched:
-        fault_actions.raise_fault(fw, errs)
+    errs = int(fw.current_loop.errors) | int(fw.encoder.errors)
+    if errs & ~int(fw.faults.latched):
+        fault_actions.raise_fault(fw, Fault(errs))
 
 
 def track_count_motion(fw: Firmware) -> None:

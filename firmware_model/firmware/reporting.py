@@ -3,16 +3,24 @@ string's stretch out, the reported tension, depth and squeeze estimates (``proto
 gives each one's error), and the status flags."""
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Final
 
 from protocol.enums import StatusFlag
 
 from . import grip
-from .modes import FLAG, MODE, STATE
+from .modes import MODE, STATE
 from .tension_observer import STILL_SPEED
 
 #: m/s: a gripping rotor faster than this is moving for the tension it reports
 GRIP_MOVING_SPEED = 3e-3
+#: each status flag's bit, and every combination of them as its member, by its bits
+_HOMED: Final = int(StatusFlag.HOMED)
+_CONTACT: Final = int(StatusFlag.CONTACT)
+_ENABLED: Final = int(StatusFlag.MOTOR_ENABLED)
+_FEEDFORWARD: Final = int(StatusFlag.FEEDFORWARD)
+_DIRTY: Final = int(StatusFlag.PARAMS_DIRTY)
+_FLAGS: Final = tuple(StatusFlag(bits) for bits in range(
+    1 + (_HOMED | _CONTACT | _ENABLED | _FEEDFORWARD | _DIRTY)))
 
 if TYPE_CHECKING:  # pragma: no cover
     from .axis import Firmware
@@ -115,15 +123,10 @@ def grip_force_est(fw: Firmware) -> float:
 
 
 def flags(fw: Firmware) -> StatusFlag:
-    f = FLAG.NONE
-    if fw.homed:
-        f |= FLAG.HOMED
-    if fw.contact:
-        f |= FLAG.CONTACT
-    if fw.mode is not MODE.OFF:
-        f |= FLAG.MOTOR_ENABLED
-    if fw.feedforward.enabled:
-        f |= FLAG.FEEDFORWARD
-    if fw.store.dirty:
-        f |= FLAG.PARAMS_DIRTY
-    return f
+    """The status flags, as bits summed and then looked up (an operation on a Flag member is
+    Python's; each status group asked for five)."""
+    bits = (_HOMED if fw.homed else 0) | (_CONTACT if fw.contact else 0) \
+        | (_ENABLED if fw.mode is not MODE.OFF else 0) \
+        | (_FEEDFORWARD if fw.feedforward.enabled else 0) \
+        | (_DIRTY if fw.store.dirty else 0)
+    return _FLAGS[bits]

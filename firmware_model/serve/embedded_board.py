@@ -15,7 +15,8 @@ class EmbeddedBoard:
     def __init__(self, simulator: Simulator):
         self.simulator = simulator
         #: called with the simulator after every depth-loop tick while the board steps (a
-        #: test's monitor reads the plant's truth there); it must not change the state
+        #: test's monitor reads the plant's truth there); it must not change the state, and
+        #: returns nothing (a true return stops the stepping, as :meth:`Simulator.step`'s)
         self.on_tick: Callable[[Simulator], object] | None = None
         #: called as the host writes to the board, and as it reads what the board sent (a
         #: monitor stamps the host's frames, and checks each reply once)
@@ -47,18 +48,13 @@ class EmbeddedBoard:
         """Whether the board has sent something not read yet."""
         return bool(self.simulator.from_board)
 
-    def step(self, seconds: float, until: Callable[[], bool] | None = None) -> None:
-        """Advance ``seconds`` of simulated time, or less: up to the first depth tick at which
-        ``until()`` holds (a link stops at the board's first reply)."""
+    def step(self, seconds: float, until_sent: bool = False) -> None:
+        """Advance ``seconds`` of simulated time, or less: with ``until_sent``, up to the
+        first depth tick at which the board has sent something (a link stops at the board's
+        first reply)."""
         sim = self.simulator
-        tick = self.on_tick
-        on_tick: Callable[[Simulator], object] | None = tick
-        if until is not None:
-            def on_tick(s: Simulator) -> bool:
-                if tick is not None:
-                    tick(s)
-                return until()
-        sim.step(round(seconds * sim.config.pwm_rate), on_tick=on_tick)
+        sim.step(round(seconds * sim.config.pwm_rate), on_tick=self.on_tick,
+                 until_sent=until_sent)
 
 
 def open_board(sheet: str | Sheet = "E", food: str | None = None,

@@ -388,7 +388,8 @@ def _settings(fw: Firmware) -> _Settings:
 
 
 def run(sim: "Simulator", cycles: int,
-        on_tick: Callable[["Simulator"], object] | None = None) -> None:
+        on_tick: Callable[["Simulator"], object] | None = None,
+        until_sent: bool = False) -> None:
     """Advance ``sim`` by ``cycles`` cycles (its plant must be :func:`eligible`), calling
     ``on_tick(sim)`` with the state written back after each cycle that ends a depth-loop
     period, as :meth:`Simulator.step` does.
@@ -407,7 +408,8 @@ def run(sim: "Simulator", cycles: int,
     raw, code, supply = 0, 0, 0.0
     while True:
         bd.settle_momentum()
-        at_tick = on_tick is not None and sim_cycle % decim == 0 and sim_cycle != shown
+        at_tick = (on_tick is not None or until_sent) and sim_cycle % decim == 0 and \
+            sim_cycle != shown
         rare = False
         seg = 0
         if not (at_tick or sim_cycle == end):  # (no reading is taken that no cycle uses)
@@ -431,7 +433,7 @@ def run(sim: "Simulator", cycles: int,
                 continue
             if at_tick:  # the cycle before ended a depth-loop period
                 shown = sim_cycle
-                if on_tick is not None and on_tick(sim):  # (at_tick: it is not None)
+                if sim.ticked(on_tick, until_sent):
                     return  # asked to stop there
             if sim_cycle == end:
                 return

@@ -192,10 +192,11 @@ class _Board:
 
 
 def run(sim: "Simulator", cycles: int,
-        on_tick: Callable[["Simulator"], object] | None = None) -> None:
+        on_tick: Callable[["Simulator"], object] | None = None,
+        until_sent: bool = False) -> None:
     """Advance ``sim`` by ``cycles`` cycles, a depth tick at a time where the tick is
-    routine, through the parts otherwise; ``on_tick(sim)`` after each tick, as
-    :meth:`Simulator.step` calls it (a true return stops there).
+    routine, through the parts otherwise; ``on_tick(sim)`` after each tick, and the stop
+    there, as :meth:`Simulator.step` takes them (``until_sent``).
 
     A tick: the bridge's closed-loop response to the firmware's command; the shaft, string
     and sheet over the tick; the readings at its end; the PWM-rate estimators over it; then
@@ -229,7 +230,7 @@ def run(sim: "Simulator", cycles: int,
         if not routine:  # through the parts, one PWM period
             frames = True  # (it serves the link itself)
             sim.cycle_once()
-            if on_tick is not None and sim.cycle % sim.config.decimation == 0 and on_tick(sim):
+            if sim.cycle % sim.config.decimation == 0 and sim.ticked(on_tick, until_sent):
                 return
             continue
         # --- the shaft, string and sheet over the tick --------------------------------
@@ -243,7 +244,7 @@ def run(sim: "Simulator", cycles: int,
             frames = True
         sim.link_task(True)
         fw.depth_task()  # (due: the tick is aligned to the depth rate)
-        if on_tick is not None and on_tick(sim):
+        if sim.ticked(on_tick, until_sent):
             return
 
 

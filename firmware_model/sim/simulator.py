@@ -84,26 +84,38 @@ class Simulator:
 
     # --- stepping -----------------------------------------------------------------------
     def step(self, cycles: int = 1,
-             on_tick: Callable[["Simulator"], object] | None = None) -> None:
+             on_tick: Callable[["Simulator"], object] | None = None,
+             until_sent: bool = False) -> None:
         """Advance ``cycles`` cycles on simulated time; ``on_tick(self)`` after every cycle
         that ends a depth-loop period (1 kHz), to read the state (not to change it): when it
-        returns something true, the stepping stops there.
+        returns something true, the stepping stops there. ``until_sent``: it stops, too, at
+        the first such cycle at which the board has sent something the host has not read
+        (a link's wait for the board's reply, tested here in the loop, not by a callback
+        each tick).
 
         Where the plant's fidelity allows, :mod:`firmware_model.sim.fused_cycle` runs them (the
         same arithmetic, bit for bit, ~2.6x faster); :meth:`cycle_once` is the per-part
         reference it is checked against, and runs everything else. A plant that names the
         depth rate runs :mod:`firmware_model.sim.reduced_cycle`, a tick at a time."""
         if reduced_cycle.eligible(self):
-            reduced_cycle.run(self, cycles, on_tick)
+            reduced_cycle.run(self, cycles, on_tick, until_sent)
             return
         if self.fused and fused_cycle.eligible(self):
-            fused_cycle.run(self, cycles, on_tick)
+            fused_cycle.run(self, cycles, on_tick, until_sent)
             return
         decim = self.config.decimation
         for _ in range(cycles):
             self.cycle_once()
-            if on_tick is not None and self.cycle % decim == 0 and on_tick(self):
+            if self.cycle % decim == 0 and self.ticked(on_tick, until_sent):
                 return
+
+    def ticked(self, on_tick: Callable[["Simulator"], object] | None,
+               until_sent: bool) -> bool:
+        """At a depth tick: ``on_tick(self)``, then whether the stepping stops here (its
+        true return, or ``until_sent`` and the board has sent something)."""
+        if on_tick is not None and on_tick(self):
+            return True
+        return until_sent and bool(self.from_board)
 
     def cycle_once(self, readings: SensorReadings | None = None) -> None:
         """One cycle through the parts' own methods: link, firmware, plant.

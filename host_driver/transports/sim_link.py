@@ -92,7 +92,7 @@ class EmbeddedLink(Link):
         """Step the board toward ``end`` (s): at most :data:`CHUNK`, and only up to the
         first depth tick at which it has sent something; then deliver that."""
         self.board.step(min(CHUNK, self._cycles_to(end) * self.board.period),
-                        until=lambda: self.board.pending)
+                        until_sent=True)
         for chunk in self.board.read():
             for item in self.deframer.feed(chunk):
                 if isinstance(item, p.ProtocolError):
