@@ -117,3 +117,30 @@ def test_a_lost_encoder_hands_over_to_the_parts_a_broken_string_does_not():
     sim.plant.string.broken = False
     sim.plant.encoder.lost = True
     assert not fused_cycle.eligible(sim)
+
+
+@pytest.mark.parametrize("path", ["parts", "fused", "reduced"])
+def test_a_step_until_sent_stops_at_the_first_tick_the_board_sent_something(path):
+    """``Simulator.step(until_sent=True)``, the link's wait for a reply, on each of the
+    three paths: it stops at the first depth tick at which the board has queued a frame for
+    the host, the tick a twin stepped one tick at a time first shows one, and leaves every
+    part as that twin has it."""
+    def board() -> Simulator:
+        fidelity = Fidelity(rate="depth") if path == "reduced" else Fidelity()
+        sim = Simulator(plant=Plant(load=SheetLoad(), fidelity=fidelity),
+                        fused=path != "parts")
+        sim.step(2 * sim.config.pwm_rate)  # (booted and homed: READY)
+        sim.host_receive()
+        sim.host_send(p.encode(p.RequestStatus(7)))
+        return sim
+    stopped, twin = board(), board()
+    decim = stopped.config.decimation
+    start = stopped.cycle
+    stopped.step(100 * decim, until_sent=True)
+    while not twin.from_board:
+        twin.step(decim)
+    assert stopped.from_board and stopped.cycle % decim == 0
+    assert start < stopped.cycle < start + 100 * decim
+    assert _snapshot(stopped) == _snapshot(twin)
+    stopped.step(10 * decim)  # (and without it, the step runs its whole length)
+    assert stopped.cycle == twin.cycle + 10 * decim
