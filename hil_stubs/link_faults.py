@@ -105,10 +105,6 @@ class FaultyBoard:
             out += self.from_board.apply(chunk)
         return out
 
-    @property
-    def pending(self) -> bool:
-        return self.board.pending
-
     def step(self, seconds: float, until_sent: bool = False) -> None:
         self.board.step(seconds, until_sent)
 

@@ -43,11 +43,6 @@ class EmbeddedBoard:
             self.on_host_read()
         return self.simulator.host_receive()
 
-    @property
-    def pending(self) -> bool:
-        """Whether the board has sent something not read yet."""
-        return bool(self.simulator.from_board)
-
     def step(self, seconds: float, until_sent: bool = False) -> None:
         """Advance ``seconds`` of simulated time, or less: with ``until_sent``, up to the
         first depth tick at which the board has sent something (a link stops at the board's
