@@ -153,6 +153,40 @@ def test_a_limit_lowered_after_a_grip_s_approach_reads_against_what_is_left():
     assert monitor.margins.debounced[Detector.JAM] < 0.75, monitor.margins.debounced
 
 
+def test_a_grip_whose_current_limit_comes_back_reads_the_braked_rotor_s_tension():
+    """Campaign 120000's failure (seed 120176, reduced, sheet C): a grip on an almond at
+    the depth limit, ``current_limit`` written 0 A (the sheet springs open, back-driving the
+    rotor out at 72 mm/s) and then its maximum. The grip's 1.2 A braked the rotor, which
+    the low-pass estimate (it subtracts only a planned acceleration, and a grip plans
+    none) took for 7.6 N on a true 0.31 N: a false JAM, and 283 um of believed stretch
+    moving, 432 um once it crept. The momentum observer sees the rotor's acceleration; the
+    belief stays within 80 um of the plant's pull throughout (the monitor checks every
+    tick; 53 um measured, as the rotor creeps to rest)."""
+    board, monitor = board_with_monitor(food="almond", fidelity="reduced", sheet="C")
+    sim = board.simulator
+    worst = 0.0
+
+    def track(s):
+        nonlocal worst
+        monitor(s)
+        if s.firmware.homed and s.firmware.state is not State.HOMING:
+            worst = max(worst, abs(pull_belief_error(s)))
+
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_depth(spoon.depth_limit)
+        assert spoon.status().contact
+        worst = 0.0
+        board.on_tick = track
+        spoon.set_param("current_limit", 0.0)
+        spoon.link.step(0.25)
+        assert sim.plant.state.dx < 10e-3  # (the sheet sprang open past the almond)
+        spoon.set_param("current_limit", spoon.describe_param("current_limit").maximum)
+        spoon.link.step(1.0)
+        assert not spoon.status().faults
+    assert worst < 80e-6, worst
+
+
 def test_a_tension_limit_written_to_0_n_is_no_jam():
     """Found by the 10 000 sequences: with the limit at its 0 N minimum, the sheet's own pull
     (0.17 N at 1 mm) read as a jam (past 1.5 x the limit) and JAM latched."""

@@ -336,6 +336,8 @@ class Firmware:
         mode = self.mode
         enc = self.encoder
         off = mode is MODE.OFF or mode is MODE.BRAKE
+        if mode is MODE.GRIP:
+            grip.hand_over_estimate(self)
         self.tension_est = 0.0 if off else self.observer.tension
         self.residual = self.momentum.take_mean(self.decimation)
         self.dx_meas = dx = enc.pull(reporting.stretch_tension(self))

@@ -55,6 +55,10 @@ class GripState:
     #: rotor's speed, within the current limit): what a still rotor's tension is read from,
     #: the way it last slipped
     pull: float = 0.0
+    #: N: the tension the momentum observer read on the grip's last tick while its rotor
+    #: turned faster than a creep, or None: it did not. The low-pass estimate restarts from
+    #: it when the rotor slows (:func:`hand_over_estimate`)
+    moving_tension: float | None = None
 
     def forget_food(self) -> None:
         """The sheet opens all the way (a home, a disable): no food is known."""
@@ -191,10 +195,26 @@ def start_grip(fw: Firmware, target: float) -> None:
     fw.grip_state.relief = 0.0
     fw.grip_state.ceiling = None
     fw.grip_state.still_tension = None
+    fw.grip_state.moving_tension = None
     fw.grip_state.pull = fw.tension_est + fw.config.friction_force  # (until its first step)
     fw.grip_state.jam_reference = fw.grip_state.jam_limit = limits.tension_limit(fw)
     fw.grip_state.jam_recent.clear()
     fw.detectors.reset_motion()
+
+
+def hand_over_estimate(fw: Firmware) -> None:
+    """At a grip's depth tick, before its estimates are read: a rotor that slowed to a
+    creep since the last tick hands the tension over from the momentum observer to the
+    low-pass estimate, which restarts from what the observer last read. The low-pass
+    subtracts only the planned acceleration, and a grip plans none: a rotor the grip braked
+    hard (1.2 A against a rotor the sheet ran out at 63 mm/s) left 10 N in its filter on a
+    true 0.31 N, decaying over its 5 ms, and the creeping grip read the stretch from it
+    (0.43 mm of belief)."""
+    gs = fw.grip_state
+    if gs.moving_tension is not None and \
+            abs(fw.encoder.pulley_speed) <= reporting.GRIP_MOVING_SPEED:
+        fw.observer.restart(gs.moving_tension)
+        gs.moving_tension = None
 
 
 def grip_step(fw: Firmware, v_meas: float) -> None:
@@ -223,6 +243,8 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
     fw.active_limit.grip(out.current, i_limit, asked, out.want, limit)
     fw.depth_loop.trajectory.reset(fw.dx_meas)
     fw.settling.unsettle()  # braking the rotor is no planned acceleration: nothing is settled
+    fw.grip_state.moving_tension = reporting.observed_tension(fw) \
+        if abs(fw.encoder.pulley_speed) > reporting.GRIP_MOVING_SPEED else None
     if fw.dx_meas > fw.stroke_limit:
         fault_actions.stroke_passed(fw)
     _check_jam(fw, v_meas, limit, sheet_force)
@@ -274,8 +296,11 @@ def _check_jam(fw: Firmware, v_meas: float, limit: float, sheet_force: float) ->
     # the true tension anywhere in the pull +- the friction, so what is known is the pull
     # less the friction (a grip at its cap holds a pull of cap + friction: under a 1 N
     # limit that read as 1.6x the cap, and a 22 mm food latched JAM on close())
+    # (turning faster than a creep, what the momentum observer sees: the low-pass estimate
+    # takes a rotor braked off its plan for tension, 7.6 N on 0.31 N true, a false JAM)
     moving = abs(v_meas) > STILL_SPEED
-    known = fw.tension_est if moving else max(0.0, fw.tension_est - c.friction_force)
+    known = reporting.observed_tension(fw) if abs(v_meas) > reporting.GRIP_MOVING_SPEED \
+        else fw.tension_est if moving else max(0.0, fw.tension_est - c.friction_force)
     # and a tension the board held under a higher limit is no jam while the grip comes down
     # to a lower one (a tension_limit written from 4 to 2 N in a grip on cheese latched JAM,
     # as would the watchdog's cap): the reference follows the tension down to the limit now

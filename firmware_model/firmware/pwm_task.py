@@ -10,6 +10,7 @@ from protocol.enums import Fault
 from . import fault_actions, limits
 from .encoder_decoder import back_emf_speed, pll_net_force
 from .modes import MODE, STATE
+from .tension_observer import momentum_tracks
 
 if TYPE_CHECKING:  # pragma: no cover
     from .axis import Firmware
@@ -36,7 +37,7 @@ def measure(fw: Firmware, encoder_raw: int, current_adc: int, supply: float) -> 
     fw.encoder.update(encoder_raw, emf_speed if active else 0.0, accel)
     speed = fw.encoder.pulley_speed
     fw.observer.update(fw.i_meas, speed, tr.v, tr.a)
-    if fw.homed and fw.mode in (MODE.POSITION, MODE.CLOSING):
+    if momentum_tracks(fw.homed, fw.mode):
         fw.momentum.update(fw.i_meas, speed, fw.model_tension)
     else:
         fw.momentum.reset(speed)

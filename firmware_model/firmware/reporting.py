@@ -74,10 +74,18 @@ def reported_tension(fw: Firmware) -> float:
     if fw.state is STATE.HOLDING or abs(fw.encoder.pulley_speed) < STILL_SPEED:
         return stretch_tension(fw)
     if fw.homed and (fw.mode is MODE.POSITION or fw.mode is MODE.CLOSING):
-        # the momentum observer sees the rotor's real acceleration, where the low-pass
-        # estimate subtracts the planned one: 0.07 N median error moving, not 0.4 N
-        return max(0.0, fw.model_tension - fw.residual)
+        return observed_tension(fw)
     return fw.tension_est
+
+
+def observed_tension(fw: Firmware) -> float:
+    """The moving string's tension (N) as the momentum observer tells it: the load it
+    expects less its residual. It sees the rotor's real acceleration, where the low-pass
+    estimate subtracts only the planned one: 0.07 N median error moving, not 0.4 N, and a
+    rotor braked hard off its plan reads no tension (a grip's 1.2 A against a rotor the
+    sheet ran out at 63 mm/s read 7.6 N on the estimate against 0.31 N true, 0.29 mm of
+    stretch). Only moving: within 1 mm/s the observer restarts (static friction)."""
+    return max(0.0, fw.model_tension - fw.residual)
 
 
 def current_grip_tension(fw: Firmware) -> float:
@@ -89,7 +97,7 @@ def current_grip_tension(fw: Firmware) -> float:
     counts a step every few ms, which the PLL reads as 1.7-2 mm/s for a tick, and the bare
     estimate then read 0.47 N of squeeze off."""
     if abs(fw.encoder.pulley_speed) > GRIP_MOVING_SPEED:
-        return fw.tension_est
+        return observed_tension(fw)
     return max(0.0, fw.tension_est - fw.grip_state.slip_direction * fw.config.friction_force)
 
 

@@ -7,6 +7,7 @@ from typing import NamedTuple
 from .. import hot_state as role
 from ..kernels import kinetic_friction
 from .config import BoardConfig
+from .modes import MODE, Mode
 
 #: m/s of pull within which the rotor counts as still: kinetic friction is not modelled
 #: there (static friction takes any force), and the momentum observer restarts
@@ -62,6 +63,11 @@ class TensionObserver:
     def reset(self) -> None:
         self.filtered = self.tension = 0.0
 
+    def restart(self, tension: float) -> None:
+        """Restart the low-pass from ``tension`` (N), a better estimate than its own."""
+        self.filtered = tension
+        self.tension = tension if tension > 0.0 else 0.0
+
     @property
     def unclamped(self) -> float:
         """The estimate before it is clamped at 0 (N): its mean over a slack string is the
@@ -79,6 +85,15 @@ class TensionObserver:
         self.filtered += ((1.0 / c.pwm_rate) / self.tau) * (raw - self.filtered)
         self.tension = self.filtered if self.filtered > 0.0 else 0.0
         return self.tension
+
+
+def momentum_tracks(homed: bool, mode: Mode) -> bool:
+    """Whether the momentum observer runs (else it restarts every period): homed, and in a
+    mode whose load the depth task models, a position move, a close or a grip (whose load
+    is the tension it holds). A grip needs it as much as a move: a rotor braked off its plan
+    (a grip's 1.2 A against a rotor the sheet ran out at 63 mm/s) reads as 7.6 N on the
+    low-pass estimate against 0.31 N true."""
+    return homed and (mode is MODE.POSITION or mode is MODE.CLOSING or mode is MODE.GRIP)
 
 
 @dataclass

@@ -27,7 +27,7 @@ from ..firmware.current_loop import MIN_SUPPLY
 from ..firmware.encoder_decoder import (FROZEN_EMF_RATE, FROZEN_TRIP, back_emf_speed,
                                         pll_net_force)
 from ..firmware.modes import MODE, STATE
-from ..firmware.tension_observer import PLANNED_STILL_SPEED, STILL_SPEED
+from ..firmware.tension_observer import PLANNED_STILL_SPEED, STILL_SPEED, momentum_tracks
 from ..kernels import (adc_code, current_pi, encoder_counter, food_load_terms,
                        kinetic_friction, pll_step, shaft_kick, sheet_load_terms, sheet_width,
                        taut_step, thermal_rise)
@@ -245,12 +245,14 @@ class _BoardLoop:
     def after_task(self) -> None:
         """After the depth task ran: its references, the current limit (homing drives at its
         own cap), and what it changed of the state (raising a fault, the current loop's
-        integrator; the momentum residual's sum, whose mean it took)."""
+        integrator; the momentum residual's sum, whose mean it took; a grip's hand-over of
+        the low-pass estimate)."""
         fw = self.fw
         self.take_references()
         self.limit = fw.current_limit()
         self.integ = fw.current_loop.integrator
         self.res_sum = fw.momentum.residual_sum
+        self.lp = fw.observer.filtered
 
     def settle_momentum(self) -> None:
         """An idle momentum observer tracks the rotor's momentum (set it for the parts)."""
@@ -337,7 +339,7 @@ class _References(NamedTuple):
 
     active: bool           #: the bridge drives (not OFF or BRAKE)
     brake: bool            #: the bridge shorts the winding (BRAKE)
-    momentum_on: bool      #: the momentum observer runs (homed, POSITION or CLOSING)
+    momentum_on: bool      #: the momentum observer runs (:func:`.momentum_tracks`)
     homed: bool
     model_tension: float   #: N, the sheet model's tension at the believed pull
     i_ref: float           #: A, the current command
@@ -352,7 +354,7 @@ def _references(fw: Firmware) -> _References:
     homed = fw.homed
     # (positional: built every tick, in the fields' order just above)
     return _References(active, mode is MODE.BRAKE,
-                       homed and (mode is MODE.POSITION or mode is MODE.CLOSING), homed,
+                       momentum_tracks(homed, mode), homed,
                        fw.model_tension, fw.i_ref, tr.v, tr.a)
 
 
@@ -492,7 +494,7 @@ def _segment(sim: "Simulator", bd: _BoardLoop, pl: _PlantLoop, sim_cycle: int, s
                 sim.link_task(True)
             fw.depth_task_if_due()
             # the task reads the state and changes only its references (and, raising a
-            # fault, the current loop's integrator)
+            # fault, the current loop's integrator; a grip, the low-pass estimate)
             bd.after_task()
         duty, enabled = bd.drive(i_meas, supply)
         pl.step(duty, supply, enabled)

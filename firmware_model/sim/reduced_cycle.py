@@ -35,7 +35,7 @@ from ..firmware.modes import MODE, STATE, Mode
 from ..firmware.current_loop import MIN_SUPPLY
 from ..firmware.encoder_decoder import (FROZEN_EMF_RATE, FROZEN_TRIP, EncoderError,
                                         back_emf_speed, pll_net_force)
-from ..firmware.tension_observer import PLANNED_STILL_SPEED, STILL_SPEED
+from ..firmware.tension_observer import PLANNED_STILL_SPEED, STILL_SPEED, momentum_tracks
 from ..kernels import adc_code, encoder_counter, kinetic_friction, thermal_rise
 from .fused_cycle import THERMAL_MARGIN
 from .reduced_plant import plant_tick
@@ -171,8 +171,7 @@ class _Board:
         self.per_rad = encoder.counts_per_rev / _TWO_PI
         self.wrap = (1 << encoder.bits) - 1
         self.lsb, self.adc_bits = sense.lsb, sense.bits
-        self.off, self.brake, self.position, self.closing = (MODE.OFF, MODE.BRAKE,
-                                                             MODE.POSITION, MODE.CLOSING)
+        self.off, self.brake = MODE.OFF, MODE.BRAKE
         self.boot = STATE.BOOT
         self.still, self.planned_still = STILL_SPEED, PLANNED_STILL_SPEED
         self.frozen_emf_rate, self.frozen_trip = FROZEN_EMF_RATE, FROZEN_TRIP
@@ -412,7 +411,7 @@ def _estimators_tick(fw: "Firmware", k: TickConstants, b: _Board, plant: "Plant"
         frozen = 0.0
     enc.load_hot(extended_count=enc.extended_count + delta, last_raw=raw, pos_est=pos,
                  vel_est=vel, frozen_time=frozen)
-    _observers_tick(fw, k, b, mode is b.position or mode is b.closing, i_mean, speed,
+    _observers_tick(fw, k, b, momentum_tracks(fw.homed, mode), i_mean, speed,
                     vel * c2p, vsum * c2p)
     fw.load_hot(cycle=fw.cycle + k.n, duty=duty if active else 0.0, supply=supply,
                 i_meas=i_meas)
@@ -421,8 +420,7 @@ def _estimators_tick(fw: "Firmware", k: TickConstants, b: _Board, plant: "Plant"
 def _observers_tick(fw: "Firmware", k: TickConstants, b: _Board, tracking: bool,
                     i_mean: float, speed: float, v_pull: float, v_total: float) -> None:
     """The tension low-pass, its input held over the tick, and the momentum observer on
-    the PLL's speeds summed over it (``tracking``: the mode is one it runs in, POSITION or
-    CLOSING): the pull's speed ``speed`` at the tick's start and ``v_pull`` at its end,
+    the PLL's speeds summed over it (``tracking``: :func:`.momentum_tracks`): the pull's speed ``speed`` at the tick's start and ``v_pull`` at its end,
     ``v_total`` summed over its readings (m/s)."""
     obs, mom = fw.observer, fw.momentum
     ffr, vfs, rm, fpa, still = b.ffr, b.vfs, b.rm, b.fpa, b.still
@@ -433,7 +431,7 @@ def _observers_tick(fw: "Firmware", k: TickConstants, b: _Board, tracking: bool,
     raw_t = fpa * i_mean - fric - rm * tr.a
     filtered = raw_t + (obs.filtered - raw_t) * k.filter_keep
     obs.load_hot(tension=filtered if filtered > 0.0 else 0.0, filtered=filtered)
-    if fw.homed and tracking and (v_pull > still or v_pull < -still):
+    if tracking and (v_pull > still or v_pull < -still):
         u = fpa * i_mean - kinetic_friction(ffr, vfs, v_pull) - fw.model_tension
         gain = mom.gain
         p0 = mom.momentum if speed > still or speed < -still else rm * speed
