@@ -205,15 +205,18 @@ def start_grip(fw: Firmware, target: float) -> None:
 def hand_over_estimate(fw: Firmware) -> None:
     """At a grip's depth tick, before its estimates are read: a rotor that slowed to a
     creep since the last tick hands the tension over from the momentum observer to the
-    low-pass estimate, which restarts from what the observer last read. The low-pass
-    subtracts only the planned acceleration, and a grip plans none: a rotor the grip braked
-    hard (1.2 A against a rotor the sheet ran out at 63 mm/s) left 10 N in its filter on a
-    true 0.31 N, decaying over its 5 ms, and the creeping grip read the stretch from it
-    (0.43 mm of belief)."""
+    low-pass estimate, which restarts from what the observer last read where that is less.
+    The low-pass subtracts only the planned acceleration, and a grip plans none: a rotor the
+    grip braked hard (1.2 A against a rotor the sheet ran out at 63 mm/s) left 10 N in its
+    filter on a true 0.31 N, decaying over its 5 ms, and the creeping grip read the stretch
+    from it (0.43 mm of belief). Only where less: an impact's rotor the low-pass reads low,
+    and the observer 0.8 N high for its first millisecond, which the jam test then read
+    as its own (:func:`_check_jam`)."""
     gs = fw.grip_state
     if gs.moving_tension is not None and \
             abs(fw.encoder.pulley_speed) <= reporting.GRIP_MOVING_SPEED:
-        fw.observer.restart(gs.moving_tension)
+        if gs.moving_tension < fw.observer.filtered:
+            fw.observer.restart(gs.moving_tension)
         gs.moving_tension = None
 
 
@@ -296,10 +299,14 @@ def _check_jam(fw: Firmware, v_meas: float, limit: float, sheet_force: float) ->
     # the true tension anywhere in the pull +- the friction, so what is known is the pull
     # less the friction (a grip at its cap holds a pull of cap + friction: under a 1 N
     # limit that read as 1.6x the cap, and a 22 mm food latched JAM on close())
-    # (turning faster than a creep, what the momentum observer sees: the low-pass estimate
-    # takes a rotor braked off its plan for tension, 7.6 N on 0.31 N true, a false JAM)
+    # Turning faster than a creep, a tension both estimates read: each over-reads where the
+    # other does not. The low-pass takes a rotor the grip brakes for tension (7.6 N on a
+    # true 0.31 N, a false JAM); the momentum observer reads an impact's first millisecond
+    # 0.8 N high (5.1 N on 4.3 N: a jam margin of 0.85 on an almond, 0.70 on the low-pass),
+    # where the low-pass reads it low
     moving = abs(v_meas) > STILL_SPEED
-    known = reporting.observed_tension(fw) if abs(v_meas) > reporting.GRIP_MOVING_SPEED \
+    known = min(fw.tension_est, reporting.observed_tension(fw)) \
+        if abs(v_meas) > reporting.GRIP_MOVING_SPEED \
         else fw.tension_est if moving else max(0.0, fw.tension_est - c.friction_force)
     # and a tension the board held under a higher limit is no jam while the grip comes down
     # to a lower one (a tension_limit written from 4 to 2 N in a grip on cheese latched JAM,
