@@ -446,6 +446,21 @@ SHRUNK = {
         set_depth(depth=0.0, speed=None, timeout=None);
         overtaken(commands=[('set_depth', 1.0, 0.25), ('tension_limit', 0.0, 0.25)]);
         encoder_lost(); console_line(line='close'); recover(depth=0.005)"""),
+    # a grip on an almond whose current limit went to 0 A and back: the sheet ran the rotor
+    # out, the grip's 1.2 A braked it, and the low-pass read the braking as 7.6 N on 0.31 N
+    # (283 um of believed stretch; a false JAM next)
+    "120176": ("reduced", """start(food='almond', sheet='C');
+        overtaken(commands=[('set_depth', 0.0, 0.25), ('set_depth', 1.0, 0.25)]);
+        overtaken(commands=[('current_limit', 0.0, 0.25), ('current_limit', 1.0, 0.25)]);
+        recover(depth=0.005)"""),
+    # a close begun on a rotor the sheet ran out at 115 mm/s (disable() mid-open): the PLL's
+    # speed rang through the turn, and 3 ms after it the pull-back read 0.18 N, past the
+    # settled contact level: the board gripped nothing
+    "130143": ("reduced", """start(food=None, sheet='B');
+        set_depth(depth=0.0, speed=None, timeout=None);
+        set_displacement(dx=0.00911221567886352, speed=None, timeout=None);
+        command(cmd='open', timeout=0.06733995849087801); command(cmd='disable', timeout=None);
+        command(cmd='close', timeout=None); recover(depth=0.005)"""),
 }
 
 

@@ -12,6 +12,7 @@ from .detectors import count_beat
 from .homing import HomeFailed, HomeFound
 from .modes import ACTION, FAULT, MODE, STATE
 from .state_table import Event
+from .tension_observer import STILL_SPEED
 
 if TYPE_CHECKING:  # pragma: no cover
     from .axis import Firmware
@@ -46,19 +47,23 @@ def position_step(fw: Firmware, v_meas: float) -> None:
     # at all (the pull-back of a free 16 mm/s pull reaches 0.11 N)
     ahead = (v_meas - tr.v) * math.copysign(1.0, tr.v) > \
         det.config.settle_tracking * abs(tr.v) + det.config.settle_tracking_floor
-    settling.tick(tr.a, tr.v, ahead, det.config.quiet_accel)
+    settling.tick(tr.a, tr.v, ahead, det.config.quiet_accel, v_meas, STILL_SPEED)
     # Something pulls back beyond the sheet while pulling in (the plan and the rotor
     # both: a rotor still paying out, a plan reversed onto it or a current limit of 0
     # that cannot follow, reads its own motion as pull-back): the momentum observer's
     # residual goes negative. That is contact (food, anything in the way): hold it at the
     # grip force. If what was met is rigid, the grip step sees the tension pass the limit
     # and latches JAM. Set_depth into food therefore grips too, like close.
+    # The stricter level once the plan is quiet and the observer has run as long since it
+    # last restarted: a rotor reversing passes through its standstill, and the PLL's speed
+    # rings through the turn (a close begun on a rotor the sheet ran out at 115 mm/s read
+    # 0.18 N of pull-back 3 ms after it turned, nothing at the sheet)
     beat = count_beat(v_meas / fw.config.counts_to_pulley, fw.config.pwm_rate)
+    settled = settling.quiet_ticks >= det.config.settle_ticks and \
+        settling.turning_ticks >= det.config.settle_ticks
     if det.contact.step(-fw.residual, fw.contact_threshold,
                    fw.mode in (MODE.CLOSING, MODE.POSITION) and moving and tr.v > 0.0
-                   and v_meas > 0.0,
-                   settling.quiet_ticks >= det.config.settle_ticks, fw.encoder.frozen_time,
-                   beat):
+                   and v_meas > 0.0, settled, fw.encoder.frozen_time, beat):
         grip.start_grip(fw, tr.target)
         grip.grip_step(fw, v_meas)  # the grip takes over in this very tick (HOLDING once
         return                      # the rotor has come to rest on the food)

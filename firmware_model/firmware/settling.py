@@ -19,11 +19,16 @@ class Settling:
     steady_ticks: int = 0
     #: depth ticks a move from rest has waited for still counts, or None: not waiting
     start_wait: int | None = None
+    #: depth ticks the rotor has turned one way, faster than the momentum observer's
+    #: standstill, since it last did not (the observer restarts at a standstill, and a
+    #: rotor reversing passes through one), and which way: +1, -1, or 0 not turning
+    turning_ticks: int = 0
+    turning_way: float = 0.0
 
     def unsettle(self) -> None:
         """Something the estimates must settle from anew (a new move, a hold, a grip's
-        braking): both settling counts start over."""
-        self.quiet_ticks = self.steady_ticks = 0
+        braking): the settling counts start over."""
+        self.quiet_ticks = self.steady_ticks = self.turning_ticks = 0
 
     def start_move(self, from_rest: bool) -> None:
         """A move starts: from rest it waits for still counts first."""
@@ -41,10 +46,16 @@ class Settling:
                 self.start_wait += 1
         return self.start_wait is None
 
-    def tick(self, accel: float, speed: float, ahead: bool, quiet_accel: float) -> None:
+    def tick(self, accel: float, speed: float, ahead: bool, quiet_accel: float,
+             rotor_speed: float, still_speed: float) -> None:
         """The plan's acceleration ``accel`` (m/s^2) and speed ``speed`` (m/s) this tick,
-        ``ahead`` the rotor running ahead of it, and the break test's ``quiet_accel``."""
+        ``ahead`` the rotor running ahead of it, and the break test's ``quiet_accel``; the
+        rotor's measured ``rotor_speed`` (m/s) and the observer's ``still_speed`` (m/s)."""
         self.quiet_ticks = self.quiet_ticks + 1 \
             if accel == 0.0 and (speed == 0.0 or not ahead) else 0
         self.steady_ticks = self.steady_ticks + 1 \
             if -quiet_accel <= accel <= quiet_accel else 0
+        way = 1.0 if rotor_speed > still_speed else (-1.0 if rotor_speed < -still_speed else 0.0)
+        self.turning_ticks = self.turning_ticks + 1 \
+            if way != 0.0 and way == self.turning_way else 0
+        self.turning_way = way
