@@ -161,7 +161,9 @@ def test_a_grip_whose_current_limit_comes_back_reads_the_braked_rotor_s_tension(
     none) took for 7.6 N on a true 0.31 N: a false JAM, and 283 um of believed stretch
     moving, 432 um once it crept. The momentum observer sees the rotor's acceleration; the
     belief stays within 80 um of the plant's pull throughout (the monitor checks every
-    tick; 53 um measured, as the rotor creeps to rest)."""
+    tick; 53 um measured, as the rotor creeps to rest). And the grip, settled on the almond
+    and pushed 14 mm open, approaches it again (it held the open sheet, HOLDING and
+    reporting contact with nothing in the bowl)."""
     board, monitor = board_with_monitor(food="almond", fidelity="reduced", sheet="C")
     sim = board.simulator
     worst = 0.0
@@ -182,8 +184,11 @@ def test_a_grip_whose_current_limit_comes_back_reads_the_braked_rotor_s_tension(
         spoon.link.step(0.25)
         assert sim.plant.state.dx < 10e-3  # (the sheet sprang open past the almond)
         spoon.set_param("current_limit", spoon.describe_param("current_limit").maximum)
-        spoon.link.step(1.0)
-        assert not spoon.status().faults
+        spoon.link.step(4.0)
+        # the grip, pushed open, approached again, and holds the almond again: truly
+        status = spoon.status()
+        assert not status.faults and status.state is State.HOLDING and status.contact
+        assert sim.plant.state.squeeze > 0.0, sim.plant.state
     assert worst < 80e-6, worst
 
 

@@ -59,6 +59,11 @@ class GripState:
     #: turned faster than a creep, or None: it did not. The low-pass estimate restarts from
     #: it when the rotor slows (:func:`hand_over_estimate`)
     moving_tension: float | None = None
+    #: m: the pull at which the grip last settled on its food (its relax began), or None:
+    #: it has not since it began or went deeper
+    held_pull: float | None = None
+    #: whether the current limit cut the grip's last static pull short
+    current_capped: bool = False
 
     def forget_food(self) -> None:
         """The sheet opens all the way (a home, a disable): no food is known."""
@@ -81,6 +86,24 @@ class GripState:
         self.relief = 0.0
         self.ceiling = None
         self.still_tension = tension
+        self.held_pull = None
+
+    def pushed_open(self, dx: float, v: float, creep: float, margin: float) -> bool:
+        """Whether a settled grip whose pull the current limit cuts short runs out, at pull
+        ``dx`` (m) and speed ``v`` (m/s), faster than ``creep`` (m/s) and more than
+        ``margin`` (m) short of where it settled: the sheet pushed it open, and where it
+        held its food it holds nothing. It approaches again (relaxed, its pull could not
+        bring the sheet back: a grip on an almond its 0 A limit let spring open 14 mm held
+        the sheet there once the limit came back, HOLDING and reporting contact, the bowl
+        open). A relax pays out at a creep, a count or two either side of where it settled,
+        and a grip paying out to a tension limit lowered is doing what it was told."""
+        if self.held_pull is None or self.relief == 0.0 or not self.current_capped \
+                or v >= -creep or dx >= self.held_pull - margin:
+            return False
+        self.relief = 0.0
+        self.still_tension = None
+        self.held_pull = None
+        return True
 
     def step(self, t: "GripInputs") -> "GripOutputs":
         """One depth tick of force control short of the move's target: the tension to hold
@@ -112,6 +135,7 @@ class GripState:
                 # rests again. While the pull comes down the still rotor's tension stays
                 self.still_tension = t.tension_now()
                 self.relief = 1.0 / t.relax_ticks
+                self.held_pull = t.dx_meas
                 self.slip_direction = -1.0
                 restart_settle = True
         elif self.relief < 1.0:
@@ -134,6 +158,7 @@ class GripState:
         i = pull / t.force_per_amp - t.damping * excess
         i_limit = t.i_limit
         self.pull = min(pull, i_limit * t.force_per_amp)
+        self.current_capped = self.pull < pull
         return GripOutputs(i, max(-i_limit, min(i, i_limit)), want, restart_settle,
                            settled_row)
 
@@ -196,6 +221,7 @@ def start_grip(fw: Firmware, target: float) -> None:
     fw.grip_state.ceiling = None
     fw.grip_state.still_tension = None
     fw.grip_state.moving_tension = None
+    fw.grip_state.held_pull = None
     fw.grip_state.pull = fw.tension_est + fw.config.friction_force  # (until its first step)
     fw.grip_state.jam_reference = fw.grip_state.jam_limit = limits.tension_limit(fw)
     fw.grip_state.jam_recent.clear()
@@ -231,6 +257,11 @@ def grip_step(fw: Firmware, v_meas: float) -> None:
     asked = sheet_force + fw.grip_force * lever(fw, dx)
     limit = limits.tension_limit(fw)
     det = fw.detectors
+    if fw.grip_state.pushed_open(fw.dx_meas, v_meas, det.config.grip_creep_speed,
+                                 det.config.food_open_margin):
+        det.grip_settle.reset()
+        if fw.state is STATE.HOLDING:
+            fw.enter(Event.GRIP_DEEPER)
     settled = det.grip_settle.update(fw.state is STATE.MOVING and
                                       abs(v_meas) < det.config.rest_speed)
     i_limit = limits.current_limit(fw)

@@ -88,7 +88,8 @@ TABLE: tuple[Transition, ...] = (
                "Close accepted"),
     Transition(Event.GRIP_DEEPER, frozenset({State.MOVING, State.HOLDING}),
                frozenset({Mode.GRIP}), State.MOVING, None,
-               "a move deeper into the food a grip holds: the grip goes on toward it"),
+               "a move deeper into the food a grip holds: the grip goes on toward it; a "
+               "settled grip the sheet pushed open: it approaches again"),
     Transition(Event.ARRIVE, frozenset({State.MOVING}), _TRACKING, State.HOLDING, None,
                "the plan done, at rest within the arrival window, no tension unexplained"),
     Transition(Event.CONTACT, frozenset({State.MOVING, State.HOLDING}), _TRACKING, None,
