@@ -466,6 +466,14 @@ SHRUNK = {
         set_displacement(dx=0.00911221567886352, speed=None, timeout=None);
         command(cmd='open', timeout=0.06733995849087801); command(cmd='disable', timeout=None);
         command(cmd='close', timeout=None); recover(depth=0.005)"""),
+    # a stop while the plan still braked a pay-out at 4 m/s^2, the rotor all but still: the
+    # drive's 8.5 N, 7.7 N of it the plan's deceleration, read as pressed against something
+    # the sheet model does not know, and the board gripped nothing
+    "150083": ("reduced", """start(food=None, sheet='A');
+        overtaken(commands=[('set_displacement', 0.40234375, 0.25),
+                            ('set_displacement', 0.24609375, 0.035938597564186096),
+                            ('stop', 0.0, 0.25)]);
+        recover(depth=0.005)"""),
 }
 
 

@@ -268,14 +268,17 @@ class Firmware:
         # is no move: the supervision's obstacle test judges it every tick, at rest and
         # debounced, while the drive's pull of one instant also carries the hold's own
         # corrections (a rotor the PID pulls back after a move's outward overshoot draws
-        # the friction and its acceleration on top of the tension: ``docs/DECISIONS.md``)
+        # the friction and its acceleration on top of the tension: ``docs/DECISIONS.md``).
+        # The drive's pull less the plan's acceleration, which the drive feeds forward: a
+        # stop while the plan still brakes a rotor all but still at 4 m/s^2 drives 7.7 N
+        # into the rotor's deceleration, none of it into the string
         speed = self.encoder.pulley_speed
         moving = self.state is STATE.MOVING
         pressed = moving and (self.detectors.contact.pulled_back(self.contact_threshold)
                               if abs(speed) > STILL_SPEED else
                               self.detectors.obstacle.unexplained(
-                                  motion.drive_pull(self), self.model_tension,
-                                  self.config.friction_force))
+                                  motion.drive_pull(self) - self.config.reflected_mass * tr.a,
+                                  self.model_tension, self.config.friction_force))
         if self.mode in (MODE.POSITION, MODE.CLOSING) and (
                 (pressed and speed > -STILL_SPEED) or held_food):
             # pressed against something the sheet model knows nothing of (a jam met too
