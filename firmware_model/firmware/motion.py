@@ -12,7 +12,6 @@ from .detectors import count_beat
 from .homing import HomeFailed, HomeFound
 from .modes import ACTION, FAULT, MODE, STATE
 from .state_table import Event
-from .tension_observer import STILL_SPEED
 
 if TYPE_CHECKING:  # pragma: no cover
     from .axis import Firmware
@@ -47,7 +46,7 @@ def position_step(fw: Firmware, v_meas: float) -> None:
     # at all (the pull-back of a free 16 mm/s pull reaches 0.11 N)
     ahead = (v_meas - tr.v) * math.copysign(1.0, tr.v) > \
         det.config.settle_tracking * abs(tr.v) + det.config.settle_tracking_floor
-    settling.tick(tr.a, tr.v, ahead, det.config.quiet_accel, v_meas, STILL_SPEED)
+    settling.tick(tr.a, tr.v, ahead, det.config.quiet_accel, v_meas)
     # Something pulls back beyond the sheet while pulling in (the plan and the rotor
     # both: a rotor still paying out, a plan reversed onto it or a current limit of 0
     # that cannot follow, reads its own motion as pull-back): the momentum observer's

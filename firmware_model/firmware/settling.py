@@ -6,6 +6,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .tension_observer import STILL_SPEED
+
 
 @dataclass
 class Settling:
@@ -47,15 +49,15 @@ class Settling:
         return self.start_wait is None
 
     def tick(self, accel: float, speed: float, ahead: bool, quiet_accel: float,
-             rotor_speed: float, still_speed: float) -> None:
+             rotor_speed: float) -> None:
         """The plan's acceleration ``accel`` (m/s^2) and speed ``speed`` (m/s) this tick,
         ``ahead`` the rotor running ahead of it, and the break test's ``quiet_accel``; the
-        rotor's measured ``rotor_speed`` (m/s) and the observer's ``still_speed`` (m/s)."""
+        rotor's measured ``rotor_speed`` (m/s)."""
         self.quiet_ticks = self.quiet_ticks + 1 \
             if accel == 0.0 and (speed == 0.0 or not ahead) else 0
         self.steady_ticks = self.steady_ticks + 1 \
             if -quiet_accel <= accel <= quiet_accel else 0
-        way = 1.0 if rotor_speed > still_speed else (-1.0 if rotor_speed < -still_speed else 0.0)
+        way = 1.0 if rotor_speed > STILL_SPEED else (-1.0 if rotor_speed < -STILL_SPEED else 0.0)
         self.turning_ticks = self.turning_ticks + 1 \
             if way != 0.0 and way == self.turning_way else 0
         self.turning_way = way

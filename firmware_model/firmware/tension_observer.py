@@ -61,7 +61,7 @@ class TensionObserver:
         self.tension, self.filtered = tension, filtered
 
     def reset(self) -> None:
-        self.filtered = self.tension = 0.0
+        self.restart(0.0)
 
     def restart(self, tension: float) -> None:
         """Restart the low-pass from ``tension`` (N), a better estimate than its own."""
