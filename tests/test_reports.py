@@ -62,11 +62,13 @@ def test_speed_report_rows_and_headline():
     sweep_rows = {row["variant"] for row in r["rows"] if row["component"] == "sweep"}
     assert "1 worker" in sweep_rows and len(sweep_rows) == len(r["sweep"]["runs_per_s"])
     # where a simulated ms goes: each timed part costs something, and the 10 kHz cycle alone
-    # (no depth task, no link) is cheaper than the whole scene's millisecond
+    # (no depth task, no link) is measured beside the whole scene's millisecond. Which of two
+    # separate wall-clock timings is smaller is the benchmark's to print, not a test's to
+    # assert: on a loaded machine (CI's pytest -n) the two runs see different loads.
     b = r["budget"]
     timed = [row for row in b["rows"] if not row["part"].startswith("10 kHz")]
     assert timed and all(row["us_per_ms"] > 0 for row in timed)
-    assert 0 < b["ten_khz_alone_us_per_ms"] < b["us_per_ms"]
+    assert b["ten_khz_alone_us_per_ms"] > 0 and b["us_per_ms"] > 0
 
 
 @pytest.mark.long
