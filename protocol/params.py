@@ -114,7 +114,8 @@ PARAMS: tuple[Param, ...] = HARD_LIMITS + (
        "factory 0.12 N: ordinary moves with nothing at the sheet reach 0.71 of it)"),
     _p(0x1A, "impact_envelope", "bool", "1", 0, 1, 1, "rw",
        "pulling speed bounded so an impact on anything rigid stays inside the hard tension "
-       "limit (v <= (F_hard - F_sheet - friction) / sqrt(k_string m_rotor)); 0 opts out: "
+       "limit and under the jam test's level, 1.5x tension_limit (v <= (min(F_hard - "
+       "friction, F_jam) - F_sheet) / sqrt(k_string m_rotor)); 0 opts out: "
        "pulls at up to what the drive follows (~0.095 m/s), 15.4 N into a rigid jam"),
     _p(0x20, "depth_kp", "float", "A/m", 400.0, 2000.0, 600.0, "rw",
        "pull loop proportional gain (a box with the other two whose every corner is stable, "

@@ -13,7 +13,8 @@ import os
 import pytest
 import host_driver as hd
 from hil_stubs.reports.truth_sequences import (SAFE_SPEED, STEPS, TruthMachine, assert_holding_at,
-                                        board_with_monitor, run_batch, run_sequences)
+                                        board_with_monitor, contact_depth, run_batch,
+                                        run_sequences)
 from firmware_model.firmware.detector_registry import Detector
 from firmware_model.firmware.modes import Mode
 from firmware_model.sim.truth import BELIEF_AT_REST, pull_belief_error
@@ -87,12 +88,14 @@ def test_parameter_writes_during_the_boot_homing_leave_it_alone():
 
 
 @pytest.mark.parametrize("width", [23.5e-3, 24e-3])
-def test_a_grip_at_a_low_tension_limit_is_no_jam_and_a_rigid_jam_still_is(width):
+def test_a_grip_at_a_low_tension_limit_is_no_jam_nor_a_rigid_jam_met_inside_the_envelope(width):
     """A food wide enough to meet the sheet where its force is below a 1 N limit (and short
     of the depth limit that limit leaves): the grip stands at the cap, its pull the cap + the
     gear friction. The jam test reads what is known of the tension held still (the pull less
-    the friction): the grip holds, TENSION names the limit; a rigid jam met under the same
-    limit, short of the depth limit, latches JAM."""
+    the friction): the grip holds, TENSION names the limit. A rigid jam met under the same
+    limit, short of the depth limit, is met inside the impact envelope, under the jam
+    test's level, and gripped, as at the factory limit; with the envelope opted out, the
+    impact passes that level and latches JAM."""
     board, monitor = board_with_monitor(food="sausage")
     sim = board.simulator
     sim.plant.food = dataclasses.replace(sim.plant.food, width=width)
@@ -106,6 +109,11 @@ def test_a_grip_at_a_low_tension_limit_is_no_jam_and_a_rigid_jam_still_is(width)
         spoon.open()
         sim.plant.food = None
         sim.plant.load.jam_at = 0.5 * sim.firmware.reach_limit
+        st = spoon.set_depth(spoon.get_param("depth_limit"))
+        assert st.state is State.HOLDING and st.contact and not st.faults, st
+        assert monitor.peak_tension < 1.5 * 1.0, monitor.peak_tension
+        spoon.open()
+        spoon.set_param("impact_envelope", 0)
         with pytest.raises(hd.DeviceFault) as err:
             spoon.set_depth(spoon.get_param("depth_limit"))
         assert err.value.names == ["JAM"]
@@ -134,6 +142,29 @@ def test_a_tension_limit_lowered_in_a_grip_is_no_jam(limit, food):
         assert st.state is State.HOLDING and not st.faults, st
         assert st.active_limit is hd.ActiveLimit.TENSION
         assert plant.state.tension < held
+
+
+@pytest.mark.parametrize("limit", [2.39, 2.6])
+def test_an_impact_inside_the_envelope_stays_under_a_lowered_limit_s_jam_level(limit):
+    """Campaign 170000's jam margin, 0.96 (seed 170060, reduced, sheet C): ``tension_limit``
+    written 2.39 N, and a move to just past where the almond begins, 18.2 mm of pull. The
+    impact envelope let the pull meet it at 10.5 mm/s, the speed whose impact stays inside
+    the hard limit: 4.24 N true, past the jam test's 3.59 N, which the estimate's lag read
+    at 0.96 of it. The envelope keeps an impact under that level too: gripped, 3.57 N true
+    at 2.39 N (the impact model ``v sqrt(k m)`` is within 0.5 % of the plant's peak), and
+    the estimate at 0.79 of the level."""
+    board, monitor = board_with_monitor(food="almond", fidelity="reduced", sheet="C")
+    plant = board.simulator.plant
+    with hd.connect("sim:", board=board) as spoon:
+        spoon.wait_ready()
+        spoon.set_param("tension_limit", limit)
+        touch = contact_depth(plant.load.sheet, plant.food)
+        spoon.set_depth(touch + 0.27e-3, timeout=5.0)
+        st = spoon.status()
+        assert st.contact and not st.faults, st
+        assert plant.state.squeeze > 0.0
+    assert monitor.peak_tension < 1.5 * limit, monitor.peak_tension
+    assert monitor.margins.debounced[Detector.JAM] < 0.85, monitor.margins.debounced
 
 
 def test_a_limit_lowered_after_a_grip_s_approach_reads_against_what_is_left():

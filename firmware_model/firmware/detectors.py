@@ -312,13 +312,18 @@ class JamTest:
     def reset(self) -> None:
         self.debounce.reset()
 
+    def level(self, tension_limit: float, sheet_force: float) -> float:
+        """The tension (N) past which the test reads a jam: ``jam_factor`` times the
+        ``tension_limit`` (N), or the ``sheet_force`` (N) where a limit was written below
+        what the sheet itself needs (a 0 N limit made the sheet a JAM), and never less than
+        ``jam_least_limit``."""
+        c = self.config
+        return c.jam_factor * max(tension_limit, sheet_force, c.jam_least_limit)
+
     def step(self, estimate: float, tension_limit: float, sheet_force: float) -> bool:
         """The tension ``estimate`` (N: what is known of it, the least the tension can be)
-        far past the ``tension_limit`` (N), or past the ``sheet_force`` (N) where a limit
-        was written below what the sheet itself needs (a 0 N limit made the sheet a JAM),
-        and never less than ``jam_least_limit``."""
-        c = self.config
-        level = c.jam_factor * max(tension_limit, sheet_force, c.jam_least_limit)
+        past :meth:`level`."""
+        level = self.level(tension_limit, sheet_force)
         if self.track:
             self.ratios[Detector.JAM] = estimate / level
         return self.debounce.update(estimate > level)

@@ -203,22 +203,34 @@ def rejoin_speed(fw: Firmware) -> float:
     6.4 N, past the hard limit)."""
     if not fw.envelope_on:
         return math.inf
-    return REJOIN_ENVELOPE * pull_speed_envelope(fw, fw.dx_meas)
+    # (the hard limit's envelope alone: a rotor freed by a break under a lowered limit
+    # must still outrun ``break_capped_speed``, and a rejoin is no approach)
+    return REJOIN_ENVELOPE * pull_speed_envelope(fw, fw.dx_meas, under_jam_level=False)
 
 
-def pull_speed_envelope(fw: Firmware, dx: float) -> float:
+def pull_speed_envelope(fw: Firmware, dx: float, under_jam_level: bool = True) -> float:
     """The fastest pulling speed (m/s) at pull ``dx`` (m) whose impact on anything rigid
-    stays inside the hard tension limit.
+    stays inside the hard tension limit and, with ``under_jam_level``, under the jam
+    test's level.
 
     A pulling rotor that meets an obstruction brings its momentum into the string before
-    any controller can act: about ``v sqrt(k m)`` of tension on top of what the motor
-    pulls already (the sheet's force and the gear friction), with ``k`` the string's
-    stiffness (a rigid obstacle behind it is the stiffest series) and ``m`` the rotor's
-    reflected mass. So ``v <= (F_hard - F_sheet(dx) - F_friction) / sqrt(k m)``, from the
-    board's own sheet, string and gear: 19.7 mm/s at rest, 11 mm/s at 10 mm of pull for
-    sheet E. Never below 1 mm/s (an impact of 0.2 N), so a move always ends."""
-    margin = fw.hard_tension - fw.feedforward.sheet_force(dx) - \
-        fw.config.friction_force
+    any controller can act: about ``v sqrt(k m)`` of tension on top of the sheet's force
+    the string carries, with ``k`` the string's stiffness (a rigid obstacle behind it is
+    the stiffest series) and ``m`` the rotor's reflected mass. So
+    ``v <= (F_top - F_sheet(dx)) / sqrt(k m)``, from the board's own sheet, string and
+    gear: 19.7 mm/s at rest, 11 mm/s at 10 mm of pull for sheet E at the factory limits.
+    ``F_top`` is the hard limit less the gear friction (a rotor stopped by the impact holds
+    its pull +- the friction), or the jam test's level (1.5 times the tension limit in
+    force) where that is lower, below a 2.93 N ``tension_limit``: an impact inside the
+    envelope is met and gripped at any limit, as at the factory 4 N, never read as a jam
+    (under 2.39 N, an almond met at sheet C's 18.2 mm at the hard limit's 10.5 mm/s peaked
+    at 4.28 N, past that level's 3.59 N; now 3.57 N). Never below 1 mm/s (an impact of
+    0.2 N), so a move always ends."""
+    sheet_force = fw.feedforward.sheet_force(dx)
+    margin = fw.hard_tension - sheet_force - fw.config.friction_force
+    if under_jam_level:
+        margin = min(margin, fw.detectors.jam.level(limits.tension_limit(fw), sheet_force)
+                     - sheet_force)
     return max(margin / fw.impact_impedance, 1e-3)
 
 

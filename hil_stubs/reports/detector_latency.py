@@ -7,9 +7,10 @@ on the board (so no case passes on a fault without its cause), on simulated time
   impact envelope); a release at the default speed (0.12 m/s); a move its tension limit caps
   (0.8 N) short of its target;
 * ``contact``: ``close()`` on each study food, from the first squeeze to the contact flag;
-* ``jam``: a pull at the default speed (the impact envelope's) into a rigid jam under a 1 N
-  tension limit, from the sheet reaching the jam to JAM (at the factory 4 N limit an impact
-  inside the envelope stays under the 6 N a JAM needs: the grip holds the jam instead);
+* ``jam``: a pull at the default speed, the impact envelope opted out, into a rigid jam
+  under a 1 N tension limit, from the sheet reaching the jam to JAM (an impact inside the
+  envelope stays under the level a JAM needs, 1.5 times the limit: the grip holds the jam
+  instead);
 * ``encoder``: the encoder's cable dropped mid-move;
 * ``undervoltage``: the supply sagged below the brown-out level during a hold;
 * ``arrival``: a 0 -> 8 mm move, from the sheet truly at rest within the arrival window to
@@ -102,10 +103,11 @@ def contact(food: str, fidelity: str = "reduced") -> float:
 
 def jam(fidelity: str = "reduced") -> float:
     """s from the sheet reaching a rigid jam at 4 mm of pull, met at the default speed
-    under a 1 N tension limit, to JAM."""
+    (``impact_envelope`` 0) under a 1 N tension limit, to JAM."""
     board, spoon = _board(fidelity=fidelity)
     sim = board.simulator
     spoon.set_param("tension_limit", 1.0)
+    spoon.set_param("impact_envelope", 0)
     sim.plant.load.jam_at = 4e-3
     spoon.set_depth(spoon.depth_limit, wait=False)  # (1 N reaches 5 mm of pull, past the jam)
     _until(spoon, lambda: sim.plant.state.dx >= 4e-3 - 1e-6)
@@ -163,7 +165,7 @@ CASES: dict[Detector, list[tuple[str, Callable[[], float]]]] = {
     Detector.CONTACT: [(food, partial(contact, food)) for food in sorted(FOODS)],
     Detector.STRING_BREAK: [(case, partial(string_break, case))
                             for case in ("hold", "pull", "release", "capped")],
-    Detector.JAM: [("rigid, 1 N limit", jam)],
+    Detector.JAM: [("rigid, 1 N limit, envelope off", jam)],
     Detector.ENCODER: [("mid-move", encoder)],
     Detector.UNDERVOLTAGE: [("hold, 2 V sag", undervoltage)],
     Detector.ARRIVAL: [("0 -> 8 mm", arrival)],
