@@ -239,13 +239,16 @@ def test_a_tension_limit_written_to_0_n_is_no_jam():
         assert board.simulator.plant.state.tension <= 0.6 + 1e-3  # the friction band
 
 
-@pytest.mark.parametrize("limit, within", [(0.3, 0.1), (0.8, 0.05), (1.2, 0.05)])
+@pytest.mark.parametrize("limit, within", [(0.3, 0.15), (0.8, 0.05), (1.2, 0.05)])
 def test_a_string_break_during_a_move_its_tension_limit_caps_latches_at_once(limit, within):
     """A move capped by its tension limit below what the sheet needs stalls MOVING, the
     rotor slowing onto the sheet's pull: no STRING_BREAK while the string holds (sequence
     27 of the 10 000 latched one at a 0 N limit). When the string does break there, the cap
     drives the freed rotor past ``break_capped_speed`` and the fault latches within
-    ``within`` s (60, 15 and 20 ms measured), with its cause in the plant (the monitor)."""
+    ``within`` s (130, 14 and 14 ms measured), with its cause in the plant (the monitor).
+    (Under 0.3 N the impact envelope keeps an impact under the jam test's level: the plan
+    and the rejoin's cap are 1.2 and 2 mm/s, the freed rotor is held near 4-5 mm/s, and
+    the break shows in 130 ms, where it showed in 47 ms at the hard limit's envelope.)"""
     board, monitor = board_with_monitor(fidelity="reduced")
     sim = board.simulator
     with hd.connect("sim:", board=board) as spoon:

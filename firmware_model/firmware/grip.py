@@ -112,7 +112,6 @@ class GripState:
         damped on the rotor's speed past a creep."""
         want = min(t.asked, t.limit) if self.ceiling is None else \
             min(t.asked, t.limit, self.ceiling)
-        self.tension = want
         if self.food_pull is None or t.dx_meas < self.food_pull:
             self.food_pull = t.dx_meas  # (the least pull the grip has held the food at)
         # (while the pull comes down, or stays down under a ceiling, the rotor can slip only
@@ -154,6 +153,12 @@ class GripState:
         # from there)
         ff = t.friction
         approach = min(want + ff, t.hard_tension - ff)  # (:func:`static_pull`)
+        # the tension the grip holds, the load the PLL and the momentum observer expect: what
+        # is wanted, or where the hard limit stops the pull short, that pull less the
+        # friction. (Above it, 4.53 N wanted under a 5 N limit on a 3.2 N relaxed pull,
+        # the PLL predicted the held rotor accelerating out and read it creeping at
+        # 0.95 mm/s: the grip never rested, MOVING for good against a rigid jam.)
+        self.tension = want if approach == want + ff else approach - ff
         pull = approach - self.relief * 2.0 * ff
         i = pull / t.force_per_amp - t.damping * excess
         i_limit = t.i_limit

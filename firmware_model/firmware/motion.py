@@ -203,15 +203,12 @@ def rejoin_speed(fw: Firmware) -> float:
     6.4 N, past the hard limit)."""
     if not fw.envelope_on:
         return math.inf
-    # (the hard limit's envelope alone: a rotor freed by a break under a lowered limit
-    # must still outrun ``break_capped_speed``, and a rejoin is no approach)
-    return REJOIN_ENVELOPE * pull_speed_envelope(fw, fw.dx_meas, under_jam_level=False)
+    return REJOIN_ENVELOPE * pull_speed_envelope(fw, fw.dx_meas)
 
 
-def pull_speed_envelope(fw: Firmware, dx: float, under_jam_level: bool = True) -> float:
+def pull_speed_envelope(fw: Firmware, dx: float) -> float:
     """The fastest pulling speed (m/s) at pull ``dx`` (m) whose impact on anything rigid
-    stays inside the hard tension limit and, with ``under_jam_level``, under the jam
-    test's level.
+    stays inside the hard tension limit and under the jam test's level.
 
     A pulling rotor that meets an obstruction brings its momentum into the string before
     any controller can act: about ``v sqrt(k m)`` of tension on top of the sheet's force
@@ -227,10 +224,8 @@ def pull_speed_envelope(fw: Firmware, dx: float, under_jam_level: bool = True) -
     at 4.28 N, past that level's 3.59 N; now 3.57 N). Never below 1 mm/s (an impact of
     0.2 N), so a move always ends."""
     sheet_force = fw.feedforward.sheet_force(dx)
-    margin = fw.hard_tension - sheet_force - fw.config.friction_force
-    if under_jam_level:
-        margin = min(margin, fw.detectors.jam.level(limits.tension_limit(fw), sheet_force)
-                     - sheet_force)
+    margin = min(fw.hard_tension - sheet_force - fw.config.friction_force,
+                 fw.detectors.jam.level(limits.tension_limit(fw), sheet_force) - sheet_force)
     return max(margin / fw.impact_impedance, 1e-3)
 
 
